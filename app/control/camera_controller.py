@@ -1,0 +1,104 @@
+"""The FR camera controller: solve step, joint-limit weighting, limits and monitor (c)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.control.camera_parameters import CameraControlParameters
+from app.control.camera_solver import CameraSolution, CameraTasks, solve_camera
+from app.control.clearance_monitor import ClearanceMonitor
+from app.control.distance_constraint import DistanceConstraintLevel
+from app.control.joint_limit_weighting import JointLimitWeighting
+from app.control.pointing_task import PointingTask
+from app.control.proximity_points import ProximityRow
+from app.control.repulsion import RepulsionLevel
+from app.control.velocity_limits import VelocityLimits
+from app.control.zoom_task import ZoomTask
+from app.kinematics.cell_model import CellModel
+from app.kinematics.configuration import CellConfiguration
+
+
+@dataclass(frozen=True)
+class CameraCommand:
+    """What the camera controller commands for one tick, and why."""
+
+    velocity: np.ndarray  # [rad/s] (6,), after limits and the monitor
+    solution: CameraSolution
+    monitor_scale: float  # level (c)'s factor, 1 when it did not intervene
+
+    @property
+    def pointing_error(self) -> float:
+        """Angle between optical axis and line of sight [rad] before this tick's motion."""
+        return self.solution.sight.pointing_error
+
+    @property
+    def distance(self) -> float:
+        """Camera-to-target distance [m] before this tick's motion."""
+        return self.solution.sight.distance
+
+
+class CameraController:
+    """Keeps the FR camera on the target at the commanded zoom distance."""
+
+    def __init__(self, cell: CellModel, parameters: CameraControlParameters | None = None):
+        self.cell = cell
+        self.parameters = p = parameters or CameraControlParameters()
+        self.tasks = CameraTasks(
+            pointing=PointingTask(cell.camera_frame),
+            zoom=ZoomTask(p.zoom_gain, p.zoom_normalised),
+            repulsion=RepulsionLevel(p.influence_distance, p.constraint_distance, p.repulsion_speed),
+            constraint=DistanceConstraintLevel(p.constraint_distance, p.push_speed),
+            pointing_gain=p.pointing_gain,
+            damping_threshold=p.damping_threshold,
+            max_damping=p.max_damping,
+        )
+        robot = cell.fr
+        self.weighting = JointLimitWeighting(robot.lower, robot.upper)
+        self.limits = VelocityLimits(
+            robot.lower, robot.upper, robot.velocity_limit, margin=p.joint_margin,
+            cartesian_speed_cap=p.camera_speed_cap, max_increment=p.max_increment,
+        )
+        self.monitor = ClearanceMonitor(p.stop_distance, p.slow_distance, p.camera_speed_cap)
+        self.target_frame = {
+            "tool": cell.tool_frame, "wrist": cell.wrist_frame, "flange": cell.flange_frame
+        }[p.target_point]
+        self._previous_velocity = np.zeros(robot.dof)
+
+    def reset(self) -> None:
+        """Forget the previous command (used by the joint-limit weighting)."""
+        self._previous_velocity[:] = 0.0
+
+    def command(
+        self,
+        configuration: CellConfiguration,
+        distance_command: float,
+        target_velocity: np.ndarray | None,
+        rows: list[ProximityRow],
+        dt: float,
+    ) -> CameraCommand:
+        """The FR joint velocity for this tick [rad/s]; ``dt`` is the control period [s]."""
+        robot = self.cell.fr
+        q = configuration.robot_q(robot)
+        jacobian = configuration.frame_jacobian(self.cell.camera_frame, robot)
+        target = configuration.frame_position(self.target_frame)
+        if not self.parameters.target_feed_forward:
+            target_velocity = None
+        w_inv = 1.0 / self.weighting.weights(q, self._previous_velocity)
+        for _ in range(3):  # take joints at their position bound out of the solve
+            solution = solve_camera(
+                configuration, self.tasks, jacobian, target, target_velocity, distance_command,
+                rows, w_inv,
+            )
+            wanted = self.limits.speed_scaled(solution.primary, solution.secondary, dt, jacobian[:3])
+            blocked = self.limits.blocked(q, wanted, dt)
+            blocked &= w_inv > 0.0
+            if not blocked.any():
+                break
+            w_inv = np.where(blocked, 0.0, w_inv)
+        limited = self.limits.clamp(q, wanted, dt)
+        scale = self.monitor.scale(rows, limited)
+        velocity = limited * scale
+        self._previous_velocity = velocity
+        return CameraCommand(velocity, solution, scale)

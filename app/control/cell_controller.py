@@ -1,0 +1,176 @@
+"""One control step of the whole cell: GR jog, then FR camera control, then the servos.
+
+Per tick, in this order: read both robots' joints → kinematics once → near pairs once →
+GR jog from the joystick axes (with its clearance monitor) → FR camera control toward the
+GR target point, fed forward with the velocity the jog just commanded → command both
+drivers. The fixed-rate loop, input handling and learning live outside (the service and
+the experiments call :meth:`CellController.step`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.control.camera_controller import CameraCommand, CameraController
+from app.control.camera_parameters import CameraControlParameters
+from app.control.gantry_jog import GantryJog, JogParameters
+from app.control.proximity_points import proximity_rows
+from app.control.robot_driver import RobotDriver
+from app.control.simulated_servo import SimulatedServo
+from app.kinematics.cell_model import CellModel
+from app.kinematics.configuration import CellConfiguration
+from app.kinematics.distances import DistanceQuery
+
+ALL_GROUPS = ("fr-gr", "fr-structure", "gr-structure")
+
+
+@dataclass(frozen=True)
+class CellStep:
+    """What one tick measured (before its motion) and commanded."""
+
+    fr_q: np.ndarray  # [rad] measured at the start of the tick
+    gr_q: np.ndarray  # gantry [m], arm [rad]
+    camera_position: np.ndarray  # [m] world
+    camera_direction: np.ndarray  # optical axis, unit, world
+    target_position: np.ndarray  # [m] the point the camera follows
+    tool_position: np.ndarray  # [m] GR tool point
+    tool_velocity: np.ndarray  # [m/s] commanded this tick
+    pointing_error_deg: float
+    zoom_distance: float  # [m] measured camera-to-target distance
+    fr_clearance: float  # [m] least FR distance to the GR and the structure (capped)
+    gr_clearance: float  # [m] least GR distance to the structure and the FR (capped)
+    fr_velocity: np.ndarray  # [rad/s] commanded
+    gr_velocity: np.ndarray
+    active_constraints: int  # level (b) constraints stacked this tick
+    fr_monitor_scale: float  # level (c), 1 = no intervention
+    gr_monitor_scale: float
+
+
+def simulated_drivers(cell: CellModel, dt: float) -> tuple[SimulatedServo, SimulatedServo]:
+    """Simulated FR and GR servos starting at the cell's ready and home poses."""
+    q = cell.neutral()
+    return tuple(  # type: ignore[return-value]
+        SimulatedServo(r.lower, r.upper, r.velocity_limit, dt, q[r.q_slice])
+        for r in (cell.fr, cell.gr)
+    )
+
+
+class CellController:
+    """Both robots' controllers over one kinematic model, stepped at a fixed period."""
+
+    def __init__(
+        self,
+        cell: CellModel,
+        fr_driver: RobotDriver,
+        gr_driver: RobotDriver,
+        dt: float,
+        camera_parameters: CameraControlParameters | None = None,
+        jog_parameters: JogParameters | None = None,
+    ) -> None:
+        self.cell = cell
+        self.fr_driver = fr_driver
+        self.gr_driver = gr_driver
+        self.dt = dt  # [s]
+        self.camera = CameraController(cell, camera_parameters)
+        self.jog = GantryJog(cell, jog_parameters)
+        self.distances = DistanceQuery(cell)
+        self.configuration = CellConfiguration(cell)
+        # Each pair group matters out to the farthest distance a level acts at.
+        influence = self.camera.parameters.influence_distance
+        gr_slow = self.jog.parameters.slow_distance
+        self._cutoffs = {
+            "fr-gr": max(influence, gr_slow),
+            "fr-structure": influence,
+            "gr-structure": gr_slow,
+        }
+        self._excluded = self._inactive_tools()
+        self.read_state()
+
+    def _inactive_tools(self) -> frozenset[int]:
+        return frozenset(i for n, i in self.cell.tool_geometry.items() if n != self.cell.tool_name)
+
+    def select_tool(self, name: str) -> None:
+        """Mount tool ``name`` on the GR (frame and collision body)."""
+        self.cell.select_tool(name)
+        self._excluded = self._inactive_tools()
+        self.read_state()
+
+    def read_state(self) -> CellConfiguration:
+        """Read both drivers and update the kinematics."""
+        q = np.concatenate([self.fr_driver.read_positions(), self.gr_driver.read_positions()])
+        self.configuration.update(q)
+        return self.configuration
+
+    def step(
+        self,
+        gr_axes: np.ndarray,
+        zoom_distance: float,
+        *,
+        move_gr: bool = True,
+        move_fr: bool = True,
+    ) -> CellStep:
+        """One tick: jog the GR by ``gr_axes`` (x, y, z, yaw in [−1, 1]), keep the camera
+        on the target at ``zoom_distance`` [m]. A robot not allowed to move holds still.
+        """
+        cell, dt = self.cell, self.dt
+        configuration = self.read_state()
+        near = self.distances.near_pairs(configuration, ALL_GROUPS, self._cutoffs, self._excluded)
+        fr_near = [p for p in near if p.group != "gr-structure"]
+        gr_near_a = [p for p in near if p.group == "gr-structure"]
+        gr_near_b = [p for p in near if p.group == "fr-gr"]
+        gr_rows = proximity_rows(configuration, cell.gr, gr_near_a, True) + proximity_rows(
+            configuration, cell.gr, gr_near_b, False
+        )
+        fr_rows = proximity_rows(configuration, cell.fr, fr_near, True)
+
+        gr_q = configuration.robot_q(cell.gr)
+        fr_q = configuration.robot_q(cell.fr)
+        if move_gr:
+            jog = self.jog.command(configuration, gr_axes, gr_rows, dt)
+            gr_velocity, tool_velocity, gr_scale = jog.velocity, jog.tool_velocity, jog.monitor_scale
+        else:
+            gr_velocity, tool_velocity, gr_scale = np.zeros(cell.gr.dof), np.zeros(3), 1.0
+            self.jog.hold_orientation(configuration)
+        target = configuration.frame_position(self.camera.target_frame)
+        if move_fr:
+            target_jacobian = configuration.frame_jacobian(self.camera.target_frame, cell.gr)
+            target_velocity = target_jacobian[:3] @ gr_velocity
+            camera: CameraCommand = self.camera.command(
+                configuration, zoom_distance, target_velocity, fr_rows, dt
+            )
+            fr_velocity, sight = camera.velocity, camera.solution.sight
+            active, fr_scale = camera.solution.active_constraints, camera.monitor_scale
+        else:
+            self.camera.reset()
+            fr_velocity, active, fr_scale = np.zeros(cell.fr.dof), 0, 1.0
+            sight = self.camera.tasks.pointing.line_of_sight(configuration, target)
+
+        pose = configuration.frame_pose(cell.camera_frame)
+        report = CellStep(
+            fr_q=fr_q,
+            gr_q=gr_q,
+            camera_position=np.array(pose.translation),
+            camera_direction=np.array(pose.rotation[:, 2]),
+            target_position=target,
+            tool_position=configuration.frame_position(cell.tool_frame),
+            tool_velocity=tool_velocity,
+            pointing_error_deg=math.degrees(sight.pointing_error),
+            zoom_distance=sight.distance,
+            fr_clearance=min((p.distance for p in fr_near), default=self._cutoffs["fr-gr"]),
+            gr_clearance=min(
+                (p.distance for p in gr_near_a + gr_near_b), default=self._cutoffs["fr-gr"]
+            ),
+            fr_velocity=fr_velocity,
+            gr_velocity=gr_velocity,
+            active_constraints=active,
+            fr_monitor_scale=fr_scale,
+            gr_monitor_scale=gr_scale,
+        )
+        if move_fr:
+            self.fr_driver.command_positions(fr_q + fr_velocity * dt)
+        if move_gr:
+            self.gr_driver.command_positions(gr_q + gr_velocity * dt)
+        return report

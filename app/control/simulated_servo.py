@@ -1,0 +1,53 @@
+"""A simulated joint position servo: what the robot controller does with each command.
+
+Each command is reached within one cycle (an ideal position loop), after the robot's own
+protections: a step longer than ``velocity_limit · dt`` is cut to that length and the
+result is clipped to the position limits. These act independently of the controllers'
+limits, as a robot controller's do.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class SimulatedServo:
+    """An ideal position-controlled robot with speed and position limits."""
+
+    def __init__(
+        self,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        velocity_limit: np.ndarray,
+        dt: float,
+        q0: np.ndarray,
+    ) -> None:
+        self.lower = np.asarray(lower, dtype=float)
+        self.upper = np.asarray(upper, dtype=float)
+        self.velocity_limit = np.asarray(velocity_limit, dtype=float)
+        self.dt = dt  # [s] control period
+        self._max_step = self.velocity_limit * dt
+        self._q = np.clip(np.asarray(q0, dtype=float), self.lower, self.upper)
+        self.limited_steps = 0  # commands the servo had to cut short (a controller bug if > 0)
+
+    def read_positions(self) -> np.ndarray:
+        """Joint positions now (a copy)."""
+        return self._q.copy()
+
+    def command_positions(self, q: np.ndarray) -> None:
+        """Move toward ``q`` for one cycle, within speed and position limits."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != self._q.shape or not np.isfinite(q).all():
+            raise ValueError(f"joint command must be {self._q.shape[0]} finite numbers")
+        step = q - self._q
+        if (np.abs(step) > self._max_step + 1e-12).any():
+            self.limited_steps += 1
+            step = np.clip(step, -self._max_step, self._max_step)
+        self._q = np.clip(self._q + step, self.lower, self.upper)
+
+    def hold(self) -> None:
+        """Stay where it is."""
+
+    def set_positions(self, q: np.ndarray) -> None:
+        """Place the simulated robot at ``q`` (setting up a scene, never in control)."""
+        self._q = np.clip(np.asarray(q, dtype=float), self.lower, self.upper)

@@ -1,0 +1,144 @@
+"""The cell description: robot placements, tools and the paper's locations, from ``robots/cell.toml``.
+
+All lengths in metres, angles in the file in degrees and here in radians.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from app import ROBOTS_DIR
+from app.kinematics.errors import KinematicsError
+
+DEFAULT_CELL_FILE = ROBOTS_DIR / "cell.toml"
+
+
+@dataclass(frozen=True)
+class Placement:
+    """A rigid placement in the world frame: translation [m] and roll-pitch-yaw [rad]."""
+
+    xyz: tuple[float, float, float]
+    rpy: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Tool:
+    """A tool the GR can carry, with its tool point (TCP) in the tool changer's frame."""
+
+    name: str
+    label: str
+    tcp_xyz: tuple[float, float, float]  # [m]
+    body_radius: float  # [m], radius of the collision cylinder from changer to TCP
+
+    @property
+    def length(self) -> float:
+        """Distance from the tool changer to the tool point [m]."""
+        return float(np.linalg.norm(self.tcp_xyz))
+
+
+@dataclass(frozen=True)
+class Location:
+    """A named place of the paper's experiment (A, B, C) in the world frame."""
+
+    name: str
+    label: str
+    position: tuple[float, float, float]  # [m]
+
+
+@dataclass(frozen=True)
+class CellDescription:
+    """Everything about the cell that is data rather than code."""
+
+    root: Path
+    fr_urdf: Path
+    fr_base: Placement
+    fr_camera_frame: str
+    fr_ready: tuple[float, ...]  # [rad]
+    gr_urdf: Path
+    gr_base: Placement
+    gr_tool_frame: str
+    gr_wrist_frame: str
+    gr_flange_frame: str
+    gr_home: tuple[float, ...]  # gantry [m] then arm [rad]
+    structure_urdf: Path
+    structure_base: Placement
+    work_volume_min: tuple[float, float, float]  # [m]
+    work_volume_max: tuple[float, float, float]  # [m]
+    locations: dict[str, Location]
+    tools: dict[str, Tool]
+
+    def tool(self, name: str) -> Tool:
+        """The tool called ``name``; raises :class:`KinematicsError` listing the valid names."""
+        try:
+            return self.tools[name]
+        except KeyError:
+            raise KinematicsError(
+                f"unknown tool {name!r}; available tools: {sorted(self.tools)}"
+            ) from None
+
+    def sample_work_points(self, count: int, rng: np.random.Generator) -> np.ndarray:
+        """``count`` uniform random points of the work volume, shape (count, 3) [m]."""
+        low = np.asarray(self.work_volume_min)
+        high = np.asarray(self.work_volume_max)
+        return rng.uniform(low, high, size=(count, 3))
+
+
+def _placement(table: dict, what: str) -> Placement:
+    try:
+        xyz = tuple(float(v) for v in table["base_xyz"])
+        rpy = tuple(math.radians(float(v)) for v in table.get("base_rpy_deg", (0, 0, 0)))
+    except (KeyError, TypeError, ValueError) as error:
+        raise KinematicsError(f"{what}: bad or missing base_xyz/base_rpy_deg ({error})") from None
+    if len(xyz) != 3 or len(rpy) != 3:
+        raise KinematicsError(f"{what}: base_xyz and base_rpy_deg take three numbers each")
+    return Placement(xyz, rpy)  # type: ignore[arg-type]
+
+
+def load_cell_description(path: Path | str | None = None) -> CellDescription:
+    """Read the cell file (default ``robots/cell.toml``); URDF paths are relative to it."""
+    path = Path(path) if path is not None else DEFAULT_CELL_FILE
+    try:
+        data = tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as error:
+        raise KinematicsError(f"cannot read cell file {path}: {error}") from None
+    root = path.parent
+    try:
+        fr, gr, st = data["floor_robot"], data["gantry_robot"], data["structure"]
+        home = gr["home"]
+        gr_home = tuple(float(v) for v in home[:3]) + tuple(math.radians(v) for v in home[3:])
+        tools = {
+            t["name"]: Tool(
+                t["name"], t["label"], tuple(float(v) for v in t["tcp_xyz"]), float(t["body_radius"])
+            )
+            for t in data["tools"]
+        }
+        locations = {
+            name: Location(name, loc["label"], tuple(float(v) for v in loc["position"]))
+            for name, loc in data["locations"].items()
+        }
+        return CellDescription(
+            root=root,
+            fr_urdf=root / fr["urdf"],
+            fr_base=_placement(fr, "floor_robot"),
+            fr_camera_frame=fr["camera_frame"],
+            fr_ready=tuple(math.radians(v) for v in fr["ready_deg"]),
+            gr_urdf=root / gr["urdf"],
+            gr_base=_placement(gr, "gantry_robot"),
+            gr_tool_frame=gr["tool_frame"],
+            gr_wrist_frame=gr["wrist_frame"],
+            gr_flange_frame=gr["flange_frame"],
+            gr_home=gr_home,
+            structure_urdf=root / st["urdf"],
+            structure_base=_placement(st, "structure"),
+            work_volume_min=tuple(data["work_volume"]["min"]),
+            work_volume_max=tuple(data["work_volume"]["max"]),
+            locations=locations,
+            tools=tools,
+        )
+    except (KeyError, TypeError, ValueError, IndexError) as error:
+        raise KinematicsError(f"cell file {path} is incomplete or malformed: {error!r}") from None

@@ -1,0 +1,157 @@
+"""Minimum distances between cell bodies, from the URDF collision geometry with coal.
+
+Pairs are registered once by :class:`CellModel`: FR×GR, FR×structure and GR×structure.
+A query first bounds each pair from below, cheaply and conservatively: a moving body by
+its bounding sphere (coal's local AABB radius), a body fixed to the world by its world
+AABB; it asks coal (``pinocchio.computeDistance``) only for pairs that may be within the
+cut-off distance. The others cannot matter to any collision level, and skipping them
+keeps one query far below the control period.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from app.kinematics.cell_model import CellModel
+from app.kinematics.configuration import CellConfiguration
+from app.kinematics.errors import KinematicsError
+
+
+@dataclass(frozen=True)
+class Proximity:
+    """One near pair: ``point_a`` on body ``a`` (of the robot asked about), ``point_b`` on ``b``."""
+
+    group: str
+    a: str  # geometry name of the first body
+    b: str
+    a_joint: int  # pinocchio joint carrying body a (0 for the world)
+    b_joint: int
+    distance: float  # [m], negative when penetrating
+    point_a: np.ndarray  # [m], world
+    point_b: np.ndarray  # [m], world
+    normal: np.ndarray  # unit, world: moving a along it opens the gap (also when penetrating)
+
+
+class DistanceQuery:
+    """Near pairs between groups of bodies, for one :class:`CellModel`."""
+
+    def __init__(self, cell: CellModel) -> None:
+        self.cell = cell
+        geometry = cell.geometry
+        objects = geometry.geometryObjects
+        self._radius = np.empty(len(objects))
+        for k, obj in enumerate(objects):
+            obj.geometry.computeLocalAABB()
+            # Boxes, cylinders and spheres are centred on their own frame, so the bounding
+            # sphere is centred on the geometry placement; check that for any other shape.
+            if np.linalg.norm(obj.geometry.aabb_center) > 1e-9:
+                raise ValueError(f"geometry {obj.name!r} is not centred on its frame")
+            self._radius[k] = obj.geometry.aabb_radius
+        self._names = [obj.name for obj in objects]
+        self._joints = [obj.parentJoint for obj in objects]
+        # Bodies on the world (joint 0) never move: their centres and boxes are read once.
+        self._moving = [k for k, joint in enumerate(self._joints) if joint != 0]
+        self._static = np.array([joint == 0 for joint in self._joints])
+        self._centres = np.array([obj.placement.translation for obj in objects])
+        self._box_min = np.full((len(objects), 3), -np.inf)
+        self._box_max = np.full((len(objects), 3), np.inf)
+        for k in map(int, np.flatnonzero(self._static)):
+            local = objects[k].geometry.aabb_local
+            corners = np.array(np.meshgrid(*zip(local.min_, local.max_, strict=True))).reshape(3, -1)
+            world = objects[k].placement.rotation @ corners + objects[k].placement.translation[:, None]
+            self._box_min[k], self._box_max[k] = world.min(axis=1), world.max(axis=1)
+        pairs = [(g, *pair) for g, group_pairs in cell.pairs.items() for pair in group_pairs]
+        self._group = np.array([g for g, *_ in pairs])
+        self._pair_id = np.array([p for _, p, _, _ in pairs], dtype=int)
+        self._first = np.array([i for _, _, i, _ in pairs], dtype=int)
+        self._second = np.array([j for _, _, _, j in pairs], dtype=int)
+        # pinocchio stores a pair with its smaller index first; coal's points follow that.
+        self._swapped = np.array(
+            [geometry.collisionPairs[int(p)].first != i for p, i in zip(self._pair_id, self._first)]
+        )
+        self._selections: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    def _selection(
+        self,
+        groups: tuple[str, ...],
+        cutoff: float | Mapping[str, float],
+        exclude: frozenset[int],
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Pairs of ``groups`` without ``exclude``d bodies, each one's cut-off, and which of
+        them have a static second body (cached)."""
+        cutoffs = cutoff if isinstance(cutoff, Mapping) else {g: float(cutoff) for g in groups}
+        key = (groups, tuple(sorted(cutoffs.items())), exclude)
+        if key not in self._selections:
+            unknown = set(groups) - set(self.cell.pairs)
+            if unknown:
+                raise KinematicsError(f"unknown pair groups {sorted(unknown)}; "
+                                      f"available: {sorted(self.cell.pairs)}")
+            excluded = np.isin(self._first, list(exclude)) | np.isin(self._second, list(exclude))
+            chosen = np.flatnonzero(np.isin(self._group, groups) & ~excluded)
+            limits = np.array([cutoffs[g] for g in self._group[chosen]])
+            self._selections[key] = (chosen, limits, self._static[self._second[chosen]])
+        return self._selections[key]
+
+    def _update_centres(self, configuration: CellConfiguration) -> np.ndarray:
+        placements = configuration.geometry_data.oMg
+        centres = self._centres
+        for k in self._moving:
+            centres[k] = placements[k].translation
+        return centres
+
+    def near_pairs(
+        self,
+        configuration: CellConfiguration,
+        groups: tuple[str, ...],
+        cutoff: float | Mapping[str, float],
+        exclude: frozenset[int] = frozenset(),
+    ) -> list[Proximity]:
+        """Pairs of ``groups`` closer than ``cutoff`` [m] (exact coal distances), nearest first.
+
+        ``cutoff`` is one distance or one per group. Geometry indices in ``exclude`` (tools
+        not carried) are skipped.
+        """
+        chosen, limits, static = self._selection(groups, cutoff, exclude)
+        centres = self._update_centres(configuration)
+        first, second = self._first[chosen], self._second[chosen]
+        # Sphere to sphere, or sphere to the world box of a static second body.
+        centre_a = centres[first]
+        nearest_b = np.where(
+            static[:, None],
+            np.clip(centre_a, self._box_min[second], self._box_max[second]),
+            centres[second],
+        )
+        gaps = centre_a - nearest_b
+        bound = np.sqrt(np.einsum("ij,ij->i", gaps, gaps)) - self._radius[first]
+        bound -= np.where(static, 0.0, self._radius[second])
+        found: list[Proximity] = []
+        geometry, data = self.cell.geometry, configuration.geometry_data
+        for k in np.flatnonzero(bound < limits):
+            index = chosen[k]
+            i, j = int(first[k]), int(second[k])
+            result = pin.computeDistance(geometry, data, int(self._pair_id[index]))
+            if result.min_distance >= limits[k]:
+                continue
+            point_1 = np.array(result.getNearestPoint1())
+            point_2 = np.array(result.getNearestPoint2())
+            normal = np.array(result.normal)  # from the pair's first body to its second
+            if self._swapped[index]:
+                point_1, point_2, normal = point_2, point_1, -normal
+            found.append(
+                Proximity(
+                    str(self._group[index]), self._names[i], self._names[j], self._joints[i],
+                    self._joints[j], float(result.min_distance), point_1, point_2, -normal,
+                )
+            )
+        found.sort(key=lambda p: p.distance)
+        return found
+
+    def min_distance(self, configuration: CellConfiguration, groups: tuple[str, ...],
+                     exclude: frozenset[int] = frozenset(), cutoff: float = 10.0) -> float:
+        """Smallest distance [m] over ``groups`` (``cutoff`` if nothing is nearer)."""
+        near = self.near_pairs(configuration, groups, cutoff, exclude)
+        return near[0].distance if near else cutoff
