@@ -32,7 +32,7 @@ class CameraControlParameters:
     """
 
     pointing_gain: float = 4.0  # k_p of equation (2) [1/s]
-    zoom_gain: float = 4.0  # k₀ [1/s]: equation (1)'s k = k₀/‖J_vᵀu‖² (see ZoomTask)
+    zoom_gain: float = 6.0  # k₀ [1/s]: equation (1)'s k = k₀/g, zoom error decays at k₀ (ZoomTask)
     zoom_normalised: bool = True
     target_feed_forward: bool = True  # add the target's velocity to the pointing task
     target_point: TargetPoint = "tool"  # the paper points at the GR wrist; we default to the tool

@@ -69,11 +69,15 @@ class CellController:
         dt: float,
         camera_parameters: CameraControlParameters | None = None,
         jog_parameters: JogParameters | None = None,
+        halt_time: float = 0.1,
     ) -> None:
         self.cell = cell
         self.fr_driver = fr_driver
         self.gr_driver = gr_driver
         self.dt = dt  # [s]
+        self.halt_time = halt_time  # [s] a halt ramps each joint from full speed to 0 in this
+        self._fr_velocity = np.zeros(cell.fr.dof)
+        self._gr_velocity = np.zeros(cell.gr.dof)
         self.camera = CameraController(cell, camera_parameters)
         self.jog = GantryJog(cell, jog_parameters)
         self.distances = DistanceQuery(cell)
@@ -113,7 +117,11 @@ class CellController:
         move_fr: bool = True,
     ) -> CellStep:
         """One tick: jog the GR by ``gr_axes`` (x, y, z, yaw in [−1, 1]), keep the camera
-        on the target at ``zoom_distance`` [m]. A robot not allowed to move holds still.
+        on the target at ``zoom_distance`` [m].
+
+        A robot not allowed to move halts smoothly: its joint velocities ramp down to zero
+        within ``halt_time`` (a controlled stop, as MoveIt Servo halts), the ramp still
+        subject to the position limits and the clearance monitor.
         """
         cell, dt = self.cell, self.dt
         configuration = self.read_state()
@@ -130,10 +138,15 @@ class CellController:
         fr_q = configuration.robot_q(cell.fr)
         if move_gr:
             jog = self.jog.command(configuration, gr_axes, gr_rows, dt)
-            gr_velocity, tool_velocity, gr_scale = jog.velocity, jog.tool_velocity, jog.monitor_scale
+            gr_velocity, gr_scale = jog.velocity, jog.monitor_scale
         else:
-            gr_velocity, tool_velocity, gr_scale = np.zeros(cell.gr.dof), np.zeros(3), 1.0
             self.jog.hold_orientation(configuration)
+            gr_velocity = self._ramp_down(self._gr_velocity, cell.gr.velocity_limit)
+            gr_velocity = self.jog.limits.clamp(gr_q, gr_velocity, dt)
+            gr_scale = self.jog.monitor.scale(gr_rows, gr_velocity)
+            gr_velocity = gr_velocity * gr_scale
+        tool_jacobian = configuration.frame_jacobian(cell.tool_frame, cell.gr)
+        tool_velocity = tool_jacobian[:3] @ gr_velocity
         target = configuration.frame_position(self.camera.target_frame)
         if move_fr:
             target_jacobian = configuration.frame_jacobian(self.camera.target_frame, cell.gr)
@@ -145,7 +158,10 @@ class CellController:
             active, fr_scale = camera.solution.active_constraints, camera.monitor_scale
         else:
             self.camera.reset()
-            fr_velocity, active, fr_scale = np.zeros(cell.fr.dof), 0, 1.0
+            fr_velocity = self._ramp_down(self._fr_velocity, cell.fr.velocity_limit)
+            fr_velocity = self.camera.limits.clamp(fr_q, fr_velocity, dt)
+            fr_scale = self.camera.monitor.scale(fr_rows, fr_velocity)
+            fr_velocity, active = fr_velocity * fr_scale, 0
             sight = self.camera.tasks.pointing.line_of_sight(configuration, target)
 
         pose = configuration.frame_pose(cell.camera_frame)
@@ -169,8 +185,16 @@ class CellController:
             fr_monitor_scale=fr_scale,
             gr_monitor_scale=gr_scale,
         )
-        if move_fr:
-            self.fr_driver.command_positions(fr_q + fr_velocity * dt)
-        if move_gr:
-            self.gr_driver.command_positions(gr_q + gr_velocity * dt)
+        self._fr_velocity, self._gr_velocity = fr_velocity, gr_velocity
+        self.fr_driver.command_positions(fr_q + fr_velocity * dt)
+        self.gr_driver.command_positions(gr_q + gr_velocity * dt)
         return report
+
+    @property
+    def moving(self) -> bool:
+        """Whether either robot was commanded to move in the last tick."""
+        return bool(np.any(self._fr_velocity) or np.any(self._gr_velocity))
+
+    def _ramp_down(self, velocity: np.ndarray, velocity_limit: np.ndarray) -> np.ndarray:
+        step = velocity_limit * self.dt / self.halt_time
+        return np.sign(velocity) * np.maximum(np.abs(velocity) - step, 0.0)

@@ -6,7 +6,12 @@ through the same jog interface an operator's joystick uses.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from app.control.cell_controller import CellController
 
 
 def axes_toward(
@@ -30,3 +35,25 @@ def axes_toward(
     wanted = speed * min(1.0, distance / slow_radius)
     axes[:3] = np.clip(error / distance * wanted / max_speed, -1.0, 1.0)
     return axes
+
+
+def drive_tool_to(
+    controller: CellController,
+    goal: np.ndarray,
+    *,
+    zoom: float = 1.0,
+    speed: float = 0.25,
+    move_fr: bool = False,
+    max_steps: int = 3000,
+) -> float:
+    """Jog the GR tool to ``goal`` [m] in simulated time; returns the distance left [m]."""
+    cell = controller.cell
+    max_speed = controller.jog.parameters.max_speed
+    for _ in range(max_steps):
+        tool = controller.configuration.frame_position(cell.tool_frame)
+        if np.linalg.norm(goal - tool) < 5e-4:
+            break
+        axes = axes_toward(tool, goal, speed=speed, max_speed=max_speed)
+        controller.step(axes, zoom, move_fr=move_fr)
+    tool = controller.read_state().frame_position(cell.tool_frame)
+    return float(np.linalg.norm(goal - tool))

@@ -7,10 +7,11 @@ Applied to every command before it reaches a servo:
    The controllers first take joints that would hit this bound out of their solve
    (:meth:`VelocityLimits.blocked`, saturation in the null space as in Flacco, De Luca
    and Khatib 2012), so the clamp rarely has to bend a task;
-2. speed: the null-space part of the command is cut first, then the whole command is scaled
-   uniformly (its direction kept) so that no joint exceeds its URDF speed limit, no joint moves more than ``max_increment`` per tick (the paper's
-   maximum-increment parameter, section 4) and the given Cartesian point moves no faster
-   than ``cartesian_speed_cap`` (250 mm/s: the reduced speed of ISO 10218-1).
+2. speed: the null-space part of the command is cut first, then the whole command is
+   scaled uniformly (its direction kept), so that no joint exceeds its URDF speed limit,
+   no joint moves more than ``max_increment`` per tick (the paper's maximum-increment
+   parameter, section 4) and the given Cartesian point moves no faster than
+   ``cartesian_speed_cap`` (250 mm/s: the reduced speed of ISO 10218-1).
 """
 
 from __future__ import annotations

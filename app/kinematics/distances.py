@@ -70,8 +70,9 @@ class DistanceQuery:
         self._first = np.array([i for _, _, i, _ in pairs], dtype=int)
         self._second = np.array([j for _, _, _, j in pairs], dtype=int)
         # pinocchio stores a pair with its smaller index first; coal's points follow that.
+        pair_list = geometry.collisionPairs
         self._swapped = np.array(
-            [geometry.collisionPairs[int(p)].first != i for p, i in zip(self._pair_id, self._first)]
+            [pair_list[int(p)].first != i for p, i in zip(self._pair_id, self._first, strict=True)]
         )
         self._selections: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import drive_tool_to
 
 from app.control import CellController
+from app.control.tool_course import drive_tool_to
 
 ZOOM = 1.0  # [m] the nominal zoom distance
 SETTLE_STEPS = 300  # 3 s at 100 Hz
@@ -40,7 +40,7 @@ def test_camera_converges_from_random_starts_on_200_tool_positions(controller):
     margin_low, margin_high = cell.fr.lower, cell.fr.upper
     failures = []
     for index, goal in enumerate(goals):
-        remaining = drive_tool_to(controller, goal)
+        remaining = drive_tool_to(controller, goal, move_fr=True)  # the camera follows
         assert remaining < 2e-3, f"GR did not reach {goal} ({remaining:.4f} m left)"
         _random_start(controller, rng)
         controller.camera.reset()

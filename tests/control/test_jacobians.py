@@ -49,7 +49,7 @@ def test_frame_jacobians_are_local_world_aligned(cell, frame):
         analytic = configuration.frame_jacobian(frame_id, robot)
         rotation0 = configuration.frame_pose(frame_id).rotation.copy()
 
-        def pose(qq):
+        def pose(qq, rotation0=rotation0):
             probe.update(qq)
             placement = probe.frame_pose(frame_id)
             # Small world-frame rotation from the reference: log3(R R0ᵀ).
@@ -73,7 +73,7 @@ def test_pointing_task_jacobian(cell):
         jacobian = configuration.frame_jacobian(cell.camera_frame, cell.fr)
         analytic = task.compute_jacobian(configuration, sight, jacobian)
 
-        def sigma(qq):
+        def sigma(qq, target=target):
             probe.update(qq)
             return task.compute_error(task.line_of_sight(probe, target))
 

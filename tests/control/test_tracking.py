@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import drive_tool_to
 
-from app.control.tool_course import axes_toward
+from app.control.tool_course import axes_toward, drive_tool_to
 
 
 def _settle(controller, zoom, steps=300):

@@ -1,0 +1,175 @@
+"""The websocket and REST messages, defined once as typed models (see docs/protocol.md).
+
+Every float is finite (NaN, infinity and 1e400 are refused) and every message forbids
+unknown fields, so input that fails validation never reaches the control loop.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+Axis = Annotated[float, Field(ge=-1.0, le=1.0, allow_inf_nan=False, strict=True)]
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Vector3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
+
+
+class Message(BaseModel):
+    """Base of all messages: unknown fields are refused."""
+
+    model_config = ConfigDict(extra="forbid")
+
+
+# -- client → server ----------------------------------------------------------------------
+class Axes(Message):
+    """Joystick axes, each in [−1, 1]."""
+
+    x: Axis = 0.0  # GR tool along world x
+    y: Axis = 0.0  # GR tool along world y
+    z: Axis = 0.0  # GR tool along world z
+    yaw: Axis = 0.0  # GR tool about world z
+    zoom: Axis = 0.0  # zoom correction j (< 0 closer, > 0 farther)
+
+
+class InputMessage(Message):
+    """The joystick, sent at 30–60 Hz; ``deadman`` must be held for anything to move."""
+
+    type: Literal["input"]
+    seq: int = Field(ge=0, le=2**53)  # grows by one per message
+    axes: Axes
+    deadman: bool = Field(strict=True)
+
+
+class EstopMessage(Message):
+    """Latch an emergency stop (until ``POST /api/estop/reset``)."""
+
+    type: Literal["estop"]
+
+
+ClientMessage = Annotated[InputMessage | EstopMessage, Field(discriminator="type")]
+
+
+# -- server → client ----------------------------------------------------------------------
+class ZoomState(Message):
+    """Zoom distances [m]."""
+
+    nominal: Finite  # zoom of an empty memory
+    learned_offset: Finite  # the memory's output at the tool position
+    commanded: Finite  # zoomDist given to the camera controller
+    desired: Finite  # desiredDist with the operator's correction
+    actual: Finite  # measured camera-to-target distance
+
+
+class RobotState(Message):
+    """Joint positions of a robot and the point that matters on it."""
+
+    q: list[Finite]  # [rad] (gantry axes [m])
+
+
+class GantryRobotState(RobotState):
+    """The GR."""
+
+    tool_position: Vector3  # [m] world
+
+
+class FloorRobotState(RobotState):
+    """The FR."""
+
+    camera_position: Vector3  # [m] world
+    camera_direction: Vector3  # optical axis, unit, world
+
+
+class MemoryState(Message):
+    """The memory in use (the operator's, for the mounted tool)."""
+
+    units: int
+    revision: int
+
+
+class StateMessage(Message):
+    """The controller's state, sent at 30 Hz or more and by ``GET /api/state``."""
+
+    type: Literal["state"] = "state"
+    tick: int
+    time: Finite  # [s] since the service started
+    seq_ack: int  # last input applied by the loop (-1: none)
+    operator: str
+    tool: str
+    mode: Literal["running", "halted", "estop"]
+    halt_reason: str | None
+    zoom: ZoomState
+    pointing_error_deg: Finite
+    gr: GantryRobotState
+    fr: FloorRobotState
+    clearance_m: Finite  # least FR distance to the GR and the structure (capped)
+    memory: MemoryState
+    input_age_ms: Finite | None  # age of the latest input by the server's clock
+    late_ticks: int
+    worst_lateness_ms: Finite
+    controller: bool  # whether this connection controls the robots
+    observers: int  # connections that only observe
+
+
+class AckMessage(Message):
+    """Sent as soon as the loop has applied input ``seq``."""
+
+    type: Literal["ack"] = "ack"
+    seq: int
+    tick: int
+
+
+class ErrorMessage(Message):
+    """A refused message and why; nothing moved because of it."""
+
+    type: Literal["error"] = "error"
+    message: str
+
+
+# -- REST ---------------------------------------------------------------------------------
+class Health(Message):
+    """``GET /api/health``."""
+
+    status: Literal["ok"]
+    loop_running: bool
+
+
+class ToolInfo(Message):
+    """One tool of the cell."""
+
+    name: str
+    label: str
+    tcp_xyz: Vector3  # [m] in the tool changer's frame
+
+
+class SessionUpdate(Message):
+    """``PUT /api/session``: mount another tool (only while the robots are halted)."""
+
+    tool: str = Field(min_length=1, max_length=64)
+
+
+class SessionInfo(Message):
+    """The session: whose memories, which tool."""
+
+    operator: str
+    tool: str
+
+
+class EstopState(Message):
+    """The e-stop latch."""
+
+    mode: Literal["running", "halted", "estop"]
+    halt_reason: str | None
+
+
+class LoopTiming(Message):
+    """``GET /api/diagnostics/loop``: the control loop's timing."""
+
+    ticks: int
+    late_ticks: int
+    late_ratio: Finite
+    worst_lateness_ms: Finite
+    compute_p50_ms: Finite
+    compute_p99_ms: Finite
+    compute_max_ms: Finite
+    rate_hz: Finite

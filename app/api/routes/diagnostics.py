@@ -1,0 +1,21 @@
+"""``GET /api/diagnostics/loop`` and ``POST /api/diagnostics/loop/reset``: loop timing."""
+
+from fastapi import APIRouter
+
+from app.api.deps import ServiceDep
+from app.api.messages import LoopTiming
+
+router = APIRouter(prefix="/api/diagnostics", tags=["diagnostics"])
+
+
+@router.get("/loop", response_model=LoopTiming)
+def read_loop_timing(service: ServiceDep) -> LoopTiming:
+    """How long the latest control ticks took and how many were late."""
+    return LoopTiming(**service.loop.timing())
+
+
+@router.post("/loop/reset", response_model=LoopTiming)
+def reset_loop_timing(service: ServiceDep) -> LoopTiming:
+    """Start the timing figures afresh (before a measurement)."""
+    service.loop.reset_timing()
+    return LoopTiming(**service.loop.timing())

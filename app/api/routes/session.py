@@ -1,0 +1,40 @@
+"""``GET/PUT /api/session``: the operator and the mounted tool."""
+
+from fastapi import APIRouter, HTTPException
+
+from app.api.deps import ServiceDep
+from app.api.messages import SessionInfo, SessionUpdate
+from app.kinematics import KinematicsError
+
+router = APIRouter(prefix="/api", tags=["session"])
+
+
+@router.get("/session", response_model=SessionInfo)
+def read_session(service: ServiceDep) -> SessionInfo:
+    """Whose memories the loop uses and which tool is mounted."""
+    return SessionInfo(operator=service.loop.operator, tool=service.loop.tool)
+
+
+@router.put("/session", response_model=SessionInfo)
+def update_session(update: SessionUpdate, service: ServiceDep) -> SessionInfo:
+    """Mount another tool; refused while the robots move (a tool change needs a halt)."""
+    if update.tool not in service.cell.description.tools:
+        raise HTTPException(
+            404, f"unknown tool {update.tool!r}; available: {sorted(service.cell.description.tools)}"
+        )
+    loop = service.loop
+
+    def change() -> None:
+        snapshot = loop.snapshot
+        if snapshot is not None and snapshot.decision.move:
+            raise RuntimeError("the robots are moving: release the deadman to change tools")
+        loop.camera.controller.select_tool(update.tool)
+        loop.tool = update.tool
+
+    try:
+        loop.call(change)
+    except RuntimeError as error:
+        raise HTTPException(409, str(error)) from None
+    except KinematicsError as error:
+        raise HTTPException(404, str(error)) from None
+    return SessionInfo(operator=loop.operator, tool=loop.tool)

@@ -1,0 +1,19 @@
+"""``GET /api/state``: the same state the websocket sends."""
+
+from fastapi import APIRouter, HTTPException, Request
+
+from app.api.deps import ServiceDep
+from app.api.messages import StateMessage
+from app.api.state_view import state_message
+
+router = APIRouter(prefix="/api", tags=["state"])
+
+
+@router.get("/state", response_model=StateMessage)
+def read_state(service: ServiceDep, request: Request) -> StateMessage:
+    """The controller's latest state."""
+    snapshot = service.loop.snapshot
+    if snapshot is None:
+        raise HTTPException(503, "the control loop has not ticked yet")
+    hub = request.app.state.hub
+    return state_message(service, snapshot, controller=False, observers=hub.observers)

@@ -1,0 +1,60 @@
+"""The state message built from a loop snapshot (off the control thread)."""
+
+from __future__ import annotations
+
+import time
+
+from app.api.messages import (
+    FloorRobotState,
+    GantryRobotState,
+    MemoryState,
+    StateMessage,
+    ZoomState,
+)
+from app.loop.control_loop import LoopSnapshot
+from app.service import Service
+
+
+def state_message(
+    service: Service, snapshot: LoopSnapshot, *, controller: bool, observers: int
+) -> StateMessage:
+    """The ``state`` message for one connection (or the REST state)."""
+    report = snapshot.report
+    cell = report.cell
+    nominal = service.loop.camera.zoom.nominal
+    age = None
+    if snapshot.input_received_at is not None:
+        age = (time.monotonic() - snapshot.input_received_at) * 1000.0
+    units = service.memory.network(snapshot.operator, snapshot.tool).n_units
+    return StateMessage(
+        tick=snapshot.tick,
+        time=snapshot.time,
+        seq_ack=snapshot.seq_ack,
+        operator=snapshot.operator,
+        tool=snapshot.tool,
+        mode=snapshot.decision.mode,
+        halt_reason=snapshot.decision.halt_reason,
+        zoom=ZoomState(
+            nominal=nominal,
+            learned_offset=report.learned_offset,
+            commanded=report.commanded,
+            desired=report.desired,
+            actual=cell.zoom_distance,
+        ),
+        pointing_error_deg=cell.pointing_error_deg,
+        gr=GantryRobotState(q=cell.gr_q.tolist(), tool_position=cell.tool_position.tolist()),
+        fr=FloorRobotState(
+            q=cell.fr_q.tolist(),
+            camera_position=cell.camera_position.tolist(),
+            camera_direction=cell.camera_direction.tolist(),
+        ),
+        clearance_m=cell.fr_clearance,
+        memory=MemoryState(
+            units=units, revision=service.memory.revision(snapshot.operator, snapshot.tool)
+        ),
+        input_age_ms=age,
+        late_ticks=snapshot.late_ticks,
+        worst_lateness_ms=snapshot.worst_lateness * 1000.0,
+        controller=controller,
+        observers=observers,
+    )

@@ -1,0 +1,107 @@
+"""``learning-camera bench service``: the real server under one operator and one observer.
+
+For each control rate the service runs as its own process (as ``learning-camera serve``);
+a scripted operator streams input at 50 Hz with the deadman held, jogging the GR around a
+circle and correcting the zoom now and then, while a second connection observes. Measured:
+the loop's own tick compute time (p50, p99) and share of late ticks, from
+``GET /api/diagnostics/loop``, and the websocket round trip from sending input ``seq`` to
+receiving its ``ack`` (p50, p99) at the operator. The baseline in the same run is the
+bare websocket round trip on the same connection: a ping answered by the server's
+websocket layer with a pong, without the control loop.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import tempfile
+import time
+from pathlib import Path
+
+import httpx
+import numpy as np
+
+from app.bench.console_client import ConsoleClient
+from app.bench.server_process import start_server
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of this benchmark."""
+    parser.add_argument("--seconds", type=float, default=20.0, help="measured time per rate")
+    parser.add_argument("--rates", type=float, nargs="+", default=[100.0, 250.0])
+
+
+def _measure(rate: float, seconds: float, folder: Path) -> dict[str, float]:
+    server = start_server(folder / f"rate-{rate:g}", LCP_CONTROL_RATE_HZ=str(rate))
+    try:
+        operator = ConsoleClient(server.ws)
+        observer = ConsoleClient(server.ws, stream=False)
+        operator.set_input(deadman=False)
+        operator.wait_for(lambda s: s["halt_reason"] == "deadman released")
+        operator.set_input(deadman=True)
+        operator.wait_for(lambda s: s["mode"] == "running")
+        time.sleep(1.0)
+        httpx.post(server.http + "/api/diagnostics/loop/reset")
+        first_ack = len(operator.acks)
+        start = time.monotonic()
+        while (elapsed := time.monotonic() - start) < seconds:
+            phase = 2 * math.pi * elapsed / 8.0
+            zoom = -1.0 if int(elapsed) % 6 == 0 else (1.0 if int(elapsed) % 6 == 3 else 0.0)
+            operator.set_input(deadman=True, x=0.4 * math.cos(phase), y=0.4 * math.sin(phase),
+                               zoom=zoom)
+            time.sleep(0.02)
+        timing = httpx.get(server.http + "/api/diagnostics/loop").json()
+        rtt = np.array([(t - operator.sent_at[seq]) * 1000.0
+                        for seq, t in operator.acks[first_ack:] if seq in operator.sent_at])
+        pings = []
+        for _ in range(200):
+            began = time.perf_counter()
+            operator.ws.ping().wait(timeout=5)
+            pings.append((time.perf_counter() - began) * 1000.0)
+            time.sleep(0.005)
+        mode = operator.state["mode"]
+        operator.close()
+        observer.close()
+    finally:
+        server.stop()
+    return {
+        "rate_hz": rate,
+        "tick_p50_ms": timing["compute_p50_ms"],
+        "tick_p99_ms": timing["compute_p99_ms"],
+        "late_ratio": timing["late_ratio"],
+        "ticks": timing["ticks"],
+        "rtt_p50_ms": float(np.percentile(rtt, 50)),
+        "rtt_p99_ms": float(np.percentile(rtt, 99)),
+        "acks": int(rtt.size),
+        "ping_p50_ms": float(np.percentile(pings, 50)),
+        "ping_p99_ms": float(np.percentile(pings, 99)),
+        "mode_at_end": mode,
+    }
+
+
+def run(args: argparse.Namespace) -> int:
+    """Measure each rate; print a table or JSON."""
+    with tempfile.TemporaryDirectory() as folder:
+        runs = [_measure(rate, args.seconds, Path(folder)) for rate in args.rates]
+    if args.json:
+        print(json.dumps({"runs": runs}))
+        return 0
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"Service: one operator at 50 Hz and one observer, {args.seconds:g} s each")
+    columns = ("Hz", "ticks", "tick p50", "tick p99", "late", "RTT p50", "RTT p99",
+               "p99/period", "ping p50", "ping p99")
+    for column in columns:
+        table.add_column(column, justify="right")
+    for r in runs:
+        period = 1000.0 / r["rate_hz"]
+        table.add_row(f"{r['rate_hz']:g}", str(r["ticks"]), f"{r['tick_p50_ms']:.3f}",
+                      f"{r['tick_p99_ms']:.3f}", f"{100 * r['late_ratio']:.2f}%",
+                      f"{r['rtt_p50_ms']:.2f}", f"{r['rtt_p99_ms']:.2f}",
+                      f"{r['rtt_p99_ms'] / period:.2f}", f"{r['ping_p50_ms']:.2f}",
+                      f"{r['ping_p99_ms']:.2f}")
+    Console().print(table)
+    print("times in ms; RTT: input seq → its ack; ping: websocket ping → pong (baseline)")
+    return 0

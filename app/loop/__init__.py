@@ -1,0 +1,1 @@
+"""The paper's Algorithm 1 over the cell, and the fixed-rate, safety-supervised loop."""

@@ -1,0 +1,222 @@
+"""The fixed-rate control thread: safety, Algorithm 1 and the cell, every tick.
+
+The loop never waits on the network, the database or the 3D scene. Input arrives
+through :meth:`ControlLoop.submit_input` (a single latest-value slot: newer input
+replaces older), requests through a bounded queue, and each tick publishes an immutable
+:class:`LoopSnapshot` by reference; acknowledgements of applied input go to listeners
+that must return at once (the websocket hands them to its event loop).
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from collections.abc import Callable
+from concurrent.futures import Future
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from app.loop.learning_camera import LearningCamera, TickReport
+from app.loop.safety import Decision, InputSample, SafetySupervisor
+
+log = logging.getLogger(__name__)
+COMPUTE_HISTORY = 10_000  # ticks kept for the loop's timing figures
+
+
+@dataclass(frozen=True)
+class LoopSnapshot:
+    """The loop's state after one tick, shared read-only with other threads."""
+
+    tick: int
+    time: float  # [s] since the loop started
+    report: TickReport
+    decision: Decision
+    seq_ack: int  # last input applied (-1: none)
+    input_received_at: float | None  # [s] monotonic
+    operator: str
+    tool: str
+    late_ticks: int
+    worst_lateness: float  # [s]
+    compute_time: float  # [s] of this tick
+
+
+class ControlLoop:
+    """Runs :class:`LearningCamera` at a fixed rate in its own thread."""
+
+    def __init__(
+        self,
+        camera: LearningCamera,
+        supervisor: SafetySupervisor,
+        rate_hz: float,
+        operator: str,
+        tool: str,
+    ) -> None:
+        self.camera = camera
+        self.supervisor = supervisor
+        self.period = 1.0 / rate_hz  # [s]
+        self.operator = operator
+        self.tool = tool
+        self._latest_input: InputSample | None = None
+        self._releases = 0  # inputs received with the deadman released
+        self._controller_connected = False
+        self._requests: queue.Queue[tuple[Callable[[], Any], Future]] = queue.Queue(maxsize=64)
+        self._ack_listeners: list[Callable[[int, int], None]] = []
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.snapshot: LoopSnapshot | None = None
+        self.late_ticks = 0
+        self.worst_lateness = 0.0
+        self.consecutive_misses = 0
+        self.ticks = 0
+        self._compute = np.zeros(COMPUTE_HISTORY)  # [s] ring of the latest ticks' compute
+        self.camera.controller.select_tool(tool)
+        self._tick()  # a first snapshot, before the thread runs
+
+    # -- inputs from other threads ------------------------------------------------------
+    def submit_input(self, sample: InputSample) -> None:
+        """Hand the latest joystick input to the loop (replaces any older one)."""
+        if not sample.joystick.deadman:
+            self._releases += 1
+        self._latest_input = sample
+
+    def set_controller_connected(self, connected: bool) -> None:
+        """Whether a controlling connection is present (a drop halts at once)."""
+        self._controller_connected = connected
+        if not connected:
+            self._latest_input = None
+
+    def add_ack_listener(self, listener: Callable[[int, int], None]) -> None:
+        """Call ``listener(seq, tick)`` from the loop thread when input ``seq`` is applied."""
+        self._ack_listeners.append(listener)
+
+    def remove_ack_listener(self, listener: Callable[[int, int], None]) -> None:
+        """Stop calling ``listener``."""
+        if listener in self._ack_listeners:
+            self._ack_listeners.remove(listener)
+
+    def call(self, function: Callable[[], Any], timeout: float = 2.0) -> Any:
+        """Run ``function`` in the loop thread between ticks and return its result."""
+        future: Future = Future()
+        if self._thread is None or not self._thread.is_alive():
+            future.set_result(function())
+            return future.result()
+        self._requests.put((function, future), timeout=timeout)
+        return future.result(timeout=timeout)
+
+    def estop(self, reason: str = "e-stop") -> None:
+        """Latch an e-stop (takes effect at the next tick)."""
+        self.supervisor.estop(reason)
+
+    def timing(self) -> dict[str, float]:
+        """Compute time of the latest ticks (up to 10 000) and the late-tick count."""
+        kept = min(self.ticks, COMPUTE_HISTORY)
+        recent = self._compute[:kept] * 1000.0
+        p50, p99, worst = (np.percentile(recent, [50, 99, 100]) if kept else (0.0, 0.0, 0.0))
+        return {
+            "ticks": self.ticks,
+            "late_ticks": self.late_ticks,
+            "late_ratio": self.late_ticks / max(self.ticks, 1),
+            "worst_lateness_ms": self.worst_lateness * 1000.0,
+            "compute_p50_ms": float(p50),
+            "compute_p99_ms": float(p99),
+            "compute_max_ms": float(worst),
+            "rate_hz": 1.0 / self.period,
+        }
+
+    def reset_timing(self) -> None:
+        """Start the timing figures afresh."""
+        self.ticks = 0
+        self.late_ticks = 0
+        self.worst_lateness = 0.0
+
+    # -- the thread ---------------------------------------------------------------------
+    def start(self) -> None:
+        """Start the thread."""
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, name="control-loop", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        """Stop the thread (the robots are left halted by the last ticks)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+
+    @property
+    def running(self) -> bool:
+        """Whether the thread is alive."""
+        return self._thread is not None and self._thread.is_alive()
+
+    def _run(self) -> None:
+        clock = time.perf_counter
+        start = clock()
+        deadline = start + self.period
+        while not self._stop.is_set():
+            delay = deadline - self.period - clock()
+            if delay > 0:
+                time.sleep(delay)
+            try:
+                self._serve_requests()
+                self._tick(start)
+            except Exception:  # a bug must stop motion, not kill the thread silently
+                log.exception("control tick failed; latching an e-stop")
+                self.supervisor.estop("internal error in the control loop")
+            finished = clock()
+            lateness = finished - deadline
+            if lateness > 0.0:
+                self.late_ticks += 1
+                self.consecutive_misses += 1
+                self.worst_lateness = max(self.worst_lateness, lateness)
+                # Skip the slots already missed rather than bursting to catch up.
+                deadline += self.period * (1 + int(lateness / self.period))
+            else:
+                self.consecutive_misses = 0
+                deadline += self.period
+
+    def _serve_requests(self) -> None:
+        while True:
+            try:
+                function, future = self._requests.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                future.set_result(function())
+            except Exception as error:  # the caller gets it; the loop goes on
+                future.set_exception(error)
+
+    def _tick(self, start: float | None = None) -> None:
+        began = time.perf_counter()
+        now = time.monotonic()
+        latest = self._latest_input
+        decision = self.supervisor.evaluate(
+            now, latest, self._controller_connected, self.consecutive_misses, self._releases
+        )
+        report = self.camera.tick(
+            decision.joystick, self.operator, self.tool, move=decision.move, learn=decision.move
+        )
+        previous = self.snapshot
+        seq_ack = latest.seq if latest is not None else (previous.seq_ack if previous else -1)
+        tick = previous.tick + 1 if previous else 0
+        compute = time.perf_counter() - began
+        self.snapshot = LoopSnapshot(
+            tick=tick,
+            time=began - start if start is not None else 0.0,
+            report=report,
+            decision=decision,
+            seq_ack=seq_ack,
+            input_received_at=latest.received_at if latest is not None else None,
+            operator=self.operator,
+            tool=self.tool,
+            late_ticks=self.late_ticks,
+            worst_lateness=self.worst_lateness,
+            compute_time=compute,
+        )
+        self._compute[self.ticks % COMPUTE_HISTORY] = compute
+        self.ticks += 1
+        if latest is not None and (previous is None or previous.seq_ack != latest.seq):
+            for listener in list(self._ack_listeners):
+                listener(latest.seq, tick)

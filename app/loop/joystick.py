@@ -1,0 +1,41 @@
+"""The operator's joystick: normalised axes and the deadman (enable) button."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+AXES = ("x", "y", "z", "yaw", "zoom")
+
+
+class JoystickError(ValueError):
+    """Joystick input that must not move a robot: not finite, or out of [−1, 1]."""
+
+
+@dataclass(frozen=True)
+class JoystickInput:
+    """One reading of the joystick. Axes in [−1, 1]; ``zoom`` is the paper's j."""
+
+    x: float = 0.0  # GR tool, world x
+    y: float = 0.0  # GR tool, world y
+    z: float = 0.0  # GR tool, world z
+    yaw: float = 0.0  # GR tool, about world z
+    zoom: float = 0.0  # zoom correction j: < 0 closer, > 0 farther
+    deadman: bool = False  # enable button held
+
+    def __post_init__(self) -> None:
+        for name in AXES:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise JoystickError(f"axis {name} must be a number, got {value!r}")
+            if not math.isfinite(value):
+                raise JoystickError(f"axis {name} must be finite, got {value!r}")
+            if not -1.0 <= value <= 1.0:
+                raise JoystickError(f"axis {name} must be within [-1, 1], got {value!r}")
+
+    def gr_axes(self) -> tuple[float, float, float, float]:
+        """The GR jog axes (x, y, z, yaw)."""
+        return (self.x, self.y, self.z, self.yaw)
+
+
+NEUTRAL = JoystickInput()

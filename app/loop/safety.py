@@ -1,0 +1,118 @@
+"""The safety supervisor: when the robots may move and the memory may learn.
+
+As MoveIt Servo and teleop_twist_joy do it (facts.md section 4), the robots move, and
+the memory learns, only while all of these hold:
+
+- no e-stop is latched (an e-stop latches until :meth:`SafetySupervisor.reset_estop`);
+- a controlling connection is present and its latest input is fresh (younger than the
+  input timeout by the server's clock);
+- that input holds the deadman;
+- the loop has not missed its deadline too many ticks in a row;
+- after any halt other than a released deadman, the deadman has been released and
+  pressed again (re-arming), so that a reconnecting client with a stuck button, or a
+  reset e-stop, never restarts motion by itself.
+
+The supervisor is a pure state machine, stepped once per control tick.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from app.loop.joystick import NEUTRAL, JoystickInput
+
+Mode = Literal["running", "halted", "estop"]
+
+
+@dataclass(frozen=True)
+class InputSample:
+    """One joystick message as the loop receives it."""
+
+    seq: int
+    joystick: JoystickInput
+    received_at: float  # [s] server monotonic clock
+
+
+@dataclass(frozen=True)
+class Decision:
+    """What the loop may do this tick."""
+
+    mode: Mode
+    halt_reason: str | None
+    joystick: JoystickInput  # the input to act on (neutral unless running)
+
+    @property
+    def move(self) -> bool:
+        """Whether the robots may move (and the memory learn)."""
+        return self.mode == "running"
+
+
+class SafetySupervisor:
+    """Decides, every tick, between running, halted and e-stop."""
+
+    def __init__(self, input_timeout: float, deadline_misses_halt: int) -> None:
+        self.input_timeout = input_timeout  # [s]
+        self.deadline_misses_halt = deadline_misses_halt
+        self._estop_reason: str | None = None
+        self._needs_rearm = True
+        self._releases_at_halt = -1  # re-armed once more releases than this were seen
+
+    @property
+    def estop_latched(self) -> bool:
+        """Whether an e-stop is latched."""
+        return self._estop_reason is not None
+
+    def estop(self, reason: str = "e-stop") -> None:
+        """Latch an e-stop; the first reason is kept."""
+        if self._estop_reason is None:
+            self._estop_reason = reason
+        self._needs_rearm = True
+        self._releases_at_halt = 2**62  # only releases after the reset count
+
+    def reset_estop(self) -> bool:
+        """Release the latch (motion still needs the deadman re-pressed); False if none."""
+        was_latched = self._estop_reason is not None
+        self._estop_reason = None
+        self._needs_rearm = True
+        self._releases_at_halt = 2**62
+        return was_latched
+
+    def evaluate(
+        self,
+        now: float,
+        latest: InputSample | None,
+        controller_connected: bool,
+        consecutive_misses: int,
+        releases: int,
+    ) -> Decision:
+        """The decision for the tick starting at ``now`` [s, monotonic].
+
+        ``releases`` counts the inputs received with the deadman released; re-arming
+        needs one received after the halt, even if the loop never sampled it.
+        """
+        if self._estop_reason is not None:
+            return Decision("estop", self._estop_reason, NEUTRAL)
+        if self._releases_at_halt == 2**62:
+            self._releases_at_halt = releases  # first tick after an e-stop or its reset
+        reason = None
+        if consecutive_misses >= self.deadline_misses_halt:
+            reason = f"{consecutive_misses} control deadlines missed in a row"
+        elif not controller_connected:
+            reason = "no controlling connection"
+        elif latest is None:
+            reason = "no input yet"
+        elif now - latest.received_at > self.input_timeout:
+            reason = f"input older than {self.input_timeout * 1000:.0f} ms"
+        if reason is not None:
+            self._needs_rearm = True
+            self._releases_at_halt = releases
+            return Decision("halted", reason, NEUTRAL)
+        assert latest is not None
+        if self._needs_rearm and releases > self._releases_at_halt:
+            self._needs_rearm = False
+        if not latest.joystick.deadman:
+            return Decision("halted", "deadman released", NEUTRAL)
+        if self._needs_rearm:
+            return Decision("halted", "release and press the deadman to resume", NEUTRAL)
+        return Decision("running", None, latest.joystick)

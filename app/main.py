@@ -1,0 +1,63 @@
+"""The FastAPI application: routes, websocket, console page, and the lifespan that runs
+the control loop."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI
+from fastapi.responses import FileResponse
+from fastapi.staticfiles import StaticFiles
+
+from app import PROJECT_ROOT
+from app.api import websocket
+from app.api.body_limit import BodyLimitMiddleware
+from app.api.connections import ConnectionHub
+from app.api.routes import diagnostics, estop, health, session, state, tools
+from app.service import Service
+from app.settings import Settings
+
+STATIC_DIR = PROJECT_ROOT / "static"
+MAX_BODY_BYTES = 2 * 1024 * 1024  # an export of a 1000-unit memory is about 0.3 MB
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """Build the application; the service starts in the lifespan, never at import."""
+    settings = settings or Settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        # The control thread and the event loop share the GIL: a short switch interval
+        # lets the control thread in soon after its sleep ends.
+        previous = sys.getswitchinterval()
+        sys.setswitchinterval(0.0005)
+        service = Service.build(settings)
+        app.state.service = service
+        app.state.hub = ConnectionHub()
+        service.start()
+        try:
+            yield
+        finally:
+            service.stop()
+            sys.setswitchinterval(previous)
+
+    app = FastAPI(
+        title="Learning camera platform",
+        summary="Active camera control that learns each operator's preferred view.",
+        version="0.1.0",
+        lifespan=lifespan,
+    )
+    app.add_middleware(BodyLimitMiddleware, max_bytes=MAX_BODY_BYTES)
+    for module in (health, state, tools, session, estop, diagnostics):
+        app.include_router(module.router)
+    app.include_router(websocket.router)
+    if STATIC_DIR.is_dir():
+        app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
+
+        @app.get("/", include_in_schema=False)
+        def read_console() -> FileResponse:
+            return FileResponse(STATIC_DIR / "index.html")
+
+    return app

@@ -1,0 +1,72 @@
+"""The service's settings, from ``LCP_*`` environment variables (pydantic-settings)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import Field, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class Settings(BaseSettings):
+    """Every setting of ``learning-camera serve``; each reads ``LCP_<NAME>``."""
+
+    model_config = SettingsConfigDict(env_prefix="LCP_", extra="ignore")
+
+    host: str = Field("127.0.0.1", description="address to listen on")
+    port: int = Field(8000, ge=0, le=65535, description="port to listen on (0: any free one)")
+    data_dir: Path = Field(Path("data"), description="folder for the database and results")
+    cell_file: Path | None = Field(None, description="cell description (default robots/cell.toml)")
+    control_rate_hz: float = Field(100.0, ge=10.0, le=250.0, description="control loop rate [Hz]")
+    policy_rate_hz: float = Field(
+        10.0, gt=0.0, le=250.0, description="Algorithm 1's correction (training) rate [Hz]"
+    )
+    nominal_zoom_m: float = Field(1.0, gt=0.0, description="zoom distance of an empty memory [m]")
+    zoom_min_m: float = Field(0.4, gt=0.0, description="shortest commanded zoom distance [m]")
+    zoom_max_m: float = Field(1.8, gt=0.0, description="longest commanded zoom distance [m]")
+    max_change_m: float = Field(
+        0.02, gt=0.0, description="maxChange: correction per policy tick at full deflection [m]"
+    )
+    err_threshold_m: float = Field(
+        0.002, ge=0.0, description="errThreshold: smaller corrections are not learned [m]"
+    )
+    target_point: Literal["tool", "wrist", "flange"] = Field(
+        "tool", description="GR point the camera follows (the paper: wrist)"
+    )
+    mran_preset: str = Field("paper", description="named M-RAN parameter preset")
+    mran_params: dict[str, Any] = Field(
+        default_factory=dict, description='M-RAN parameters over the preset, as JSON: {"kappa": 0.2}'
+    )
+    input_timeout_ms: float = Field(
+        100.0, gt=0.0, le=1000.0, description="input older than this halts the robots [ms]"
+    )
+    deadline_misses_halt: int = Field(
+        100, ge=1, description="consecutive late control ticks that halt the robots"
+    )
+    state_rate_hz: float = Field(50.0, ge=30.0, le=250.0, description="websocket state rate [Hz]")
+    max_message_bytes: int = Field(
+        4096, ge=256, le=1_048_576, description="largest websocket message accepted [bytes]"
+    )
+    default_operator: str = Field("operator", description="operator whose memories are used")
+    default_tool: str = Field("laser_vibrometer", description="tool mounted at start")
+
+    @model_validator(mode="after")
+    def _zoom_limits_nest(self) -> Settings:
+        if not self.zoom_min_m <= self.nominal_zoom_m <= self.zoom_max_m:
+            raise ValueError("need zoom_min_m <= nominal_zoom_m <= zoom_max_m")
+        return self
+
+    @property
+    def train_every(self) -> int:
+        """Control ticks per policy tick."""
+        return max(1, round(self.control_rate_hz / self.policy_rate_hz))
+
+
+def settings_help() -> str:
+    """A table of the settings: environment variable, default and meaning."""
+    lines = ["settings (environment variables):"]
+    for name, field in Settings.model_fields.items():
+        default = field.default_factory() if field.default_factory else field.default
+        lines.append(f"  LCP_{name.upper():<24} {default!s:<18} {field.description}")
+    return "\n".join(lines)
