@@ -9,7 +9,12 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 from collections.abc import Sequence
+
+# Small matrices everywhere: BLAS threads only add latency (and after one large threaded
+# operation, every later small numpy call was measured up to 40% slower on 2 cores).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 #: ``bench`` targets: name -> (module, one-line description). Each module has
 #: ``add_arguments(parser)`` and ``run(args) -> int``.
@@ -17,6 +22,13 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "control": ("app.bench.control_bench", "one control step of both robots"),
     "mran": ("app.bench.mran_bench", "M-RAN accuracy and speed against k-NN baselines"),
     "service": ("app.bench.service_bench", "the real server: tick time, late ticks, round trip"),
+}
+
+
+#: ``experiment`` names: name -> (module, one-line description); same module contract.
+EXPERIMENTS: dict[str, tuple[str, str]] = {
+    "paper": ("app.experiments.paper_experiment", "the paper's section 5: Tables 2 and 3, Fig. 6"),
+    "operators": ("app.experiments.operator_study", "simulated operators, learners compared"),
 }
 
 
@@ -38,14 +50,30 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--host", help="address to listen on (overrides LCP_HOST)")
     serve.add_argument("--port", type=int, help="port to listen on (overrides LCP_PORT)")
 
-    bench = commands.add_parser("bench", help="run a benchmark and print its figures")
-    targets = bench.add_subparsers(dest="target", required=True, metavar="TARGET")
-    for name, (module_name, description) in BENCHMARKS.items():
-        target = targets.add_parser(name, help=description, description=description)
-        target.add_argument("--json", action="store_true", help="print the figures as JSON")
-        target.set_defaults(module=module_name)
-        # Options specific to one benchmark are added by its module when parsed.
-        target.set_defaults(_options_from=module_name)
+    operators = commands.add_parser("operators", help="manage operator accounts")
+    actions = operators.add_subparsers(dest="action", required=True, metavar="ACTION")
+    add = actions.add_parser("add", help="add an operator (password: prompt or LCP_NEW_PASSWORD)")
+    add.add_argument("name")
+    add.add_argument("--admin", action="store_true", help="give the admin role")
+    actions.add_parser("list", help="list the operators")
+    remove = actions.add_parser("remove", help="remove an operator and their memories")
+    remove.add_argument("name")
+
+    database = commands.add_parser("db", help="database maintenance")
+    db_actions = database.add_subparsers(dest="action", required=True, metavar="ACTION")
+    db_actions.add_parser("upgrade", help="migrate the database to the newest schema")
+
+    for command, registry, text in (
+        ("bench", BENCHMARKS, "run a benchmark and print its figures"),
+        ("experiment", EXPERIMENTS, "reproduce an experiment from the command line"),
+    ):
+        group = commands.add_parser(command, help=text)
+        targets = group.add_subparsers(dest="target", required=True, metavar="NAME")
+        for name, (module_name, description) in registry.items():
+            # Options specific to one target are added by its module (add_arguments).
+            target = targets.add_parser(name, help=description, description=description,
+                                        add_help=False)
+            target.set_defaults(module=module_name)
     return parser
 
 
@@ -89,12 +117,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         if extra:
             parser.error(f"unrecognized arguments: {' '.join(extra)}")
         return serve(args.host, args.port)
-    if args.command == "bench":
+    if args.command in ("operators", "db"):
+        if extra:
+            parser.error(f"unrecognized arguments: {' '.join(extra)}")
+        from app.accounts import operator_commands as ops
+        from app.settings import Settings
+
+        settings = Settings()
+        if args.command == "db":
+            return ops.upgrade_database(settings)
+        if args.action == "add":
+            return ops.add_operator(settings, args.name, args.admin)
+        if args.action == "list":
+            return ops.list_operators(settings)
+        return ops.remove_operator(settings, args.name)
+    if args.command in ("bench", "experiment"):
         module = importlib.import_module(args.module)
-        sub = argparse.ArgumentParser(prog=f"learning-camera bench {args.target}")
-        sub.add_argument("--json", action="store_true")
+        sub = argparse.ArgumentParser(
+            prog=f"learning-camera {args.command} {args.target}",
+            description=(module.__doc__ or "").strip().splitlines()[0],
+        )
+        sub.add_argument("--json", action="store_true", help="print the results as JSON")
         module.add_arguments(sub)
-        options = sub.parse_args([*(["--json"] if args.json else []), *extra])
-        return int(module.run(options))
+        return int(module.run(sub.parse_args(extra)))
     parser.error(f"unknown command {args.command!r}")
     return 2

@@ -7,7 +7,7 @@ import sys
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
-from fastapi import FastAPI
+from fastapi import Depends, FastAPI
 from fastapi.responses import FileResponse
 from fastapi.staticfiles import StaticFiles
 
@@ -15,7 +15,19 @@ from app import PROJECT_ROOT
 from app.api import websocket
 from app.api.body_limit import BodyLimitMiddleware
 from app.api.connections import ConnectionHub
-from app.api.routes import diagnostics, estop, health, session, state, tools
+from app.api.deps import current_operator
+from app.api.routes import (
+    corrections,
+    diagnostics,
+    estop,
+    health,
+    login,
+    operators,
+    preferences,
+    session,
+    state,
+    tools,
+)
 from app.service import Service
 from app.settings import Settings
 
@@ -50,8 +62,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         lifespan=lifespan,
     )
     app.add_middleware(BodyLimitMiddleware, max_bytes=MAX_BODY_BYTES)
-    for module in (health, state, tools, session, estop, diagnostics):
+    for module in (health, login, operators, preferences, corrections):
         app.include_router(module.router)
+    for module in (state, tools, session, estop, diagnostics):  # all need a session
+        app.include_router(module.router, dependencies=[Depends(current_operator)])
     app.include_router(websocket.router)
     if STATIC_DIR.is_dir():
         app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")

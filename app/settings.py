@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, SecretStr, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 
@@ -48,14 +48,31 @@ class Settings(BaseSettings):
     max_message_bytes: int = Field(
         4096, ge=256, le=1_048_576, description="largest websocket message accepted [bytes]"
     )
-    default_operator: str = Field("operator", description="operator whose memories are used")
     default_tool: str = Field("laser_vibrometer", description="tool mounted at start")
+    database_url: str | None = Field(
+        None, description="SQLAlchemy URL (default: SQLite file learning-camera.sqlite3 in data_dir)"
+    )
+    admin_password: SecretStr | None = Field(
+        None, description="password of the first admin (default: random, with a login link)"
+    )
+    allowed_origins: list[str] = Field(
+        default_factory=list, description='extra websocket origins, JSON: ["https://console.plant"]'
+    )
+    session_hours: float = Field(12.0, gt=0.0, le=24.0 * 30, description="login lifetime [h]")
+    secure_cookies: bool = Field(False, description="mark the session cookie Secure (behind TLS)")
 
     @model_validator(mode="after")
     def _zoom_limits_nest(self) -> Settings:
         if not self.zoom_min_m <= self.nominal_zoom_m <= self.zoom_max_m:
             raise ValueError("need zoom_min_m <= nominal_zoom_m <= zoom_max_m")
         return self
+
+    @property
+    def resolved_database_url(self) -> str:
+        """The database URL, defaulting to an SQLite file in ``data_dir``."""
+        if self.database_url:
+            return self.database_url
+        return f"sqlite:///{(self.data_dir / 'learning-camera.sqlite3').resolve()}"
 
     @property
     def train_every(self) -> int:
@@ -68,5 +85,6 @@ def settings_help() -> str:
     lines = ["settings (environment variables):"]
     for name, field in Settings.model_fields.items():
         default = field.default_factory() if field.default_factory else field.default
+        default = "(unset)" if default is None else default
         lines.append(f"  LCP_{name.upper():<24} {default!s:<18} {field.description}")
     return "\n".join(lines)

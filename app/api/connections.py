@@ -1,7 +1,13 @@
-"""Who is connected: one controlling connection at a time, any number of observers."""
+"""Who is connected: one controlling connection at a time, any number of observers.
+
+The first connection controls when nobody does; the others observe. Control moves only
+openly: a connection takes it (the previous holder is told who took it) or releases it.
+When the controller leaves, nobody controls until a connection takes control.
+"""
 
 from __future__ import annotations
 
+import asyncio
 from dataclasses import dataclass, field
 from itertools import count
 
@@ -10,24 +16,32 @@ _ids = count(1)
 
 @dataclass(eq=False)
 class Connection:
-    """One websocket client."""
+    """One websocket client of a logged-in operator."""
 
     operator: str
+    role: str
+    outbox: asyncio.Queue[str] = field(default_factory=lambda: asyncio.Queue(maxsize=512))
     id: int = field(default_factory=lambda: next(_ids))
     controller: bool = False
     last_notice: float = float("-inf")  # [s] monotonic, last "you observe" notice
 
+    def send_later(self, text: str) -> None:
+        """Queue a message for this connection's writer (drops the oldest if full)."""
+        if self.outbox.full():
+            self.outbox.get_nowait()
+        self.outbox.put_nowait(text)
+
 
 class ConnectionHub:
-    """Hands control to the first connection; the others observe until it leaves."""
+    """The connections and which one controls."""
 
     def __init__(self) -> None:
         self._connections: list[Connection] = []
         self.controller: Connection | None = None
 
-    def join(self, operator: str) -> Connection:
+    def join(self, operator: str, role: str) -> Connection:
         """Register a connection; it controls if nobody does."""
-        connection = Connection(operator)
+        connection = Connection(operator, role)
         self._connections.append(connection)
         if self.controller is None:
             self._give_control(connection)
@@ -37,17 +51,34 @@ class ConnectionHub:
         """Forget a connection; returns whether it was the controller."""
         if connection in self._connections:
             self._connections.remove(connection)
-        if self.controller is connection:
-            connection.controller = False
-            self.controller = None
-            return True
-        return False
+        return self.release(connection)
+
+    def take(self, connection: Connection) -> Connection | None:
+        """Give control to ``connection``; returns the previous holder (if another)."""
+        previous = self.controller
+        if previous is connection:
+            return None
+        self._give_control(connection)
+        return previous
+
+    def release(self, connection: Connection) -> bool:
+        """``connection`` gives up control; returns whether it had it."""
+        if self.controller is not connection:
+            return False
+        connection.controller = False
+        self.controller = None
+        return True
 
     def _give_control(self, connection: Connection) -> None:
         if self.controller is not None:
             self.controller.controller = False
         connection.controller = True
         self.controller = connection
+
+    @property
+    def controller_name(self) -> str | None:
+        """The operator in control."""
+        return self.controller.operator if self.controller else None
 
     @property
     def observers(self) -> int:

@@ -6,13 +6,16 @@ unknown fields, so input that fails validation never reaches the control loop.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from datetime import datetime
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
 Axis = Annotated[float, Field(ge=-1.0, le=1.0, allow_inf_nan=False, strict=True)]
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Vector3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
+Name = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")]
+Password = Annotated[str, Field(min_length=8, max_length=256)]
 
 
 class Message(BaseModel):
@@ -47,7 +50,22 @@ class EstopMessage(Message):
     type: Literal["estop"]
 
 
-ClientMessage = Annotated[InputMessage | EstopMessage, Field(discriminator="type")]
+class TakeControlMessage(Message):
+    """Take control of the robots openly: the previous holder is told who took it."""
+
+    type: Literal["take_control"]
+
+
+class ReleaseControlMessage(Message):
+    """Give up control: the robots halt until someone takes it."""
+
+    type: Literal["release_control"]
+
+
+ClientMessage = Annotated[
+    InputMessage | EstopMessage | TakeControlMessage | ReleaseControlMessage,
+    Field(discriminator="type"),
+]
 
 
 # -- server → client ----------------------------------------------------------------------
@@ -108,7 +126,17 @@ class StateMessage(Message):
     late_ticks: int
     worst_lateness_ms: Finite
     controller: bool  # whether this connection controls the robots
+    controller_name: str | None  # the operator in control (None: nobody)
     observers: int  # connections that only observe
+
+
+class ControlMessage(Message):
+    """Control moved: sent to every connection whose role changed."""
+
+    type: Literal["control"] = "control"
+    controller: bool  # whether this connection controls now
+    holder: str | None  # the operator in control now
+    message: str
 
 
 class AckMessage(Message):
@@ -173,3 +201,84 @@ class LoopTiming(Message):
     compute_p99_ms: Finite
     compute_max_ms: Finite
     rate_hz: Finite
+
+
+# -- accounts -------------------------------------------------------------------------------
+class LoginRequest(Message):
+    """``POST /api/login``."""
+
+    name: str = Field(min_length=1, max_length=64)
+    password: str = Field(min_length=1, max_length=256)
+
+
+class LoginAnswer(Message):
+    """A session token (also set as an HttpOnly cookie)."""
+
+    token: str
+    operator: str
+    role: Literal["operator", "admin"]
+
+
+class OperatorInfo(Message):
+    """An account."""
+
+    name: str
+    role: Literal["operator", "admin"]
+
+
+class OperatorCreate(Message):
+    """``POST /api/operators`` (admin)."""
+
+    name: Name
+    password: Password
+    role: Literal["operator", "admin"] = "operator"
+
+
+# -- preferences ----------------------------------------------------------------------------
+MEMORY_FORMAT = "learning-camera/memory"
+
+
+class PreferenceSummary(Message):
+    """One stored memory."""
+
+    operator: str
+    tool: str
+    units: int
+    revision: int
+    updated_at: datetime
+
+
+class MemoryDocument(Message):
+    """An exported memory: the network state with its parameters, operator, tool, revision."""
+
+    format: Literal["learning-camera/memory"] = MEMORY_FORMAT
+    version: Literal[1] = 1
+    operator: Name
+    tool: Name
+    revision: int = Field(ge=0)
+    units: int = Field(ge=0)
+    parameters: dict[str, Any]
+    network: dict[str, Any]  # MRAN.to_state(): validated by MRAN.from_state on import
+    exported_at: datetime | None = None
+
+
+class CorrectionItem(Message):
+    """One logged correction."""
+
+    id: int
+    time: datetime
+    operator: str
+    tool: str
+    position: list[float]  # [m]
+    joystick: float
+    error: float  # [m]
+    memory_revision: int
+
+
+class CorrectionPage(Message):
+    """``GET /api/corrections``: newest first."""
+
+    total: int
+    offset: int
+    limit: int
+    items: list[CorrectionItem]

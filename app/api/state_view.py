@@ -16,7 +16,12 @@ from app.service import Service
 
 
 def state_message(
-    service: Service, snapshot: LoopSnapshot, *, controller: bool, observers: int
+    service: Service,
+    snapshot: LoopSnapshot,
+    *,
+    controller: bool,
+    controller_name: str | None,
+    observers: int,
 ) -> StateMessage:
     """The ``state`` message for one connection (or the REST state)."""
     report = snapshot.report
@@ -25,7 +30,7 @@ def state_message(
     age = None
     if snapshot.input_received_at is not None:
         age = (time.monotonic() - snapshot.input_received_at) * 1000.0
-    units = service.memory.network(snapshot.operator, snapshot.tool).n_units
+    units = service.memory.n_units(snapshot.operator, snapshot.tool)
     return StateMessage(
         tick=snapshot.tick,
         time=snapshot.time,
@@ -50,11 +55,12 @@ def state_message(
         ),
         clearance_m=cell.fr_clearance,
         memory=MemoryState(
-            units=units, revision=service.memory.revision(snapshot.operator, snapshot.tool)
+            units=units, revision=service.writer.committed_revision(snapshot.operator, snapshot.tool)
         ),
         input_age_ms=age,
         late_ticks=snapshot.late_ticks,
         worst_lateness_ms=snapshot.worst_lateness * 1000.0,
         controller=controller,
+        controller_name=controller_name,
         observers=observers,
     )

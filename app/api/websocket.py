@@ -1,10 +1,15 @@
 """``/ws``: joystick input in, state out (protocol: docs/protocol.md).
 
+The handshake needs a session (cookie or ``Authorization: Bearer``) and, when the client
+sends an ``Origin`` (browsers do), one on the allow-list: the service's own origin and
+``LCP_ALLOWED_ORIGINS``. CORS does not cover websockets, so this check is the only guard
+against another site's page driving the robots with the operator's cookie.
+
 Each connection runs two tasks: a reader that validates every message and hands good
-input to the control loop, and a writer that sends the state at ``state_rate_hz`` and an
-``ack`` as soon as the loop has applied an input. A bad message is answered with an
-``error`` and changes nothing; after ``MAX_CONSECUTIVE_ERRORS`` in a row the connection is
-closed with 1008 (policy violation). The loop is told at once when the controlling
+input to the control loop, and a writer that sends the state at ``state_rate_hz`` and,
+as soon as they arrive, acks of applied input and control notices. A bad message is
+answered with an ``error`` and changes nothing; after ``MAX_CONSECUTIVE_ERRORS`` in a row
+the connection is closed with 1008. The loop is told at once when the controlling
 connection goes, with or without a close frame.
 """
 
@@ -17,8 +22,18 @@ import time
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from pydantic import TypeAdapter, ValidationError
 
-from app.api.connections import Connection
-from app.api.messages import AckMessage, ClientMessage, ErrorMessage, EstopMessage
+from app.api.connections import Connection, ConnectionHub
+from app.api.deps import token_from
+from app.api.messages import (
+    AckMessage,
+    ClientMessage,
+    ControlMessage,
+    ErrorMessage,
+    EstopMessage,
+    InputMessage,
+    ReleaseControlMessage,
+    TakeControlMessage,
+)
 from app.api.state_view import state_message
 from app.loop.joystick import JoystickInput
 from app.loop.safety import InputSample
@@ -26,6 +41,7 @@ from app.service import Service
 
 router = APIRouter()
 MAX_CONSECUTIVE_ERRORS = 10
+OBSERVER_NOTICE_INTERVAL = 1.0  # [s] between notices to an observer that tries to move
 _client_message = TypeAdapter(ClientMessage)
 
 
@@ -38,26 +54,44 @@ def describe(error: ValidationError) -> str:
     return "; ".join(parts)
 
 
+def origin_allowed(websocket: WebSocket, allowed: list[str]) -> bool:
+    """No Origin (not a browser), the service's own origin, or one on the allow-list."""
+    origin = websocket.headers.get("origin")
+    if origin is None:
+        return True
+    host = websocket.headers.get("host", "")
+    own = {f"http://{host}", f"https://{host}"}
+    return origin in own or origin in allowed
+
+
 @router.websocket("/ws")
 async def joystick_socket(websocket: WebSocket) -> None:
     """The console's live connection."""
     service: Service = websocket.app.state.service
-    hub = websocket.app.state.hub
+    hub: ConnectionHub = websocket.app.state.hub
+    if not origin_allowed(websocket, service.settings.allowed_origins):
+        await websocket.close(code=1008, reason="origin not allowed")
+        return
+    token = token_from(websocket.headers, websocket.cookies)
+    operator = service.repository.session_operator(token) if token else None
+    if operator is None:
+        await websocket.close(code=1008, reason="log in first")
+        return
     await websocket.accept()
-    connection = hub.join(service.loop.operator)
+    connection = hub.join(operator.name, operator.role)
     if connection.controller:
-        service.loop.set_controller_connected(True)
+        _hand_over(service, connection)
     loop = asyncio.get_running_loop()
-    acks: asyncio.Queue[tuple[int, int]] = asyncio.Queue(maxsize=256)
 
     def on_ack(seq: int, tick: int) -> None:  # called in the control thread
         if connection.controller:
-            loop.call_soon_threadsafe(_put_latest, acks, (seq, tick))
+            text = AckMessage(seq=seq, tick=tick).model_dump_json()
+            loop.call_soon_threadsafe(connection.send_later, text)
 
     service.loop.add_ack_listener(on_ack)
-    writer = asyncio.create_task(_write(websocket, service, connection, acks))
+    writer = asyncio.create_task(_write(websocket, service, hub, connection))
     try:
-        await _read(websocket, service, connection)
+        await _read(websocket, service, hub, connection)
     finally:
         service.loop.remove_ack_listener(on_ack)
         writer.cancel()
@@ -67,22 +101,25 @@ async def joystick_socket(websocket: WebSocket) -> None:
             service.loop.set_controller_connected(False)
 
 
-def _put_latest(queue: asyncio.Queue, item: tuple[int, int]) -> None:
-    if queue.full():
-        queue.get_nowait()
-    queue.put_nowait(item)
+def _hand_over(service: Service, connection: Connection) -> None:
+    """The loop now serves ``connection``'s operator; its input starts afresh."""
+    service.loop.operator = connection.operator
+    service.loop.set_controller_connected(False)  # forget the previous holder's input
+    service.loop.set_controller_connected(True)
 
 
-async def _read(websocket: WebSocket, service: Service, connection: Connection) -> None:
+async def _read(websocket: WebSocket, service: Service, hub: ConnectionHub,
+                connection: Connection) -> None:
     limit = service.settings.max_message_bytes
     errors = 0
     while True:
         try:
-            text = await websocket.receive_text()
+            message = await websocket.receive()
         except (WebSocketDisconnect, RuntimeError):
             return
-        except KeyError:  # a binary frame
-            text = None
+        if message["type"] == "websocket.disconnect":
+            return
+        text = message.get("text")
         problem = None
         if text is None:
             problem = "messages must be JSON text"
@@ -90,13 +127,12 @@ async def _read(websocket: WebSocket, service: Service, connection: Connection) 
             problem = f"message of {len(text.encode())} bytes exceeds the {limit}-byte limit"
         else:
             try:
-                message = _client_message.validate_json(text)
+                parsed = _client_message.validate_json(text)
             except ValidationError as error:
                 problem = describe(error)
             else:
-                if not _apply(service, connection, message):
-                    await _tell_observer(websocket, connection, message)
                 errors = 0
+                await _apply(websocket, service, hub, connection, parsed)
                 continue
         errors += 1
         await websocket.send_text(ErrorMessage(message=problem).model_dump_json())
@@ -105,20 +141,33 @@ async def _read(websocket: WebSocket, service: Service, connection: Connection) 
             return
 
 
-def _apply(service: Service, connection: Connection, message) -> bool:
-    """Act on a valid message; False if it was input from an observer (not applied)."""
+async def _apply(websocket: WebSocket, service: Service, hub: ConnectionHub,
+                 connection: Connection, message) -> None:
     if isinstance(message, EstopMessage):
-        service.loop.estop("e-stop from the console")  # anyone may stop the robots
-        return True
-    if not connection.controller:
-        return False
-    axes = message.axes
-    joystick = JoystickInput(axes.x, axes.y, axes.z, axes.yaw, axes.zoom, message.deadman)
-    service.loop.submit_input(InputSample(message.seq, joystick, time.monotonic()))
-    return True
-
-
-OBSERVER_NOTICE_INTERVAL = 1.0  # [s] between notices to an observer that tries to move
+        service.loop.estop(f"e-stop from {connection.operator}'s console")  # anyone may stop
+    elif isinstance(message, TakeControlMessage):
+        previous = hub.take(connection)
+        if previous is not None or connection.controller:
+            _hand_over(service, connection)
+            if previous is not None:
+                previous.send_later(ControlMessage(
+                    controller=False, holder=connection.operator,
+                    message=f"{connection.operator} took control").model_dump_json())
+            connection.send_later(ControlMessage(
+                controller=True, holder=connection.operator,
+                message="you control the robots").model_dump_json())
+    elif isinstance(message, ReleaseControlMessage):
+        if hub.release(connection):
+            service.loop.set_controller_connected(False)
+            connection.send_later(ControlMessage(
+                controller=False, holder=None, message="you released control").model_dump_json())
+    elif isinstance(message, InputMessage):
+        if connection.controller:
+            axes = message.axes
+            joystick = JoystickInput(axes.x, axes.y, axes.z, axes.yaw, axes.zoom, message.deadman)
+            service.loop.submit_input(InputSample(message.seq, joystick, time.monotonic()))
+        else:
+            await _tell_observer(websocket, connection, message)
 
 
 async def _tell_observer(websocket: WebSocket, connection: Connection, message) -> None:
@@ -130,29 +179,27 @@ async def _tell_observer(websocket: WebSocket, connection: Connection, message) 
     now = time.monotonic()
     if wants_motion and now - connection.last_notice >= OBSERVER_NOTICE_INTERVAL:
         connection.last_notice = now
-        text = "this connection observes; it cannot move the robots"
+        text = "this connection observes; take control to move the robots"
         await websocket.send_text(ErrorMessage(message=text).model_dump_json())
 
 
-async def _write(
-    websocket: WebSocket, service: Service, connection: Connection, acks: asyncio.Queue
-) -> None:
-    hub = websocket.app.state.hub
+async def _write(websocket: WebSocket, service: Service, hub: ConnectionHub,
+                 connection: Connection) -> None:
     period = 1.0 / service.settings.state_rate_hz
     next_state = time.monotonic()
     while True:
         timeout = max(0.0, next_state - time.monotonic())
         try:
-            seq, tick = await asyncio.wait_for(acks.get(), timeout)
+            text = await asyncio.wait_for(connection.outbox.get(), timeout)
         except TimeoutError:
             snapshot = service.loop.snapshot
             if snapshot is not None:
-                message = state_message(
-                    service, snapshot, controller=connection.controller, observers=hub.observers
-                )
+                message = state_message(service, snapshot, controller=connection.controller,
+                                        controller_name=hub.controller_name,
+                                        observers=hub.observers)
                 await websocket.send_text(message.model_dump_json())
             next_state += period
             if next_state < time.monotonic():
                 next_state = time.monotonic() + period
         else:
-            await websocket.send_text(AckMessage(seq=seq, tick=tick).model_dump_json())
+            await websocket.send_text(text)

@@ -18,8 +18,20 @@ NEUTRAL_AXES = {"x": 0.0, "y": 0.0, "z": 0.0, "yaw": 0.0, "zoom": 0.0}
 class ConsoleClient:
     """One websocket connection with a sender thread and a reader thread."""
 
-    def __init__(self, url: str, *, send_rate_hz: float = 50.0, stream: bool = True) -> None:
-        self.ws: ClientConnection = connect(url, open_timeout=10, max_size=2**22)
+    def __init__(
+        self,
+        url: str,
+        *,
+        token: str | None = None,
+        origin: str | None = None,
+        send_rate_hz: float = 50.0,
+        stream: bool = True,
+    ) -> None:
+        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        self.ws: ClientConnection = connect(
+            url, open_timeout=10, max_size=2**22, additional_headers=headers,
+            origin=origin,  # type: ignore[arg-type]
+        )
         self.axes = dict(NEUTRAL_AXES)
         self.deadman = False
         self.seq = 0
@@ -27,6 +39,7 @@ class ConsoleClient:
         self.period = 1.0 / send_rate_hz
         self.states: list[dict] = []
         self.errors: list[dict] = []
+        self.controls: list[dict] = []
         self.acks: list[tuple[int, float]] = []  # (seq, received at)
         self.sent_at: dict[int, float] = {}
         self.closed: tuple[int, str] | None = None
@@ -44,6 +57,10 @@ class ConsoleClient:
             if deadman is not None:
                 self.deadman = deadman
             self.axes = {**NEUTRAL_AXES, **axes}
+
+    def take_control(self) -> None:
+        """Ask for control of the robots."""
+        self.ws.send(json.dumps({"type": "take_control"}))
 
     def send_raw(self, text: str) -> None:
         """Send one message as it is (for refusal tests)."""
@@ -78,6 +95,8 @@ class ConsoleClient:
                     self.states.append(message)
                 elif kind == "error":
                     self.errors.append(message)
+                elif kind == "control":
+                    self.controls.append(message)
                 elif kind == "ack":
                     self.acks.append((message["seq"], time.perf_counter()))
         except Exception:

@@ -16,7 +16,8 @@ predict_one are timed call by call (p50, p99 in µs) at random positions, and
 the state size is ``len(json.dumps(net.to_state()))``. The global mode stops
 at ``--global-max-units`` (default 100): at K = 1000 its covariance alone is
 (1 + 7K)² × 8 B ≈ 392 MB per network, with a temporary of the same size at
-every step.
+every step (measured once with ``--global-max-units 1000``: learn_one p50
+150 ms, p99 200 ms; predict_one 14 µs; state 585 MB of JSON, 26 s to write).
 """
 
 from __future__ import annotations
@@ -197,9 +198,7 @@ def _print_human(accuracy: list[dict], speed: list[dict], skipped: list[str]) ->
     console.print(table)
     for reason in skipped:
         console.print(f"skipped {reason}")
-    best = next(
-        (r for r in speed if r["learner"] == f"mran-{DEFAULT_MODE}" and r["units"] == 1000), None
-    )
+    best = next((r for r in speed if r["learner"] == f"mran-{DEFAULT_MODE}" and r["units"] == 1000), None)
     if best is None:
         return
     verdict = ", ".join(
@@ -211,8 +210,11 @@ def _print_human(accuracy: list[dict], speed: list[dict], skipped: list[str]) ->
 
 def run(args: argparse.Namespace) -> int:
     """Run both parts; print rich tables, or with ``--json`` only the JSON figures."""
-    accuracy = accuracy_rows(hermite_problem()) + accuracy_rows(mackey_glass_problem())
+    # Speed first: after a large multi-threaded BLAS call (the global filter on
+    # Mackey-Glass) OpenBLAS's spinning workers slow every later small numpy
+    # call by up to 40 % on 2 cores (measured), which is not the control loop's case.
     speed, skipped = speed_rows(args.calls, args.global_max_units)
+    accuracy = accuracy_rows(hermite_problem()) + accuracy_rows(mackey_glass_problem())
     if args.json:
         keys = ("learner", "units", "learn_us_p50", "predict_us_p50", "state_bytes")
         rows = [{key: row[key] for key in keys} for row in speed]

@@ -12,6 +12,9 @@ from pathlib import Path
 
 import httpx
 
+#: The first admin's password for servers started here (benchmarks and tests).
+ADMIN_PASSWORD = "bench-admin-password"
+
 
 def free_port() -> int:
     """A loopback port nothing listens on right now."""
@@ -38,6 +41,13 @@ class ServerProcess:
         """URL of the websocket."""
         return f"ws://127.0.0.1:{self.port}/ws"
 
+    def login(self, name: str = "admin", password: str | None = None) -> str:
+        """A session token of ``name`` (the admin's password defaults to ``ADMIN_PASSWORD``)."""
+        answer = httpx.post(self.http + "/api/login",
+                            json={"name": name, "password": password or ADMIN_PASSWORD})
+        answer.raise_for_status()
+        return answer.json()["token"]
+
     def stop(self) -> None:
         """SIGTERM, then SIGKILL after 10 s."""
         self.process.terminate()
@@ -59,7 +69,8 @@ def start_server(data_dir: Path, *, port: int | None = None, timeout: float = 60
     port = port or free_port()
     data_dir.mkdir(parents=True, exist_ok=True)
     log_path = data_dir / f"server-{port}.log"
-    environment = {**os.environ, "LCP_DATA_DIR": str(data_dir), **env}
+    environment = {**os.environ, "LCP_DATA_DIR": str(data_dir), "LCP_ADMIN_PASSWORD": ADMIN_PASSWORD,
+                   **env}
     with open(log_path, "w") as log:
         process = subprocess.Popen(
             [sys.executable, "-m", "app", "serve", "--host", "127.0.0.1", "--port", str(port)],

@@ -35,14 +35,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _measure(rate: float, seconds: float, folder: Path) -> dict[str, float]:
     server = start_server(folder / f"rate-{rate:g}", LCP_CONTROL_RATE_HZ=str(rate))
     try:
-        operator = ConsoleClient(server.ws)
-        observer = ConsoleClient(server.ws, stream=False)
+        token = server.login()
+        operator = ConsoleClient(server.ws, token=token)
+        observer = ConsoleClient(server.ws, token=token, stream=False)
         operator.set_input(deadman=False)
         operator.wait_for(lambda s: s["halt_reason"] == "deadman released")
         operator.set_input(deadman=True)
         operator.wait_for(lambda s: s["mode"] == "running")
         time.sleep(1.0)
-        httpx.post(server.http + "/api/diagnostics/loop/reset")
+        auth = {"Authorization": f"Bearer {token}"}
+        httpx.post(server.http + "/api/diagnostics/loop/reset", headers=auth)
         first_ack = len(operator.acks)
         start = time.monotonic()
         while (elapsed := time.monotonic() - start) < seconds:
@@ -51,7 +53,7 @@ def _measure(rate: float, seconds: float, folder: Path) -> dict[str, float]:
             operator.set_input(deadman=True, x=0.4 * math.cos(phase), y=0.4 * math.sin(phase),
                                zoom=zoom)
             time.sleep(0.02)
-        timing = httpx.get(server.http + "/api/diagnostics/loop").json()
+        timing = httpx.get(server.http + "/api/diagnostics/loop", headers=auth).json()
         rtt = np.array([(t - operator.sent_at[seq]) * 1000.0
                         for seq, t in operator.acks[first_ack:] if seq in operator.sent_at])
         pings = []

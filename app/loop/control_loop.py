@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from app.loop.correction_recorder import CorrectionRecorder
 from app.loop.learning_camera import LearningCamera, TickReport
 from app.loop.safety import Decision, InputSample, SafetySupervisor
 
@@ -54,8 +55,10 @@ class ControlLoop:
         rate_hz: float,
         operator: str,
         tool: str,
+        recorder: CorrectionRecorder | None = None,
     ) -> None:
         self.camera = camera
+        self.recorder = recorder
         self.supervisor = supervisor
         self.period = 1.0 / rate_hz  # [s]
         self.operator = operator
@@ -195,9 +198,14 @@ class ControlLoop:
         decision = self.supervisor.evaluate(
             now, latest, self._controller_connected, self.consecutive_misses, self._releases
         )
+        operator, tool = self.operator, self.tool
         report = self.camera.tick(
-            decision.joystick, self.operator, self.tool, move=decision.move, learn=decision.move
+            decision.joystick, operator, tool, move=decision.move, learn=decision.move
         )
+        if self.recorder is not None:
+            revision = self.camera.memory.revision(operator, tool) if report.trained else 0
+            self.recorder.record(report, operator, tool, decision.joystick.zoom, revision, now,
+                                 halted=not decision.move)
         previous = self.snapshot
         seq_ack = latest.seq if latest is not None else (previous.seq_ack if previous else -1)
         tick = previous.tick + 1 if previous else 0
@@ -209,8 +217,8 @@ class ControlLoop:
             decision=decision,
             seq_ack=seq_ack,
             input_received_at=latest.received_at if latest is not None else None,
-            operator=self.operator,
-            tool=self.tool,
+            operator=operator,
+            tool=tool,
             late_ticks=self.late_ticks,
             worst_lateness=self.worst_lateness,
             compute_time=compute,

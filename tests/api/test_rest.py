@@ -11,10 +11,16 @@ from fastapi.testclient import TestClient
 from app.main import create_app
 from app.settings import Settings
 
+ADMIN_PASSWORD = "test-admin-password"
+
 
 @pytest.fixture
 def client(tmp_path):
-    with TestClient(create_app(Settings(data_dir=tmp_path))) as test_client:
+    """A test client logged in as the first admin (session cookie set)."""
+    settings = Settings(data_dir=tmp_path, admin_password=ADMIN_PASSWORD)
+    with TestClient(create_app(settings)) as test_client:
+        answer = test_client.post("/api/login", json={"name": "admin", "password": ADMIN_PASSWORD})
+        assert answer.status_code == 200
         yield test_client
 
 

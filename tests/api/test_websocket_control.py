@@ -45,7 +45,7 @@ def _wait_settled(client: ConsoleClient, tolerance: float = 0.003) -> dict:
 
 @pytest.mark.slow
 def test_teaching_a_zoom_offset_and_finding_it_again(server):
-    client = ConsoleClient(server.ws)
+    client = ConsoleClient(server.ws, token=server.login())
     try:
         _arm(client)
         _drive_to(client, GOAL_B)
@@ -70,7 +70,7 @@ def test_teaching_a_zoom_offset_and_finding_it_again(server):
 
 
 def test_stale_input_halts_and_stops_learning(server):
-    client = ConsoleClient(server.ws)
+    client = ConsoleClient(server.ws, token=server.login())
     try:
         _arm(client)
         client.set_input(deadman=True, zoom=-1.0)
@@ -89,7 +89,7 @@ def test_stale_input_halts_and_stops_learning(server):
 
 
 def test_releasing_the_deadman_halts_at_once(server):
-    client = ConsoleClient(server.ws)
+    client = ConsoleClient(server.ws, token=server.login())
     try:
         _arm(client)
         client.set_input(deadman=True, y=1.0)
@@ -109,7 +109,7 @@ def test_releasing_the_deadman_halts_at_once(server):
 def test_estop_latches_until_reset(server):
     import httpx
 
-    client = ConsoleClient(server.ws)
+    client = ConsoleClient(server.ws, token=server.login())
     try:
         _arm(client)
         client.send_raw(json.dumps({"type": "estop"}))
@@ -120,11 +120,12 @@ def test_estop_latches_until_reset(server):
         client.set_input(deadman=True, y=1.0)
         time.sleep(0.5)
         assert client.state["mode"] == "estop", "the latch holds while input goes on"
-        assert httpx.post(server.http + "/api/estop/reset").status_code == 200
+        auth = {"Authorization": f"Bearer {server.login()}"}
+        assert httpx.post(server.http + "/api/estop/reset", headers=auth).status_code == 200
         after = client.wait_for(lambda s: s["mode"] != "estop")
         assert after["mode"] == "halted", "a reset does not restart motion by itself"
         _arm(client)
-        assert httpx.post(server.http + "/api/estop").json()["mode"] == "estop"
+        assert httpx.post(server.http + "/api/estop", headers=auth).json()["mode"] == "estop"
         client.wait_for(lambda s: s["mode"] == "estop")
     finally:
         client.close()
@@ -133,14 +134,15 @@ def test_estop_latches_until_reset(server):
 def test_connection_dropped_without_close_frame_halts(server):
     import httpx
 
-    client = ConsoleClient(server.ws)
+    token = server.login()
+    client = ConsoleClient(server.ws, token=token)
     _arm(client)
     client.set_input(deadman=True, y=1.0)
     time.sleep(0.2)
     client.abort()
     deadline = time.monotonic() + 2.0
     while time.monotonic() < deadline:
-        state = httpx.get(server.http + "/api/state").json()
+        state = httpx.get(server.http + "/api/state", headers={"Authorization": f"Bearer {token}"}).json()
         if state["mode"] == "halted":
             break
         time.sleep(0.02)
@@ -159,7 +161,7 @@ BAD_MESSAGES = {
 
 
 def test_bad_messages_are_refused_and_move_nothing(server):
-    client = ConsoleClient(server.ws)
+    client = ConsoleClient(server.ws, token=server.login())
     try:
         _arm(client)
         client.streaming = False
@@ -185,7 +187,7 @@ def test_bad_messages_are_refused_and_move_nothing(server):
 
 
 def test_repeated_bad_messages_close_with_policy_violation(server):
-    client = ConsoleClient(server.ws, stream=False)
+    client = ConsoleClient(server.ws, token=server.login(), stream=False)
     for _ in range(12):
         try:
             client.send_raw("garbage")
@@ -199,8 +201,8 @@ def test_repeated_bad_messages_close_with_policy_violation(server):
 
 
 def test_second_connection_observes_and_cannot_move_the_robots(server):
-    first = ConsoleClient(server.ws)
-    second = ConsoleClient(server.ws)
+    first = ConsoleClient(server.ws, token=server.login())
+    second = ConsoleClient(server.ws, token=server.login())
     try:
         _arm(first)
         assert first.state["controller"] is True

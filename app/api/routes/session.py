@@ -2,7 +2,7 @@
 
 from fastapi import APIRouter, HTTPException
 
-from app.api.deps import ServiceDep
+from app.api.deps import CurrentOperator, ServiceDep
 from app.api.messages import SessionInfo, SessionUpdate
 from app.kinematics import KinematicsError
 
@@ -16,8 +16,13 @@ def read_session(service: ServiceDep) -> SessionInfo:
 
 
 @router.put("/session", response_model=SessionInfo)
-def update_session(update: SessionUpdate, service: ServiceDep) -> SessionInfo:
-    """Mount another tool; refused while the robots move (a tool change needs a halt)."""
+def update_session(update: SessionUpdate, caller: CurrentOperator, service: ServiceDep) -> SessionInfo:
+    """Mount another tool; refused while the robots move (a tool change needs a halt).
+
+    Only the operator whose session the loop serves, or an admin, may change it.
+    """
+    if caller.role != "admin" and caller.name != service.loop.operator:
+        raise HTTPException(403, f"the session is {service.loop.operator}'s; take control first")
     if update.tool not in service.cell.description.tools:
         raise HTTPException(
             404, f"unknown tool {update.tool!r}; available: {sorted(service.cell.description.tools)}"

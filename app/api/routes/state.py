@@ -16,4 +16,5 @@ def read_state(service: ServiceDep, request: Request) -> StateMessage:
     if snapshot is None:
         raise HTTPException(503, "the control loop has not ticked yet")
     hub = request.app.state.hub
-    return state_message(service, snapshot, controller=False, observers=hub.observers)
+    return state_message(service, snapshot, controller=False,
+                         controller_name=hub.controller_name, observers=hub.observers)

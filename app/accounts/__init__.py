@@ -1,0 +1,1 @@
+"""Operator accounts: password hashing, login tokens, the failed-login limiter."""

@@ -1,0 +1,71 @@
+"""``learning-camera operators add|list|remove`` and ``learning-camera db upgrade``."""
+
+from __future__ import annotations
+
+import getpass
+import os
+
+from app.accounts.passwords import MIN_PASSWORD_LENGTH, hash_password
+from app.settings import Settings
+from app.store.database import make_engine, upgrade
+from app.store.repository import Repository, StoreError
+
+
+def _repository(settings: Settings) -> Repository:
+    settings.data_dir.mkdir(parents=True, exist_ok=True)
+    url = settings.resolved_database_url
+    upgrade(url)
+    return Repository(make_engine(url))
+
+
+def upgrade_database(settings: Settings) -> int:
+    """Migrate the database to the newest schema."""
+    _repository(settings)
+    print(f"database at head: {settings.resolved_database_url}")
+    return 0
+
+
+def _new_password() -> str:
+    given = os.environ.get("LCP_NEW_PASSWORD")
+    if given is not None:
+        return given
+    first = getpass.getpass("Password: ")
+    if getpass.getpass("Password again: ") != first:
+        raise ValueError("the passwords differ")
+    return first
+
+
+def add_operator(settings: Settings, name: str, admin: bool) -> int:
+    """Create an account; the password comes from LCP_NEW_PASSWORD or a prompt."""
+    try:
+        password = _new_password()
+    except ValueError as error:
+        print(f"learning-camera: {error}")
+        return 1
+    if len(password) < MIN_PASSWORD_LENGTH:
+        print(f"learning-camera: a password needs at least {MIN_PASSWORD_LENGTH} characters")
+        return 1
+    try:
+        _repository(settings).create_operator(name, hash_password(password),
+                                              "admin" if admin else "operator")
+    except StoreError as error:
+        print(f"learning-camera: {error}")
+        return 1
+    print(f"added {'admin' if admin else 'operator'} {name}")
+    return 0
+
+
+def list_operators(settings: Settings) -> int:
+    """Print the accounts."""
+    for record in _repository(settings).operators():
+        print(f"{record.name}\t{record.role}\t{record.created_at:%Y-%m-%d %H:%M}")
+    return 0
+
+
+def remove_operator(settings: Settings, name: str) -> int:
+    """Delete an account with its memories and corrections."""
+    if not _repository(settings).remove_operator(name):
+        print(f"learning-camera: no operator called {name!r}")
+        return 1
+    print(f"removed {name}")
+    return 0

@@ -1,0 +1,78 @@
+"""``POST /api/login``, ``POST /api/logout``, ``GET /api/me`` and the one-time login link."""
+
+from __future__ import annotations
+
+from datetime import timedelta
+
+from fastapi import APIRouter, HTTPException, Request, Response
+from fastapi.responses import RedirectResponse
+
+from app.accounts.passwords import verify_password
+from app.accounts.tokens import new_token
+from app.api.deps import SESSION_COOKIE, CurrentOperator, ServiceDep, token_from
+from app.api.messages import LoginAnswer, LoginRequest, OperatorInfo
+
+router = APIRouter(prefix="/api", tags=["login"])
+
+
+def _set_cookie(response: Response, service, token: str) -> None:
+    response.set_cookie(
+        SESSION_COOKIE, token, max_age=int(service.settings.session_hours * 3600), httponly=True,
+        samesite="strict", secure=service.settings.secure_cookies, path="/",
+    )
+
+
+def _open_session(service, name: str) -> str:
+    token = new_token()
+    service.repository.create_session(name, token, timedelta(hours=service.settings.session_hours))
+    return token
+
+
+@router.post("/login", response_model=LoginAnswer)
+def create_login(body: LoginRequest, request: Request, response: Response,
+                 service: ServiceDep) -> LoginAnswer:
+    """Log in: answers a token and sets an HttpOnly, SameSite=Strict session cookie."""
+    address = request.client.host if request.client else "?"
+    limiter = service.login_limiter
+    wait = limiter.retry_after(body.name, address)
+    if wait > 0:
+        raise HTTPException(429, f"too many failed logins; try again in {wait:.0f} s",
+                            headers={"Retry-After": str(int(wait) + 1)})
+    stored = service.repository.password_hash(body.name)
+    if not verify_password(body.password, stored):
+        limiter.failed(body.name, address)
+        raise HTTPException(401, "wrong operator name or password")
+    limiter.succeeded(body.name, address)
+    operator = service.repository.operator(body.name)
+    assert operator is not None
+    token = _open_session(service, operator.name)
+    _set_cookie(response, service, token)
+    return LoginAnswer(token=token, operator=operator.name, role=operator.role)
+
+
+@router.post("/logout", status_code=204)
+def delete_login(request: Request, service: ServiceDep, _operator: CurrentOperator) -> Response:
+    """End this session (its token stops working) and clear the cookie."""
+    token = token_from(request.headers, request.cookies)
+    if token:
+        service.repository.end_session(token)
+    response = Response(status_code=204)
+    response.delete_cookie(SESSION_COOKIE, path="/")
+    return response
+
+
+@router.get("/me", response_model=OperatorInfo)
+def read_me(operator: CurrentOperator) -> OperatorInfo:
+    """Who is logged in."""
+    return OperatorInfo(name=operator.name, role=operator.role)
+
+
+@router.get("/login/link", include_in_schema=False)
+def read_login_link(token: str, service: ServiceDep) -> Response:
+    """Use a one-time login link (printed at first start): sets the cookie, opens the console."""
+    operator = service.repository.session_operator(token, consume_one_time=True)
+    if operator is None:
+        raise HTTPException(401, "this login link is unknown, used or expired")
+    response = RedirectResponse("/", status_code=303)
+    _set_cookie(response, service, _open_session(service, operator.name))
+    return response

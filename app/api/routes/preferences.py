@@ -1,0 +1,114 @@
+"""``/api/preferences``: the memories, their export, import and deletion.
+
+An operator reads and changes only their own memories; an admin may read and import all.
+An import is validated whole (document, finite numbers, the network state itself) before
+anything changes, then stored in one transaction, and only then replaces the memory in
+use: a bad document changes nothing and the answer says what is wrong.
+"""
+
+from __future__ import annotations
+
+import math
+from datetime import UTC, datetime
+from typing import Any
+
+from fastapi import APIRouter, HTTPException, Response
+
+from app.api.deps import CurrentOperator, ServiceDep
+from app.api.messages import MemoryDocument, PreferenceSummary
+from app.learning import MRAN, MRANError
+from app.store.repository import MemoryRecord, OperatorRecord
+
+router = APIRouter(prefix="/api/preferences", tags=["preferences"])
+
+
+def _check_access(service, caller: OperatorRecord, operator: str, tool: str) -> None:
+    if tool not in service.cell.description.tools:
+        raise HTTPException(404, f"unknown tool {tool!r}")
+    if caller.role != "admin" and caller.name != operator:
+        raise HTTPException(403, "an operator may only use their own memories")
+    if service.repository.operator(operator) is None:
+        raise HTTPException(404, f"unknown operator {operator!r}")
+
+
+def _first_non_finite(value: Any, where: str = "network") -> str | None:
+    if isinstance(value, float) and not math.isfinite(value):
+        return where
+    if isinstance(value, dict):
+        items = value.items()
+    elif isinstance(value, list):
+        items = enumerate(value)
+    else:
+        return None
+    for key, item in items:
+        found = _first_non_finite(item, f"{where}.{key}")
+        if found:
+            return found
+    return None
+
+
+@router.get("", response_model=list[PreferenceSummary])
+def read_preferences(caller: CurrentOperator, service: ServiceDep) -> list[PreferenceSummary]:
+    """The memories the caller may see, with unit counts and revisions."""
+    operator = None if caller.role == "admin" else caller.name
+    return [
+        PreferenceSummary(operator=r.operator, tool=r.tool, units=r.units, revision=r.revision,
+                          updated_at=r.updated_at)
+        for r in service.repository.memories(operator=operator)
+        if r.units > 0
+    ]
+
+
+@router.get("/{operator}/{tool}", response_model=MemoryDocument)
+def read_preference(operator: str, tool: str, caller: CurrentOperator,
+                    service: ServiceDep) -> MemoryDocument:
+    """Export one memory as a versioned document (as committed to the database)."""
+    _check_access(service, caller, operator, tool)
+    record = service.repository.memory(operator, tool)
+    if record is None or record.units == 0:
+        raise HTTPException(404, f"{operator} has no memory for {tool}")
+    return MemoryDocument(operator=operator, tool=tool, revision=record.revision,
+                          units=record.units, parameters=record.parameters, network=record.state,
+                          exported_at=datetime.now(UTC))
+
+
+@router.put("/{operator}/{tool}", response_model=PreferenceSummary)
+def update_preference(operator: str, tool: str, document: MemoryDocument, caller: CurrentOperator,
+                      service: ServiceDep) -> PreferenceSummary:
+    """Import a memory: validated and atomic; replaces the memory of ``operator`` for ``tool``."""
+    _check_access(service, caller, operator, tool)
+    if caller.role != "admin" and operator != caller.name:
+        raise HTTPException(403, "only an admin may import another operator's memory")
+    if (document.operator, document.tool) != (operator, tool):
+        raise HTTPException(422, f"the document is for {document.operator}/{document.tool}, "
+                                 f"not {operator}/{tool}")
+    bad = _first_non_finite(document.network)
+    if bad:
+        raise HTTPException(422, f"{bad} is not a finite number")
+    try:
+        network = MRAN.from_state(document.network)
+    except MRANError as error:
+        raise HTTPException(422, f"invalid network: {error}") from None
+    if network.n_inputs != 3:
+        raise HTTPException(422, f"the network takes {network.n_inputs} inputs; memories take 3")
+    memory = service.memory
+    revision = memory.revision(operator, tool) + 1
+    state = network.to_state()
+    record = MemoryRecord(operator, tool, revision, network.n_units, state["params"], state,
+                          "import", datetime.now(UTC))
+    service.repository.save_memory(record)
+    memory.load(operator, tool, state, revision=revision)
+    service.writer.set_committed(operator, tool, revision)
+    return PreferenceSummary(operator=operator, tool=tool, units=network.n_units,
+                             revision=revision, updated_at=record.updated_at)
+
+
+@router.delete("/{operator}/{tool}", status_code=204)
+def delete_preference(operator: str, tool: str, caller: CurrentOperator,
+                      service: ServiceDep) -> Response:
+    """Forget a memory: the camera goes back to the nominal zoom for that tool."""
+    _check_access(service, caller, operator, tool)
+    revision = service.memory.forget(operator, tool)
+    service.repository.delete_memory(operator, tool)
+    service.writer.set_committed(operator, tool, revision)
+    return Response(status_code=204)

@@ -1,0 +1,97 @@
+"""A light stand-in for the cell in the operator study: the camera distance as a lag.
+
+The study runs Algorithm 1 (:class:`~app.loop.learning_camera.LearningCamera`, the real
+code) thousands of times; stepping the full two-robot controller for every tick would
+take most of an hour. While the GR is still and the operator corrects the zoom, the
+full controller's camera distance d follows the commanded zoom c as
+
+    ḋ = clip(k₀ (c − d), −v_max, v_max)
+
+with k₀ the zoom task's normalised gain (6 /s, :mod:`app.control.zoom_task`) and
+v_max the camera speed cap (0.25 m/s). Measured against the full controller at A, B, C
+and random work points over 0.2 m/s ramps to 0.5, 1.6 and 1.0 m, this model stays
+within 1 cm of it (the difference is level (a)'s repulsion holding a 0.5 m camera a
+few millimetres off the structure); ``tests/experiments/test_zoom_plant.py`` checks it.
+
+:class:`ZoomPlant` offers the members of :class:`~app.control.CellController` that
+``LearningCamera`` uses (``camera.target_frame``, ``read_state()``, ``step()``), so the
+same Algorithm 1 code runs over it. The GR does not move: :meth:`ZoomPlant.place_tool`
+puts the tool at a visit's point, as if the operator had just driven it there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.control.cell_controller import CellStep
+
+ZOOM_GAIN = 6.0  # [1/s] k₀ of CameraControlParameters.zoom_gain
+CAMERA_SPEED_CAP = 0.25  # [m/s] CameraControlParameters.camera_speed_cap
+VIEW_DIRECTION = np.array([1.0, 0.0, 0.0])  # the camera looks along +x, toward the structure
+
+
+@dataclass(frozen=True)
+class _Camera:
+    target_frame: str = "tool"
+
+
+class ZoomPlant:
+    """The camera-to-tool distance of a still GR, following the commanded zoom with a lag."""
+
+    def __init__(
+        self,
+        dt: float,
+        *,
+        distance: float = 1.0,
+        zoom_gain: float = ZOOM_GAIN,
+        speed_cap: float = CAMERA_SPEED_CAP,
+    ) -> None:
+        """``dt`` [s] control period; ``distance`` [m] the camera's starting distance."""
+        if not dt > 0.0 or not zoom_gain > 0.0 or not speed_cap > 0.0:
+            raise ValueError("dt, zoom_gain and speed_cap must be positive")
+        self.dt = dt
+        self.zoom_gain = zoom_gain
+        self.speed_cap = speed_cap
+        self.distance = float(distance)  # [m] camera to tool
+        self.tool_position = np.zeros(3)  # [m] world
+        self.camera = _Camera()
+        self._zeros6 = np.zeros(6)
+        self._zeros9 = np.zeros(9)
+
+    def place_tool(self, position: np.ndarray) -> None:
+        """Put the GR tool at ``position`` [m] (the GR's travel is not simulated)."""
+        self.tool_position = np.array(position, dtype=float)
+
+    def read_state(self) -> ZoomPlant:
+        """The state, which answers ``frame_position`` like a cell configuration."""
+        return self
+
+    def frame_position(self, frame: str) -> np.ndarray:
+        """The tool position [m] for any frame: the camera follows the tool point."""
+        return self.tool_position.copy()
+
+    def step(
+        self,
+        gr_axes: np.ndarray,
+        zoom_distance: float,
+        *,
+        move_gr: bool = True,
+        move_fr: bool = True,
+    ) -> CellStep:
+        """One tick toward ``zoom_distance`` [m]; the GR axes are ignored (the GR is still)."""
+        measured = self.distance
+        rate = 0.0
+        if move_fr:
+            rate = min(max(self.zoom_gain * (zoom_distance - measured), -self.speed_cap), self.speed_cap)
+        self.distance = measured + rate * self.dt
+        tool = self.tool_position
+        return CellStep(
+            fr_q=self._zeros6, gr_q=self._zeros9,
+            camera_position=tool - measured * VIEW_DIRECTION, camera_direction=VIEW_DIRECTION,
+            target_position=tool, tool_position=tool, tool_velocity=np.zeros(3),
+            pointing_error_deg=0.0, zoom_distance=measured, fr_clearance=np.inf,
+            gr_clearance=np.inf, fr_velocity=self._zeros6, gr_velocity=self._zeros9,
+            active_constraints=0, fr_monitor_scale=1.0, gr_monitor_scale=1.0,
+        )  # fmt: skip

@@ -1,0 +1,159 @@
+"""The hierarchical preference memory of the paper (section 3.2, Fig. 4, Algorithm 1).
+
+Tool and operator are discrete indices into a table; each entry is an
+independent M-RAN network over the tool position p ∈ R³ (section 3.3). The
+output of a network is the *offset* from the nominal zoom distance, so an
+empty network, and a key never trained, give exactly 0 and the camera behaves
+as the plain active camera control (the paper's 0-state experiment, Table 2).
+
+Algorithm 1, per control tick::
+
+    zoomDist = nominal + memory.calc(operator, tool, p)        # eqs. (3)-(4)
+    err = j * maxChange                                          # joystick j ∈ [-1, 1]
+    if |err| > errThreshold: memory.train(operator, tool, p, err)  # section 3.3
+
+``train(p, err)`` learns toward the current output plus err, i.e. the target
+y = f(p) + err, whose prior error e_n of (8) is exactly err.
+
+Threads: the control thread calls :meth:`calc` and :meth:`train` at 100-250 Hz
+while other threads (web API, 3D scene, persistence) read. One lock guards the
+table; it is held for one learning step or for copying one network (tens of
+µs at K = 1000), never while a state is serialised. :meth:`snapshot` and
+:meth:`network` return independent copies, safe to use from any thread.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from app.learning.errors import MRANError
+from app.learning.mran import MRAN
+
+Key = tuple[str, str]
+
+
+class PreferenceMemory:
+    """A table (operator, tool) -> M-RAN, with Algorithm 1's ``calc`` and ``train``.
+
+    Parameters:
+        n_inputs: dimension of the position p (3: wrist position in metres).
+        params: keyword arguments of :class:`MRAN` for every new network
+            (default: the paper's Table 1 and MRAN's documented defaults).
+
+    Example:
+        >>> memory = PreferenceMemory()
+        >>> memory.calc("ada", "vibrometer", [1.2, 0.3, 0.8])
+        0.0
+        >>> for _ in range(3):
+        ...     memory.train("ada", "vibrometer", [1.2, 0.3, 0.8], -0.02)
+        >>> memory.revision("ada", "vibrometer"), memory.keys()
+        (3, [('ada', 'vibrometer')])
+    """
+
+    def __init__(self, n_inputs: int = 3, params: Mapping[str, Any] | None = None) -> None:
+        """Validate the network parameters once; the table starts empty."""
+        self.n_inputs = n_inputs
+        self.params = dict(params or {})
+        try:
+            self._empty = MRAN(n_inputs, **self.params)  # validates; answers unknown keys
+        except TypeError as exc:
+            raise MRANError(f"invalid M-RAN parameters for the memory: {exc}") from None
+        self._lock = threading.Lock()
+        self._nets: dict[Key, MRAN] = {}
+        self._revisions: dict[Key, int] = {}
+
+    @staticmethod
+    def _key(operator: str, tool: str) -> Key:
+        for name, value in (("operator", operator), ("tool", tool)):
+            if not isinstance(value, str) or not value:
+                raise MRANError(f"{name} must be a non-empty string, got {value!r}")
+        return operator, tool
+
+    def calc(self, operator: str, tool: str, p: Sequence[float]) -> float:
+        """The learned zoom offset at position p [m]; exactly 0 for an unknown key."""
+        key = self._key(operator, tool)
+        with self._lock:
+            net = self._nets.get(key, self._empty)
+            return net.predict_one(p)
+
+    def train(self, operator: str, tool: str, p: Sequence[float], err: float) -> None:
+        """Learn toward calc(p) + err [m]; creates the key's network on first use.
+
+        Bad input raises :class:`MRANError` and changes nothing (no network is
+        created, no revision counted).
+        """
+        key = self._key(operator, tool)
+        with self._lock:
+            net = self._nets.get(key)
+            fresh = net is None
+            if fresh:
+                net = self._empty.clone()
+            net.learn_error(p, err)  # validates before it changes anything
+            if fresh:
+                self._nets[key] = net
+            self._revisions[key] = self._revisions.get(key, 0) + 1
+
+    def revision(self, operator: str, tool: str) -> int:
+        """How many times the key's network has changed (0 for an unknown key)."""
+        key = self._key(operator, tool)
+        with self._lock:
+            return self._revisions.get(key, 0)
+
+    def keys(self) -> list[Key]:
+        """The (operator, tool) keys that have a network, in creation order."""
+        with self._lock:
+            return list(self._nets)
+
+    def network(self, operator: str, tool: str) -> MRAN:
+        """An independent copy of the key's network (an empty one for an unknown key)."""
+        key = self._key(operator, tool)
+        with self._lock:
+            return self._nets.get(key, self._empty).copy()
+
+    def snapshot(self, operator: str, tool: str) -> dict[str, Any]:
+        """``{"operator", "tool", "revision", "state"}``: the key's to_state at a revision.
+
+        Safe from any thread: the lock is held only to copy the network; the
+        state is serialised outside it.
+        """
+        key = self._key(operator, tool)
+        with self._lock:
+            net = self._nets.get(key, self._empty).copy()
+            revision = self._revisions.get(key, 0)
+        return {"operator": operator, "tool": tool, "revision": revision, "state": net.to_state()}
+
+    def load(
+        self, operator: str, tool: str, state: Mapping[str, Any], *, revision: int | None = None
+    ) -> None:
+        """Replace the key's network by a saved state (validated first).
+
+        The revision becomes ``revision`` (a stored memory's, at start-up) or, when None,
+        grows by one; it never goes back.
+        """
+        key = self._key(operator, tool)
+        net = MRAN.from_state(dict(state))
+        if net.n_inputs != self.n_inputs:
+            raise MRANError(
+                f"state has n_inputs={net.n_inputs}, this memory takes {self.n_inputs}"
+            )
+        with self._lock:
+            current = self._revisions.get(key, 0)
+            self._nets[key] = net
+            self._revisions[key] = current + 1 if revision is None else max(current, revision)
+
+    def forget(self, operator: str, tool: str) -> int:
+        """Drop the key's network (the offset is 0 again); returns the new revision."""
+        key = self._key(operator, tool)
+        with self._lock:
+            self._nets.pop(key, None)
+            self._revisions[key] = self._revisions.get(key, 0) + 1
+            return self._revisions[key]
+
+    def n_units(self, operator: str, tool: str) -> int:
+        """Units of the key's network (0 for an unknown key), without copying it."""
+        key = self._key(operator, tool)
+        with self._lock:
+            net = self._nets.get(key)
+            return net.n_units if net is not None else 0

@@ -1,0 +1,74 @@
+"""Collects the operator's corrections in the control thread and hands finished ones on.
+
+A correction episode is a run of policy ticks that trained. It is finished when the zoom
+axis is back in its dead band (a policy tick that did not train), when the robots halt,
+or when the key (operator, tool) changes; a long episode is also handed on every
+``flush_interval`` so that nothing waits longer than that to be committed. Handing on is
+a non-blocking put into the writer's bounded queue; if the queue is full the records
+stay here for the next try, so the control loop never waits on the database.
+"""
+
+from __future__ import annotations
+
+import queue
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+
+from app.loop.learning_camera import TickReport
+from app.store.repository import CorrectionRecord
+
+
+@dataclass
+class CommitRequest:
+    """Commit the memory of (operator, tool) with these new corrections."""
+
+    operator: str
+    tool: str
+    corrections: list[CorrectionRecord] = field(default_factory=list)
+
+
+class CorrectionRecorder:
+    """Turns tick reports into :class:`CommitRequest` s for the writer thread."""
+
+    def __init__(self, requests: queue.Queue[CommitRequest], flush_interval: float = 0.25) -> None:
+        self.requests = requests
+        self.flush_interval = flush_interval  # [s]
+        self._pending: CommitRequest | None = None
+        self._opened_at = 0.0
+
+    def record(
+        self,
+        report: TickReport,
+        operator: str,
+        tool: str,
+        joystick_zoom: float,
+        revision: int,
+        now: float,
+        halted: bool,
+    ) -> None:
+        """Take one tick's report (``now`` [s] monotonic, ``revision`` after training)."""
+        pending = self._pending
+        if pending is not None and (pending.operator, pending.tool) != (operator, tool):
+            self.flush()
+            pending = None
+        if report.trained:
+            if pending is None:
+                pending = self._pending = CommitRequest(operator, tool)
+                self._opened_at = now
+            x, y, z = (float(v) for v in report.position)
+            pending.corrections.append(CorrectionRecord(
+                datetime.now(UTC), operator, tool, (x, y, z), joystick_zoom, report.error, revision))
+            if now - self._opened_at >= self.flush_interval:
+                self.flush()
+        elif pending is not None and (report.policy_tick or halted):
+            self.flush()
+
+    def flush(self) -> None:
+        """Hand the pending episode to the writer now, if the queue has room."""
+        if self._pending is None:
+            return
+        try:
+            self.requests.put_nowait(self._pending)
+        except queue.Full:
+            return  # kept; tried again at the next tick
+        self._pending = None

@@ -1,0 +1,1 @@
+"""Persistence: SQLAlchemy models, the database engine, repositories and the writer thread."""

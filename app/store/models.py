@@ -1,0 +1,93 @@
+"""The tables (SQLAlchemy 2, portable: nothing SQLite-only, so PostgreSQL works too).
+
+- ``operators``: accounts, with an argon2 password hash and a role;
+- ``sessions``: login tokens (only their SHA-256 is stored);
+- ``tools``: the cell's tools, mirrored from ``robots/cell.toml``;
+- ``memories``: one M-RAN state per operator × tool, with its parameters and a revision
+  that grows with every committed change;
+- ``corrections``: an append-only log of the operator's zoom corrections.
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+
+from sqlalchemy import (
+    JSON,
+    Boolean,
+    DateTime,
+    Float,
+    ForeignKey,
+    Integer,
+    String,
+    UniqueConstraint,
+)
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
+
+
+class Base(DeclarativeBase):
+    """Declarative base of all tables."""
+
+
+class Operator(Base):
+    """An account."""
+
+    __tablename__ = "operators"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    name: Mapped[str] = mapped_column(String(64), unique=True, index=True)
+    password_hash: Mapped[str] = mapped_column(String(256))
+    role: Mapped[str] = mapped_column(String(16), default="operator")  # operator | admin
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+
+
+class LoginSession(Base):
+    """A login token of an operator (the token itself is never stored)."""
+
+    __tablename__ = "sessions"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    token_sha256: Mapped[str] = mapped_column(String(64), unique=True, index=True)
+    operator_id: Mapped[int] = mapped_column(ForeignKey("operators.id", ondelete="CASCADE"))
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+    expires_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+    one_time: Mapped[bool] = mapped_column(Boolean, default=False)  # a login link
+
+
+class Tool(Base):
+    """A tool of the cell."""
+
+    __tablename__ = "tools"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    name: Mapped[str] = mapped_column(String(64), unique=True, index=True)
+    label: Mapped[str] = mapped_column(String(128))
+
+
+class Memory(Base):
+    """The preference memory of one operator for one tool."""
+
+    __tablename__ = "memories"
+    __table_args__ = (UniqueConstraint("operator_id", "tool_id", name="uq_memory_operator_tool"),)
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    operator_id: Mapped[int] = mapped_column(ForeignKey("operators.id", ondelete="CASCADE"))
+    tool_id: Mapped[int] = mapped_column(ForeignKey("tools.id", ondelete="CASCADE"))
+    revision: Mapped[int] = mapped_column(Integer, default=0)
+    units: Mapped[int] = mapped_column(Integer, default=0)
+    preset: Mapped[str | None] = mapped_column(String(32), nullable=True)  # since 0002
+    parameters: Mapped[dict] = mapped_column(JSON)
+    state: Mapped[dict] = mapped_column(JSON)  # MRAN.to_state()
+    updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+
+
+class Correction(Base):
+    """One learned zoom correction (a policy tick that trained)."""
+
+    __tablename__ = "corrections"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    time: Mapped[datetime] = mapped_column(DateTime(timezone=True), index=True)
+    operator_id: Mapped[int] = mapped_column(ForeignKey("operators.id", ondelete="CASCADE"))
+    tool_id: Mapped[int] = mapped_column(ForeignKey("tools.id", ondelete="CASCADE"))
+    x: Mapped[float] = mapped_column(Float)  # [m] tool position, world
+    y: Mapped[float] = mapped_column(Float)
+    z: Mapped[float] = mapped_column(Float)
+    joystick: Mapped[float] = mapped_column(Float)  # j in [−1, 1]
+    error: Mapped[float] = mapped_column(Float)  # err [m]
+    memory_revision: Mapped[int] = mapped_column(Integer)  # the memory's revision after it

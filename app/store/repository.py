@@ -1,0 +1,253 @@
+"""The repository: every read and write of the database, one short transaction each."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from datetime import UTC, datetime, timedelta
+from typing import Any
+
+from sqlalchemy import Engine, delete, func, select
+from sqlalchemy.exc import IntegrityError
+
+from app.accounts.tokens import token_digest
+from app.store.database import session_factory
+from app.store.models import Correction, LoginSession, Memory, Operator, Tool
+
+
+class StoreError(ValueError):
+    """A write the database refused (an existing name, an unknown operator or tool)."""
+
+
+@dataclass(frozen=True)
+class OperatorRecord:
+    """An account, without its password hash."""
+
+    id: int
+    name: str
+    role: str
+    created_at: datetime
+
+
+@dataclass(frozen=True)
+class MemoryRecord:
+    """A stored memory."""
+
+    operator: str
+    tool: str
+    revision: int
+    units: int
+    parameters: dict[str, Any]
+    state: dict[str, Any]
+    preset: str | None
+    updated_at: datetime
+
+
+@dataclass(frozen=True)
+class CorrectionRecord:
+    """A logged correction, ready to append."""
+
+    time: datetime
+    operator: str
+    tool: str
+    position: tuple[float, float, float]  # [m]
+    joystick: float
+    error: float  # [m]
+    memory_revision: int
+
+
+def _now() -> datetime:
+    return datetime.now(UTC)
+
+
+def _operator(record: Operator) -> OperatorRecord:
+    return OperatorRecord(record.id, record.name, record.role, record.created_at)
+
+
+class Repository:
+    """Operators, sessions, tools, memories and corrections."""
+
+    def __init__(self, engine: Engine) -> None:
+        self.engine = engine
+        self._session = session_factory(engine)
+
+    # -- operators ------------------------------------------------------------------------
+    def count_operators(self) -> int:
+        """How many accounts there are."""
+        with self._session() as session:
+            return session.scalar(select(func.count(Operator.id))) or 0
+
+    def create_operator(self, name: str, password_hash: str, role: str) -> OperatorRecord:
+        """A new account; raises :class:`StoreError` if the name is taken."""
+        with self._session() as session:
+            record = Operator(name=name, password_hash=password_hash, role=role, created_at=_now())
+            session.add(record)
+            try:
+                session.commit()
+            except IntegrityError:
+                raise StoreError(f"an operator called {name!r} exists already") from None
+            return _operator(record)
+
+    def operator(self, name: str) -> OperatorRecord | None:
+        """The account called ``name``."""
+        with self._session() as session:
+            record = session.scalar(select(Operator).where(Operator.name == name))
+            return _operator(record) if record else None
+
+    def password_hash(self, name: str) -> str | None:
+        """The stored hash of ``name``'s password (None for an unknown name)."""
+        with self._session() as session:
+            return session.scalar(select(Operator.password_hash).where(Operator.name == name))
+
+    def operators(self) -> list[OperatorRecord]:
+        """All accounts, by name."""
+        with self._session() as session:
+            return [_operator(r) for r in session.scalars(select(Operator).order_by(Operator.name))]
+
+    def remove_operator(self, name: str) -> bool:
+        """Delete an account with its sessions, memories and corrections."""
+        with self._session() as session:
+            record = session.scalar(select(Operator).where(Operator.name == name))
+            if record is None:
+                return False
+            for table in (LoginSession, Memory, Correction):
+                session.execute(delete(table).where(table.operator_id == record.id))
+            session.delete(record)
+            session.commit()
+            return True
+
+    # -- login sessions -------------------------------------------------------------------
+    def create_session(self, name: str, token: str, lifetime: timedelta, *,
+                       one_time: bool = False) -> None:
+        """Store a login token of ``name``."""
+        with self._session() as session:
+            operator_id = session.scalar(select(Operator.id).where(Operator.name == name))
+            if operator_id is None:
+                raise StoreError(f"unknown operator {name!r}")
+            now = _now()
+            session.add(LoginSession(token_sha256=token_digest(token), operator_id=operator_id,
+                                     created_at=now, expires_at=now + lifetime, one_time=one_time))
+            session.commit()
+
+    def session_operator(self, token: str, *, consume_one_time: bool = False) -> OperatorRecord | None:
+        """The operator a valid token belongs to; a login link is used up when consumed."""
+        with self._session() as session:
+            found = session.execute(
+                select(LoginSession, Operator)
+                .join(Operator, Operator.id == LoginSession.operator_id)
+                .where(LoginSession.token_sha256 == token_digest(token))
+            ).first()
+            if found is None:
+                return None
+            login, operator = found
+            expires = login.expires_at if login.expires_at.tzinfo else login.expires_at.replace(
+                tzinfo=UTC)
+            if expires < _now() or (login.one_time and not consume_one_time):
+                return None
+            if login.one_time:
+                session.delete(login)
+                session.commit()
+            return _operator(operator)
+
+    def end_session(self, token: str) -> None:
+        """Forget a token (logout)."""
+        with self._session() as session:
+            session.execute(delete(LoginSession).where(LoginSession.token_sha256 == token_digest(token)))
+            session.commit()
+
+    # -- tools ----------------------------------------------------------------------------
+    def sync_tools(self, tools: Iterable[tuple[str, str]]) -> None:
+        """Make the tools table hold the cell's tools (name, label); keeps old ones."""
+        with self._session() as session:
+            known = {t.name: t for t in session.scalars(select(Tool))}
+            for name, label in tools:
+                if name in known:
+                    known[name].label = label
+                else:
+                    session.add(Tool(name=name, label=label))
+            session.commit()
+
+    # -- memories -------------------------------------------------------------------------
+    def _ids(self, session, operator: str, tool: str) -> tuple[int, int]:
+        operator_id = session.scalar(select(Operator.id).where(Operator.name == operator))
+        tool_id = session.scalar(select(Tool.id).where(Tool.name == tool))
+        if operator_id is None:
+            raise StoreError(f"unknown operator {operator!r}")
+        if tool_id is None:
+            raise StoreError(f"unknown tool {tool!r}")
+        return operator_id, tool_id
+
+    def save_memory(
+        self,
+        record: MemoryRecord,
+        corrections: Sequence[CorrectionRecord] = (),
+    ) -> None:
+        """Store a memory (a newer revision replaces an older one) and append corrections,
+        in one transaction."""
+        with self._session() as session:
+            operator_id, tool_id = self._ids(session, record.operator, record.tool)
+            row = session.scalar(select(Memory).where(Memory.operator_id == operator_id,
+                                                      Memory.tool_id == tool_id))
+            if row is None:
+                row = Memory(operator_id=operator_id, tool_id=tool_id)
+                session.add(row)
+            if row.revision is None or record.revision >= row.revision:
+                row.revision, row.units = record.revision, record.units
+                row.parameters, row.state = record.parameters, record.state
+                row.preset, row.updated_at = record.preset, record.updated_at
+            for c in corrections:
+                c_operator, c_tool = self._ids(session, c.operator, c.tool)
+                session.add(Correction(
+                    time=c.time, operator_id=c_operator, tool_id=c_tool, x=c.position[0],
+                    y=c.position[1], z=c.position[2], joystick=c.joystick, error=c.error,
+                    memory_revision=c.memory_revision))
+            session.commit()
+
+    def memory(self, operator: str, tool: str) -> MemoryRecord | None:
+        """The stored memory of ``operator`` for ``tool``."""
+        records = self.memories(operator=operator, tool=tool)
+        return records[0] if records else None
+
+    def memories(self, *, operator: str | None = None, tool: str | None = None) -> list[MemoryRecord]:
+        """Stored memories, optionally of one operator and/or one tool."""
+        with self._session() as session:
+            query = (select(Memory, Operator.name, Tool.name)
+                     .join(Operator, Operator.id == Memory.operator_id)
+                     .join(Tool, Tool.id == Memory.tool_id)
+                     .order_by(Operator.name, Tool.name))
+            if operator is not None:
+                query = query.where(Operator.name == operator)
+            if tool is not None:
+                query = query.where(Tool.name == tool)
+            return [
+                MemoryRecord(o, t, m.revision, m.units, m.parameters, m.state, m.preset, m.updated_at)
+                for m, o, t in session.execute(query)
+            ]
+
+    def delete_memory(self, operator: str, tool: str) -> bool:
+        """Forget a memory; returns whether there was one."""
+        with self._session() as session:
+            operator_id, tool_id = self._ids(session, operator, tool)
+            result = session.execute(delete(Memory).where(Memory.operator_id == operator_id,
+                                                          Memory.tool_id == tool_id))
+            session.commit()
+            return result.rowcount > 0
+
+    # -- corrections ----------------------------------------------------------------------
+    def corrections(self, *, operator: str | None, offset: int, limit: int) -> tuple[int, list[dict]]:
+        """A page of the correction log (newest first) and the total count."""
+        with self._session() as session:
+            query = (select(Correction, Operator.name, Tool.name)
+                     .join(Operator, Operator.id == Correction.operator_id)
+                     .join(Tool, Tool.id == Correction.tool_id))
+            count = select(func.count(Correction.id)).join(Operator, Operator.id == Correction.operator_id)
+            if operator is not None:
+                query = query.where(Operator.name == operator)
+                count = count.where(Operator.name == operator)
+            rows = session.execute(query.order_by(Correction.id.desc()).offset(offset).limit(limit))
+            page = [
+                {"id": c.id, "time": c.time, "operator": o, "tool": t, "position": [c.x, c.y, c.z],
+                 "joystick": c.joystick, "error": c.error, "memory_revision": c.memory_revision}
+                for c, o, t in rows
+            ]
+            return session.scalar(count) or 0, page

@@ -1,0 +1,201 @@
+"""Bad input is refused with an MRANError, and a refused call changes nothing."""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import numpy as np
+import pytest
+
+from app.learning import MRAN, MRANError
+
+MODES = ["local", "global"]
+
+BAD_X = [
+    [0.1, 0.2],  # too short
+    [0.1, 0.2, 0.3, 0.4],  # too long
+    0.5,  # a scalar
+    [[0.1, 0.2, 0.3]],  # nested
+    [0.1, float("nan"), 0.3],
+    [0.1, float("inf"), 0.3],
+    [-float("inf"), 0.2, 0.3],
+    [1e200, 0.2, 0.3],  # finite, but its square overflows
+    ["a", 0.2, 0.3],
+    None,
+]
+BAD_Y = [float("nan"), float("inf"), -float("inf"), -1e200, "0.1", None, [0.1]]
+
+
+def trained(mode: str) -> MRAN:
+    net = MRAN(3, ekf=mode, window=2)
+    rng = np.random.default_rng(0)
+    for x in rng.uniform(0.0, 2.0, (60, 3)):
+        net.learn_one(x, float(np.sin(x.sum())))
+    assert net.n_units >= 2
+    return net
+
+
+def frozen(net: MRAN) -> str:
+    return json.dumps(net.to_state())
+
+
+def test_the_error_family_is_a_value_error():
+    assert issubclass(MRANError, ValueError)
+
+
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("x", BAD_X, ids=repr)
+def test_bad_x_is_refused_by_learning_and_prediction(mode, x):
+    net = trained(mode)
+    before = frozen(net)
+    with pytest.raises(MRANError):
+        net.learn_one(x, 0.1)
+    with pytest.raises(MRANError):
+        net.learn_error(x, 0.1)
+    with pytest.raises(MRANError):
+        net.predict_one(x)
+    assert frozen(net) == before
+
+
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("y", BAD_Y, ids=repr)
+def test_bad_target_or_error_is_refused(mode, y):
+    net = trained(mode)
+    before = frozen(net)
+    with pytest.raises(MRANError):
+        net.learn_one([0.1, 0.2, 0.3], y)
+    with pytest.raises(MRANError):
+        net.learn_error([0.1, 0.2, 0.3], y)
+    assert frozen(net) == before
+
+
+@pytest.mark.parametrize(
+    "X", [np.zeros((4, 2)), np.zeros(3), [[0.0, 0.0, float("nan")]], [["a", 1, 2]]], ids=repr
+)
+def test_bad_batches_are_refused_by_predict_many(X):
+    with pytest.raises(MRANError):
+        trained("local").predict_many(X)
+
+
+@pytest.mark.parametrize(
+    ("name", "value", "hint"),
+    [
+        ("ekf", "kalman", "['global', 'local']"),
+        ("kappa", 0.0, "> 0"),
+        ("epsilon", float("nan"), ">= 0"),
+        ("q", -0.1, ">= 0"),
+        ("window", 0, ">= 1"),
+        ("window", 2.5, "integer"),
+        ("learn_bias", "yes", "True or False"),
+        ("first_width", -1.0, "> 0"),
+        ("epsilon_decay", 1.5, "(0, 1]"),
+        ("max_units", -1, ">= 0"),
+        ("min_width", 0.0, "> 0"),
+    ],
+)
+def test_bad_hyper_parameters_are_refused_with_the_valid_range(name, value, hint):
+    with pytest.raises(MRANError, match=name) as refused:
+        MRAN(3, **{name: value})
+    assert hint in str(refused.value)
+
+
+@pytest.mark.parametrize("n_inputs", [0, -1, 2.0, True, "3"])
+def test_bad_input_dimension_is_refused(n_inputs):
+    with pytest.raises(MRANError, match="n_inputs"):
+        MRAN(n_inputs)
+
+
+def corrupt(state: dict, path: tuple, value=None, delete: bool = False) -> dict:
+    bad = copy.deepcopy(state)
+    node = bad
+    for key in path[:-1]:
+        node = node[key]
+    if delete:
+        del node[path[-1]]
+    else:
+        node[path[-1]] = value
+    return bad
+
+
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize(
+    ("path", "value", "delete", "message"),
+    [
+        (("version",), None, True, "missing"),
+        (("params",), None, True, "missing"),
+        (("state",), None, True, "missing"),
+        (("state", "widths"), None, True, "missing"),
+        (("state", "covariance"), None, True, "missing"),
+        (("params", "kappa"), None, True, "missing"),
+        (("params", "colour"), "red", False, "unknown"),
+        (("version",), 2, False, "version"),
+        (("format",), "ran", False, "format"),
+        (("params", "kappa"), -1.0, False, "kappa"),
+        (("state", "centres"), [[0.0, 0.0]], False, "shape"),
+        (("state", "weights"), [[0.1]], False, "weights"),
+        (("state", "widths"), "wide", False, "widths"),
+        (("state", "n_seen"), -3, False, "n_seen"),
+        (("state", "bias"), float("nan"), False, "bias"),
+        (("state", "squared_errors"), [0.1, 0.1, 0.1, 0.1], False, "squared_errors"),
+        (("state", "squared_errors"), [-1.0], False, "negative"),
+        (("state", "covariance"), {}, False, "missing"),
+    ],
+)
+def test_malformed_states_are_refused(mode, path, value, delete, message):
+    state = trained(mode).to_state()
+    with pytest.raises(MRANError, match=message):
+        MRAN.from_state(corrupt(state, path, value, delete))
+
+
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("width", [0.0, -0.1])
+def test_states_with_non_positive_widths_are_refused(mode, width):
+    state = trained(mode).to_state()
+    state["state"]["widths"][1][2] = width
+    with pytest.raises(MRANError, match="non-positive"):
+        MRAN.from_state(state)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_states_with_wrong_unit_counts_or_nan_are_refused(mode):
+    state = trained(mode).to_state()
+    for field in ("weights", "widths", "centres", "idle"):
+        with pytest.raises(MRANError, match="shape"):
+            MRAN.from_state(corrupt(state, ("state", field), state["state"][field][:-1]))
+    with pytest.raises(MRANError, match="NaN"):
+        MRAN.from_state(corrupt(state, ("state", "weights", 0), float("inf")))
+
+
+def test_covariances_of_the_wrong_size_or_sign_are_refused():
+    local = trained("local").to_state()
+    short = local["state"]["covariance"]["blocks"][:-1]
+    with pytest.raises(MRANError, match="blocks"):
+        MRAN.from_state(corrupt(local, ("state", "covariance", "blocks"), short))
+    with pytest.raises(MRANError, match="negative"):
+        MRAN.from_state(corrupt(local, ("state", "covariance", "blocks", 0, 0), -1.0))
+    with pytest.raises(MRANError, match="bias_variance"):
+        MRAN.from_state(corrupt(local, ("state", "covariance", "bias_variance"), 1.0))
+    glob = trained("global").to_state()
+    packed = glob["state"]["covariance"]["packed"]
+    with pytest.raises(MRANError, match="packed"):
+        MRAN.from_state(corrupt(glob, ("state", "covariance", "packed"), packed[:-1]))
+    with pytest.raises(MRANError, match="covariance"):  # a global state read as local
+        MRAN.from_state(corrupt(glob, ("params", "ekf"), "local"))
+
+
+@pytest.mark.parametrize("state", [None, [], "mran", 3])
+def test_states_that_are_not_mappings_are_refused(state):
+    with pytest.raises(MRANError):
+        MRAN.from_state(state)
+
+
+def test_from_units_refuses_bad_units():
+    with pytest.raises(MRANError, match="non-positive"):
+        MRAN.from_units([[0.0, 0.0, 0.0]], [[0.1, 0.0, 0.1]], [1.0])
+    with pytest.raises(MRANError, match="shape"):
+        MRAN.from_units([[0.0, 0.0, 0.0]], [[0.1, 0.1]], [1.0])
+    with pytest.raises(MRANError, match="NaN"):
+        MRAN.from_units([[0.0, float("nan"), 0.0]], [[0.1] * 3], [1.0])
+    with pytest.raises(MRANError):
+        MRAN.from_units([0.0, 0.0, 0.0], [0.1] * 3, [1.0])
