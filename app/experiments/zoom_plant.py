@@ -17,6 +17,12 @@ few millimetres off the structure); ``tests/experiments/test_zoom_plant.py`` che
 ``LearningCamera`` uses (``camera.target_frame``, ``read_state()``, ``step()``), so the
 same Algorithm 1 code runs over it. The GR does not move: :meth:`ZoomPlant.place_tool`
 puts the tool at a visit's point, as if the operator had just driven it there.
+
+The measured tool position of a still robot is not bit-constant (encoder and kinematic
+noise): the plant adds ``position_noise`` (std per axis, default 0.05 mm), drawn anew
+every ``noise_every`` ticks (default 10, the policy tick: the memory is trained only
+then). Without it a memory is asked about one exact point over and over, which no real
+robot gives and which a nearest-neighbour memory answers with its first sample there.
 """
 
 from __future__ import annotations
@@ -47,15 +53,26 @@ class ZoomPlant:
         distance: float = 1.0,
         zoom_gain: float = ZOOM_GAIN,
         speed_cap: float = CAMERA_SPEED_CAP,
+        position_noise: float = 5e-5,
+        noise_every: int = 10,
+        rng: np.random.Generator | None = None,
     ) -> None:
-        """``dt`` [s] control period; ``distance`` [m] the camera's starting distance."""
+        """``dt`` [s] control period; ``distance`` [m] the camera's starting distance;
+        ``position_noise`` [m] std of the measured tool position, per axis."""
         if not dt > 0.0 or not zoom_gain > 0.0 or not speed_cap > 0.0:
             raise ValueError("dt, zoom_gain and speed_cap must be positive")
+        if position_noise < 0.0 or noise_every < 1:
+            raise ValueError("position_noise must be >= 0 and noise_every >= 1")
         self.dt = dt
         self.zoom_gain = zoom_gain
         self.speed_cap = speed_cap
         self.distance = float(distance)  # [m] camera to tool
-        self.tool_position = np.zeros(3)  # [m] world
+        self.position_noise = position_noise
+        self.noise_every = noise_every
+        self.rng = rng or np.random.default_rng(0)
+        self.tool_position = np.zeros(3)  # [m] world, where the GR stopped
+        self._measured = np.zeros(3)  # [m] the tool position as measured
+        self._ticks = 0
         self.camera = _Camera()
         self._zeros6 = np.zeros(6)
         self._zeros9 = np.zeros(9)
@@ -63,14 +80,16 @@ class ZoomPlant:
     def place_tool(self, position: np.ndarray) -> None:
         """Put the GR tool at ``position`` [m] (the GR's travel is not simulated)."""
         self.tool_position = np.array(position, dtype=float)
+        self._measured = self.tool_position.copy()
+        self._ticks = 0
 
     def read_state(self) -> ZoomPlant:
         """The state, which answers ``frame_position`` like a cell configuration."""
         return self
 
     def frame_position(self, frame: str) -> np.ndarray:
-        """The tool position [m] for any frame: the camera follows the tool point."""
-        return self.tool_position.copy()
+        """The measured tool position [m] for any frame: the camera follows the tool point."""
+        return self._measured.copy()
 
     def step(
         self,
@@ -86,7 +105,10 @@ class ZoomPlant:
         if move_fr:
             rate = min(max(self.zoom_gain * (zoom_distance - measured), -self.speed_cap), self.speed_cap)
         self.distance = measured + rate * self.dt
-        tool = self.tool_position
+        tool = self._measured
+        self._ticks += 1
+        if self.position_noise and self._ticks % self.noise_every == 0:
+            self._measured = self.tool_position + self.rng.normal(0.0, self.position_noise, 3)
         return CellStep(
             fr_q=self._zeros6, gr_q=self._zeros9,
             camera_position=tool - measured * VIEW_DIRECTION, camera_direction=VIEW_DIRECTION,

@@ -1,6 +1,19 @@
 """Named M-RAN parameter sets for the service (``LCP_MRAN_PRESET``).
 
-``paper`` is Table 1 of the paper with the class's documented defaults for the rest.
+- ``paper``: Table 1 of the paper with the class's documented defaults for the rest.
+- ``product``: Table 1 with wider units and a shorter novelty distance, chosen from
+  ``learning-camera experiment operators`` (see ``docs/experiments.md``):
+
+  - ``epsilon`` 0.4 → 0.1 m: Table 1's 0.4 m novelty distance is wider than the spacing
+    of the places an operator works at on a process structure. A correction between
+    about 5 cm and 0.4 m from a taught place can neither grow a unit (7) nor move the
+    narrow unit there (φ ≈ 0 at the sample), so the memory ignores the operator: in the
+    study, hundreds of corrections were pushed for 12 s without effect and abandoned.
+  - ``kappa`` 0.1 → 0.4 and ``first_width`` 0.2 m (κ·ε = 0.04 m before): a taught
+    preference carries over a useful neighbourhood (the unit's width is 0.4 × the
+    distance to the nearest taught place, 0.2 m for the first), so coming back 2 cm off
+    a taught place retrieves it within 3 % (0.04 m units lose a third at 2.5 cm), while
+    places 0.5 m apart still do not mix (< 0.5 %).
 """
 
 from __future__ import annotations
@@ -11,6 +24,7 @@ from app.learning.errors import MRANError
 
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
+    "product": {"epsilon": 0.1, "kappa": 0.4, "first_width": 0.2},
 }
 
 

@@ -15,8 +15,9 @@ from viser import transforms as tf
 
 CAMERA_HFOV_DEG = 60.0  # horizontal field of view of the camera platform's camera [deg]
 CAMERA_ASPECT = 4.0 / 3.0  # image width / height
-FRUSTUM_SCALE_M = 0.15  # [m] drawn depth of the view cone
-FOLLOW_NEAR_M = 0.2  # [m] near plane while looking through the camera: hides the cone itself
+FRUSTUM_DEPTH_M = 0.25  # [m] drawn depth of the view cone
+FOLLOW_NEAR_M = 0.3  # [m] near plane while looking through the camera: clips the cone itself
+LABEL_LIFT_M = 0.1  # [m] label above the optical axis, off the centre of the camera's view
 DEFAULT_NEAR_M = 0.01  # viser's default near plane [m]
 ZOOM_RGB = (250, 140, 20)
 
@@ -26,13 +27,21 @@ def vertical_fov(hfov_deg: float = CAMERA_HFOV_DEG, aspect: float = CAMERA_ASPEC
     return 2.0 * math.atan(math.tan(math.radians(hfov_deg) / 2.0) / aspect)
 
 
+def frustum_scale(depth: float, fov: float, aspect: float = CAMERA_ASPECT) -> float:
+    """viser's frustum ``scale`` for a cone ``depth`` [m] deep: viser normalises the cone
+    to unit volume-like size, its depth being scale / cbrt(tan²(fov/2)·aspect/3)."""
+    half = math.tan(fov / 2.0)
+    return depth * (half * half * aspect / 3.0) ** (1.0 / 3.0)
+
+
 class CameraView:
     """View cone at the camera pose, the optical axis out to the zoom distance, a label."""
 
     def __init__(self, server: viser.ViserServer, name: str = "/camera"):
         self.frame = server.scene.add_frame(name, show_axes=False)
         server.scene.add_camera_frustum(
-            f"{name}/cone", fov=vertical_fov(), aspect=CAMERA_ASPECT, scale=FRUSTUM_SCALE_M,
+            f"{name}/cone", fov=vertical_fov(), aspect=CAMERA_ASPECT,
+            scale=frustum_scale(FRUSTUM_DEPTH_M, vertical_fov()),
             thickness=0.006, color=(30, 30, 200), cast_shadow=False, receive_shadow=False,
         )
         self.axis = server.scene.add_line_segments(
@@ -40,7 +49,7 @@ class CameraView:
             thickness=0.008,
         )
         self.label = server.scene.add_label(
-            f"{name}/zoom_label", "", position=(0.0, 0.0, 0.5), anchor="bottom-center"
+            f"{name}/zoom_label", "", position=(0.0, -LABEL_LIFT_M, 0.5), anchor="bottom-center"
         )
         self.target = server.scene.add_icosphere(
             "/camera_target", radius=0.02, color=ZOOM_RGB, cast_shadow=False
@@ -66,7 +75,7 @@ class CameraView:
         if abs(self.distance - self._axis_length) >= 0.001:  # redraw the axis per millimetre
             self.axis.points = np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, self.distance]]])
             self._axis_length = self.distance
-        self.label.position = (0.0, 0.0, 0.5 * self.distance)
+        self.label.position = (0.0, -LABEL_LIFT_M, 0.5 * self.distance)  # camera −y is up
         self.label.text = f"zoom {self.distance:.2f} m (learned {100.0 * learned_offset:+.0f} cm)"
 
 

@@ -73,7 +73,7 @@ class CellScene:
         host: str = "127.0.0.1",
         port: int = 0,
         rate_hz: float = 25.0,
-        field_interval: float = 0.25,
+        field_interval: float = 0.5,
         operator_choices: Sequence[str] | None = None,
     ) -> None:
         _require_loopback(host)
@@ -103,7 +103,7 @@ class CellScene:
         server = viser.ViserServer(host=self.host, port=self._port, verbose=False)
         self.server = server
         # The share button would open a public tunnel to the cell: never in a plant.
-        server.gui.configure_theme(show_share_button=False, control_layout="collapsible")
+        server.gui.configure_theme(show_share_button=False)
         server.scene.set_up_direction("+z")
         add_static_scene(server, description)
         set_overview_camera(server, description)

@@ -40,16 +40,18 @@ def diverging_colours(values: np.ndarray, limit: float) -> np.ndarray:
     return np.rint(neutral + np.abs(t) * (towards - neutral)).astype(np.uint8)
 
 
-def colourbar_image(width: int = 256, height: int = 14) -> np.ndarray:
-    """A horizontal colour bar (height, width, 3) uint8 from -limit (left) to +limit."""
-    ramp = diverging_colours(np.linspace(-1.0, 1.0, width), 1.0)
-    return np.repeat(ramp[None, :, :], height, axis=0)
+def _css(rgb: tuple[int, int, int]) -> str:
+    return f"rgb({rgb[0]},{rgb[1]},{rgb[2]})"
 
 
-def legend_markdown(limit: float) -> str:
-    """The legend's text under the colour bar, for a scale of ±``limit`` [m]."""
-    cm = limit * 100.0
+def legend_html(limit: float) -> str:
+    """The legend: a colour bar (a CSS gradient, no image) labelled ±``limit`` [m] and 0."""
+    cm = f"{limit * 100.0:g}"
+    gradient = f"linear-gradient(to right, {_css(CLOSER_RGB)}, {_css(NEUTRAL_RGB)}, {_css(FARTHER_RGB)})"
     return (
-        f"`−{cm:g} cm` · closer ← **0** → farther · `+{cm:g} cm`  \n"
-        "learned zoom offset from the nominal distance"
+        '<div style="font-size:0.8em;padding:0 0.5em">'
+        f'<div style="height:12px;border-radius:3px;background:{gradient}"></div>'
+        '<div style="display:flex;justify-content:space-between">'
+        f"<span>−{cm} cm closer</span><span>0</span><span>farther +{cm} cm</span></div>"
+        "<div>learned zoom offset from the nominal distance (points and units)</div></div>"
     )

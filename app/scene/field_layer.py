@@ -13,12 +13,7 @@ import trimesh
 import viser
 
 from app.learning.mran import MRAN
-from app.scene.colour_scale import (
-    colour_limit,
-    colourbar_image,
-    diverging_colours,
-    legend_markdown,
-)
+from app.scene.colour_scale import colour_limit, diverging_colours, legend_html
 from app.scene.field_grid import FieldGrid, units_to_draw
 
 FIELD_NODE = "/field/points"
@@ -49,6 +44,8 @@ class FieldLayer:
         self.shown_points = 0
         self.shown_units = 0
         self.total_units = 0
+        self.key: tuple[str, str] | None = None  # (operator, tool) last drawn
+        self.revision = -1  # memory revision last drawn
         self._points: viser.PointCloudHandle | None = None
         self._units: viser.BatchedMeshHandle | None = None
         self._show_points = True
@@ -58,8 +55,7 @@ class FieldLayer:
         )
         with server.gui.add_folder(gui_folder):
             self._title = server.gui.add_markdown("**Learned zoom field** (no network yet)")
-            server.gui.add_image(colourbar_image(), label="Colour scale")
-            self._legend = server.gui.add_markdown(legend_markdown(self.limit))
+            self._legend = server.gui.add_html(legend_html(self.limit))
 
     # -- visibility, set from the GUI ------------------------------------------------------
     def set_visible(self, *, points: bool | None = None, units: bool | None = None) -> None:
@@ -89,10 +85,11 @@ class FieldLayer:
                    else "")
                 + f", peak {100.0 * field.peak:.1f} cm"
             )
-            self._legend.content = legend_markdown(self.limit)
+            self._legend.content = legend_html(self.limit)
         self.shown_points = int(field.points.shape[0])
         self.shown_units = int(units.weights.shape[0])
         self.total_units = units.total
+        self.key, self.revision = (operator, tool), revision
         self.redraws += 1
 
     def _draw_points(self, points: np.ndarray, offsets: np.ndarray) -> None:

@@ -82,7 +82,7 @@ def update_preference(operator: str, tool: str, document: MemoryDocument, caller
     if (document.operator, document.tool) != (operator, tool):
         raise HTTPException(422, f"the document is for {document.operator}/{document.tool}, "
                                  f"not {operator}/{tool}")
-    bad = _first_non_finite(document.network)
+    bad = _first_non_finite(document.network) or _first_non_finite(document.parameters, "parameters")
     if bad:
         raise HTTPException(422, f"{bad} is not a finite number")
     try:

@@ -1,0 +1,157 @@
+"""The viser scene: loopback only, robots and camera follow the snapshots, the field
+redraws on a new memory revision only, and the units are drawn as they are."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import httpx
+import numpy as np
+import pytest
+from conftest import wait_until
+
+from app.kinematics.configuration import CellConfiguration
+from app.learning.mran import MRAN
+from app.scene import CellScene, SceneError
+from app.scene.field_grid import MAX_UNITS_DRAWN
+from app.scene.scene_controls import LIVE
+from app.service import Service
+
+
+def publish(service: Service, *, fr_q: np.ndarray | None = None, gr_q: np.ndarray | None = None,
+            tool: str | None = None) -> None:
+    """Replace the loop's snapshot by the next tick with these joints (as the loop does)."""
+    snapshot = service.loop.snapshot
+    cell = snapshot.report.cell
+    cell = dataclasses.replace(
+        cell,
+        fr_q=cell.fr_q if fr_q is None else fr_q,
+        gr_q=cell.gr_q if gr_q is None else gr_q,
+    )
+    report = dataclasses.replace(snapshot.report, cell=cell)
+    service.loop.snapshot = dataclasses.replace(
+        snapshot, tick=snapshot.tick + 1, report=report, tool=tool or snapshot.tool
+    )
+
+
+def steps_pass(scene: CellScene, count: int = 3) -> None:
+    """Wait until the scene thread has run ``count`` more updates."""
+    start = scene.stats().steps
+    wait_until(lambda: scene.stats().steps >= start + count)
+
+
+def world_pose(service: Service, fr_q: np.ndarray, gr_q: np.ndarray, frame: int) -> np.ndarray:
+    q = service.cell.neutral()
+    q[service.cell.fr.q_slice], q[service.cell.gr.q_slice] = fr_q, gr_q
+    return CellConfiguration(service.cell, q).frame_pose(frame).homogeneous
+
+
+def test_scene_refuses_a_host_that_is_not_loopback(service: Service) -> None:
+    with pytest.raises(SceneError, match="loopback"):
+        CellScene(service, host="0.0.0.0")
+
+
+def test_scene_serves_viser_on_a_loopback_port(scene: CellScene) -> None:
+    assert scene.running
+    assert scene.port > 0
+    page = httpx.get(f"http://127.0.0.1:{scene.port}/", timeout=10)
+    assert page.status_code == 200
+    assert page.text.lower().startswith("<!doctype html")
+
+
+def test_robots_follow_changing_snapshots(service: Service, scene: CellScene) -> None:
+    cell = service.loop.snapshot.report.cell
+    fr_q = cell.fr_q + np.deg2rad([10.0, -5.0, 5.0, 0.0, 10.0, 0.0])
+    gr_q = cell.gr_q + np.array([0.1, -0.05, 0.05, 0.0, 0.0, 0.0, 0.0, 0.1, 0.0])
+    publish(service, fr_q=fr_q, gr_q=gr_q)
+    wait_until(lambda: scene.gr.q is not None and np.allclose(scene.gr.q, gr_q)
+               and np.allclose(scene.fr.q, fr_q))
+    steps_pass(scene)
+    camera = world_pose(service, fr_q, gr_q, service.cell.camera_frame)
+    np.testing.assert_allclose(scene.camera.world_from_camera, camera, atol=1e-9)
+    tool = world_pose(service, fr_q, gr_q, service.cell.tool_frame)  # the TCP of the tool
+    np.testing.assert_allclose(scene.tool_body.tool_point(), tool[:3, 3], atol=1e-6)
+
+
+def test_robots_are_not_redrawn_while_they_stand_still(service: Service, scene: CellScene) -> None:
+    publish(service)
+    steps_pass(scene)
+    before = (scene.fr.updates, scene.gr.updates)
+    for _ in range(3):
+        publish(service)  # new ticks, same joints
+        steps_pass(scene, 2)
+    assert (scene.fr.updates, scene.gr.updates) == before
+
+
+def test_field_redraws_only_when_the_revision_changes(service: Service, scene: CellScene) -> None:
+    snapshot = service.loop.snapshot
+    key = (snapshot.operator, snapshot.tool)
+    steps_pass(scene)
+    wait_until(lambda: scene.field.key == key
+               and scene.field.revision == service.memory.revision(*key))
+    drawn = scene.field.redraws
+    steps_pass(scene, 10)
+    assert scene.field.redraws == drawn  # ten updates, no new revision: no redraw
+
+    service.memory.train(*key, snapshot.report.cell.tool_position, 0.05)  # grows a unit
+    wait_until(lambda: scene.field.revision == service.memory.revision(*key))
+    assert scene.field.redraws == drawn + 1
+    assert scene.field.total_units == service.memory.network(*key).n_units >= 1
+    assert scene.field.shown_points > 0  # a 5 cm offset shows around the tool
+
+
+def _load_units(service: Service, key: tuple[str, str], count: int, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    centres = service.cell.description.sample_work_points(count, rng)
+    widths = np.full((count, 3), 0.05)
+    weights = rng.uniform(-0.1, 0.1, count)
+    service.memory.load(*key, MRAN.from_units(centres, widths, weights).to_state())
+
+
+@pytest.mark.parametrize("count", [7, MAX_UNITS_DRAWN + 50])
+def test_units_are_drawn_with_their_count_capped(service: Service, scene: CellScene,
+                                                 count: int) -> None:
+    key = (service.loop.snapshot.operator, "gripper")
+    _load_units(service, key, count, seed=count)
+    scene.controls.tool.value = "gripper"
+    try:
+        wait_until(lambda: scene.field.key == key
+                   and scene.field.revision == service.memory.revision(*key))
+        assert scene.field.total_units == count
+        assert scene.field.shown_units == min(count, MAX_UNITS_DRAWN)
+    finally:
+        scene.controls.tool.value = LIVE
+
+
+def test_another_operators_field_can_be_chosen(service: Service, scene: CellScene) -> None:
+    key = ("someone_else", service.loop.snapshot.tool)
+    _load_units(service, key, 3, seed=1)
+    wait_until(lambda: "someone_else" in scene.controls.operator.options)
+    scene.controls.operator.value = "someone_else"
+    try:
+        wait_until(lambda: scene.field.key == key)
+        assert scene.field.total_units == 3
+    finally:
+        scene.controls.operator.value = LIVE
+    wait_until(lambda: scene.field.key == (service.loop.snapshot.operator, key[1]))
+
+
+def test_operator_choices_can_be_restricted(service: Service, scene: CellScene) -> None:
+    try:
+        scene.set_operator_choices([])
+        steps_pass(scene, 2)
+        assert tuple(scene.controls.operator.options) == (LIVE,)
+        scene.set_operator_choices(["ada"])
+        assert tuple(scene.controls.operator.options) == (LIVE, "ada")
+    finally:
+        scene.set_operator_choices(None)
+
+
+def test_tool_change_rebuilds_the_tool_body(service: Service, scene: CellScene) -> None:
+    publish(service, tool="inspection_probe")
+    try:
+        wait_until(lambda: scene.tool_body.tool is not None
+                   and scene.tool_body.tool.name == "inspection_probe")
+    finally:
+        publish(service, tool="laser_vibrometer")
+    wait_until(lambda: scene.tool_body.tool.name == "laser_vibrometer")
