@@ -49,6 +49,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     serve.add_argument("--host", help="address to listen on (overrides LCP_HOST)")
     serve.add_argument("--port", type=int, help="port to listen on (overrides LCP_PORT)")
+    serve.add_argument("--ssl-certfile", help="serve https with this certificate (PEM)")
+    serve.add_argument("--ssl-keyfile", help="the certificate's private key (PEM)")
 
     operators = commands.add_parser("operators", help="manage operator accounts")
     actions = operators.add_subparsers(dest="action", required=True, metavar="ACTION")
@@ -83,7 +85,8 @@ def _settings_epilog() -> str:
     return settings_help()
 
 
-def serve(host: str | None, port: int | None) -> int:
+def serve(host: str | None, port: int | None, certfile: str | None = None,
+          keyfile: str | None = None) -> int:
     """Run uvicorn with the app until interrupted."""
     import uvicorn
     from pydantic import ValidationError
@@ -98,13 +101,16 @@ def serve(host: str | None, port: int | None) -> int:
         print(f"learning-camera: invalid settings:\n{error}")
         return 2
     settings.data_dir.mkdir(parents=True, exist_ok=True)
-    print(f"Learning camera console on http://{settings.host}:{settings.port}/", flush=True)
+    scheme = "https" if certfile else "http"
+    print(f"Learning camera console on {scheme}://{settings.host}:{settings.port}/", flush=True)
     uvicorn.run(
         create_app(settings),
         host=settings.host,
         port=settings.port,
         ws_max_size=16 * settings.max_message_bytes,
         log_level="info",
+        ssl_certfile=certfile,
+        ssl_keyfile=keyfile,
     )
     return 0
 
@@ -116,7 +122,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command == "serve":
         if extra:
             parser.error(f"unrecognized arguments: {' '.join(extra)}")
-        return serve(args.host, args.port)
+        return serve(args.host, args.port, args.ssl_certfile, args.ssl_keyfile)
     if args.command in ("operators", "db"):
         if extra:
             parser.error(f"unrecognized arguments: {' '.join(extra)}")

@@ -226,6 +226,13 @@ class OperatorInfo(Message):
     role: Literal["operator", "admin"]
 
 
+class LoginStatus(Message):
+    """``GET /api/login``: whether the caller is logged in, and as whom."""
+
+    logged_in: bool
+    operator: OperatorInfo | None = None
+
+
 class OperatorCreate(Message):
     """``POST /api/operators`` (admin)."""
 

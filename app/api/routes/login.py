@@ -10,7 +10,7 @@ from fastapi.responses import RedirectResponse
 from app.accounts.passwords import verify_password
 from app.accounts.tokens import new_token
 from app.api.deps import SESSION_COOKIE, CurrentOperator, ServiceDep, token_from
-from app.api.messages import LoginAnswer, LoginRequest, OperatorInfo
+from app.api.messages import LoginAnswer, LoginRequest, LoginStatus, OperatorInfo
 
 router = APIRouter(prefix="/api", tags=["login"])
 
@@ -26,6 +26,16 @@ def _open_session(service, name: str) -> str:
     token = new_token()
     service.repository.create_session(name, token, timedelta(hours=service.settings.session_hours))
     return token
+
+
+@router.get("/login", response_model=LoginStatus)
+def read_login(request: Request, service: ServiceDep) -> LoginStatus:
+    """Whether this request has a valid session (never 401: the console asks it first)."""
+    token = token_from(request.headers, request.cookies)
+    operator = service.repository.session_operator(token) if token else None
+    if operator is None:
+        return LoginStatus(logged_in=False)
+    return LoginStatus(logged_in=True, operator=OperatorInfo(name=operator.name, role=operator.role))
 
 
 @router.post("/login", response_model=LoginAnswer)

@@ -1,0 +1,129 @@
+"""The console in headless Chromium: log in, drive with a gamepad and the keyboard, stop."""
+
+from __future__ import annotations
+
+import time
+
+import httpx
+import pytest
+from browser_setup import EMULATED_GAMEPAD, SCREENSHOTS
+
+from app.bench.server_process import ADMIN_PASSWORD
+
+pytestmark = pytest.mark.browser
+
+
+def _open_console(browser, server, name="admin", password=ADMIN_PASSWORD):
+    context = browser.new_context(viewport={"width": 1400, "height": 900})
+    context.add_init_script(EMULATED_GAMEPAD)
+    page = context.new_page()
+    problems: list[str] = []
+    page.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda e: problems.append(str(e)))
+    page.goto(server.http + "/")
+    page.get_by_label("Operator").fill(name)
+    page.get_by_label("Password").fill(password)
+    page.get_by_role("button", name="Log in").click()
+    page.locator("#st-connection", has_text="connected").wait_for(timeout=15000)
+    return context, page, problems
+
+
+def _state(server):
+    token = server.login()
+    return httpx.get(server.http + "/api/state", headers={"Authorization": f"Bearer {token}"}).json()
+
+
+def _wait(predicate, timeout=10.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.05)
+    raise AssertionError("condition not met in time")
+
+
+def _pad(page, axes=(0, 0, 0, 0), buttons=()):
+    page.evaluate("([a, b]) => window.__setPad(a, b)", [list(axes), list(buttons)])
+
+
+def test_gamepad_drives_the_gr_teaches_the_zoom_and_the_deadman_stops_it(browser, live_server):
+    context, page, problems = _open_console(browser, live_server)
+    try:
+        _pad(page)  # the pad appears: the prompt goes
+        page.locator("#gamepad-prompt").wait_for(state="hidden")
+        _pad(page, buttons=[4])  # LB held: the deadman
+        _wait(lambda: _state(live_server)["mode"] == "running")
+        start = _state(live_server)["gr"]["tool_position"]
+        _pad(page, axes=(-1, 0, 0, 0), buttons=[4])  # left stick left: the tool moves to +y
+        _wait(lambda: _state(live_server)["gr"]["tool_position"][1] > start[1] + 0.05)
+        _pad(page, axes=(0, 0, -1, 0), buttons=[4])  # right stick left: closer
+        _wait(lambda: _state(live_server)["zoom"]["learned_offset"] < -0.05)
+        page.locator("#notices", has_text="added a unit").wait_for(timeout=5000)
+        _pad(page, axes=(-1, 0, 0, 0), buttons=[])  # stick still pushed, deadman released
+        _wait(lambda: _state(live_server)["halt_reason"] == "deadman released")
+        time.sleep(0.3)
+        held = _state(live_server)["gr"]["q"]
+        time.sleep(0.5)
+        assert _state(live_server)["gr"]["q"] == pytest.approx(held, abs=1e-9)
+        page.screenshot(path=str(SCREENSHOTS / "console-overview.png"))
+        assert not problems, problems
+    finally:
+        context.close()
+
+
+def test_estop_button_and_space_latch_the_estop(browser, live_server):
+    context, page, problems = _open_console(browser, live_server)
+    try:
+        page.get_by_role("button", name="E-stop", exact=True).click()
+        page.locator("#st-mode", has_text="estop").wait_for(timeout=5000)
+        page.get_by_role("button", name="Reset e-stop").click()
+        page.locator("#st-mode", has_text="halted").wait_for(timeout=5000)
+        page.keyboard.press("Space")
+        page.locator("#st-mode", has_text="estop").wait_for(timeout=5000)
+        assert _state(live_server)["mode"] == "estop"
+        _pad(page, buttons=[1])  # B on the pad latches it too (already latched: stays)
+        time.sleep(0.2)
+        assert _state(live_server)["mode"] == "estop"
+        assert not problems, problems
+    finally:
+        context.close()
+
+
+def test_keyboard_fallback_moves_the_gr(browser, live_server):
+    context, page, problems = _open_console(browser, live_server)
+    try:
+        page.keyboard.down("Shift")
+        page.keyboard.up("Shift")
+        page.keyboard.down("Shift")  # held: the deadman
+        _wait(lambda: _state(live_server)["mode"] == "running")
+        start = _state(live_server)["gr"]["tool_position"]
+        page.keyboard.down("KeyE")  # up
+        _wait(lambda: _state(live_server)["gr"]["tool_position"][2] > start[2] + 0.05)
+        page.keyboard.up("KeyE")
+        page.keyboard.up("Shift")
+        _wait(lambda: _state(live_server)["mode"] == "halted")
+        assert not problems, problems
+    finally:
+        context.close()
+
+
+def test_second_operator_observes_takes_control_and_the_first_is_told(browser, live_server):
+    admin = {"Authorization": f"Bearer {live_server.login()}"}
+    httpx.post(live_server.http + "/api/operators", headers=admin,
+               json={"name": "bob", "password": "bobs-password"}).raise_for_status()
+    first_context, first, first_problems = _open_console(browser, live_server)
+    second_context, second, second_problems = _open_console(browser, live_server, "bob",
+                                                            "bobs-password")
+    try:
+        second.locator("#st-control", has_text="admin").wait_for(timeout=5000)
+        assert second.get_by_role("button", name="Take control").is_enabled()
+        second.get_by_role("button", name="Take control").click()
+        second.locator("#st-control", has_text="you").wait_for(timeout=5000)
+        first.locator("#notices", has_text="bob took control").wait_for(timeout=5000)
+        first.locator("#st-control", has_text="bob").wait_for(timeout=5000)
+        assert _state(live_server)["operator"] == "bob"
+        assert not first_problems and not second_problems, first_problems + second_problems
+    finally:
+        first_context.close()
+        second_context.close()
