@@ -22,6 +22,7 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "control": ("app.bench.control_bench", "one control step of both robots"),
     "mran": ("app.bench.mran_bench", "M-RAN accuracy and speed against k-NN baselines"),
     "service": ("app.bench.service_bench", "the real server: tick time, late ticks, round trip"),
+    "scene": ("app.bench.scene_bench", "3D scene thread CPU share at 30 Hz, one browser"),
 }
 
 

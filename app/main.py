@@ -12,7 +12,7 @@ from fastapi.responses import FileResponse
 from fastapi.staticfiles import StaticFiles
 
 from app import PROJECT_ROOT
-from app.api import websocket
+from app.api import scene_relay, websocket
 from app.api.body_limit import BodyLimitMiddleware
 from app.api.connections import ConnectionHub
 from app.api.deps import current_operator
@@ -28,6 +28,7 @@ from app.api.routes import (
     state,
     tools,
 )
+from app.scene import CellScene
 from app.service import Service
 from app.settings import Settings
 
@@ -49,9 +50,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.state.service = service
         app.state.hub = ConnectionHub()
         service.start()
+        scene = CellScene(service)  # viser on loopback only; reached through /scene/
+        scene.start()
+        app.state.scene = scene
         try:
             yield
         finally:
+            scene.stop()
             service.stop()
             sys.setswitchinterval(previous)
 
@@ -67,6 +72,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     for module in (state, tools, session, estop, diagnostics):  # all need a session
         app.include_router(module.router, dependencies=[Depends(current_operator)])
     app.include_router(websocket.router)
+    app.include_router(scene_relay.router)
     if STATIC_DIR.is_dir():
         app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
 

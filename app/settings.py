@@ -34,7 +34,9 @@ class Settings(BaseSettings):
     target_point: Literal["tool", "wrist", "flange"] = Field(
         "tool", description="GR point the camera follows (the paper: wrist)"
     )
-    mran_preset: str = Field("paper", description="named M-RAN parameter preset")
+    mran_preset: str = Field(
+        "product", description="named M-RAN parameter preset (app/learning/presets.py)"
+    )
     mran_params: dict[str, Any] = Field(
         default_factory=dict, description='M-RAN parameters over the preset, as JSON: {"kappa": 0.2}'
     )

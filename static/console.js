@@ -78,8 +78,10 @@ async function startConsole(me) {
   select.replaceChildren(...(tools.data || []).map((t) => new Option(t.label, t.name)));
   const session = await api("GET", "/api/session");
   if (session.ok) select.value = session.data.tool;
-  $("scene-frame").src = "/scene/";
-  $("camera-frame").src = "/scene/?view=camera";
+  const show = $("show-3d");
+  show.checked = new URLSearchParams(location.search).get("views") !== "off"
+    && localStorage.getItem("show-3d") !== "off";
+  showViews(show.checked);
   connect();
   if (!state.sender) state.sender = setInterval(sendInput, SEND_PERIOD_MS);
   requestAnimationFrame(drawPlots);
@@ -114,7 +116,7 @@ function sendInput() {
   $("st-deadman").textContent = input.deadman ? "held" : "released";
   const ws = state.ws;
   if (!ws || ws.readyState !== WebSocket.OPEN) return;
-  if (input.estop && !state.estopHeld) ws.send(JSON.stringify({ type: "estop" }));
+  if (input.estop && !state.estopHeld) ws.send(JSON.stringify({ type: "estop" })); // pad B
   state.estopHeld = input.estop;
   const seq = state.seq++;
   state.sent.set(seq, performance.now());
@@ -170,6 +172,19 @@ function drawPlots() {
   requestAnimationFrame(drawPlots);
 }
 
+// The 3D views render in this page's process: on a machine without a GPU they can take
+// so much of it that the joystick input goes stale (the robots then halt, safely). The
+// operator can turn them off; the input loop then has the page to itself.
+function showViews(on) {
+  $("scene-frame").src = on ? "/scene/" : "about:blank";
+  $("camera-frame").src = on ? "/scene/camera/" : "about:blank";
+  document.querySelector(".views").classList.toggle("off", !on);
+}
+$("show-3d").addEventListener("change", (event) => {
+  localStorage.setItem("show-3d", event.target.checked ? "on" : "off");
+  showViews(event.target.checked);
+});
+
 // -- buttons -----------------------------------------------------------------------------
 function sendMessage(message) {
   if (state.ws && state.ws.readyState === WebSocket.OPEN) {
@@ -179,9 +194,10 @@ function sendMessage(message) {
   return false;
 }
 
-$("estop").addEventListener("click", async () => {
+async function estop() {
   if (!sendMessage({ type: "estop" })) await api("POST", "/api/estop");
-});
+}
+$("estop").addEventListener("click", estop);
 $("estop-reset").addEventListener("click", async () => {
   const answer = await api("POST", "/api/estop/reset");
   if (answer.ok) notice("e-stop reset: release and press the deadman to resume");
@@ -203,6 +219,8 @@ window.addEventListener("keydown", (event) => {
   if (event.target instanceof HTMLInputElement || event.target instanceof HTMLSelectElement) return;
   if (!KEYS.has(event.code)) return;
   event.preventDefault();
+  // The e-stop acts on the key press itself, not on the next 50 Hz sample of the keys.
+  if (event.code === "Space" && !event.repeat) estop();
   state.keys.add(event.code);
 });
 window.addEventListener("keyup", (event) => state.keys.delete(event.code));

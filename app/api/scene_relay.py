@@ -24,7 +24,7 @@ import logging
 
 import httpx
 import websockets
-from fastapi import APIRouter, Depends, HTTPException, WebSocket
+from fastapi import APIRouter, Depends, HTTPException, WebSocket, WebSocketException
 from starlette.requests import HTTPConnection, Request
 from starlette.responses import Response
 from starlette.websockets import WebSocketDisconnect, WebSocketState
@@ -42,10 +42,24 @@ MAX_UPSTREAM_MESSAGE = 64 * 1024 * 1024  # [bytes] viser sends meshes and images
 async def scene_access(connection: HTTPConnection) -> None:
     """Who may see the scene: every request and websocket of the relay depends on this.
 
-    A placeholder that lets everyone in; the service's session check replaces its body
-    (raise ``HTTPException(401)`` for a page, ``WebSocketException`` for a websocket).
+    A logged-in operator (session cookie or bearer token), and for a websocket an allowed
+    ``Origin`` too (as for ``/ws``): 401 for a page, a 1008 close for a websocket.
     """
-    return None
+    from app.api.deps import token_from
+    from app.api.websocket import origin_allowed
+
+    service = getattr(connection.app.state, "service", None)
+    token = token_from(connection.headers, connection.cookies)
+    operator = service.repository.session_operator(token) if service and token else None
+    is_websocket = connection.scope["type"] == "websocket"
+    if is_websocket and service is not None and not origin_allowed(
+        connection, service.settings.allowed_origins
+    ):
+        raise WebSocketException(code=1008, reason="origin not allowed")
+    if operator is None:
+        if is_websocket:
+            raise WebSocketException(code=1008, reason="log in first")
+        raise HTTPException(status_code=401, detail="log in first")
 
 
 router = APIRouter(prefix="/scene", tags=["scene"], dependencies=[Depends(scene_access)])

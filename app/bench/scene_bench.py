@@ -13,9 +13,11 @@ thread, which encodes and sends the messages, is reported beside it from
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -185,7 +187,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"learning-camera bench scene: {CHROMIUM} not found (apt-get install chromium), "
               "or run with --no-browser")
         return 2
-    figures = measure(args.seconds, args.rate, args.units, browser)
+    with contextlib.redirect_stdout(sys.stderr):  # viser prints its URL and "stopped"
+        figures = measure(args.seconds, args.rate, args.units, browser)
     if args.json:
         print(json.dumps({"rate_hz": round(figures["rate_hz"], 2),
                           "cpu_share": round(figures["cpu_share"], 4)}))

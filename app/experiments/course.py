@@ -6,7 +6,7 @@ of X on the way in, i.e. at X + near · unit(previous − X). The two visits nea
 from different sides (from B̃ and from C̃), so they are different points.
 
 The operator moves the GR in ``segments`` straight pieces per transition and stops for
-``pause`` seconds after each: this is what gives Fig. 6 its stair steps ("the stair-like
+``pause`` seconds after each (longer at the goal): this is what gives Fig. 6 its stair steps ("the stair-like
 look of the graph is due to operator pausing when moving the operation robot").
 The operator corrects the zoom at the end of transitions 2, 3 and 5 (at B, C and near A).
 """

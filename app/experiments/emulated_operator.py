@@ -43,6 +43,7 @@ class EmulatedOperator:
     max_speed: float = 0.25  # [m/s] GR jog speed at full deflection
     segments: int = 3  # straight pieces per transition, a pause after each
     pause: float = 1.0  # [s] standing still after each segment
+    arrive: float = 2.0  # [s] standing still at the goal, the camera settling
     settle: float = 1.0  # [s] standing still after a correction
     reach: float = 1e-3  # [m] a waypoint counts as reached this close
     max_leg_time: float = 30.0  # [s] per waypoint before giving up
@@ -67,7 +68,8 @@ class EmulatedOperator:
 
     def _drive(self, stepper: Stepper, leg: Leg, series: TimeSeries) -> None:
         start = stepper.tool_position()
-        for point in waypoints(start, leg.goal, self.segments):
+        points = waypoints(start, leg.goal, self.segments)
+        for number, point in enumerate(points, start=1):
             for _ in range(round(self.max_leg_time / stepper.dt)):
                 tool = stepper.tool_position()
                 if np.linalg.norm(point - tool) < self.reach:
@@ -77,7 +79,7 @@ class EmulatedOperator:
                 series.append(leg.transition, "move", 0.0, stepper.tick(joystick))
             else:
                 raise CourseError(f"transition {leg.transition}: the GR did not reach {point}")
-            self._stand(stepper, leg, series, "pause", self.pause)
+            self._stand(stepper, leg, series, "pause", self.arrive if number == len(points) else self.pause)
 
     def _stand(self, stepper: Stepper, leg: Leg, series: TimeSeries, phase: str, time: float) -> None:
         for _ in range(round(time / stepper.dt)):

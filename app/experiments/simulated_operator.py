@@ -37,9 +37,7 @@ class SimulatedOperator:
         """What this operator wants at ``p`` with ``tool``: an offset [m] from nominal."""
         return self.preferences[tool](p)
 
-    def start_correction(
-        self, preferred_distance: float, dt: float, rng: np.random.Generator
-    ) -> ZoomHand:
+    def start_correction(self, preferred_distance: float, dt: float, rng: np.random.Generator) -> ZoomHand:
         """A correction episode toward the preferred distance [m] as judged this time."""
         aim = preferred_distance + rng.normal(0.0, self.aim_noise)
         hand = HandParameters(satisfied=self.tolerance / 3)

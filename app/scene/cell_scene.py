@@ -14,6 +14,7 @@ operator teaches.
 from __future__ import annotations
 
 import ipaddress
+import queue
 import time
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
@@ -88,6 +89,8 @@ class CellScene:
         self.followers = CameraFollowers()
         self._thread = RateThread(self._step, rate_hz, name="cell-scene")
         self._follow_ports: set[int] = set()
+        # Connects and disconnects arrive on viser's threads; the scene thread applies them.
+        self._arrivals: queue.SimpleQueue[tuple[viser.ClientHandle, bool] | int] = queue.SimpleQueue()
         self._last_tick = -1
         self._field_version: tuple[tuple[str, str], int] | None = None
         self._field_drawn_at = -float("inf")
@@ -116,7 +119,7 @@ class CellScene:
         grid = FieldGrid(description.work_volume_min, description.work_volume_max)
         self.field = FieldLayer(server, grid)
         server.on_client_connect(self._on_connect)
-        server.on_client_disconnect(lambda client: self.followers.remove_client(client.client_id))
+        server.on_client_disconnect(lambda client: self._arrivals.put(client.client_id))
         self._step()  # a first picture before any browser connects
         self._thread.start()
 
@@ -170,7 +173,21 @@ class CellScene:
         peer = _peer_port(self.server, client.client_id)
         follow = peer is not None and peer in self._follow_ports
         self._follow_ports.discard(peer)
-        self.followers.add_client(client, follow)
+        self._arrivals.put((client, follow))
+
+    def _admit_clients(self) -> None:
+        while True:
+            try:
+                arrival = self._arrivals.get_nowait()
+            except queue.Empty:
+                return
+            if isinstance(arrival, int):
+                self.followers.remove_client(arrival)
+                self.field.remove_client(arrival)
+            else:
+                client, follow = arrival
+                self.followers.add_client(client, follow)
+                self.field.add_client(client)
 
     # -- one update ------------------------------------------------------------------------
     def _step(self) -> None:
@@ -178,13 +195,13 @@ class CellScene:
         if snapshot is None or self.server is None:
             return
         now = time.monotonic()
+        self._admit_clients()
         with self.server.atomic():
             if snapshot.tick != self._last_tick:
                 self._draw_motion(snapshot, now)
                 self._last_tick = snapshot.tick
             self.trail.set_visible(self.controls.trail.value)
             self.trail.draw()
-        self.field.set_visible(points=self.controls.points.value, units=self.controls.units.value)
         if now - self._operators_at >= OPERATORS_REFRESH_S:
             self.controls.refresh_operators(self.service.memory.keys())
             self._operators_at = now
@@ -214,8 +231,14 @@ class CellScene:
         self._field_version, self._field_drawn_at = version, now
 
     def _update_followers(self) -> None:
+        """Viewports that look through the camera follow it and hide the field overlay."""
         following = self.followers.following()
         clients = self.server.get_clients()
+        points, units = self.controls.points.value, self.controls.units.value
+        for client_id in clients:
+            overview = client_id not in following
+            self.field.show(client_id, points=points and overview, units=units and overview,
+                            box=overview)
         for client_id in self._followed - following:
             if client_id in clients:
                 release_view(clients[client_id])

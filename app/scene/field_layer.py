@@ -2,8 +2,10 @@
 
 Drawn from an independent copy of one network (``PreferenceMemory.network``), so the
 control loop's memory is never touched while the scene computes. The caller decides
-when to redraw (on a new memory revision); drawing costs one ``predict_many`` over the
-grid plus two scene messages.
+when to redraw (on a new memory revision). The field is computed once per redraw and
+sent to each browser as that client's own nodes (``client.scene``): a viewport that
+looks through the camera hides them, as the operator's video monitor shows no field,
+while the overview beside it keeps them.
 """
 
 from __future__ import annotations
@@ -14,11 +16,8 @@ import viser
 
 from app.learning.mran import MRAN
 from app.scene.colour_scale import colour_limit, diverging_colours, legend_html
-from app.scene.field_grid import FieldGrid, units_to_draw
+from app.scene.field_grid import FieldGrid, FieldSample, UnitsSample, units_to_draw
 
-FIELD_NODE = "/field/points"
-UNITS_NODE = "/field/units"
-BOX_NODE = "/field/work_volume"
 POINT_SIZE_M = 0.018  # [m] a little under the grid spacing, so neighbours stay apart
 UNIT_OPACITY = 0.35
 _SPHERE = trimesh.creation.icosphere(subdivisions=2, radius=1.0)  # scaled by the widths
@@ -33,11 +32,58 @@ def box_edges(low: np.ndarray, high: np.ndarray) -> np.ndarray:
     return np.array([[corners[i], corners[j]] for i, j in pairs])
 
 
+class _ClientNodes:
+    """One browser's field points, unit ellipsoids and work-volume box."""
+
+    def __init__(self, client: viser.ClientHandle, grid: FieldGrid) -> None:
+        self.scene = client.scene
+        self.box = self.scene.add_line_segments(
+            "/field/work_volume", box_edges(grid.low, grid.high), (120, 120, 130), thickness=0.004
+        )
+        self.points: viser.PointCloudHandle | None = None
+        self.units: viser.BatchedMeshHandle | None = None
+        self.shown = (True, True, True)  # points, units, box
+
+    def draw(self, field: FieldSample, units: UnitsSample, limit: float) -> None:
+        points_on, units_on, _ = self.shown
+        if field.points.shape[0]:
+            self.points = self.scene.add_point_cloud(
+                "/field/points", field.points.astype(np.float32),
+                diverging_colours(field.offsets, limit), point_size=POINT_SIZE_M,
+                point_shape="circle", precision="float32", visible=points_on,
+            )
+        elif self.points is not None:
+            self.points.remove()
+            self.points = None
+        count = units.weights.shape[0]
+        if count:
+            self.units = self.scene.add_batched_meshes_simple(
+                "/field/units", _SPHERE.vertices, _SPHERE.faces,
+                batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (count, 1)),
+                batched_positions=units.centres, batched_scales=units.widths,
+                batched_colors=diverging_colours(units.weights, limit),
+                opacity=UNIT_OPACITY, cast_shadow=False, receive_shadow=False, lod="off",
+                visible=units_on,
+            )
+        elif self.units is not None:
+            self.units.remove()
+            self.units = None
+
+    def show(self, points: bool, units: bool, box: bool) -> None:
+        self.shown = (points, units, box)
+        for handle, visible in ((self.points, points), (self.units, units), (self.box, box)):
+            if handle is not None:
+                handle.visible = visible  # sends only on a change
+
+
 class FieldLayer:
-    """Point grid of the learned offset, unit ellipsoids, work-volume box and legend."""
+    """Point grid of the learned offset, unit ellipsoids, work-volume box and legend.
+
+    Call from one thread only (the scene thread): :meth:`draw`, :meth:`add_client`,
+    :meth:`remove_client` and :meth:`show`.
+    """
 
     def __init__(self, server: viser.ViserServer, grid: FieldGrid, gui_folder: str = "Learned field"):
-        self.server = server
         self.grid = grid
         self.redraws = 0  # how many times a network was drawn (for tests and the bench)
         self.limit = colour_limit(np.zeros(0))  # [m] current half-range of the colour scale
@@ -46,75 +92,53 @@ class FieldLayer:
         self.total_units = 0
         self.key: tuple[str, str] | None = None  # (operator, tool) last drawn
         self.revision = -1  # memory revision last drawn
-        self._points: viser.PointCloudHandle | None = None
-        self._units: viser.BatchedMeshHandle | None = None
-        self._show_points = True
-        self._show_units = True
-        server.scene.add_line_segments(
-            BOX_NODE, box_edges(grid.low, grid.high), (120, 120, 130), thickness=0.004
-        )
+        self._field = FieldSample(np.zeros((0, 3)), np.zeros(0), 0.0)
+        self._units = UnitsSample(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), 0)
+        self._clients: dict[int, _ClientNodes] = {}
         with server.gui.add_folder(gui_folder):
             self._title = server.gui.add_markdown("**Learned zoom field** (no network yet)")
             self._legend = server.gui.add_html(legend_html(self.limit))
 
-    # -- visibility, set from the GUI ------------------------------------------------------
-    def set_visible(self, *, points: bool | None = None, units: bool | None = None) -> None:
-        """Show or hide the point grid and the unit ellipsoids."""
-        if points is not None:
-            self._show_points = points
-            if self._points is not None:
-                self._points.visible = points
-        if units is not None:
-            self._show_units = units
-            if self._units is not None:
-                self._units.visible = units
+    # -- clients ---------------------------------------------------------------------------
+    def add_client(self, client: viser.ClientHandle) -> None:
+        """Give a new browser its own field nodes, drawn with the current field."""
+        nodes = _ClientNodes(client, self.grid)
+        nodes.draw(self._field, self._units, self.limit)
+        self._clients[client.client_id] = nodes
+
+    def remove_client(self, client_id: int) -> None:
+        """Forget a browser that left (its nodes went with it)."""
+        self._clients.pop(client_id, None)
+
+    def show(self, client_id: int, *, points: bool, units: bool, box: bool = True) -> None:
+        """Show or hide one browser's point grid, ellipsoids and box."""
+        nodes = self._clients.get(client_id)
+        if nodes is not None:
+            nodes.show(points, units, box)
+
+    def visible_in(self, client_id: int) -> tuple[bool, bool] | None:
+        """(points, units) shown to a browser, or None if it has no field nodes."""
+        nodes = self._clients.get(client_id)
+        return None if nodes is None else nodes.shown[:2]
 
     # -- drawing ---------------------------------------------------------------------------
     def draw(self, network: MRAN, operator: str, tool: str, revision: int) -> None:
         """Redraw the field and the units of ``network`` (the key's copy at ``revision``)."""
         field = self.grid.evaluate(network)
         units = units_to_draw(network)
-        self.limit = colour_limit(np.concatenate([[field.peak], np.abs(units.weights)]))
-        with self.server.atomic():
-            self._draw_points(field.points, field.offsets)
-            self._draw_units(units.centres, units.widths, units.weights)
-            self._title.content = (
-                f"**Learned zoom field** of `{operator}` with `{tool}`  \n"
-                f"revision {revision}, {units.total} units"
-                + (f" ({units.weights.shape[0]} largest drawn)" if units.total > units.weights.shape[0]
-                   else "")
-                + f", peak {100.0 * field.peak:.1f} cm"
-            )
-            self._legend.content = legend_html(self.limit)
+        self.limit = colour_limit(np.array([field.peak]))  # units beyond it saturate
+        self._field, self._units = field, units
+        for nodes in list(self._clients.values()):
+            nodes.draw(field, units, self.limit)
+        drawn = units.weights.shape[0]
+        capped = f" ({drawn} largest drawn)" if units.total > drawn else ""
+        self._title.content = (
+            f"**Learned zoom field** of `{operator}` with `{tool}`  \n"
+            f"revision {revision}, {units.total} units{capped}, peak {100.0 * field.peak:.1f} cm"
+        )
+        self._legend.content = legend_html(self.limit)
         self.shown_points = int(field.points.shape[0])
-        self.shown_units = int(units.weights.shape[0])
+        self.shown_units = int(drawn)
         self.total_units = units.total
         self.key, self.revision = (operator, tool), revision
         self.redraws += 1
-
-    def _draw_points(self, points: np.ndarray, offsets: np.ndarray) -> None:
-        if points.shape[0] == 0:
-            if self._points is not None:
-                self._points.visible = False
-            return
-        self._points = self.server.scene.add_point_cloud(
-            FIELD_NODE, points.astype(np.float32), diverging_colours(offsets, self.limit),
-            point_size=POINT_SIZE_M, point_shape="circle", precision="float32",
-            visible=self._show_points,
-        )
-
-    def _draw_units(self, centres: np.ndarray, widths: np.ndarray, weights: np.ndarray) -> None:
-        if weights.shape[0] == 0:
-            if self._units is not None:
-                self._units.visible = False
-            return
-        count = weights.shape[0]
-        self._units = self.server.scene.add_batched_meshes_simple(
-            UNITS_NODE, _SPHERE.vertices, _SPHERE.faces,
-            batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (count, 1)),
-            batched_positions=centres,
-            batched_scales=widths,
-            batched_colors=diverging_colours(weights, self.limit),
-            opacity=UNIT_OPACITY, cast_shadow=False, receive_shadow=False, lod="off",
-            visible=self._show_units,
-        )

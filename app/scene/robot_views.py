@@ -2,9 +2,9 @@
 
 Each robot is a yourdfpy model drawn with :class:`viser.extras.ViserUrdf` under a
 frame at its base placement. ``ViserUrdf.update_cfg`` costs about 2 ms per robot
-(facts.md), so a robot is updated only when its joints moved. The same yourdfpy model
-then gives link poses (the FR camera frame, the GR tool mount) by forward kinematics
-at no extra cost.
+(facts.md), so a robot is redrawn only when its joints moved, and then through
+:class:`~app.scene.joint_frames.JointFrames`, which sets only the moved joints' frames
+and also gives link poses (the FR camera frame, the GR tool mount).
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from viser import transforms as tf
 from viser.extras import ViserUrdf
 
 from app.kinematics.cell_description import Placement, Tool
+from app.scene.joint_frames import joint_frames_for
 
 Q_TOLERANCE = 1e-6  # [rad] or [m]: smaller joint changes do not redraw a robot
 TOOL_RGB = (60, 160, 90)
@@ -48,6 +49,10 @@ class RobotView:
             wxyz=tf.SO3.from_rpy_radians(*base.rpy).wxyz,
         )
         self._view = ViserUrdf(server, self.urdf, root_node_name=self.root)
+        # Once through update_cfg: it places every frame, fixed joints and joint origins
+        # included; afterwards only the moving part of the moved joints changes.
+        self._view.update_cfg(np.zeros(len(self.urdf.actuated_joint_names)))
+        self._frames = joint_frames_for(self._view, self.urdf)  # None: keep update_cfg
         self.joint_names: tuple[str, ...] = tuple(self.urdf.actuated_joint_names)
         self.q: np.ndarray | None = None  # joints last drawn
         self.updates = 0  # how many times the robot was redrawn
@@ -59,13 +64,23 @@ class RobotView:
             return False
         if q.shape != (len(self.joint_names),):
             raise ValueError(f"{self.root}: expected {len(self.joint_names)} joints, got {q.shape}")
-        self._view.update_cfg(q)
+        if self._frames is not None:
+            self._frames.update(q)
+        else:
+            self._view.update_cfg(q)
         self.q = q.copy()
         self.updates += 1
         return True
 
+    @property
+    def fast(self) -> bool:
+        """Whether joints move through :class:`JointFrames` rather than ``update_cfg``."""
+        return self._frames is not None
+
     def world_transform(self, link: str) -> np.ndarray:
         """4×4 world pose of ``link`` at the joints last drawn."""
+        if self._frames is not None:
+            return self.world_from_base @ self._frames.link_transform(link)
         return self.world_from_base @ self.urdf.get_transform(link)
 
 

@@ -28,8 +28,9 @@ def add_static_scene(server: viser.ViserServer, description: CellDescription) ->
 
 
 def set_overview_camera(server: viser.ViserServer, description: CellDescription) -> None:
-    """Start new clients with the whole cell in view: from the front left, above the FR."""
+    """Start new clients looking at the work volume from the front left, above the FR,
+    close enough to read the field and with both robots in view."""
     low, high = description.work_volume_min, description.work_volume_max
     centre = tuple(0.5 * (a + b) for a, b in zip(low, high, strict=True))
-    server.initial_camera.look_at = (centre[0] - 0.4, centre[1], centre[2])
-    server.initial_camera.position = (centre[0] - 3.6, centre[1] - 3.4, centre[2] + 2.2)
+    server.initial_camera.look_at = (centre[0] - 0.3, centre[1], centre[2])
+    server.initial_camera.position = (centre[0] + 0.6, centre[1] - 3.0, centre[2] + 1.3)

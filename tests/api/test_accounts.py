@@ -128,3 +128,18 @@ def test_operators_cli_adds_lists_and_removes(tmp_path, monkeypatch, capsys):
     assert "dave" in listing and "admin" in listing
     assert main(["operators", "remove", "dave"]) == 0
     assert main(["operators", "remove", "dave"]) == 1
+
+
+def test_the_relayed_3d_scene_needs_a_session(app_client):
+    assert app_client.get("/scene/").status_code == 401
+    login(app_client)
+    page = app_client.get("/scene/")
+    assert page.status_code == 200 and "<html" in page.text.lower()
+
+
+def test_the_relayed_scene_websocket_refuses_without_a_session(app_client):
+    from starlette.websockets import WebSocketDisconnect
+
+    with pytest.raises(WebSocketDisconnect) as closed, app_client.websocket_connect("/scene"):
+        pass
+    assert closed.value.code == 1008

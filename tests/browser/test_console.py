@@ -13,14 +13,16 @@ from app.bench.server_process import ADMIN_PASSWORD
 pytestmark = pytest.mark.browser
 
 
-def _open_console(browser, server, name="admin", password=ADMIN_PASSWORD):
+def _open_console(browser, server, name="admin", password=ADMIN_PASSWORD, views=False):
+    """Log in through the page; ``views`` False opens it with the 3D views off (headless
+    Chromium renders WebGL in software, which would starve the page's input loop)."""
     context = browser.new_context(viewport={"width": 1400, "height": 900})
     context.add_init_script(EMULATED_GAMEPAD)
     page = context.new_page()
     problems: list[str] = []
     page.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
     page.on("pageerror", lambda e: problems.append(str(e)))
-    page.goto(server.http + "/")
+    page.goto(server.http + ("/" if views else "/?views=off"))
     page.get_by_label("Operator").fill(name)
     page.get_by_label("Password").fill(password)
     page.get_by_role("button", name="Log in").click()
@@ -28,23 +30,43 @@ def _open_console(browser, server, name="admin", password=ADMIN_PASSWORD):
     return context, page, problems
 
 
+_tokens: dict[int, str] = {}
+
+
 def _state(server):
-    token = server.login()
+    """The service's state, read with one session per server (logins cost an argon2 hash)."""
+    token = _tokens.get(server.port) or _tokens.setdefault(server.port, server.login())
     return httpx.get(server.http + "/api/state", headers={"Authorization": f"Bearer {token}"}).json()
 
 
-def _wait(predicate, timeout=10.0):
+def _wait(predicate, timeout=10.0, what="condition"):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         value = predicate()
         if value:
             return value
         time.sleep(0.05)
-    raise AssertionError("condition not met in time")
+    raise AssertionError(f"{what} not met in {timeout} s")
 
 
 def _pad(page, axes=(0, 0, 0, 0), buttons=()):
     page.evaluate("([a, b]) => window.__setPad(a, b)", [list(axes), list(buttons)])
+
+
+def test_the_3d_views_connect_through_the_relay(browser, live_server):
+    context, page, problems = _open_console(browser, live_server, views=True)
+    try:
+        for frame in ("#scene-frame", "#camera-frame"):
+            page.frame_locator(frame).get_by_text("Connected").first.wait_for(timeout=60000)
+        page.wait_for_timeout(3000)  # let both views draw the cell
+        SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(SCREENSHOTS / "console-overview.png"))
+        page.locator("#camera-frame").screenshot(path=str(SCREENSHOTS / "console-camera-view.png"))
+        page.get_by_label("Show 3D views").uncheck()
+        assert page.locator("#scene-frame").get_attribute("src") == "about:blank"
+        assert not problems, problems
+    finally:
+        context.close()
 
 
 def test_gamepad_drives_the_gr_teaches_the_zoom_and_the_deadman_stops_it(browser, live_server):
@@ -53,7 +75,7 @@ def test_gamepad_drives_the_gr_teaches_the_zoom_and_the_deadman_stops_it(browser
         _pad(page)  # the pad appears: the prompt goes
         page.locator("#gamepad-prompt").wait_for(state="hidden")
         _pad(page, buttons=[4])  # LB held: the deadman
-        _wait(lambda: _state(live_server)["mode"] == "running")
+        _wait(lambda: _state(live_server)["mode"] == "running", what="running after LB")
         start = _state(live_server)["gr"]["tool_position"]
         _pad(page, axes=(-1, 0, 0, 0), buttons=[4])  # left stick left: the tool moves to +y
         _wait(lambda: _state(live_server)["gr"]["tool_position"][1] > start[1] + 0.05)
@@ -66,7 +88,6 @@ def test_gamepad_drives_the_gr_teaches_the_zoom_and_the_deadman_stops_it(browser
         held = _state(live_server)["gr"]["q"]
         time.sleep(0.5)
         assert _state(live_server)["gr"]["q"] == pytest.approx(held, abs=1e-9)
-        page.screenshot(path=str(SCREENSHOTS / "console-overview.png"))
         assert not problems, problems
     finally:
         context.close()

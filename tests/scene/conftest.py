@@ -4,15 +4,12 @@ from __future__ import annotations
 
 import os
 import shutil
-import socket
-import threading
-import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-import uvicorn
 from fastapi import FastAPI
+from scene_helpers import RelayServer
 
 from app.api import scene_relay
 from app.scene import CellScene
@@ -20,15 +17,6 @@ from app.service import Service
 from app.settings import Settings
 
 CHROMIUM = Path("/usr/bin/chromium")
-
-
-def wait_until(condition: Callable[[], bool], timeout: float = 10.0) -> None:
-    """Poll ``condition`` until it holds; fail the test after ``timeout`` seconds."""
-    end = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > end:
-            pytest.fail(f"condition not met within {timeout} s")
-        time.sleep(0.02)
 
 
 @pytest.fixture(scope="module")
@@ -47,34 +35,22 @@ def scene(service: Service) -> Iterator[CellScene]:
     running.stop()
 
 
-class RelayServer:
-    """uvicorn serving a small app with the relay router, in a thread, on loopback."""
-
-    def __init__(self, app: FastAPI) -> None:
-        with socket.socket() as probe:
-            probe.bind(("127.0.0.1", 0))
-            self.port = probe.getsockname()[1]
-        config = uvicorn.Config(app, host="127.0.0.1", port=self.port, log_level="warning",
-                                ws_max_size=65536)  # the service's default 16 × 4096 bytes
-        self.server = uvicorn.Server(config)
-        self.thread = threading.Thread(target=self.server.run, daemon=True)
-        self.thread.start()
-        wait_until(lambda: self.server.started)
-        self.http = f"http://127.0.0.1:{self.port}"
-        self.ws = f"ws://127.0.0.1:{self.port}"
-
-    def stop(self) -> None:
-        self.server.should_exit = True
-        self.thread.join(timeout=10)
-
-
 @pytest.fixture(scope="module")
 def relay_app(scene: CellScene) -> FastAPI:
-    """An app with only the relay router and the scene in its state."""
+    """An app with only the relay router and the scene in its state.
+
+    The session check is the service's (tests/api and tests/browser cover it); here
+    everyone may pass, to test the relaying itself.
+    """
     app = FastAPI()
     app.include_router(scene_relay.router)
+    app.dependency_overrides[scene_relay.scene_access] = _allow_all
     app.state.scene = scene
     return app
+
+
+async def _allow_all() -> None:
+    return None
 
 
 @pytest.fixture(scope="module")

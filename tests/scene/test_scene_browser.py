@@ -1,0 +1,103 @@
+"""The scene through the relay in headless Chromium: it connects, draws, shows no console
+error, and the camera view looks through the FR camera."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scene_helpers import RelayServer, wait_until
+
+from app.learning.mran import MRAN
+from app.scene import CellScene
+from app.service import Service
+
+pytestmark = [pytest.mark.browser, pytest.mark.slow]
+CHROMIUM_ARGS = [
+    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+]
+# Chromium's own notices in a headless, GPU-less run, not faults of the page.
+BENIGN_CONSOLE = ("GPU stall due to ReadPixels", "WebGL is running in software mode")
+# viser keeps the canvas translucent until its environment map has faded in.
+CANVAS_OPAQUE = "() => [...document.querySelectorAll('canvas')].some(c => c.style.opacity === '1')"
+
+
+@pytest.fixture(scope="module")
+def taught(service: Service) -> None:
+    """200 units for the live operator and tool, so the page has a field to draw."""
+    rng = np.random.default_rng(6)
+    centres = service.cell.description.sample_work_points(200, rng)
+    network = MRAN.from_units(centres, np.full((200, 3), 0.05), rng.uniform(-0.1, 0.1, 200))
+    snapshot = service.loop.snapshot
+    service.memory.load(snapshot.operator, snapshot.tool, network.to_state())
+
+
+@pytest.fixture
+def browser_context(chromium: Path) -> Iterator:
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright, tempfile.TemporaryDirectory() as profile:
+        context = playwright.chromium.launch_persistent_context(
+            profile, executable_path=str(chromium), args=CHROMIUM_ARGS, headless=True,
+            viewport={"width": 960, "height": 600},  # SwiftShader draws on the CPU
+        )
+        yield context
+        context.close()
+
+
+@pytest.fixture
+def screenshot_dir(tmp_path: Path) -> Path:
+    folder = Path(os.environ.get("SCENE_SCREENSHOT_DIR", tmp_path))
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder
+
+
+def _open(context, url: str) -> tuple[object, list[str]]:
+    page = context.new_page()
+    errors: list[str] = []
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda error: errors.append(str(error)))
+    page.goto(url)
+    page.get_by_text("Connected").first.wait_for(timeout=30_000)
+    page.locator("canvas").first.wait_for(timeout=30_000)
+    page.wait_for_function(CANVAS_OPAQUE, timeout=60_000)
+    return page, errors
+
+
+def test_scene_connects_through_the_relay_without_console_errors(
+    relay: RelayServer, scene: CellScene, taught: None, browser_context, screenshot_dir: Path
+) -> None:
+    page, errors = _open(browser_context, relay.http + "/scene/")
+    wait_until(lambda: len(scene.server.get_clients()) >= 1, timeout=30)
+    wait_until(lambda: scene.field.total_units == 200)
+    page.screenshot(path=str(screenshot_dir / "scene-overview.png"))
+    assert page.get_by_text("Learned zoom field").count() >= 1
+    assert [e for e in errors if not any(b in e for b in BENIGN_CONSOLE)] == []
+
+
+def test_camera_view_follows_the_fr_camera(
+    relay: RelayServer, scene: CellScene, browser_context, screenshot_dir: Path
+) -> None:
+    before = set(scene.server.get_clients())
+    page, errors = _open(browser_context, relay.http + "/scene/camera/")
+    wait_until(lambda: set(scene.server.get_clients()) - before, timeout=30)
+    (client_id,) = set(scene.server.get_clients()) - before
+    wait_until(lambda: client_id in scene.followers.following())
+    wait_until(lambda: scene.field.visible_in(client_id) == (False, False))  # no overlay
+    client = scene.server.get_clients()[client_id]
+    camera = scene.camera.world_from_camera
+    wait_until(lambda: np.allclose(client.camera.position, camera[:3, 3], atol=1e-3), timeout=20)
+    looking = client.camera.look_at - client.camera.position
+    np.testing.assert_allclose(looking / np.linalg.norm(looking), camera[:3, 2], atol=1e-3)
+    page.wait_for_timeout(1000)  # a few frames at the followed pose
+    page.screenshot(path=str(screenshot_dir / "scene-camera.png"))
+
+    page.get_by_label("Look through camera").dispatch_event("click")  # the per-client toggle
+    wait_until(lambda: client_id not in scene.followers.following())
+    wait_until(lambda: scene.field.visible_in(client_id) == (True, True))
+    assert [e for e in errors if not any(b in e for b in BENIGN_CONSOLE)] == []
