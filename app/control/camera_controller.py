@@ -85,19 +85,13 @@ class CameraController:
         target = configuration.frame_position(self.target_frame)
         if not self.parameters.target_feed_forward:
             target_velocity = None
+        def solve(w_inv: np.ndarray) -> tuple[np.ndarray, np.ndarray, CameraSolution]:
+            solution = solve_camera(configuration, self.tasks, jacobian, target, target_velocity,
+                                    distance_command, rows, w_inv)
+            return solution.primary, solution.secondary, solution
+
         w_inv = 1.0 / self.weighting.weights(q, self._previous_velocity)
-        for _ in range(3):  # take joints at their position bound out of the solve
-            solution = solve_camera(
-                configuration, self.tasks, jacobian, target, target_velocity, distance_command,
-                rows, w_inv,
-            )
-            wanted = self.limits.speed_scaled(solution.primary, solution.secondary, dt, jacobian[:3])
-            blocked = self.limits.blocked(q, wanted, dt)
-            blocked &= w_inv > 0.0
-            if not blocked.any():
-                break
-            w_inv = np.where(blocked, 0.0, w_inv)
-        limited = self.limits.clamp(q, wanted, dt)
+        limited, solution = self.limits.saturated_solve(q, dt, jacobian[:3], w_inv, solve)
         scale = self.monitor.scale(rows, limited)
         velocity = limited * scale
         self._previous_velocity = velocity

@@ -99,18 +99,12 @@ class GantryJog:
         q = configuration.robot_q(robot)
         posture = np.zeros(robot.dof)
         posture[3:] = p.posture_gain * (self.home[3:] - q[3:])
-        w_inv = 1.0 / self.weights
-        for _ in range(3):  # take joints at their position bound out of the solve
+        def solve(w_inv: np.ndarray) -> tuple[np.ndarray, np.ndarray, None]:
             pinv = damped_weighted_pinv(jacobian, w_inv, threshold=0.05, max_damping=0.05)
-            task = pinv @ twist
             weighted = w_inv * posture
-            null_space = weighted - pinv @ (jacobian @ weighted)
-            wanted = self.limits.speed_scaled(task, null_space, dt, jacobian[:3])
-            blocked = self.limits.blocked(q, wanted, dt) & (w_inv > 0.0)
-            if not blocked.any():
-                break
-            w_inv = np.where(blocked, 0.0, w_inv)
-        limited = self.limits.clamp(q, wanted, dt)
+            return pinv @ twist, weighted - pinv @ (jacobian @ weighted), None
+
+        limited, _ = self.limits.saturated_solve(q, dt, jacobian[:3], 1.0 / self.weights, solve)
         scale = self.monitor.scale(rows, limited)
         velocity = limited * scale
         return JogCommand(velocity, jacobian[:3] @ velocity, scale)

@@ -16,7 +16,13 @@ Applied to every command before it reaches a servo:
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import TypeVar
+
 import numpy as np
+
+Solution = TypeVar("Solution")
+SATURATION_PASSES = 3  # solves at most per tick: joints at their bound leave the solve
 
 
 class VelocityLimits:
@@ -56,6 +62,29 @@ class VelocityLimits:
         low, high = self.position_bounds(q, dt)
         # low ≤ 0 ≤ high, so a joint already past its margin may only move back.
         return np.clip(velocity, low, high)
+
+    def saturated_solve(
+        self,
+        q: np.ndarray,
+        dt: float,
+        linear_jacobian: np.ndarray | None,
+        w_inv: np.ndarray,
+        solve: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, Solution]],
+    ) -> tuple[np.ndarray, Solution]:
+        """Solve, take the joints that would cross their position bound out, solve again.
+
+        ``solve(w_inv)`` answers (primary, secondary, solution) for the diagonal of W⁻¹,
+        where a zero keeps that joint still (saturation in the null space, Flacco, De Luca
+        and Khatib 2012). Returns the limited joint velocity and the last solution.
+        """
+        for _ in range(SATURATION_PASSES):
+            primary, secondary, solution = solve(w_inv)
+            wanted = self.speed_scaled(primary, secondary, dt, linear_jacobian)
+            blocked = self.blocked(q, wanted, dt) & (w_inv > 0.0)
+            if not blocked.any():
+                break
+            w_inv = np.where(blocked, 0.0, w_inv)
+        return self.clamp(q, wanted, dt), solution
 
     def apply(
         self,

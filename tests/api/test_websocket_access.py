@@ -55,7 +55,8 @@ def test_second_operator_observes_then_takes_control_openly(server):
         watching = second.wait_for(lambda s: s["observers"] == 1)
         assert watching["controller"] is False and watching["operator"] == "admin"
         second.take_control()
-        taken = second.wait_for(lambda s: s["controller"])
+        # The loop serves bob from its next tick on.
+        taken = second.wait_for(lambda s: s["controller"] and s["operator"] == "bob")
         assert taken["controller_name"] == "bob" and taken["operator"] == "bob"
         deadline = time.monotonic() + 5
         while not first.controls and time.monotonic() < deadline:

@@ -79,10 +79,12 @@ def test_stale_input_halts_and_stops_learning(server):
         halted = client.wait_for(lambda s: s["mode"] == "halted", timeout=2)
         assert "older than 100 ms" in halted["halt_reason"]
         assert halted["input_age_ms"] >= 100
-        revision = halted["memory"]["revision"]
+        time.sleep(0.7)  # the correction that was under way is committed within 0.5 s
+        settled = client.state
         time.sleep(0.5)
         later = client.state
-        assert later["memory"]["revision"] == revision, "no learning while halted"
+        assert later["memory"]["revision"] == settled["memory"]["revision"], "no learning halted"
+        assert later["zoom"]["learned_offset"] == settled["zoom"]["learned_offset"]
         assert later["gr"]["q"] == pytest.approx(halted["gr"]["q"], abs=1e-3)
     finally:
         client.close()
