@@ -25,6 +25,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of this benchmark."""
     parser.add_argument("--steps", type=int, default=10_000, help="control steps to time")
     parser.add_argument("--rate", type=float, default=100.0, help="control rate [Hz]")
+    parser.add_argument("--gap-ms", type=float, default=0.0,
+                        help="sleep this long before each step, as the live loop does")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -44,6 +46,8 @@ def run(args: argparse.Namespace) -> int:
         if np.linalg.norm(course[leg] - tool) < 2e-3:
             leg = (leg + 1) % len(course)
         axes = axes_toward(tool, course[leg], speed=0.25, max_speed=0.25)
+        if args.gap_ms > 0:
+            time.sleep(args.gap_ms / 1000.0)
         start = clock()
         controller.step(axes, 1.0)
         step_ns.append(clock() - start)
@@ -60,12 +64,14 @@ def run(args: argparse.Namespace) -> int:
             "step_p99_ms": step["p99"],
             "kinematics_p50_ms": base["p50"],
             "kinematics_p99_ms": base["p99"],
+            "gap_ms": args.gap_ms,
         }))
         return 0
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=f"One control step of both robots ({args.steps} steps at {args.rate:g} Hz)")
+    gap = f", {args.gap_ms:g} ms sleep before each" if args.gap_ms > 0 else ", back to back"
+    table = Table(title=f"One control step of both robots ({args.steps} steps{gap})")
     for column in ("what", "p50 (ms)", "p99 (ms)", "max (ms)", "p50 / kinematics"):
         table.add_column(column, justify="right" if column != "what" else "left")
     for name, figures in (("full control step", step), ("kinematics only (baseline)", base)):
