@@ -52,6 +52,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         service.start()
         scene = CellScene(service)  # viser on loopback only; reached through /scene/
         scene.start()
+        # viser's panel is shared by every viewer, observers included: offer only the live
+        # operator's fields, so that nobody sees another operator's memory there.
+        scene.set_operator_choices([])
         app.state.scene = scene
         try:
             yield

@@ -190,11 +190,6 @@ class CellController:
         self.gr_driver.command_positions(gr_q + gr_velocity * dt)
         return report
 
-    @property
-    def moving(self) -> bool:
-        """Whether either robot was commanded to move in the last tick."""
-        return bool(np.any(self._fr_velocity) or np.any(self._gr_velocity))
-
     def _ramp_down(self, velocity: np.ndarray, velocity_limit: np.ndarray) -> np.ndarray:
         step = velocity_limit * self.dt / self.halt_time
         return np.sign(velocity) * np.maximum(np.abs(velocity) - step, 0.0)

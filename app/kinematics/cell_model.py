@@ -172,12 +172,6 @@ class CellModel:
         self.tool_name = name
         return tool
 
-    @property
-    def active_gr_geometry(self) -> tuple[int, ...]:
-        """GR geometry indices that collide now: the arm, gantry column and the selected tool."""
-        inactive = {i for n, i in self.tool_geometry.items() if n != self.tool_name}
-        return tuple(i for i in self.gr_geometry if i not in inactive)
-
     def neutral(self) -> np.ndarray:
         """The cell configuration with the FR at its ready pose and the GR at home."""
         q = np.zeros(self.model.nq)

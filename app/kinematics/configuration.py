@@ -58,12 +58,6 @@ class CellConfiguration:
             pin.updateFramePlacement(self.model, self.data, frame)
         pin.updateGeometryPlacements(self.model, self.data, self.cell.geometry, self.geometry_data)
 
-    def set_robot_q(self, robot: RobotIndex, q_robot: np.ndarray) -> None:
-        """Replace one robot's joints and update the kinematics."""
-        q = self._q.copy()
-        q[robot.q_slice] = q_robot
-        self.update(q)
-
     def frame_pose(self, frame_id: int) -> pin.SE3:
         """World pose of a frame updated in :meth:`update` (camera, tool, wrist)."""
         return self.data.oMf[frame_id]
