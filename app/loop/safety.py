@@ -56,7 +56,7 @@ class SafetySupervisor:
         self.deadline_misses_halt = deadline_misses_halt
         self._estop_reason: str | None = None
         self._needs_rearm = True
-        self._releases_at_halt = -1  # re-armed once more releases than this were seen
+        self._releases_at_halt = 0  # re-armed once more releases than this were seen
 
     @property
     def estop_latched(self) -> bool:

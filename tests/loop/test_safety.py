@@ -1,0 +1,92 @@
+"""The safety supervisor as a state machine: when the robots may move."""
+
+from __future__ import annotations
+
+from app.loop.joystick import JoystickInput
+from app.loop.safety import InputSample, SafetySupervisor
+
+TIMEOUT = 0.1  # [s]
+
+
+def _sample(at: float, deadman: bool, seq: int = 0, **axes: float) -> InputSample:
+    return InputSample(seq, JoystickInput(deadman=deadman, **axes), at)
+
+
+def _armed() -> tuple[SafetySupervisor, int]:
+    supervisor = SafetySupervisor(TIMEOUT, deadline_misses_halt=100)
+    supervisor.evaluate(0.0, _sample(0.0, False), True, 0, releases=1)
+    return supervisor, 1
+
+
+def test_nothing_moves_before_any_input_or_controller():
+    supervisor = SafetySupervisor(TIMEOUT, 100)
+    assert supervisor.evaluate(0.0, None, False, 0, 0).halt_reason == "no controlling connection"
+    assert supervisor.evaluate(0.0, None, True, 0, 0).halt_reason == "no input yet"
+
+
+def test_a_first_input_with_the_deadman_already_held_does_not_move():
+    supervisor = SafetySupervisor(TIMEOUT, 100)
+    decision = supervisor.evaluate(0.0, _sample(0.0, True), True, 0, releases=0)
+    assert not decision.move and "release and press" in decision.halt_reason
+
+
+def test_fresh_input_with_the_deadman_runs_and_passes_the_axes():
+    supervisor, releases = _armed()
+    decision = supervisor.evaluate(0.05, _sample(0.04, True, x=0.5), True, 0, releases)
+    assert decision.move and decision.joystick.x == 0.5
+
+
+def test_released_deadman_halts_with_neutral_axes():
+    supervisor, releases = _armed()
+    decision = supervisor.evaluate(0.05, _sample(0.04, False, x=0.5), True, 0, releases)
+    assert not decision.move and decision.joystick.x == 0.0
+    assert decision.halt_reason == "deadman released"
+
+
+def test_stale_input_halts_and_needs_a_fresh_press():
+    supervisor, releases = _armed()
+    stale = supervisor.evaluate(0.2, _sample(0.05, True), True, 0, releases)
+    assert not stale.move and "older than 100 ms" in stale.halt_reason
+    again = supervisor.evaluate(0.25, _sample(0.24, True), True, 0, releases)
+    assert not again.move, "fresh input with the deadman still held does not resume"
+    supervisor.evaluate(0.26, _sample(0.26, False), True, 0, releases + 1)
+    assert supervisor.evaluate(0.27, _sample(0.27, True), True, 0, releases + 1).move
+
+
+def test_a_release_between_two_ticks_counts_even_if_never_sampled():
+    supervisor = SafetySupervisor(TIMEOUT, 100)
+    supervisor.evaluate(0.0, None, True, 0, releases=0)
+    # The release arrived and was overwritten by a press before the next tick.
+    assert supervisor.evaluate(0.01, _sample(0.01, True), True, 0, releases=1).move
+
+
+def test_estop_latches_until_reset_and_then_needs_a_fresh_press():
+    supervisor, releases = _armed()
+    supervisor.estop("button")
+    for t in (0.01, 0.02, 0.03):
+        decision = supervisor.evaluate(t, _sample(t, True), True, 0, releases + 5)
+        assert decision.mode == "estop" and decision.halt_reason == "button"
+    assert supervisor.reset_estop()
+    after = supervisor.evaluate(0.04, _sample(0.04, True), True, 0, releases + 5)
+    assert after.mode == "halted", "a reset never restarts motion by itself"
+    supervisor.evaluate(0.05, _sample(0.05, False), True, 0, releases + 6)
+    assert supervisor.evaluate(0.06, _sample(0.06, True), True, 0, releases + 6).move
+
+
+def test_the_first_estop_reason_is_kept():
+    supervisor = SafetySupervisor(TIMEOUT, 100)
+    supervisor.estop("first")
+    supervisor.estop("second")
+    assert supervisor.evaluate(0.0, None, True, 0, 0).halt_reason == "first"
+
+
+def test_too_many_missed_deadlines_halt():
+    supervisor, releases = _armed()
+    decision = supervisor.evaluate(0.05, _sample(0.04, True), True, 100, releases)
+    assert not decision.move and "100 control deadlines" in decision.halt_reason
+
+
+def test_losing_the_controller_halts():
+    supervisor, releases = _armed()
+    decision = supervisor.evaluate(0.05, _sample(0.04, True), False, 0, releases)
+    assert decision.halt_reason == "no controlling connection"
