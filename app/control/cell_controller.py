@@ -115,16 +115,21 @@ class CellController:
         *,
         move_gr: bool = True,
         move_fr: bool = True,
+        configuration: CellConfiguration | None = None,
     ) -> CellStep:
         """One tick: jog the GR by ``gr_axes`` (x, y, z, yaw in [−1, 1]), keep the camera
         on the target at ``zoom_distance`` [m].
+
+        ``configuration`` is this tick's state if the caller already read it with
+        :meth:`read_state` (Algorithm 1 reads the tool position first); None reads now.
 
         A robot not allowed to move halts smoothly: its joint velocities ramp down to zero
         within ``halt_time`` (a controlled stop, as MoveIt Servo halts), the ramp still
         subject to the position limits and the clearance monitor.
         """
         cell, dt = self.cell, self.dt
-        configuration = self.read_state()
+        if configuration is None:
+            configuration = self.read_state()
         near = self.distances.near_pairs(configuration, ALL_GROUPS, self._cutoffs, self._excluded)
         fr_near = [p for p in near if p.group != "gr-structure"]
         gr_near_a = [p for p in near if p.group == "gr-structure"]
@@ -149,8 +154,10 @@ class CellController:
         tool_velocity = tool_jacobian[:3] @ gr_velocity
         target = configuration.frame_position(self.camera.target_frame)
         if move_fr:
-            target_jacobian = configuration.frame_jacobian(self.camera.target_frame, cell.gr)
-            target_velocity = target_jacobian[:3] @ gr_velocity
+            target_velocity = tool_velocity
+            if self.camera.target_frame != cell.tool_frame:
+                target_jacobian = configuration.frame_jacobian(self.camera.target_frame, cell.gr)
+                target_velocity = target_jacobian[:3] @ gr_velocity
             camera: CameraCommand = self.camera.command(
                 configuration, zoom_distance, target_velocity, fr_rows, dt
             )

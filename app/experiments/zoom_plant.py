@@ -98,8 +98,10 @@ class ZoomPlant:
         *,
         move_gr: bool = True,
         move_fr: bool = True,
+        configuration: object = None,
     ) -> CellStep:
-        """One tick toward ``zoom_distance`` [m]; the GR axes are ignored (the GR is still)."""
+        """One tick toward ``zoom_distance`` [m]; the GR axes (and the state already read,
+        ``configuration``) are ignored: the GR is still."""
         measured = self.distance
         rate = 0.0
         if move_fr:

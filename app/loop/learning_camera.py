@@ -112,6 +112,7 @@ class LearningCamera:
         if trained:
             self.memory.train(operator, tool, p, error)
         step = self.controller.step(
-            np.asarray(joystick.gr_axes()), zoom_dist, move_gr=move, move_fr=move
+            np.asarray(joystick.gr_axes()), zoom_dist, move_gr=move, move_fr=move,
+            configuration=configuration,
         )
         return TickReport(step, p, offset, zoom_dist, desired, trained, error, policy_tick)

@@ -31,7 +31,7 @@ def test_a_committed_correction_survives_sigkill(tmp_path):
     committed = client.wait_for(lambda s: s["memory"]["revision"] > 0 and s["memory"]["units"] > 0,
                                 timeout=2.0)
     # The episode ended (zoom back to neutral): wait for the commit that ends it.
-    final = client.wait_for(lambda s: s["zoom"]["desired"] == s["zoom"]["commanded"], timeout=2)
+    client.wait_for(lambda s: s["zoom"]["desired"] == s["zoom"]["commanded"], timeout=2)
     time.sleep(0.6)
     revision = client.state["memory"]["revision"]
     assert revision >= committed["memory"]["revision"]
@@ -50,7 +50,6 @@ def test_a_committed_correction_survives_sigkill(tmp_path):
         state = httpx.get(f"{again.http}/api/state", headers=auth).json()
         assert state["memory"]["revision"] == exported["revision"]
         assert state["zoom"]["learned_offset"] == pytest.approx(offset, abs=1e-9)
-        assert final is not None
     finally:
         again.stop()
 
