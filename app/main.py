@@ -7,8 +7,8 @@ import sys
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
-from fastapi import Depends, FastAPI
-from fastapi.responses import FileResponse
+from fastapi import Depends, FastAPI, Request
+from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
 from app import PROJECT_ROOT
@@ -28,6 +28,7 @@ from app.api.routes import (
     state,
     tools,
 )
+from app.runtime.control_client import ControlProcessError
 from app.scene import CellScene
 from app.service import Service
 from app.settings import Settings
@@ -42,8 +43,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        # The control thread and the event loop share the GIL: a short switch interval
-        # lets the control thread in soon after its sleep ends.
+        # Threads of this process share the GIL: a short switch interval lets the control
+        # thread (LCP_CONTROL_PROCESS=false) or the reader of the control process's
+        # snapshots in soon after they wake.
         previous = sys.getswitchinterval()
         sys.setswitchinterval(0.0005)
         service = Service.build(settings)
@@ -70,6 +72,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         lifespan=lifespan,
     )
     app.add_middleware(BodyLimitMiddleware, max_bytes=MAX_BODY_BYTES)
+
+    @app.exception_handler(ControlProcessError)
+    async def control_process_unavailable(_request: Request, error: ControlProcessError) -> JSONResponse:
+        return JSONResponse({"detail": str(error)}, status_code=503)
+
     for module in (health, login, operators, preferences, corrections):
         app.include_router(module.router)
     for module in (state, tools, session, estop, diagnostics):  # all need a session

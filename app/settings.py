@@ -50,6 +50,16 @@ class Settings(BaseSettings):
     max_message_bytes: int = Field(
         4096, ge=256, le=1_048_576, description="largest websocket message accepted [bytes]"
     )
+    control_process: bool = Field(
+        True,
+        description="run the loop, the memories and their writer in a process of their own "
+        "(false: in a thread of the web server, sharing its GIL)",
+    )
+    control_realtime_priority: int = Field(
+        0, ge=0, le=99,
+        description="SCHED_FIFO priority of the control thread, 1-99 (0: normal scheduling; "
+        "needs CAP_SYS_NICE)",
+    )
     default_tool: str = Field("laser_vibrometer", description="tool mounted at start")
     database_url: str | None = Field(
         None, description="SQLAlchemy URL (default: SQLite file learning-camera.sqlite3 in data_dir)"

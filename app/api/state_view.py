@@ -26,7 +26,7 @@ def state_message(
     """The ``state`` message for one connection (or the REST state)."""
     report = snapshot.report
     cell = report.cell
-    nominal = service.loop.camera.zoom.nominal
+    nominal = service.settings.nominal_zoom_m
     age = None
     if snapshot.input_received_at is not None:
         age = (time.monotonic() - snapshot.input_received_at) * 1000.0

@@ -83,7 +83,7 @@ async def joystick_socket(websocket: WebSocket) -> None:
         _hand_over(service, connection)
     loop = asyncio.get_running_loop()
 
-    def on_ack(seq: int, tick: int) -> None:  # called in the control thread
+    def on_ack(seq: int, tick: int) -> None:  # called in the control (or its reader) thread
         if connection.controller:
             text = AckMessage(seq=seq, tick=tick).model_dump_json()
             loop.call_soon_threadsafe(connection.send_later, text)
@@ -103,7 +103,7 @@ async def joystick_socket(websocket: WebSocket) -> None:
 
 def _hand_over(service: Service, connection: Connection) -> None:
     """The loop now serves ``connection``'s operator; its input starts afresh."""
-    service.loop.operator = connection.operator
+    service.loop.set_operator(connection.operator)
     service.loop.set_controller_connected(False)  # forget the previous holder's input
     service.loop.set_controller_connected(True)
 

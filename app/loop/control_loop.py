@@ -10,6 +10,7 @@ that must return at once (the websocket hands them to its event loop).
 from __future__ import annotations
 
 import logging
+import os
 import queue
 import threading
 import time
@@ -56,8 +57,10 @@ class ControlLoop:
         operator: str,
         tool: str,
         recorder: CorrectionRecorder | None = None,
+        realtime_priority: int = 0,
     ) -> None:
         self.camera = camera
+        self.realtime_priority = realtime_priority  # SCHED_FIFO priority of the thread (0: off)
         self.recorder = recorder
         self.supervisor = supervisor
         self.period = 1.0 / rate_hz  # [s]
@@ -68,6 +71,7 @@ class ControlLoop:
         self._controller_connected = False
         self._requests: queue.Queue[tuple[Callable[[], Any], Future]] = queue.Queue(maxsize=64)
         self._ack_listeners: list[Callable[[int, int], None]] = []
+        self._tick_listeners: list[Callable[[LoopSnapshot], None]] = []
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.snapshot: LoopSnapshot | None = None
@@ -100,6 +104,35 @@ class ControlLoop:
         """Stop calling ``listener``."""
         if listener in self._ack_listeners:
             self._ack_listeners.remove(listener)
+
+    def add_tick_listener(self, listener: Callable[[LoopSnapshot], None]) -> None:
+        """Call ``listener(snapshot)`` from the loop thread after every tick (it must
+        return at once: set an event, never block)."""
+        self._tick_listeners.append(listener)
+
+    def set_operator(self, operator: str) -> None:
+        """Serve ``operator``'s memories from the next tick on."""
+        self.operator = operator
+
+    def select_tool(self, tool: str) -> None:
+        """Mount ``tool`` between two ticks; refused while the robots move.
+
+        Raises:
+            RuntimeError: the robots are moving (a tool change needs a halt).
+            KinematicsError: the cell has no such tool.
+        """
+
+        def change() -> None:
+            if self.snapshot is not None and self.snapshot.decision.move:
+                raise RuntimeError("the robots are moving: release the deadman to change tools")
+            self.camera.controller.select_tool(tool)
+            self.tool = tool
+
+        self.call(change)
+
+    def reset_estop(self) -> bool:
+        """Release the e-stop latch (motion still needs the deadman re-pressed); False if none."""
+        return self.supervisor.reset_estop()
 
     def call(self, function: Callable[[], Any], timeout: float = 2.0) -> Any:
         """Run ``function`` in the loop thread between ticks and return its result."""
@@ -155,6 +188,8 @@ class ControlLoop:
         return self._thread is not None and self._thread.is_alive()
 
     def _run(self) -> None:
+        if self.realtime_priority > 0:
+            self._raise_priority()
         clock = time.perf_counter
         start = clock()
         deadline = start + self.period
@@ -179,6 +214,17 @@ class ControlLoop:
             else:
                 self.consecutive_misses = 0
                 deadline += self.period
+
+    def _raise_priority(self) -> None:
+        """Run this thread under SCHED_FIFO, ahead of every normal thread (needs
+        CAP_SYS_NICE, or root, or a systemd unit's ``CPUSchedulingPolicy=fifo``)."""
+        try:  # on Linux, pid 0 is the calling thread
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.realtime_priority))
+        except (AttributeError, OSError) as error:
+            log.warning("control loop: could not take real-time priority %d (%s); running "
+                        "with normal scheduling", self.realtime_priority, error)
+        else:
+            log.info("control loop: SCHED_FIFO priority %d", self.realtime_priority)
 
     def _serve_requests(self) -> None:
         while True:
@@ -228,3 +274,5 @@ class ControlLoop:
         if latest is not None and (previous is None or previous.seq_ack != latest.seq):
             for listener in list(self._ack_listeners):
                 listener(latest.seq, tick)
+        for listener in self._tick_listeners:
+            listener(self.snapshot)

@@ -21,9 +21,15 @@ CHROMIUM = Path("/usr/bin/chromium")
 
 @pytest.fixture(scope="module")
 def service(tmp_path_factory: pytest.TempPathFactory) -> Service:
-    """A service whose loop thread is not started: tests publish snapshots themselves."""
+    """A service whose loop thread is not started: tests publish snapshots themselves.
+
+    Its control core is in this process (the scene reads the same faces of it as of the
+    control process's proxies), so that tests can set the snapshots and memories the
+    scene must draw; the browser tests drive a real server with the control process.
+    """
     folder = tmp_path_factory.mktemp("scene-service")
-    return Service.build(Settings(data_dir=folder, admin_password="scene-tests-only"))
+    settings = Settings(data_dir=folder, admin_password="scene-tests-only", control_process=False)
+    return Service.build(settings)
 
 
 @pytest.fixture(scope="module")

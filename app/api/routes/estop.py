@@ -18,5 +18,5 @@ def create_estop(service: ServiceDep) -> EstopState:
 @router.post("/estop/reset", response_model=EstopState)
 def reset_estop(service: ServiceDep) -> EstopState:
     """Release the e-stop latch; motion resumes only after the deadman is pressed again."""
-    service.loop.supervisor.reset_estop()
+    service.loop.reset_estop()
     return EstopState(mode="halted", halt_reason="release and press the deadman to resume")

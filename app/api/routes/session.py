@@ -27,19 +27,10 @@ def update_session(update: SessionUpdate, caller: CurrentOperator, service: Serv
         raise HTTPException(
             404, f"unknown tool {update.tool!r}; available: {sorted(service.cell.description.tools)}"
         )
-    loop = service.loop
-
-    def change() -> None:
-        snapshot = loop.snapshot
-        if snapshot is not None and snapshot.decision.move:
-            raise RuntimeError("the robots are moving: release the deadman to change tools")
-        loop.camera.controller.select_tool(update.tool)
-        loop.tool = update.tool
-
     try:
-        loop.call(change)
+        service.loop.select_tool(update.tool)
     except RuntimeError as error:
         raise HTTPException(409, str(error)) from None
     except KinematicsError as error:
         raise HTTPException(404, str(error)) from None
-    return SessionInfo(operator=loop.operator, tool=loop.tool)
+    return SessionInfo(operator=service.loop.operator, tool=service.loop.tool)

@@ -1,0 +1,81 @@
+"""The control core: the control loop, the preference memories and their writer.
+
+It is what must keep time, and what owns the memories that the loop trains. The service
+runs it in a process of its own (:mod:`app.runtime.control_process`) or, with
+``LCP_CONTROL_PROCESS=false``, in a thread of the web server's process.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from app.control import CameraControlParameters, CellController, simulated_drivers
+from app.kinematics import CellModel
+from app.learning import PreferenceMemory
+from app.learning.presets import preset_parameters
+from app.loop.control_loop import ControlLoop
+from app.loop.correction_recorder import CorrectionRecorder
+from app.loop.learning_camera import LearningCamera, ZoomParameters
+from app.loop.safety import SafetySupervisor
+from app.settings import Settings
+from app.store.memory_writer import MemoryWriter
+from app.store.repository import Repository
+
+
+@dataclass
+class ControlCore:
+    """The loop, the memories it trains and the writer that commits them."""
+
+    memory: PreferenceMemory
+    writer: MemoryWriter
+    loop: ControlLoop
+
+    def start(self) -> None:
+        """Start the writer, then the loop."""
+        self.writer.start()
+        self.loop.start()
+
+    def stop(self) -> None:
+        """Halt, stop the loop, commit what is pending, stop the writer."""
+        self.loop.estop("service stopping")
+        self.loop.stop()
+        if self.loop.recorder is not None:
+            self.loop.recorder.flush()
+        self.writer.stop()
+
+
+def build_control_core(settings: Settings, repository: Repository, cell: CellModel) -> ControlCore:
+    """Load the stored memories and make the simulated cell's loop (not started).
+
+    The database must be migrated already; the loop starts on the first operator's
+    memories (``admin`` if there is none yet) with the default tool mounted.
+    """
+    params = {**preset_parameters(settings.mran_preset), **settings.mran_params}
+    memory = PreferenceMemory(3, params)
+    writer = MemoryWriter(repository, memory, settings.mran_preset)
+    for record in repository.memories():
+        memory.load(record.operator, record.tool, record.state, revision=record.revision)
+        writer.set_committed(record.operator, record.tool, record.revision)
+
+    period = 1.0 / settings.control_rate_hz  # [s]
+    fr, gr = simulated_drivers(cell, period)
+    controller = CellController(
+        cell, fr, gr, period, CameraControlParameters(target_point=settings.target_point)
+    )
+    zoom = ZoomParameters(
+        nominal=settings.nominal_zoom_m,
+        minimum=settings.zoom_min_m,
+        maximum=settings.zoom_max_m,
+        max_change=settings.max_change_m,
+        err_threshold=settings.err_threshold_m,
+        train_every=settings.train_every,
+    )
+    supervisor = SafetySupervisor(settings.input_timeout_ms / 1000.0, settings.deadline_misses_halt)
+    operators = repository.operators()
+    loop = ControlLoop(
+        LearningCamera(controller, memory, zoom), supervisor, settings.control_rate_hz,
+        operators[0].name if operators else "admin", settings.default_tool,
+        recorder=CorrectionRecorder(writer.requests),
+        realtime_priority=settings.control_realtime_priority,
+    )
+    return ControlCore(memory, writer, loop)
