@@ -159,13 +159,14 @@ def _measured(scene: CellScene, operator: _Operator, seconds: float) -> dict[str
     viser_before, redraws_before = _thread_cpu_seconds(viser_id), scene.field.redraws
     robot_before = scene.fr.updates + scene.gr.updates
     loop = scene.service.loop
-    ticks_before, late_before = loop.ticks, loop.late_ticks
+    before = loop.timing()
     scene.reset_stats()
     time.sleep(2.0 / scene.rate_hz)  # the reset takes effect at the thread's next step
     halts_before = operator.halts
     operator.run_for(seconds)
     stats = scene.stats()
     viser_cpu = _thread_cpu_seconds(viser_id) - viser_before
+    after = loop.timing()
     return {
         "rate_hz": stats.rate_hz,
         "cpu_share": stats.cpu_share,
@@ -176,7 +177,8 @@ def _measured(scene: CellScene, operator: _Operator, seconds: float) -> dict[str
         "errors": stats.errors,
         "mode": scene.service.loop.snapshot.decision.mode,
         "halts": operator.halts - halts_before,
-        "loop_late_ratio": (loop.late_ticks - late_before) / max(loop.ticks - ticks_before, 1),
+        "loop_late_ratio": (after["late_ticks"] - before["late_ticks"])
+        / max(after["ticks"] - before["ticks"], 1),
     }
 
 

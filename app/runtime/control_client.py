@@ -252,8 +252,10 @@ class LoopProxy:
         self.tool = tool
 
     def estop(self, reason: str = "e-stop") -> None:
-        """Latch an e-stop; returns once the loop has it."""
-        self._process.request("estop", reason)
+        """Latch an e-stop; returns once the loop has it (at once if the control process
+        is gone: nothing drives the robots then)."""
+        if self._process.alive:
+            self._process.request("estop", reason)
 
     def reset_estop(self) -> bool:
         """Release the e-stop latch; False if there was none."""

@@ -118,6 +118,8 @@ def test_a_dead_control_process_reads_as_an_estop(service: Service) -> None:
     with pytest.raises(ControlProcessError):
         service.loop.timing()
     _send(service, 1, deadman=True)  # dropped, never raises into the caller
+    service.loop.estop("pressed after the crash")  # nothing to stop: no error either
+    assert service.loop.snapshot.decision.mode == "estop"
 
 
 def _children(pid: int) -> list[int]:
