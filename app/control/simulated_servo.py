@@ -42,8 +42,8 @@ class SimulatedServo:
         step = q - self._q
         if (np.abs(step) > self._max_step + 1e-12).any():
             self.limited_steps += 1
-            step = np.clip(step, -self._max_step, self._max_step)
-        self._q = np.clip(self._q + step, self.lower, self.upper)
+            step = np.minimum(np.maximum(step, -self._max_step), self._max_step)
+        self._q = np.minimum(np.maximum(self._q + step, self.lower), self.upper)
 
     def hold(self) -> None:
         """Stay where it is."""

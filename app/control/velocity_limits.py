@@ -61,7 +61,8 @@ class VelocityLimits:
         """``velocity`` within this tick's position bounds (a new array)."""
         low, high = self.position_bounds(q, dt)
         # low ≤ 0 ≤ high, so a joint already past its margin may only move back.
-        return np.clip(velocity, low, high)
+        # (np.minimum/np.maximum: np.clip costs several times more on arrays this small.)
+        return np.minimum(np.maximum(velocity, low), high)
 
     def saturated_solve(
         self,
@@ -126,7 +127,7 @@ class VelocityLimits:
         self, velocity: np.ndarray, speed_limit: np.ndarray, linear_jacobian: np.ndarray | None
     ) -> float:
         """Largest ratio of a speed to its limit (≤ 1 when within all of them)."""
-        peak = float(np.max(np.abs(velocity) / speed_limit))
+        peak = float((np.abs(velocity) / speed_limit).max())
         if linear_jacobian is not None:
             linear = linear_jacobian @ velocity
             peak = max(peak, float(linear @ linear) ** 0.5 / self.cartesian_speed_cap)

@@ -23,7 +23,23 @@ def damped_weighted_pinv(
     sigma_min_sq = _smallest_eigenvalue(gram)
     if sigma_min_sq < threshold**2:
         gram.flat[:: m + 1] += (1.0 - max(sigma_min_sq, 0.0) / threshold**2) * max_damping**2
-    return np.linalg.solve(gram, jw).T
+    return _solve_spd(gram, jw).T
+
+
+def _solve_spd(gram: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """gram⁻¹ rhs for a symmetric positive definite ``gram``; closed form up to 2×2.
+
+    The damping keeps gram's eigenvalues at or above min(threshold², ...) > 0, so the
+    closed forms are well conditioned; they skip np.linalg's per-call cost (about 10 µs,
+    several times the arithmetic) on the pointing task's 2×2 system every tick.
+    """
+    if gram.shape[0] == 1:
+        return rhs / gram[0, 0]
+    if gram.shape[0] == 2:
+        a, b, c = float(gram[0, 0]), float(gram[0, 1]), float(gram[1, 1])
+        det = a * c - b * b
+        return np.array([[c, -b], [-b, a]]) @ rhs / det
+    return np.linalg.solve(gram, rhs)
 
 
 def _smallest_eigenvalue(gram: np.ndarray) -> float:

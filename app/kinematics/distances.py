@@ -75,6 +75,8 @@ class DistanceQuery:
             [pair_list[int(p)].first != i for p, i in zip(self._pair_id, self._first, strict=True)]
         )
         self._selections: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._views: list[np.ndarray] = []  # translations of the moving bodies (see below)
+        self._views_of: object = None  # the geometry data they belong to
 
     def _selection(
         self,
@@ -98,11 +100,15 @@ class DistanceQuery:
         return self._selections[key]
 
     def _update_centres(self, configuration: CellConfiguration) -> np.ndarray:
-        placements = configuration.geometry_data.oMg
-        centres = self._centres
-        for k in self._moving:
-            centres[k] = placements[k].translation
-        return centres
+        data = configuration.geometry_data
+        if self._views_of is not data:
+            # pinocchio's translations are views of the placements inside ``data``, which
+            # update() rewrites in place: read once, they stay current. ``data`` is kept
+            # referenced with them, so that they can never outlive it.
+            self._views = [data.oMg[k].translation for k in self._moving]
+            self._views_of = data
+        self._centres[self._moving] = self._views
+        return self._centres
 
     def near_pairs(
         self,
@@ -123,7 +129,7 @@ class DistanceQuery:
         centre_a = centres[first]
         nearest_b = np.where(
             static[:, None],
-            np.clip(centre_a, self._box_min[second], self._box_max[second]),
+            np.minimum(np.maximum(centre_a, self._box_min[second]), self._box_max[second]),
             centres[second],
         )
         gaps = centre_a - nearest_b
