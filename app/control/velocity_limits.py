@@ -54,15 +54,11 @@ class VelocityLimits:
 
     def blocked(self, q: np.ndarray, velocity: np.ndarray, dt: float) -> np.ndarray:
         """Joints whose position bound ``velocity`` would break (to take out of the solve)."""
-        low, high = self.position_bounds(q, dt)
-        return (velocity > high + 1e-12) | (velocity < low - 1e-12)
+        return _outside(velocity, *self.position_bounds(q, dt))
 
     def clamp(self, q: np.ndarray, velocity: np.ndarray, dt: float) -> np.ndarray:
         """``velocity`` within this tick's position bounds (a new array)."""
-        low, high = self.position_bounds(q, dt)
-        # low ≤ 0 ≤ high, so a joint already past its margin may only move back.
-        # (np.minimum/np.maximum: np.clip costs several times more on arrays this small.)
-        return np.minimum(np.maximum(velocity, low), high)
+        return _within(velocity, *self.position_bounds(q, dt))
 
     def saturated_solve(
         self,
@@ -78,14 +74,15 @@ class VelocityLimits:
         where a zero keeps that joint still (saturation in the null space, Flacco, De Luca
         and Khatib 2012). Returns the limited joint velocity and the last solution.
         """
+        low, high = self.position_bounds(q, dt)  # the same for every pass
         for _ in range(SATURATION_PASSES):
             primary, secondary, solution = solve(w_inv)
             wanted = self.speed_scaled(primary, secondary, dt, linear_jacobian)
-            blocked = self.blocked(q, wanted, dt) & (w_inv > 0.0)
+            blocked = _outside(wanted, low, high) & (w_inv > 0.0)
             if not blocked.any():
                 break
             w_inv = np.where(blocked, 0.0, w_inv)
-        return self.clamp(q, wanted, dt), solution
+        return _within(wanted, low, high), solution
 
     def apply(
         self,
@@ -159,3 +156,17 @@ class VelocityLimits:
                 disc = ab * ab - bb * rest
                 alpha = min(alpha, (-ab + np.sqrt(disc)) / bb if disc >= 0 else 0.0)
         return max(0.0, alpha)
+
+
+def _outside(velocity: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """Joints whose ``velocity`` is outside [low, high]."""
+    return (velocity > high + 1e-12) | (velocity < low - 1e-12)
+
+
+def _within(velocity: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """``velocity`` clamped to [low, high] (a new array).
+
+    low ≤ 0 ≤ high, so a joint already past its margin may only move back. (np.minimum
+    and np.maximum: np.clip costs several times more on arrays this small.)
+    """
+    return np.minimum(np.maximum(velocity, low), high)
