@@ -116,6 +116,24 @@ class ControlProcess:
         self._reader = threading.Thread(target=self._read_events, name="control-events", daemon=True)
         self._reader.start()
 
+    def restart(self, timeout: float = START_TIMEOUT) -> None:
+        """Start a new child after the last one died (an e-stop reset does this).
+
+        The operator, the tool and the controller's presence carry over; motion still
+        needs the deadman released and pressed again, as after any halt.
+        """
+        if self.alive:
+            raise ControlProcessError("the control process is running; nothing to restart")
+        operator, tool, connected = self.loop.operator, self.loop.tool, self.loop.connected
+        self.stop()
+        self.exit_reason = None
+        self.start(timeout)
+        log.warning("control process restarted (pid %s)", self.pid)
+        self.loop.set_operator(operator)
+        if tool != self.loop.tool:
+            self.loop.select_tool(tool)
+        self.loop.set_controller_connected(connected)
+
     def stop(self, timeout: float = 10.0) -> None:
         """Halt and stop the child: it commits what is pending first."""
         if self._process is None:
@@ -199,6 +217,7 @@ class LoopProxy:
         self._memory_state: tuple[int, tuple[str, str], int, int] | None = None  # tick, key, …
         self._changed_at_tick = -1  # snapshots up to this tick predate a memory change
         self._ack_listeners: list[Callable[[int, int], None]] = []
+        self.connected = False  # whether a controlling connection is present
 
     def _accept(self, snapshot: LoopSnapshot, units: int, committed_revision: int) -> None:
         self._memory_state = (snapshot.tick, (snapshot.operator, snapshot.tool), units,
@@ -239,6 +258,7 @@ class LoopProxy:
 
     def set_controller_connected(self, connected: bool) -> None:
         """Whether a controlling connection is present (a drop halts at once)."""
+        self.connected = connected
         self._process.notify("connected", connected)
 
     def set_operator(self, operator: str) -> None:

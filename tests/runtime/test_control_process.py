@@ -170,8 +170,40 @@ def test_the_api_says_when_the_control_process_is_gone(tmp_path: Path) -> None:
         assert state["mode"] == "estop" and "control process stopped" in state["halt_reason"]
         answer = httpx.put(f"{server.http}/api/session", json={"tool": "gripper"}, headers=auth)
         assert answer.status_code == 503 and "control process" in answer.json()["detail"]
+        reset = httpx.post(f"{server.http}/api/estop/reset", headers=auth)
+        assert reset.status_code == 200 and "restarted" in reset.json()["halt_reason"]
+        assert httpx.get(f"{server.http}/api/health").json()["loop_running"] is True
+        assert httpx.put(f"{server.http}/api/session", json={"tool": "gripper"},
+                         headers=auth).status_code == 200
     finally:
         server.stop()
+
+
+def test_a_restarted_control_process_keeps_the_session_and_needs_a_new_deadman_press(
+        service: Service) -> None:
+    service.loop.set_operator("admin")
+    service.loop.select_tool("gripper")
+    service.loop.set_controller_connected(True)
+    first = service.control.pid
+    os.kill(first, signal.SIGKILL)
+    wait_until(lambda: not service.loop.running, timeout=5.0)
+    service.control.restart()
+    assert service.loop.running and service.control.pid != first
+    assert service.loop.tool == "gripper"
+    wait_until(lambda: service.loop.snapshot.tool == "gripper")
+    modes = set()
+    for seq in range(1, 16):  # held through the crash, fresh at 50 Hz: not enough to move
+        _send(service, seq, deadman=True)
+        time.sleep(0.02)
+        modes.add(service.loop.snapshot.decision.mode)
+    assert modes == {"halted"}
+    assert "deadman" in service.loop.snapshot.decision.halt_reason
+    _send(service, 16, deadman=False)
+    time.sleep(0.02)
+    _send(service, 17, deadman=True)
+    wait_until(lambda: service.loop.snapshot.decision.mode == "running")
+    with pytest.raises(ControlProcessError, match="running"):
+        service.control.restart()
 
 
 def test_a_service_stops_its_child(tmp_path: Path) -> None:
