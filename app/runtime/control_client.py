@@ -34,6 +34,7 @@ from app.learning import MRAN, MRANError
 from app.loop.control_loop import LoopSnapshot
 from app.loop.joystick import NEUTRAL
 from app.loop.safety import Decision, InputSample
+from app.runtime.control_process import MemoryFacts
 from app.settings import Settings
 
 log = logging.getLogger(__name__)
@@ -109,7 +110,7 @@ class ControlProcess:
             raise ControlProcessError(f"the control process could not start: {message[1]}")
         facts = message[1]
         self.params = facts["params"]
-        self.loop._accept(facts["snapshot"], facts["units"], facts["committed_revision"])
+        self.loop._accept(facts["snapshot"], facts["memory"])
         self.loop.operator = facts["snapshot"].operator
         self.loop.tool = facts["snapshot"].tool
         self.alive = True
@@ -214,14 +215,13 @@ class LoopProxy:
         self.snapshot: LoopSnapshot | None = None
         self.operator = "admin"  # the service decides whose memories the loop serves
         self.tool = ""
-        self._memory_state: tuple[int, tuple[str, str], int, int] | None = None  # tick, key, …
+        self._memory_state: tuple[int, tuple[str, str], MemoryFacts] | None = None  # tick, key
         self._changed_at_tick = -1  # snapshots up to this tick predate a memory change
         self._ack_listeners: list[Callable[[int, int], None]] = []
         self.connected = False  # whether a controlling connection is present
 
-    def _accept(self, snapshot: LoopSnapshot, units: int, committed_revision: int) -> None:
-        self._memory_state = (snapshot.tick, (snapshot.operator, snapshot.tool), units,
-                              committed_revision)
+    def _accept(self, snapshot: LoopSnapshot, facts: MemoryFacts) -> None:
+        self._memory_state = (snapshot.tick, (snapshot.operator, snapshot.tool), facts)
         self.snapshot = snapshot
 
     def _acknowledge(self, seq: int, tick: int) -> None:
@@ -233,13 +233,13 @@ class LoopProxy:
             stopped = Decision(mode="estop", halt_reason=reason, joystick=NEUTRAL)
             self.snapshot = dataclasses.replace(self.snapshot, decision=stopped)
 
-    def memory_state(self, operator: str, tool: str) -> tuple[int, int] | None:
-        """(units, committed revision) of the key as of the latest snapshot, if it is that
-        snapshot's key."""
+    def memory_state(self, operator: str, tool: str) -> MemoryFacts | None:
+        """The key's memory facts as of the latest snapshot, if it is that snapshot's key
+        and no change made since through the proxy predates it."""
         state = self._memory_state
         if state is None or state[1] != (operator, tool) or state[0] <= self._changed_at_tick:
             return None
-        return state[2], state[3]
+        return state[2]
 
     def _changed(self, answer: tuple[Any, int]) -> Any:
         """Note the tick of a memory change made in the child; return its value."""
@@ -316,8 +316,11 @@ class MemoryProxy:
         return [tuple(key) for key in self._process.request("keys")]
 
     def revision(self, operator: str, tool: str) -> int:
-        """The key's revision (grows with every change)."""
-        return self._process.request("revision", operator, tool)
+        """The key's revision (grows with every change; from the latest snapshot when it is
+        the live key)."""
+        known = self._process.loop.memory_state(operator, tool)
+        return known.revision if known is not None else self._process.request(
+            "revision", operator, tool)
 
     def network(self, operator: str, tool: str) -> MRAN:
         """A copy of the key's network."""
@@ -326,7 +329,8 @@ class MemoryProxy:
     def n_units(self, operator: str, tool: str) -> int:
         """Units of the key's network (from the latest snapshot when it is the live key)."""
         known = self._process.loop.memory_state(operator, tool)
-        return known[0] if known is not None else self._process.request("n_units", operator, tool)
+        return known.units if known is not None else self._process.request(
+            "n_units", operator, tool)
 
     def calc(self, operator: str, tool: str, p: Sequence[float]) -> float:
         """The learned zoom offset [m] at ``p``."""
@@ -356,7 +360,7 @@ class WriterProxy:
         """Latest committed revision of the key (from the latest snapshot when live)."""
         known = self._process.loop.memory_state(operator, tool)
         if known is not None:
-            return known[1]
+            return known.committed_revision
         return self._process.request("committed_revision", operator, tool)
 
     def set_committed(self, operator: str, tool: str, revision: int) -> None:

@@ -11,7 +11,7 @@ process talks to it over two pipes:
   answered by ``("ok", id, value)`` or ``("error", id, kind, message)``;
 - ``events`` (child to service): ``("ready", facts)`` once, then ``("ack", seq, tick)``
   from the loop thread as soon as a tick has applied input ``seq``, and ``("tick",
-  snapshot, memory units, committed revision)`` from a publisher thread (every tick that
+  snapshot, MemoryFacts)`` from a publisher thread (every tick that
   acknowledges input, and at least every :data:`PUBLISH_INTERVAL`); or ``("failed",
   message)`` if the core could not be built.
 
@@ -29,7 +29,7 @@ import sys
 import threading
 import time
 from multiprocessing.connection import Connection
-from typing import Any
+from typing import Any, NamedTuple
 
 from app.kinematics import CellModel, load_cell_description
 from app.loop.control_loop import LoopSnapshot
@@ -41,6 +41,20 @@ from app.store.repository import Repository
 log = logging.getLogger(__name__)
 PUBLISH_INTERVAL = 0.008  # [s] longest time between two published snapshots (125 Hz)
 SWITCH_INTERVAL = 0.0002  # [s] longest a thread keeps the GIL while another waits
+
+
+class MemoryFacts(NamedTuple):
+    """What the service shows of the live key's memory, sent with each snapshot."""
+
+    units: int
+    revision: int  # grows with every change in the loop's process
+    committed_revision: int  # the latest one in the database
+
+
+def memory_facts(core: ControlCore, operator: str, tool: str) -> MemoryFacts:
+    """The memory facts of one key."""
+    return MemoryFacts(core.memory.n_units(operator, tool), core.memory.revision(operator, tool),
+                       core.writer.committed_revision(operator, tool))
 
 
 class SnapshotPublisher:
@@ -95,10 +109,8 @@ class SnapshotPublisher:
             if snapshot is not None and snapshot.tick != last_tick:
                 now = time.monotonic()
                 if stopping or snapshot.seq_ack != last_seq or now - last_sent >= PUBLISH_INTERVAL:
-                    key = (snapshot.operator, snapshot.tool)
-                    message = ("tick", snapshot, self.core.memory.n_units(*key),
-                               self.core.writer.committed_revision(*key))
-                    if not self._send(message):
+                    facts = memory_facts(self.core, snapshot.operator, snapshot.tool)
+                    if not self._send(("tick", snapshot, facts)):
                         return
                     last_tick, last_seq, last_sent = snapshot.tick, snapshot.seq_ack, now
             if stopping:
@@ -168,11 +180,9 @@ def serve(settings: Settings, commands: Connection, events: Connection) -> None:
         return
     loop = core.loop
     snapshot = loop.snapshot
-    key = (snapshot.operator, snapshot.tool)
     events.send(("ready", {
         "snapshot": snapshot,
-        "units": core.memory.n_units(*key),
-        "committed_revision": core.writer.committed_revision(*key),
+        "memory": memory_facts(core, snapshot.operator, snapshot.tool),
         "params": dict(core.memory.params),
     }))
     publisher = SnapshotPublisher(core, events)
@@ -237,4 +247,8 @@ def main(argv: list[str]) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main(sys.argv[1:]))
+    # Run the module under its own name, not as __main__: what it pickles for the service
+    # (MemoryFacts) must name a module the service can import.
+    from app.runtime import control_process
+
+    raise SystemExit(control_process.main(sys.argv[1:]))

@@ -34,7 +34,9 @@ def _drive_to(client: ConsoleClient, goal: np.ndarray, timeout: float = 20.0) ->
         push = np.clip(error / 0.05, -1.0, 1.0)
         client.set_input(deadman=True, x=float(push[0]), y=float(push[1]), z=float(push[2]))
         time.sleep(0.02)
-    raise AssertionError(f"GR did not reach {goal}: at {client.state['gr']['tool_position']}")
+    state = client.state
+    raise AssertionError(f"GR did not reach {goal}: at {state['gr']['tool_position']}, mode "
+                         f"{state['mode']} ({state['halt_reason']}), late ticks {state['late_ticks']}")
 
 
 def _wait_settled(client: ConsoleClient, tolerance: float = 0.003) -> dict:
