@@ -5,7 +5,7 @@ Applied to every command before it reaches a servo:
 1. position: joint i may move toward a limit at most ``gain (q_limit ∓ margin − q_i)/dt``,
    so it slows down and stops ``margin`` short of the URDF limit (component-wise clamp).
    The controllers first take joints that would hit this bound out of their solve
-   (:meth:`VelocityLimits.blocked`, saturation in the null space as in Flacco, De Luca
+   (in :meth:`VelocityLimits.saturated_solve`, saturation in the null space as in Flacco, De Luca
    and Khatib 2012), so the clamp rarely has to bend a task;
 2. speed: the null-space part of the command is cut first, then the whole command is
    scaled uniformly (its direction kept), so that no joint exceeds its URDF speed limit,
@@ -51,10 +51,6 @@ class VelocityLimits:
         high = np.maximum(self.gain * (self.upper - q) / dt, 0.0)
         low = np.minimum(self.gain * (self.lower - q) / dt, 0.0)
         return low, high
-
-    def blocked(self, q: np.ndarray, velocity: np.ndarray, dt: float) -> np.ndarray:
-        """Joints whose position bound ``velocity`` would break (to take out of the solve)."""
-        return _outside(velocity, *self.position_bounds(q, dt))
 
     def clamp(self, q: np.ndarray, velocity: np.ndarray, dt: float) -> np.ndarray:
         """``velocity`` within this tick's position bounds (a new array)."""

@@ -345,10 +345,6 @@ class MemoryProxy:
         """Drop the key's network; returns the new revision."""
         return self._process.loop._changed(self._process.request("forget", operator, tool))
 
-    def snapshot(self, operator: str, tool: str) -> dict[str, Any]:
-        """The key's state at a revision."""
-        return self._process.request("snapshot", operator, tool)
-
 
 class WriterProxy:
     """The memory writer's face: which revisions are in the database."""

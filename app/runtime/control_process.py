@@ -135,7 +135,6 @@ def _requests(core: ControlCore) -> dict[str, Any]:
         "select_tool": loop.select_tool,
         "timing": loop.timing,
         "reset_timing": loop.reset_timing,
-        "running": lambda: loop.running,
         "keys": memory.keys,
         "revision": memory.revision,
         "network": memory.network,
@@ -144,7 +143,6 @@ def _requests(core: ControlCore) -> dict[str, Any]:
         "load": then_tick(lambda operator, tool, state, revision=None: memory.load(
             operator, tool, state, revision=revision)),
         "forget": then_tick(memory.forget),
-        "snapshot": memory.snapshot,
         "committed_revision": writer.committed_revision,
         "set_committed": then_tick(writer.set_committed),
         "stop": lambda: None,

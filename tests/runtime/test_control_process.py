@@ -6,12 +6,13 @@ import os
 import signal
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 
 import httpx
 import numpy as np
 import pytest
+from polling import wait_until
 
 from app.bench.server_process import start_server
 from app.kinematics import KinematicsError
@@ -23,15 +24,6 @@ from app.service import Service
 from app.settings import Settings
 
 TOOL = "laser_vibrometer"
-
-
-def wait_until(condition: Callable[[], bool], timeout: float = 10.0) -> None:
-    """Poll ``condition`` until it holds; fail after ``timeout`` seconds."""
-    end = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > end:
-            pytest.fail(f"condition not met within {timeout} s")
-        time.sleep(0.01)
 
 
 @pytest.fixture

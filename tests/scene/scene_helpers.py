@@ -1,24 +1,13 @@
-"""Helpers of the scene tests: waiting for a condition, and a relay served by uvicorn."""
+"""Helpers of the scene tests: a relay served by uvicorn."""
 
 from __future__ import annotations
 
 import socket
 import threading
-import time
-from collections.abc import Callable
 
-import pytest
 import uvicorn
 from fastapi import FastAPI
-
-
-def wait_until(condition: Callable[[], bool], timeout: float = 10.0) -> None:
-    """Poll ``condition`` until it holds; fail the test after ``timeout`` seconds."""
-    end = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > end:
-            pytest.fail(f"condition not met within {timeout} s")
-        time.sleep(0.02)
+from polling import wait_until
 
 
 class RelayServer:

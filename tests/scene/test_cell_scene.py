@@ -8,7 +8,7 @@ import dataclasses
 import httpx
 import numpy as np
 import pytest
-from scene_helpers import wait_until
+from polling import wait_until
 
 from app.kinematics.configuration import CellConfiguration
 from app.learning.mran import MRAN

@@ -10,7 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scene_helpers import RelayServer, wait_until
+from polling import wait_until
+from scene_helpers import RelayServer
 
 from app.learning.mran import MRAN
 from app.scene import CellScene
