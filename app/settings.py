@@ -60,6 +60,17 @@ class Settings(BaseSettings):
         description="SCHED_FIFO priority of the control thread, 1-99 (0: normal scheduling; "
         "needs CAP_SYS_NICE)",
     )
+    control_wait: Literal["sleep", "spin"] = Field(
+        "sleep",
+        description="how the control thread waits between ticks: sleep, or spin (busy-wait, "
+        "yielding the CPU: a step runs 2-3x faster on a core that never idles, at the cost "
+        "of that whole core)",
+    )
+    control_cpu: int | None = Field(
+        None, ge=0,
+        description="pin the control process to this CPU and keep the web server off it "
+        "(with the kernel's isolcpus=, a core of its own)",
+    )
     default_tool: str = Field("laser_vibrometer", description="tool mounted at start")
     database_url: str | None = Field(
         None, description="SQLAlchemy URL (default: SQLite file learning-camera.sqlite3 in data_dir)"
@@ -77,6 +88,21 @@ class Settings(BaseSettings):
     def _zoom_limits_nest(self) -> Settings:
         if not self.zoom_min_m <= self.nominal_zoom_m <= self.zoom_max_m:
             raise ValueError("need zoom_min_m <= nominal_zoom_m <= zoom_max_m")
+        return self
+
+    @model_validator(mode="after")
+    def _spin_without_realtime_priority(self) -> Settings:
+        if self.control_wait == "spin" and self.control_realtime_priority > 0:
+            raise ValueError(
+                "control_wait=spin with a control_realtime_priority would starve every other "
+                "task on the loop's core (a SCHED_FIFO thread that never sleeps); choose one"
+            )
+        return self
+
+    @model_validator(mode="after")
+    def _cpu_for_a_process(self) -> Settings:
+        if self.control_cpu is not None and not self.control_process:
+            raise ValueError("control_cpu pins the control process: it needs control_process=true")
         return self
 
     @property

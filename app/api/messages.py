@@ -200,6 +200,8 @@ class LoopTiming(Message):
     compute_p50_ms: Finite
     compute_p99_ms: Finite
     compute_max_ms: Finite
+    compute_cpu_p50_ms: Finite  # the loop thread's own CPU time per tick: compute minus
+    compute_cpu_p99_ms: Finite  # the time it waited (GIL, preemption)
     rate_hz: Finite
 
 

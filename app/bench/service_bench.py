@@ -7,8 +7,10 @@ the loop's own tick compute time (p50, p99) and share of late ticks, from
 ``GET /api/diagnostics/loop``, and the websocket round trip from sending input ``seq`` to
 receiving its ``ack`` (p50, p99) at the operator. Baselines in the same run: the bare
 websocket round trip on the same connection (a ping answered by the server's websocket
-layer with a pong, without the control loop), and the control core in a thread of the
-web server (``LCP_CONTROL_PROCESS=false``) against its own process (the default).
+layer with a pong, without the control loop), and each arrangement asked for against the
+first: the control core in its own process (the default) or in a thread of the web server
+(``--control``), sleeping or spinning between ticks (``--wait``), pinned to a CPU or not
+(``--control-cpu``).
 """
 
 from __future__ import annotations
@@ -24,7 +26,12 @@ import httpx
 import numpy as np
 
 from app.bench.console_client import ConsoleClient
+from app.bench.control_bench import time_steps
 from app.bench.server_process import start_server
+from app.bench.timing import percentiles_ms
+from app.runtime.cpu_affinity import pin_process, usable_cpus
+
+FLOOR_STEPS = 2000  # control steps run back to back in this process: the machine's floor
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -34,15 +41,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--control", nargs="+", choices=("process", "thread"),
                         default=["process", "thread"],
                         help="where the control core runs (LCP_CONTROL_PROCESS)")
+    parser.add_argument("--wait", nargs="+", choices=("sleep", "spin"), default=["sleep"],
+                        help="how the loop waits between ticks (LCP_CONTROL_WAIT)")
+    parser.add_argument("--control-cpu", type=int, default=None,
+                        help="LCP_CONTROL_CPU of the control process; this bench's clients "
+                        "keep off that CPU too, as consoles on other machines would")
     parser.add_argument("--realtime-priority", type=int, default=0,
                         help="LCP_CONTROL_REALTIME_PRIORITY of the served loop (0: off)")
 
 
-def _measure(rate: float, seconds: float, folder: Path, control: str,
-             priority: int) -> dict[str, float | str]:
-    server = start_server(folder / f"{control}-{rate:g}", LCP_CONTROL_RATE_HZ=str(rate),
+def _measure(rate: float, seconds: float, folder: Path, control: str, wait: str,
+             priority: int, cpu: int | None) -> dict[str, float | str]:
+    pinned = {"LCP_CONTROL_CPU": str(cpu)} if cpu is not None and control == "process" else {}
+    server = start_server(folder / f"{control}-{wait}-{rate:g}", LCP_CONTROL_RATE_HZ=str(rate),
                           LCP_CONTROL_PROCESS=str(control == "process").lower(),
-                          LCP_CONTROL_REALTIME_PRIORITY=str(priority))
+                          LCP_CONTROL_WAIT=wait,
+                          LCP_CONTROL_REALTIME_PRIORITY=str(priority), **pinned)
     try:
         token = server.login()
         operator = ConsoleClient(server.ws, token=token)
@@ -78,9 +92,13 @@ def _measure(rate: float, seconds: float, folder: Path, control: str,
         server.stop()
     return {
         "control": control,
+        "wait": wait,
+        "control_cpu": cpu if pinned else None,
         "rate_hz": rate,
         "tick_p50_ms": timing["compute_p50_ms"],
         "tick_p99_ms": timing["compute_p99_ms"],
+        "tick_cpu_p50_ms": timing["compute_cpu_p50_ms"],
+        "tick_cpu_p99_ms": timing["compute_cpu_p99_ms"],
         "late_ratio": timing["late_ratio"],
         "ticks": timing["ticks"],
         "rtt_p50_ms": float(np.percentile(rtt, 50)),
@@ -94,35 +112,54 @@ def _measure(rate: float, seconds: float, folder: Path, control: str,
 
 def run(args: argparse.Namespace) -> int:
     """Measure each rate; print a table or JSON."""
+    if args.control_cpu is not None:
+        others = usable_cpus() - {args.control_cpu}
+        if others:
+            pin_process(others)
+    floor = percentiles_ms(time_steps(FLOOR_STEPS, max(args.rates))[0])
     with tempfile.TemporaryDirectory() as folder:
-        runs = [_measure(rate, args.seconds, Path(folder), control, args.realtime_priority)
-                for rate in args.rates for control in args.control]
+        runs = [_measure(rate, args.seconds, Path(folder), control, wait, args.realtime_priority,
+                         args.control_cpu)
+                for rate in args.rates for control in args.control for wait in args.wait]
     if args.json:
-        print(json.dumps({"runs": runs}))
+        print(json.dumps({"runs": runs, "floor_step_p50_ms": floor["p50"],
+                          "floor_step_p99_ms": floor["p99"]}))
         return 0
     from rich.console import Console
     from rich.table import Table
 
     table = Table(title=f"Service: one operator at 50 Hz and one observer, {args.seconds:g} s each")
-    columns = ("core", "Hz", "ticks", "tick p50", "tick p99", "late", "RTT p50", "RTT p99",
-               "p99/period", "ping p50", "ping p99")
+    columns = ("core", "pinned", "wait", "Hz", "ticks", "tick p50", "tick p99", "on-CPU p50",
+               "on-CPU p99", "late", "RTT p50", "RTT p99", "p99/period", "ping p50", "ping p99")
     for column in columns:
         table.add_column(column, justify="right")
     for r in runs:
         period = 1000.0 / r["rate_hz"]
-        table.add_row(r["control"], f"{r['rate_hz']:g}", str(r["ticks"]), f"{r['tick_p50_ms']:.3f}",
-                      f"{r['tick_p99_ms']:.3f}", f"{100 * r['late_ratio']:.2f}%",
-                      f"{r['rtt_p50_ms']:.2f}", f"{r['rtt_p99_ms']:.2f}",
-                      f"{r['rtt_p99_ms'] / period:.2f}", f"{r['ping_p50_ms']:.2f}",
-                      f"{r['ping_p99_ms']:.2f}")
-    Console(width=150).print(table)
-    print("times in ms; RTT: input seq → its ack; ping: websocket ping → pong (baseline); "
-          "core: the control core in its own process or in a thread of the web server")
+        pinned = "no" if r["control_cpu"] is None else f"CPU {r['control_cpu']}"
+        table.add_row(
+            r["control"], pinned, r["wait"], f"{r['rate_hz']:g}", str(r["ticks"]),
+            f"{r['tick_p50_ms']:.3f}", f"{r['tick_p99_ms']:.3f}", f"{r['tick_cpu_p50_ms']:.3f}",
+            f"{r['tick_cpu_p99_ms']:.3f}", f"{100 * r['late_ratio']:.2f}%",
+            f"{r['rtt_p50_ms']:.2f}", f"{r['rtt_p99_ms']:.2f}", f"{r['rtt_p99_ms'] / period:.2f}",
+            f"{r['ping_p50_ms']:.2f}", f"{r['ping_p99_ms']:.2f}",
+        )
+    Console(width=170).print(table)
+    print("times in ms; on-CPU: the loop thread's own CPU time per tick (tick minus waits for "
+          "the GIL or the CPU); RTT: input seq → its ack; ping: websocket ping → pong "
+          "(baseline); core: the control core in its own process or in a thread of the web "
+          "server; wait: sleep or spin between ticks (LCP_CONTROL_WAIT)")
     for rate in args.rates:
-        pair = {r["control"]: r for r in runs if r["rate_hz"] == rate}
-        if len(pair) == 2:
-            print(f"{rate:g} Hz, thread / process: tick p99 "
-                  f"{pair['thread']['tick_p99_ms'] / pair['process']['tick_p99_ms']:.2f}×, "
-                  f"late {pair['thread']['late_ratio'] * 100:.2f}% / "
-                  f"{pair['process']['late_ratio'] * 100:.2f}%")
+        same_rate = [r for r in runs if r["rate_hz"] == rate]
+        baseline = same_rate[0]
+        for r in same_rate[1:]:
+            print(f"{rate:g} Hz, {r['control']}/{r['wait']} against "
+                  f"{baseline['control']}/{baseline['wait']}: tick p99 "
+                  f"{r['tick_p99_ms'] / baseline['tick_p99_ms']:.2f}×, RTT p99 "
+                  f"{r['rtt_p99_ms'] / baseline['rtt_p99_ms']:.2f}×, late "
+                  f"{r['late_ratio'] * 100:.2f}% against {baseline['late_ratio'] * 100:.2f}%")
+    print(f"floor, the same control step run back to back in this process "
+          f"({FLOOR_STEPS} steps, before the runs): p50 {floor['p50']:.3f} ms, "
+          f"p99 {floor['p99']:.3f} ms; no wait between ticks makes a tick faster than this")
+    best = min(r["tick_p99_ms"] for r in runs)
+    print(f"best tick p99 / floor p99: {best / floor['p99']:.2f}×")
     return 0

@@ -36,6 +36,27 @@ class Proximity:
     normal: np.ndarray  # unit, world: moving a along it opens the gap (also when penetrating)
 
 
+@dataclass(frozen=True)
+class _Cull:
+    """The pairs of one selection, split by whether the second body is static.
+
+    ``*_pairs`` index the query's pair arrays; ``limits`` holds each pair's cut-off [m]
+    by that index; ``*_reach2`` [m²] is the squared centre distance (sphere to box, or
+    sphere to sphere) under which the pair may be nearer than its cut-off.
+    """
+
+    limits: np.ndarray
+    static_pairs: np.ndarray
+    static_first: np.ndarray
+    box_min: np.ndarray
+    box_max: np.ndarray
+    static_reach2: np.ndarray
+    moving_pairs: np.ndarray
+    moving_first: np.ndarray
+    moving_second: np.ndarray
+    moving_reach2: np.ndarray
+
+
 class DistanceQuery:
     """Near pairs between groups of bodies, for one :class:`CellModel`."""
 
@@ -74,7 +95,7 @@ class DistanceQuery:
         self._swapped = np.array(
             [pair_list[int(p)].first != i for p, i in zip(self._pair_id, self._first, strict=True)]
         )
-        self._selections: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._selections: dict[tuple, _Cull] = {}
         self._views: list[np.ndarray] = []  # translations of the moving bodies (see below)
         self._views_of: object = None  # the geometry data they belong to
 
@@ -83,9 +104,8 @@ class DistanceQuery:
         groups: tuple[str, ...],
         cutoff: float | Mapping[str, float],
         exclude: frozenset[int],
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Pairs of ``groups`` without ``exclude``d bodies, each one's cut-off, and which of
-        them have a static second body (cached)."""
+    ) -> _Cull:
+        """The cull of ``groups``' pairs without ``exclude``d bodies (cached)."""
         cutoffs = cutoff if isinstance(cutoff, Mapping) else {g: float(cutoff) for g in groups}
         key = (groups, tuple(sorted(cutoffs.items())), exclude)
         if key not in self._selections:
@@ -95,9 +115,30 @@ class DistanceQuery:
                                       f"available: {sorted(self.cell.pairs)}")
             excluded = np.isin(self._first, list(exclude)) | np.isin(self._second, list(exclude))
             chosen = np.flatnonzero(np.isin(self._group, groups) & ~excluded)
-            limits = np.array([cutoffs[g] for g in self._group[chosen]])
-            self._selections[key] = (chosen, limits, self._static[self._second[chosen]])
+            limits = np.full(len(self._group), np.nan)  # only the chosen pairs' are read
+            limits[chosen] = [cutoffs[str(g)] for g in self._group[chosen]]
+            self._selections[key] = self._cull(chosen, limits)
         return self._selections[key]
+
+    def _cull(self, chosen: np.ndarray, limits: np.ndarray) -> _Cull:
+        """Split ``chosen`` pairs by whether their second body is static, with the squared
+        centre distance under which each may be nearer than its cut-off."""
+        first, second = self._first[chosen], self._second[chosen]
+        static = self._static[second]
+        reach_static = limits[chosen] + self._radius[first]  # sphere to box
+        reach_moving = reach_static + self._radius[second]  # sphere to sphere
+        return _Cull(
+            limits=limits,
+            static_pairs=chosen[static],
+            static_first=first[static],
+            box_min=self._box_min[second[static]],
+            box_max=self._box_max[second[static]],
+            static_reach2=np.maximum(reach_static[static], 0.0) ** 2,
+            moving_pairs=chosen[~static],
+            moving_first=first[~static],
+            moving_second=second[~static],
+            moving_reach2=np.maximum(reach_moving[~static], 0.0) ** 2,
+        )
 
     def _update_centres(self, configuration: CellConfiguration) -> np.ndarray:
         data = configuration.geometry_data
@@ -122,26 +163,24 @@ class DistanceQuery:
         ``cutoff`` is one distance or one per group. Geometry indices in ``exclude`` (tools
         not carried) are skipped.
         """
-        chosen, limits, static = self._selection(groups, cutoff, exclude)
+        cull = self._selection(groups, cutoff, exclude)
         centres = self._update_centres(configuration)
-        first, second = self._first[chosen], self._second[chosen]
-        # Sphere to sphere, or sphere to the world box of a static second body.
-        centre_a = centres[first]
-        nearest_b = np.where(
-            static[:, None],
-            np.minimum(np.maximum(centre_a, self._box_min[second]), self._box_max[second]),
-            centres[second],
-        )
-        gaps = centre_a - nearest_b
-        bound = np.sqrt(np.einsum("ij,ij->i", gaps, gaps)) - self._radius[first]
-        bound -= np.where(static, 0.0, self._radius[second])
+        # Sphere to the world box of a static second body, or sphere to sphere; compared
+        # squared, so that only the few pairs within reach cost a square root (in coal).
+        centre_a = centres[cull.static_first]
+        gap = centre_a - np.minimum(np.maximum(centre_a, cull.box_min), cull.box_max)
+        near_static = np.einsum("ij,ij->i", gap, gap) < cull.static_reach2
+        gap = centres[cull.moving_first] - centres[cull.moving_second]
+        near_moving = np.einsum("ij,ij->i", gap, gap) < cull.moving_reach2
+        candidates = [*cull.static_pairs[near_static].tolist(),
+                      *cull.moving_pairs[near_moving].tolist()]
         found: list[Proximity] = []
         geometry, data = self.cell.geometry, configuration.geometry_data
-        for k in np.flatnonzero(bound < limits):
-            index = chosen[k]
-            i, j = int(first[k]), int(second[k])
+        for index in candidates:
+            i, j = int(self._first[index]), int(self._second[index])
+            limit = cull.limits[index]
             result = pin.computeDistance(geometry, data, int(self._pair_id[index]))
-            if result.min_distance >= limits[k]:
+            if result.min_distance >= limit:
                 continue
             point_1 = np.array(result.getNearestPoint1())
             point_2 = np.array(result.getNearestPoint2())

@@ -46,6 +46,18 @@ class LoopSnapshot:
     compute_time: float  # [s] of this tick
 
 
+def spin_until(wake: float, clock: Callable[[], float]) -> None:
+    """Busy-wait until ``clock() >= wake`` [s], yielding the CPU (and the GIL) on every turn.
+
+    A core that idles between ticks loses its caches and branch history (on a VM the
+    idle vCPU exits to the host): the next step then runs 2-3x slower than back to back.
+    Spinning keeps the core busy; ``sched_yield`` lets any other runnable thread of the
+    same core run in the meantime, so the cost is only that the core never idles.
+    """
+    while clock() < wake:
+        os.sched_yield()
+
+
 class ControlLoop:
     """Runs :class:`LearningCamera` at a fixed rate in its own thread."""
 
@@ -58,9 +70,11 @@ class ControlLoop:
         tool: str,
         recorder: CorrectionRecorder | None = None,
         realtime_priority: int = 0,
+        spin: bool = False,
     ) -> None:
         self.camera = camera
         self.realtime_priority = realtime_priority  # SCHED_FIFO priority of the thread (0: off)
+        self.spin = spin  # busy-wait between ticks instead of sleeping
         self.recorder = recorder
         self.supervisor = supervisor
         self.period = 1.0 / rate_hz  # [s]
@@ -80,6 +94,7 @@ class ControlLoop:
         self.consecutive_misses = 0
         self.ticks = 0
         self._compute = np.zeros(COMPUTE_HISTORY)  # [s] ring of the latest ticks' compute
+        self._compute_cpu = np.zeros(COMPUTE_HISTORY)  # [s] the same, thread CPU time
         self.camera.controller.select_tool(tool)
         self._tick()  # a first snapshot, before the thread runs
 
@@ -152,6 +167,8 @@ class ControlLoop:
         kept = min(self.ticks, COMPUTE_HISTORY)
         recent = self._compute[:kept] * 1000.0
         p50, p99, worst = (np.percentile(recent, [50, 99, 100]) if kept else (0.0, 0.0, 0.0))
+        cpu = self._compute_cpu[:kept] * 1000.0
+        cpu_p50, cpu_p99 = (np.percentile(cpu, [50, 99]) if kept else (0.0, 0.0))
         return {
             "ticks": self.ticks,
             "late_ticks": self.late_ticks,
@@ -160,6 +177,8 @@ class ControlLoop:
             "compute_p50_ms": float(p50),
             "compute_p99_ms": float(p99),
             "compute_max_ms": float(worst),
+            "compute_cpu_p50_ms": float(cpu_p50),
+            "compute_cpu_p99_ms": float(cpu_p99),
             "rate_hz": 1.0 / self.period,
         }
 
@@ -194,8 +213,10 @@ class ControlLoop:
         start = clock()
         deadline = start + self.period
         while not self._stop.is_set():
-            delay = deadline - self.period - clock()
-            if delay > 0:
+            wake = deadline - self.period
+            if self.spin:
+                spin_until(wake, clock)
+            elif (delay := wake - clock()) > 0:
                 time.sleep(delay)
             try:
                 self._serve_requests()
@@ -239,6 +260,7 @@ class ControlLoop:
 
     def _tick(self, start: float | None = None) -> None:
         began = time.perf_counter()
+        began_cpu = time.thread_time()
         now = time.monotonic()
         latest = self._latest_input
         decision = self.supervisor.evaluate(
@@ -270,6 +292,7 @@ class ControlLoop:
             compute_time=compute,
         )
         self._compute[self.ticks % COMPUTE_HISTORY] = compute
+        self._compute_cpu[self.ticks % COMPUTE_HISTORY] = time.thread_time() - began_cpu
         self.ticks += 1
         if latest is not None and (previous is None or previous.seq_ack != latest.seq):
             for listener in list(self._ack_listeners):

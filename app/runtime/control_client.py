@@ -35,6 +35,7 @@ from app.loop.control_loop import LoopSnapshot
 from app.loop.joystick import NEUTRAL
 from app.loop.safety import Decision, InputSample
 from app.runtime.control_process import MemoryFacts
+from app.runtime.cpu_affinity import AffinityError, pin_process, usable_cpus
 from app.settings import Settings
 
 log = logging.getLogger(__name__)
@@ -72,6 +73,7 @@ class ControlProcess:
         self._reader: threading.Thread | None = None
         self.alive = False
         self.exit_reason: str | None = None
+        self._own_cpus: set[int] | None = None  # this process's CPUs before keeping off one
 
     @property
     def pid(self) -> int | None:
@@ -116,6 +118,34 @@ class ControlProcess:
         self.alive = True
         self._reader = threading.Thread(target=self._read_events, name="control-events", daemon=True)
         self._reader.start()
+        self._keep_off_control_cpu()
+
+    def _keep_off_control_cpu(self) -> None:
+        """Move this process's threads to the other CPUs, so that the web server never
+        takes the control loop's core (a machine with one CPU shares it, with a warning)."""
+        cpu = self.settings.control_cpu
+        if cpu is None:
+            return
+        try:
+            own = usable_cpus()
+            others = own - {cpu}
+            if not others:
+                log.warning("CPU %d is this machine's only CPU: the web server shares it", cpu)
+                return
+            pin_process(others)
+        except AffinityError as error:
+            log.warning("could not keep the web server off CPU %d: %s", cpu, error)
+            return
+        self._own_cpus = own
+        log.info("control process on CPU %d; the web server on CPUs %s", cpu, sorted(others))
+
+    def _release_cpus(self) -> None:
+        if self._own_cpus is not None:
+            try:
+                pin_process(self._own_cpus)
+            except AffinityError as error:
+                log.warning("could not restore this process's CPUs: %s", error)
+            self._own_cpus = None
 
     def restart(self, timeout: float = START_TIMEOUT) -> None:
         """Start a new child after the last one died (an e-stop reset does this).
@@ -154,6 +184,7 @@ class ControlProcess:
             self._reader.join(2.0)
         self._commands.close()
         self._events.close()
+        self._release_cpus()
 
     def _read_events(self) -> None:
         while True:

@@ -77,5 +77,6 @@ def build_control_core(settings: Settings, repository: Repository, cell: CellMod
         operators[0].name if operators else "admin", settings.default_tool,
         recorder=CorrectionRecorder(writer.requests),
         realtime_priority=settings.control_realtime_priority,
+        spin=settings.control_wait == "spin",
     )
     return ControlCore(memory, writer, loop)

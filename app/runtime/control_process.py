@@ -34,6 +34,7 @@ from typing import Any, NamedTuple
 from app.kinematics import CellModel, load_cell_description
 from app.loop.control_loop import LoopSnapshot
 from app.runtime.control_core import ControlCore, build_control_core
+from app.runtime.cpu_affinity import pin_process
 from app.settings import Settings
 from app.store.database import make_engine
 from app.store.repository import Repository
@@ -170,6 +171,9 @@ def serve(settings: Settings, commands: Connection, events: Connection) -> None:
     sys.setswitchinterval(SWITCH_INTERVAL)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s control: %(message)s")
     try:
+        if settings.control_cpu is not None:  # before any thread starts: they inherit it
+            pin_process({settings.control_cpu})
+            log.info("pinned to CPU %d", settings.control_cpu)
         repository = Repository(make_engine(settings.resolved_database_url))
         cell = CellModel(load_cell_description(settings.cell_file))
         core = build_control_core(settings, repository, cell)

@@ -206,3 +206,62 @@ def test_a_service_stops_its_child(tmp_path: Path) -> None:
     stopper.start()
     stopper.join(15.0)
     assert not stopper.is_alive() and not _alive(pid)
+
+
+def _cpus_allowed(pid: int, thread_id: int | None = None) -> set[int]:
+    """CPUs a process (or one of its threads) may run on, from /proc."""
+    path = f"/proc/{pid}/task/{thread_id}/status" if thread_id else f"/proc/{pid}/status"
+    line = next(row for row in Path(path).read_text().splitlines()
+                if row.startswith("Cpus_allowed_list:"))
+    cpus: set[int] = set()
+    for part in line.split(":", 1)[1].strip().split(","):
+        low, _, high = part.partition("-")
+        cpus.update(range(int(low), int(high or low) + 1))
+    return cpus
+
+
+def _process_cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime + stime
+
+
+def _thread_ids(pid: int) -> list[int]:
+    return [int(name) for name in os.listdir(f"/proc/{pid}/task")]
+
+
+def test_a_pinned_control_process_has_its_cpu_and_the_web_server_keeps_off_it(
+    tmp_path: Path,
+) -> None:
+    ours = os.sched_getaffinity(0)
+    cpu = max(ours)
+    running = Service.build(Settings(data_dir=tmp_path, admin_password="control-process-tests",
+                                     control_cpu=cpu, control_wait="spin",
+                                     control_rate_hz=250.0))
+    running.start()
+    try:
+        child = running.control.pid
+        assert all(_cpus_allowed(child, t) == {cpu} for t in _thread_ids(child))
+        server_cpus = [_cpus_allowed(os.getpid(), t) for t in _thread_ids(os.getpid())]
+        if len(ours) > 1:  # with one CPU only, the web server shares it (and says so)
+            assert all(cpus == ours - {cpu} for cpus in server_cpus)
+        first = running.loop.snapshot.tick
+        wait_until(lambda: running.loop.snapshot.tick >= first + 100)  # it keeps time
+        assert running.loop.timing()["rate_hz"] == 250.0
+        cpu_before, began = _process_cpu_seconds(child), time.monotonic()
+        time.sleep(1.0)
+        busy = (_process_cpu_seconds(child) - cpu_before) / (time.monotonic() - began)
+        assert busy > 0.5  # spinning: the loop's core never idles
+    finally:
+        running.stop()
+    assert os.sched_getaffinity(0) == ours  # the web server's CPUs come back on stop
+    assert all(_cpus_allowed(os.getpid(), t) == ours for t in _thread_ids(os.getpid()))
+
+
+def test_a_cpu_the_machine_does_not_have_stops_the_start_with_the_reason(tmp_path: Path) -> None:
+    ours = os.sched_getaffinity(0)
+    missing = (os.cpu_count() or 1) + 64
+    failing = Service.build(Settings(data_dir=tmp_path, admin_password="control-process-tests",
+                                     control_cpu=missing))
+    with pytest.raises(ControlProcessError, match=f"cannot pin to CPUs \\[{missing}\\]"):
+        failing.start()
+    assert os.sched_getaffinity(0) == ours and not failing.loop.running

@@ -1,4 +1,5 @@
-"""The control thread's real-time priority (LCP_CONTROL_REALTIME_PRIORITY)."""
+"""How the control thread is scheduled: real-time priority (LCP_CONTROL_REALTIME_PRIORITY)
+and the wait between ticks (LCP_CONTROL_WAIT)."""
 
 from __future__ import annotations
 
@@ -6,12 +7,13 @@ import logging
 import os
 import threading
 import time
+from pathlib import Path
 
 import pytest
 
 from app.control import CellController, simulated_drivers
 from app.learning import PreferenceMemory
-from app.loop.control_loop import ControlLoop
+from app.loop.control_loop import ControlLoop, spin_until
 from app.loop.learning_camera import LearningCamera, ZoomParameters
 from app.loop.safety import SafetySupervisor
 
@@ -34,11 +36,11 @@ def _fifo_allowed() -> bool:
     return allowed[0]
 
 
-def _loop(cell, priority: int) -> ControlLoop:
+def _loop(cell, priority: int = 0, spin: bool = False) -> ControlLoop:
     fr, gr = simulated_drivers(cell, 0.01)
     camera = LearningCamera(CellController(cell, fr, gr, 0.01), PreferenceMemory(), ZoomParameters())
     return ControlLoop(camera, SafetySupervisor(0.1, 100), 100.0, "admin", "laser_vibrometer",
-                       realtime_priority=priority)
+                       realtime_priority=priority, spin=spin)
 
 
 def _policy_of_loop_thread(loop: ControlLoop) -> int:
@@ -66,3 +68,36 @@ def test_the_loop_thread_runs_under_the_policy_asked_for_when_allowed(cell, prio
         assert policy == os.SCHED_OTHER and "SCHED_FIFO" not in caplog.text
     assert threading.current_thread() is threading.main_thread()
     assert os.sched_getscheduler(0) == os.SCHED_OTHER  # only the loop's thread changed
+
+
+def test_spinning_returns_at_the_wake_time_and_not_before() -> None:
+    clock = time.perf_counter
+    for wait in (0.0, 0.002, 0.01):
+        wake = clock() + wait
+        spin_until(wake, clock)
+        assert clock() >= wake
+    spin_until(clock() - 1.0, clock)  # a wake time already past returns at once
+
+
+def _thread_cpu_seconds(native_id: int) -> float:
+    fields = Path(f"/proc/self/task/{native_id}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime + stime
+
+
+@pytest.mark.parametrize("spin", [False, True])
+def test_a_spinning_loop_keeps_its_rate_and_never_idles_its_core(cell, spin) -> None:
+    loop = _loop(cell, spin=spin)
+    loop.start()
+    try:
+        time.sleep(0.3)  # past the first ticks
+        ticks, cpu, began = loop.ticks, _thread_cpu_seconds(loop._thread.native_id), time.monotonic()
+        time.sleep(1.0)
+        busy = (_thread_cpu_seconds(loop._thread.native_id) - cpu) / (time.monotonic() - began)
+        rate = (loop.ticks - ticks) / (time.monotonic() - began)
+    finally:
+        loop.stop()
+    assert 80.0 < rate < 105.0  # the fixed rate, spinning or sleeping (100 Hz)
+    if spin:
+        assert busy > 0.5  # the thread runs all period long (yielding to any other)
+    else:
+        assert busy < 0.5  # a step is well under half of a 10 ms period
