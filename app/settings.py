@@ -63,8 +63,8 @@ class Settings(BaseSettings):
     control_wait: Literal["sleep", "spin"] = Field(
         "sleep",
         description="how the control thread waits between ticks: sleep, or spin (busy-wait, "
-        "yielding the CPU: a step runs 2-3x faster on a core that never idles, at the cost "
-        "of that whole core)",
+        "yielding the CPU, on the control_cpu: a core that never idles keeps its caches, at "
+        "the cost of that whole core)",
     )
     control_cpu: int | None = Field(
         None, ge=0,
@@ -91,11 +91,16 @@ class Settings(BaseSettings):
         return self
 
     @model_validator(mode="after")
-    def _spin_without_realtime_priority(self) -> Settings:
+    def _spin_on_a_core_of_its_own(self) -> Settings:
         if self.control_wait == "spin" and self.control_realtime_priority > 0:
             raise ValueError(
                 "control_wait=spin with a control_realtime_priority would starve every other "
                 "task on the loop's core (a SCHED_FIFO thread that never sleeps); choose one"
+            )
+        if self.control_wait == "spin" and self.control_cpu is None:
+            raise ValueError(
+                "control_wait=spin needs control_cpu: a loop spinning on any CPU takes turns "
+                "from the web server (at 250 Hz: 1.7% late ticks against 0.5% sleeping)"
             )
         return self
 

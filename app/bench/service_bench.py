@@ -34,6 +34,21 @@ from app.runtime.cpu_affinity import pin_process, usable_cpus
 FLOOR_STEPS = 2000  # control steps run back to back in this process: the machine's floor
 
 
+def _arrangement(run: dict) -> str:
+    pinned = "any CPU" if run["control_cpu"] is None else f"CPU {run['control_cpu']}"
+    return f"{run['control']}/{pinned}/{run['wait']}"
+
+
+def _cpu_choice(text: str) -> int | None:
+    """``--control-cpu`` values: a CPU number, or ``any`` for no pinning."""
+    if text == "any":
+        return None
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a CPU number or 'any', not {text!r}") from None
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of this benchmark."""
     parser.add_argument("--seconds", type=float, default=20.0, help="measured time per rate")
@@ -42,10 +57,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         default=["process", "thread"],
                         help="where the control core runs (LCP_CONTROL_PROCESS)")
     parser.add_argument("--wait", nargs="+", choices=("sleep", "spin"), default=["sleep"],
-                        help="how the loop waits between ticks (LCP_CONTROL_WAIT)")
-    parser.add_argument("--control-cpu", type=int, default=None,
-                        help="LCP_CONTROL_CPU of the control process; this bench's clients "
-                        "keep off that CPU too, as consoles on other machines would")
+                        help="how the loop waits between ticks (LCP_CONTROL_WAIT; spin only "
+                        "with a --control-cpu)")
+    parser.add_argument("--control-cpu", nargs="+", default=[None], type=_cpu_choice,
+                        help="LCP_CONTROL_CPU of the control process, or 'any' (unpinned); "
+                        "this bench's clients keep off every CPU named, as consoles on other "
+                        "machines would")
     parser.add_argument("--realtime-priority", type=int, default=0,
                         help="LCP_CONTROL_REALTIME_PRIORITY of the served loop (0: off)")
 
@@ -112,15 +129,16 @@ def _measure(rate: float, seconds: float, folder: Path, control: str, wait: str,
 
 def run(args: argparse.Namespace) -> int:
     """Measure each rate; print a table or JSON."""
-    if args.control_cpu is not None:
-        others = usable_cpus() - {args.control_cpu}
-        if others:
-            pin_process(others)
+    named = {cpu for cpu in args.control_cpu if cpu is not None}
+    if named and (others := usable_cpus() - named):
+        pin_process(others)
     floor = percentiles_ms(time_steps(FLOOR_STEPS, max(args.rates))[0])
     with tempfile.TemporaryDirectory() as folder:
         runs = [_measure(rate, args.seconds, Path(folder), control, wait, args.realtime_priority,
-                         args.control_cpu)
-                for rate in args.rates for control in args.control for wait in args.wait]
+                         cpu)
+                for rate in args.rates for control in args.control for cpu in args.control_cpu
+                for wait in args.wait
+                if (control == "process" or cpu is None) and (wait == "sleep" or cpu is not None)]
     if args.json:
         print(json.dumps({"runs": runs, "floor_step_p50_ms": floor["p50"],
                           "floor_step_p99_ms": floor["p99"]}))
@@ -152,8 +170,7 @@ def run(args: argparse.Namespace) -> int:
         same_rate = [r for r in runs if r["rate_hz"] == rate]
         baseline = same_rate[0]
         for r in same_rate[1:]:
-            print(f"{rate:g} Hz, {r['control']}/{r['wait']} against "
-                  f"{baseline['control']}/{baseline['wait']}: tick p99 "
+            print(f"{rate:g} Hz, {_arrangement(r)} against {_arrangement(baseline)}: tick p99 "
                   f"{r['tick_p99_ms'] / baseline['tick_p99_ms']:.2f}×, RTT p99 "
                   f"{r['rtt_p99_ms'] / baseline['rtt_p99_ms']:.2f}×, late "
                   f"{r['late_ratio'] * 100:.2f}% against {baseline['late_ratio'] * 100:.2f}%")

@@ -105,7 +105,9 @@ def test_settings_refuse_nonsense(monkeypatch):
 
 
 @pytest.mark.parametrize(("environment", "complaint"), [
-    ({"LCP_CONTROL_WAIT": "spin", "LCP_CONTROL_REALTIME_PRIORITY": "10"}, "starve"),
+    ({"LCP_CONTROL_WAIT": "spin", "LCP_CONTROL_CPU": "1",
+      "LCP_CONTROL_REALTIME_PRIORITY": "10"}, "starve"),
+    ({"LCP_CONTROL_WAIT": "spin"}, "needs control_cpu"),
     ({"LCP_CONTROL_CPU": "1", "LCP_CONTROL_PROCESS": "false"}, "needs control_process=true"),
     ({"LCP_CONTROL_CPU": "-1"}, "greater than or equal to 0"),
     ({"LCP_CONTROL_WAIT": "poll"}, "'sleep' or 'spin'"),

@@ -1,0 +1,48 @@
+"""The ``bench`` commands run and print the figures they promise (not timed tests:
+nothing here asserts a speed)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+SERVICE_FIGURES = {"rate_hz", "tick_p50_ms", "tick_p99_ms", "late_ratio", "rtt_p50_ms",
+                   "rtt_p99_ms"}  # the issue's --json contract
+
+
+def _bench(*args: str) -> dict:
+    done = subprocess.run([sys.executable, "-m", "app", "bench", *args, "--json"],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout)
+
+
+def test_bench_control_times_the_step_and_its_kinematics_baseline() -> None:
+    figures = _bench("control", "--steps", "50", "--gap-ms", "1", "--wait", "sleep")
+    assert figures["steps"] == 50 and figures["gap_ms"] == 1.0 and figures["wait"] == "sleep"
+    assert 0 < figures["kinematics_p50_ms"] <= figures["kinematics_p99_ms"]
+    assert 0 < figures["step_p50_ms"] <= figures["step_p99_ms"]
+    # A control step runs the kinematics and much more (distances, two solves, limits).
+    assert figures["step_p50_ms"] > figures["kinematics_p50_ms"]
+
+
+@pytest.mark.slow
+def test_bench_service_measures_a_real_server_under_an_operator() -> None:
+    figures = _bench("service", "--seconds", "2", "--rates", "100", "--control", "process")
+    (run,) = figures["runs"]
+    assert SERVICE_FIGURES <= run.keys()
+    assert run["rate_hz"] == 100.0 and run["control"] == "process" and run["wait"] == "sleep"
+    assert run["mode_at_end"] == "running"  # the operator drove all along
+    assert run["ticks"] >= 150 and run["acks"] >= 50  # 2 s at 100 Hz, input at 50 Hz
+    assert 0 < run["tick_p50_ms"] <= run["tick_p99_ms"] and 0 <= run["late_ratio"] <= 1
+    assert 0 < run["rtt_p50_ms"] <= run["rtt_p99_ms"]
+    assert 0 < figures["floor_step_p50_ms"] <= figures["floor_step_p99_ms"]
+
+
+def test_bench_service_refuses_a_cpu_that_is_not_a_number() -> None:
+    done = subprocess.run([sys.executable, "-m", "app", "bench", "service", "--control-cpu", "x"],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and "a CPU number or 'any'" in done.stderr
