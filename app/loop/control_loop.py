@@ -277,6 +277,7 @@ class ControlLoop:
         previous = self.snapshot
         seq_ack = latest.seq if latest is not None else (previous.seq_ack if previous else -1)
         tick = previous.tick + 1 if previous else 0
+        compute_cpu = time.thread_time() - began_cpu  # within the wall interval: never more
         compute = time.perf_counter() - began
         self.snapshot = LoopSnapshot(
             tick=tick,
@@ -292,7 +293,7 @@ class ControlLoop:
             compute_time=compute,
         )
         self._compute[self.ticks % COMPUTE_HISTORY] = compute
-        self._compute_cpu[self.ticks % COMPUTE_HISTORY] = time.thread_time() - began_cpu
+        self._compute_cpu[self.ticks % COMPUTE_HISTORY] = compute_cpu
         self.ticks += 1
         if latest is not None and (previous is None or previous.seq_ack != latest.seq):
             for listener in list(self._ack_listeners):

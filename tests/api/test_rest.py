@@ -85,6 +85,15 @@ def test_oversize_body_is_refused_with_413(client):
     assert answer.status_code == 413
 
 
+def test_loop_timing_reports_wall_and_on_cpu_time_per_tick(client):
+    timing = client.get("/api/diagnostics/loop").json()
+    assert timing["ticks"] > 0 and timing["rate_hz"] == 100.0
+    assert 0 < timing["compute_p50_ms"] <= timing["compute_p99_ms"] <= timing["compute_max_ms"]
+    # The thread's CPU time is taken within each tick's wall interval, so never above it.
+    assert 0 < timing["compute_cpu_p50_ms"] <= timing["compute_p50_ms"]
+    assert timing["compute_cpu_p50_ms"] <= timing["compute_cpu_p99_ms"] <= timing["compute_p99_ms"]
+
+
 def test_openapi_schema_is_served(client):
     schema = client.get("/openapi.json").json()
     assert "/api/state" in schema["paths"] and "/api/estop/reset" in schema["paths"]
