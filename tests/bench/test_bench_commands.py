@@ -33,7 +33,7 @@ def test_bench_control_times_the_step_and_its_kinematics_baseline() -> None:
 def test_bench_service_measures_a_real_server_under_an_operator() -> None:
     figures = _bench("service", "--seconds", "2", "--rates", "100", "--control", "process")
     (run,) = figures["runs"]
-    assert SERVICE_FIGURES <= run.keys()
+    assert run.keys() >= SERVICE_FIGURES
     assert run["rate_hz"] == 100.0 and run["control"] == "process" and run["wait"] == "sleep"
     assert run["mode_at_end"] == "running"  # the operator drove all along
     assert run["ticks"] >= 150 and run["acks"] >= 50  # 2 s at 100 Hz, input at 50 Hz
