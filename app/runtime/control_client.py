@@ -132,11 +132,11 @@ class ControlProcess:
             if not others:
                 log.warning("CPU %d is this machine's only CPU: the web server shares it", cpu)
                 return
+            self._own_cpus = own  # restored on stop, also after a partial failure
             pin_process(others)
         except AffinityError as error:
             log.warning("could not keep the web server off CPU %d: %s", cpu, error)
             return
-        self._own_cpus = own
         log.info("control process on CPU %d; the web server on CPUs %s", cpu, sorted(others))
 
     def _release_cpus(self) -> None:
