@@ -69,8 +69,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _measure(rate: float, seconds: float, folder: Path, control: str, wait: str,
              priority: int, cpu: int | None) -> dict[str, float | str]:
-    pinned = {"LCP_CONTROL_CPU": str(cpu)} if cpu is not None and control == "process" else {}
-    server = start_server(folder / f"{control}-{wait}-{rate:g}", LCP_CONTROL_RATE_HZ=str(rate),
+    pinned = {"LCP_CONTROL_CPU": str(cpu)} if cpu is not None else {}
+    # A data folder of its own per run: none starts with memories another run taught.
+    run_folder = folder / f"{control}-cpu{'any' if cpu is None else cpu}-{wait}-{rate:g}"
+    server = start_server(run_folder, LCP_CONTROL_RATE_HZ=str(rate),
                           LCP_CONTROL_PROCESS=str(control == "process").lower(),
                           LCP_CONTROL_WAIT=wait,
                           LCP_CONTROL_REALTIME_PRIORITY=str(priority), **pinned)
@@ -110,7 +112,7 @@ def _measure(rate: float, seconds: float, folder: Path, control: str, wait: str,
     return {
         "control": control,
         "wait": wait,
-        "control_cpu": cpu if pinned else None,
+        "control_cpu": cpu,
         "rate_hz": rate,
         "tick_p50_ms": timing["compute_p50_ms"],
         "tick_p99_ms": timing["compute_p99_ms"],

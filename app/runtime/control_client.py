@@ -85,8 +85,8 @@ class ControlProcess:
         """Start the child and wait until its loop runs.
 
         The child is a fresh interpreter (``python -m app.runtime.control_process``): it
-        inherits none of this process's threads, locks or open connections, and can be
-        given a core and a scheduling class of its own (``taskset``, ``chrt``).
+        inherits none of this process's threads, locks or open connections, and it takes
+        a CPU of its own when ``control_cpu`` is set (this process then keeps off it).
         """
         ours = [socket.socketpair() for _ in range(2)]
         theirs = [pair[1] for pair in ours]
