@@ -5,8 +5,8 @@ share the same arm, so the arm is written once here and emitted into both files.
 Run ``python robots/generate_urdfs.py`` after changing a dimension; a test checks
 that the committed files match this script's output.
 
-Arm data: ROS-Industrial ``kuka_kr16_support`` (kr16_2_macro.xacro), as gathered in
-``facts.md`` section 1. Geometry is primitive boxes, cylinders and spheres sized
+Arm data: ROS-Industrial ``kuka_kr16_support`` (kr16_2_macro.xacro) and KUKA's KR 16-2
+data sheet (axis ranges and speeds). Geometry is primitive boxes, cylinders and spheres sized
 from KUKA's data sheet (approximate envelopes, slightly generous for collision).
 """
 

@@ -1,6 +1,6 @@
 """An ASGI middleware that refuses request bodies over a size limit with 413.
 
-uvicorn has no HTTP body limit of its own (facts.md section 5), so a client could make
+uvicorn has no HTTP body limit of its own (its settings documentation lists none), so a client could make
 the service buffer anything; this checks ``Content-Length`` and counts streamed bytes.
 """
 

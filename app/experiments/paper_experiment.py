@@ -22,7 +22,6 @@ import argparse
 import json
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +30,14 @@ import numpy as np
 from app.control import CellController, simulated_drivers
 from app.experiments.course import Leg, paper_course
 from app.experiments.emulated_operator import PAPER_PREFERENCES, EmulatedOperator
+from app.experiments.paper_report import print_report
+from app.experiments.paper_runs import (
+    FIGURE_TRANSITION,
+    OPERATOR,
+    RETRIEVALS,
+    TOOL,
+    PaperRuns,
+)
 from app.experiments.progress import progress_bar
 from app.experiments.results import results_folder, rounded, write_json
 from app.experiments.steppers import LearningStepper, PlainStepper
@@ -39,26 +46,6 @@ from app.kinematics import CellModel, load_cell_description
 from app.learning import PreferenceMemory
 from app.learning.presets import PRESETS, preset_parameters
 from app.loop.learning_camera import LearningCamera, ZoomParameters
-
-OPERATOR, TOOL = "operator", "laser_vibrometer"  # the paper's case: one operator, the vibrometer
-PAPER_TABLE2 = (0.0,) * 7
-PAPER_TABLE3 = (0.0, -0.999, -0.999, -0.973, 0.531, -0.974, 0.529)
-#: (place, transition that teaches it, transition that comes back near it)
-RETRIEVALS = (("B", 2, 4), ("C", 3, 6), ("A", 5, 7))
-FIGURE_TRANSITION = 6
-
-
-@dataclass
-class PaperRuns:
-    """The three runs of the course and what the learning run's memory holds at the end."""
-
-    legs: list[Leg]
-    zero_state: TimeSeries  # Algorithm 1, no operator input
-    plain: TimeSeries  # the camera controller alone at the nominal zoom
-    learning: TimeSeries  # Algorithm 1 with the emulated operator
-    memory: PreferenceMemory  # the learning run's memory
-    preset: str
-    near: float  # [m]
 
 
 def run_paper_experiment(
@@ -184,8 +171,6 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps({"table2": table2, "table3": table3, "files": files}))
         return 0
-    from app.experiments.paper_report import print_report
-
     print_report(runs, table2, table3, retrievals(runs), fr_identical(runs.zero_state, runs.plain),
                  files, width=None if sys.stdout.isatty() else 110)  # fmt: skip
     return 0

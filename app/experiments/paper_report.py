@@ -3,17 +3,15 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
 from app.experiments.emulated_operator import PAPER_PREFERENCES
+from app.experiments.paper_runs import OPERATOR, PAPER_TABLE2, PAPER_TABLE3, TOOL, PaperRuns
 from app.learning.presets import preset_parameters
-
-if TYPE_CHECKING:
-    from app.experiments.paper_experiment import PaperRuns
 
 
 def _zoom_table(rows: Sequence[dict[str, Any]], paper: Sequence[float]) -> Table:
@@ -38,8 +36,6 @@ def print_report(
     width: int | None = None,
 ) -> None:
     """Print both tables, the retrieval figures and the files written."""
-    from app.experiments.paper_experiment import OPERATOR, PAPER_TABLE2, PAPER_TABLE3, TOOL
-
     console = Console(width=width, highlight=False)
     params = preset_parameters(runs.preset) or "Table 1"
     prefs = ", ".join(f"{place} {offset:+.1f}" for place, offset in PAPER_PREFERENCES.items())

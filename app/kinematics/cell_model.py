@@ -86,6 +86,9 @@ class CellModel:
         self.tool_frame = self.frame_id(description.gr_tool_frame)
         self.wrist_frame = self.frame_id(description.gr_wrist_frame)
         self.flange_frame = self.frame_id(description.gr_flange_frame)
+        # The frames whose world poses every configuration update computes: the camera and
+        # each point the camera may follow (CameraControlParameters.target_point).
+        self.tracked_frames = (self.camera_frame, self.tool_frame, self.wrist_frame, self.flange_frame)
         self._tool_mount = pin.SE3(self.model.frames[self.tool_frame].placement)
 
         # One collision cylinder per tool, from the tool changer to its tool point; only the

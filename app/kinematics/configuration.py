@@ -54,12 +54,12 @@ class CellConfiguration:
             raise KinematicsError("q must be finite")
         self._q[:] = q
         pin.computeJointJacobians(self.model, self.data, self._q)  # also forward kinematics
-        for frame in (self.cell.camera_frame, self.cell.tool_frame, self.cell.wrist_frame):
+        for frame in self.cell.tracked_frames:
             pin.updateFramePlacement(self.model, self.data, frame)
         pin.updateGeometryPlacements(self.model, self.data, self.cell.geometry, self.geometry_data)
 
     def frame_pose(self, frame_id: int) -> pin.SE3:
-        """World pose of a frame updated in :meth:`update` (camera, tool, wrist)."""
+        """World pose of a frame updated in :meth:`update` (``CellModel.tracked_frames``)."""
         return self.data.oMf[frame_id]
 
     def frame_position(self, frame_id: int) -> np.ndarray:

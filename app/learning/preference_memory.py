@@ -6,19 +6,19 @@ output of a network is the *offset* from the nominal zoom distance, so an
 empty network, and a key never trained, give exactly 0 and the camera behaves
 as the plain active camera control (the paper's 0-state experiment, Table 2).
 
-Algorithm 1, per control tick::
+Algorithm 1 (:mod:`app.loop.learning_camera`) calls it so::
 
-    zoomDist = nominal + memory.calc(operator, tool, p)        # eqs. (3)-(4)
-    err = j * maxChange                                          # joystick j ∈ [-1, 1]
+    zoomDist = nominal + memory.calc(operator, tool, p)        # every control tick
+    err = j * maxChange                                          # every policy tick, j ∈ [-1, 1]
     if |err| > errThreshold: memory.train(operator, tool, p, err)  # section 3.3
 
 ``train(p, err)`` learns toward the current output plus err, i.e. the target
 y = f(p) + err, whose prior error e_n of (8) is exactly err.
 
-Threads: the control thread calls :meth:`calc` and :meth:`train` at 100-250 Hz
-while other threads (web API, 3D scene, persistence) read. One lock guards the
-table; it is held for one learning step or for copying one network (tens of
-µs at K = 1000), never while a state is serialised. :meth:`snapshot` and
+Threads: the control thread calls :meth:`calc` at the control rate (100-250 Hz) and
+:meth:`train` at the policy rate (10 Hz by default) while other threads (web API,
+3D scene, persistence) read. One lock guards the table; it is held for one learning
+step or for copying one network, never while a state is serialised. :meth:`snapshot` and
 :meth:`network` return independent copies, safe to use from any thread.
 """
 

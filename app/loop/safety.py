@@ -1,6 +1,7 @@
 """The safety supervisor: when the robots may move and the memory may learn.
 
-As MoveIt Servo and teleop_twist_joy do it (facts.md section 4), the robots move, and
+As MoveIt Servo and ROS's teleop_twist_joy do it (a halt on stale commands, motion only
+with the enable button held), the robots move, and
 the memory learns, only while all of these hold:
 
 - no e-stop is latched (an e-stop latches until :meth:`SafetySupervisor.reset_estop`);

@@ -1,8 +1,8 @@
 """The robots and the process structure in the viser scene, from their URDFs.
 
 Each robot is a yourdfpy model drawn with :class:`viser.extras.ViserUrdf` under a
-frame at its base placement. ``ViserUrdf.update_cfg`` costs about 2 ms per robot
-(facts.md), so a robot is redrawn only when its joints moved, and then through
+frame at its base placement. ``ViserUrdf.update_cfg`` costs a few milliseconds per robot
+(it sets every link's frame), so a robot is redrawn only when its joints moved, and then through
 :class:`~app.scene.joint_frames.JointFrames`, which sets only the moved joints' frames
 and also gives link poses (the FR camera frame, the GR tool mount).
 """

@@ -12,14 +12,13 @@ import pytest
 from app.experiments.course import paper_course
 from app.experiments.emulated_operator import PAPER_PREFERENCES, EmulatedOperator
 from app.experiments.paper_experiment import (
-    OPERATOR,
-    TOOL,
     end_offset,
     fr_identical,
     retrievals,
     run_paper_experiment,
     table,
 )
+from app.experiments.paper_runs import OPERATOR, TOOL
 from app.experiments.steppers import LearningStepper
 from app.learning import PreferenceMemory
 from app.loop.learning_camera import LearningCamera
