@@ -137,25 +137,26 @@ class CellModel:
         )
 
     def _tool_object(self, tool: Tool) -> pin.GeometryObject:
-        frame = self.model.frames[self.tool_frame]
-        mount = self.model.frames[frame.parentFrame]  # the tool changer
+        """The collision cylinder of ``tool``: from the changer's face to the tool point.
+
+        ``self._tool_mount`` is the URDF's ``tool`` frame (the changer's face) in the frame
+        of its parent joint, as loaded; the tool point is ``tcp_xyz`` in that frame. The
+        cylinder's local placement (its z axis along changer→TCP, centred halfway) is
+        composed with that placement once, giving the geometry's placement in the joint
+        frame, which is what pinocchio's ``GeometryObject`` takes.
+        """
+        face = self.model.frames[self.tool_frame]
         tcp = np.asarray(tool.tcp_xyz, dtype=float)
         length = float(np.linalg.norm(tcp))
         if length <= 0.0:
             raise KinematicsError(f"tool {tool.name!r} has a zero-length tool point offset")
-        # Cylinder axis (local z) along the changer→TCP direction, centred halfway.
         axis = tcp / length
         rotation = pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), axis).matrix()
-        centre = self._tool_mount_translation() + 0.5 * tcp
-        placement = mount.placement * pin.SE3(rotation, centre)
+        placement = self._tool_mount * pin.SE3(rotation, 0.5 * tcp)
         return pin.GeometryObject(
-            f"tool_{tool.name}", frame.parentJoint, frame.parentFrame, placement,
+            f"tool_{tool.name}", face.parentJoint, face.parentFrame, placement,
             coal.Cylinder(tool.body_radius, length),
         )
-
-    def _tool_mount_translation(self) -> np.ndarray:
-        # The URDF's ``tool`` frame sits on the changer's face; tool points start there.
-        return np.array(self.model.frames[self.tool_frame].placement.translation)
 
     # -- public API -------------------------------------------------------------------
     def frame_id(self, name: str) -> int:
