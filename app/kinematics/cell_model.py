@@ -88,7 +88,7 @@ class CellModel:
         self.flange_frame = self.frame_id(description.gr_flange_frame)
         self._tool_mount = pin.SE3(self.model.frames[self.tool_frame].placement)
 
-        # One collision cylinder per tool, from the tool changer to its tool point; only the
+        # One collision cylinder per tool, from the changer's face to its tool point; only the
         # selected tool's cylinder takes part in distance queries.
         self.tool_geometry: dict[str, int] = {}
         for tool in description.tools.values():
