@@ -1,14 +1,26 @@
-"""Alembic environment: the URL from the code's configuration, metadata from the models."""
+"""Alembic environment: the URL from the code's configuration, metadata from the models.
+
+The service (``app/store/database.py``) sets the URL. A developer's ``alembic upgrade head``
+from the repository (``alembic.ini``, which names no database) migrates the service's own
+database: ``LCP_DATABASE_URL``, or the SQLite file in ``LCP_DATA_DIR`` (``./data``).
+"""
 
 from __future__ import annotations
 
-from alembic import context
 from sqlalchemy import engine_from_config, pool
 
+from alembic import context
+from app.settings import Settings
 from app.store.models import Base
 
 config = context.config
 target_metadata = Base.metadata
+
+if not config.get_main_option("sqlalchemy.url"):
+    settings = Settings()
+    if not settings.database_url:
+        settings.data_dir.mkdir(parents=True, exist_ok=True)
+    config.set_main_option("sqlalchemy.url", settings.resolved_database_url.replace("%", "%%"))
 
 
 def run_migrations_offline() -> None:

@@ -11,7 +11,6 @@ from fastapi import Depends, FastAPI, Request
 from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
-from app import PROJECT_ROOT
 from app.api import scene_relay, websocket
 from app.api.body_limit import BodyLimitMiddleware
 from app.api.connections import ConnectionHub
@@ -28,12 +27,12 @@ from app.api.routes import (
     state,
     tools,
 )
+from app.resources import STATIC_DIR
 from app.runtime.control_client import ControlProcessError
 from app.scene import CellScene
 from app.service import Service
 from app.settings import Settings
 
-STATIC_DIR = PROJECT_ROOT / "static"
 MAX_BODY_BYTES = 2 * 1024 * 1024  # an export of a 1000-unit memory is about 0.3 MB
 
 
@@ -83,11 +82,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.include_router(module.router, dependencies=[Depends(current_operator)])
     app.include_router(websocket.router)
     app.include_router(scene_relay.router)
-    if STATIC_DIR.is_dir():
-        app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
+    # The console ships with the package: a missing folder is a broken install and fails here.
+    app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
 
-        @app.get("/", include_in_schema=False)
-        def read_console() -> FileResponse:
-            return FileResponse(STATIC_DIR / "index.html")
+    @app.get("/", include_in_schema=False)
+    def read_console() -> FileResponse:
+        return FileResponse(STATIC_DIR / "index.html")
 
     return app

@@ -12,10 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from app import ROBOTS_DIR
 from app.kinematics.errors import KinematicsError
-
-DEFAULT_CELL_FILE = ROBOTS_DIR / "cell.toml"
+from app.resources import CELL_FILE
 
 
 @dataclass(frozen=True)
@@ -100,8 +98,8 @@ def _placement(table: dict, what: str) -> Placement:
 
 
 def load_cell_description(path: Path | str | None = None) -> CellDescription:
-    """Read the cell file (default ``robots/cell.toml``); URDF paths are relative to it."""
-    path = Path(path) if path is not None else DEFAULT_CELL_FILE
+    """Read the cell file (default: the packaged ``robots/cell.toml``); URDF paths are relative to it."""
+    path = Path(path) if path is not None else CELL_FILE
     try:
         data = tomllib.loads(path.read_text())
     except (OSError, tomllib.TOMLDecodeError) as error:

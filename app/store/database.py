@@ -17,7 +17,7 @@ from sqlalchemy import Engine, create_engine, event
 from sqlalchemy.orm import Session, sessionmaker
 
 from alembic import command
-from app import PROJECT_ROOT
+from app.resources import MIGRATIONS_DIR
 
 BUSY_TIMEOUT_MS = 5000
 
@@ -48,9 +48,10 @@ def session_factory(engine: Engine) -> sessionmaker[Session]:
 
 
 def alembic_config(url: str) -> Config:
-    """Alembic's configuration for ``url`` (the project's ``alembic/`` scripts)."""
-    config = Config(str(PROJECT_ROOT / "alembic.ini"))
-    config.set_main_option("script_location", str(PROJECT_ROOT / "alembic"))
+    """Alembic's configuration for ``url``: the packaged migrations, no ini file (a wheel has
+    none; the repository's ``alembic.ini`` is for developers' ``alembic`` commands)."""
+    config = Config()
+    config.set_main_option("script_location", str(MIGRATIONS_DIR))
     config.set_main_option("sqlalchemy.url", url.replace("%", "%%"))
     return config
 

@@ -12,7 +12,6 @@ import pinocchio as pin
 import pytest
 import yourdfpy
 
-from app import ROBOTS_DIR
 from app.kinematics import (
     CellConfiguration,
     CellModel,
@@ -20,6 +19,7 @@ from app.kinematics import (
     KinematicsError,
     load_cell_description,
 )
+from app.resources import ROBOTS_DIR
 
 KR16_LIMITS_DEG = [(-185, 185), (-155, 35), (-130, 154), (-350, 350), (-130, 130), (-350, 350)]
 KR16_SPEEDS_DEG = [156, 156, 156, 330, 330, 615]
