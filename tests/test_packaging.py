@@ -8,6 +8,7 @@ nothing is downloaded again.
 
 from __future__ import annotations
 
+import compileall
 import json
 import os
 import shutil
@@ -81,6 +82,8 @@ def wheel(tmp_path_factory) -> Path:
     shutil.copytree(REPOSITORY, source, ignore=shutil.ignore_patterns(
         ".git", ".venv", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache",
         ".ruff_cache", "data", "results"))
+    for folder in BUNDLED:  # bytecode of the migrations and the URDF generator, as after a run
+        compileall.compile_dir(source / folder, quiet=1)
     (source / "data").mkdir()
     (source / "data" / "learning-camera.sqlite3").write_bytes(b"a developer's database")
     (source / ".venv").mkdir()
