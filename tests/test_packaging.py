@@ -147,9 +147,8 @@ def test_the_wheel_holds_the_package_and_its_files_and_nothing_else(wheel: Path)
     with zipfile.ZipFile(wheel) as archive:
         names = archive.namelist()
         tops = {name.split("/", 1)[0] for name in names}
-        assert tops == {"app", f"learning_camera-{__version__}.dist-info"}
+        assert tops == {"app", f"learning_camera-{__version__}.dist-info"}  # no tests/, data/, .venv/
         assert not [name for name in names if "__pycache__" in name or name.endswith(".pyc")]
-        assert not [name for name in names if name.startswith(("tests/", "data/", ".venv/"))]
         for folder, inside in BUNDLED.items():
             expected = _files_under(REPOSITORY / folder)
             assert expected, folder
@@ -162,7 +161,7 @@ def test_the_wheel_holds_the_package_and_its_files_and_nothing_else(wheel: Path)
 
 def test_the_installed_app_comes_from_the_fresh_venv(fresh_venv: FreshVenv, empty_folder: Path) -> None:
     probe = (
-        "import importlib.util, json, sys\n"
+        "import json, sys\n"
         "import app, app.resources as r, pinocchio\n"
         "print(json.dumps({'app': app.__file__, 'static': str(r.STATIC_DIR),\n"
         "    'robots': str(r.ROBOTS_DIR), 'migrations': str(r.MIGRATIONS_DIR),\n"
