@@ -11,6 +11,7 @@ from fastapi import Depends, FastAPI, Request
 from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
+from app import resources
 from app.api import scene_relay, websocket
 from app.api.body_limit import BodyLimitMiddleware
 from app.api.connections import ConnectionHub
@@ -27,7 +28,6 @@ from app.api.routes import (
     state,
     tools,
 )
-from app.resources import STATIC_DIR
 from app.runtime.control_client import ControlProcessError
 from app.scene import CellScene
 from app.service import Service
@@ -83,10 +83,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(websocket.router)
     app.include_router(scene_relay.router)
     # The console ships with the package: a missing folder is a broken install and fails here.
-    app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
+    app.mount("/static", StaticFiles(directory=resources.STATIC_DIR), name="static")
 
     @app.get("/", include_in_schema=False)
     def read_console() -> FileResponse:
-        return FileResponse(STATIC_DIR / "index.html")
+        return FileResponse(resources.STATIC_DIR / "index.html")
 
     return app
