@@ -1,10 +1,8 @@
 """The learning camera platform: active camera control that learns operator preferences."""
 
-from pathlib import Path
+# The robot files' folder, also under this older spelling; app/resources.py says where each of
+# the package's files is (in a wheel and in a checkout).
+from app.resources import ROBOTS_DIR
 
+__all__ = ["ROBOTS_DIR", "__version__"]
 __version__ = "0.1.0"
-
-#: Repository root (the folder holding ``robots/`` and ``static/``).
-PROJECT_ROOT = Path(__file__).resolve().parent.parent
-#: Folder with the URDFs and the cell description.
-ROBOTS_DIR = PROJECT_ROOT / "robots"
