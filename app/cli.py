@@ -23,6 +23,7 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "mran": ("app.bench.mran_bench", "M-RAN accuracy and speed against k-NN baselines"),
     "service": ("app.bench.service_bench", "the real server: tick time, late ticks, round trip"),
     "scene": ("app.bench.scene_bench", "3D scene thread CPU share at 30 Hz, one browser"),
+    "rsi": ("app.bench.rsi_bench", "KUKA RSI drivers answering simulated controllers"),
 }
 
 
@@ -65,6 +66,9 @@ def build_parser() -> argparse.ArgumentParser:
     database = commands.add_parser("db", help="database maintenance")
     db_actions = database.add_subparsers(dest="action", required=True, metavar="ACTION")
     db_actions.add_parser("upgrade", help="migrate the database to the newest schema")
+
+    commands.add_parser("rsi-robot", add_help=False,
+                        help="a simulated KR C4 speaking RSI to a driver (rehearsals, tests)")
 
     for command, registry, text in (
         ("bench", BENCHMARKS, "run a benchmark and print its figures"),
@@ -138,6 +142,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.action == "list":
             return ops.list_operators(settings)
         return ops.remove_operator(settings, args.name)
+    if args.command == "rsi-robot":
+        from app.drivers import rsi_robot
+
+        sub = argparse.ArgumentParser(prog="learning-camera rsi-robot",
+                                      description=(rsi_robot.__doc__ or "").splitlines()[0])
+        rsi_robot.add_arguments(sub)
+        return rsi_robot.run(sub.parse_args(extra))
     if args.command in ("bench", "experiment"):
         module = importlib.import_module(args.module)
         sub = argparse.ArgumentParser(

@@ -1,6 +1,12 @@
 """Kinematic models of the cell from its URDFs (pinocchio): frames, Jacobians, distances."""
 
-from app.kinematics.cell_description import CellDescription, Location, Tool, load_cell_description
+from app.kinematics.cell_description import (
+    CellDescription,
+    Location,
+    RsiAxes,
+    Tool,
+    load_cell_description,
+)
 from app.kinematics.cell_model import CellModel, RobotIndex
 from app.kinematics.configuration import CellConfiguration
 from app.kinematics.distances import DistanceQuery, Proximity
@@ -15,6 +21,7 @@ __all__ = [
     "Location",
     "Proximity",
     "RobotIndex",
+    "RsiAxes",
     "Tool",
     "load_cell_description",
 ]

@@ -50,6 +50,27 @@ class Location:
     position: tuple[float, float, float]  # [m]
 
 
+#: Axis names of a KUKA controller in RSI: the arm's A1..A6 and the external axes E1..E6.
+RSI_AXIS_NAMES = tuple(f"A{i}" for i in range(1, 7)) + tuple(f"E{i}" for i in range(1, 7))
+
+
+@dataclass(frozen=True)
+class RsiAxes:
+    """One robot's RSI axis table (``[floor_robot.rsi]`` or ``[gantry_robot.rsi]``).
+
+    Per model joint, in the model's joint order: the RSI axis name, and ``sign`` and
+    ``offset`` of ``rsi_value = sign * model_value + offset`` (model values in degrees or
+    millimetres, RSI values in degrees for A axes, millimetres for E axes); ``corr_min`` and
+    ``corr_max`` are the AXISCORR limits of the correction, relative to the RSI start pose.
+    """
+
+    axes: tuple[str, ...]
+    sign: tuple[float, ...]  # +1 or -1
+    offset: tuple[float, ...]  # [deg] (A axes) or [mm] (E axes)
+    corr_min: tuple[float, ...]  # [deg] or [mm], <= 0
+    corr_max: tuple[float, ...]  # [deg] or [mm], >= 0
+
+
 @dataclass(frozen=True)
 class CellDescription:
     """Everything about the cell that is data rather than code."""
@@ -71,6 +92,8 @@ class CellDescription:
     work_volume_max: tuple[float, float, float]  # [m]
     locations: dict[str, Location]
     tools: dict[str, Tool]
+    fr_rsi: RsiAxes | None = None  # None: the cell file has no [floor_robot.rsi]
+    gr_rsi: RsiAxes | None = None
 
     def tool(self, name: str) -> Tool:
         """The tool called ``name``; raises :class:`KinematicsError` listing the valid names."""
@@ -97,6 +120,35 @@ def _placement(table: dict, what: str) -> Placement:
     if len(xyz) != 3 or len(rpy) != 3:
         raise KinematicsError(f"{what}: base_xyz and base_rpy_deg take three numbers each")
     return Placement(xyz, rpy)  # type: ignore[arg-type]
+
+
+def _rsi_axes(table: dict | None, what: str) -> RsiAxes | None:
+    """The optional RSI axis table of one robot, checked for shape and sense."""
+    if table is None:
+        return None
+    try:
+        axes = tuple(str(a) for a in table["axes"])
+        columns = {
+            key: tuple(float(v) for v in table[key])
+            for key in ("sign", "offset", "corr_min", "corr_max")
+        }
+    except (KeyError, TypeError, ValueError) as error:
+        raise KinematicsError(
+            f"{what}.rsi: needs axes, sign, offset, corr_min and corr_max ({error!r})"
+        ) from None
+    if any(len(column) != len(axes) for column in columns.values()):
+        raise KinematicsError(f"{what}.rsi: axes, sign, offset, corr_min and corr_max differ in length")
+    unknown = [a for a in axes if a not in RSI_AXIS_NAMES]
+    if unknown or len(set(axes)) != len(axes):
+        raise KinematicsError(f"{what}.rsi: axes must be distinct names of {RSI_AXIS_NAMES}, got {axes}")
+    if any(s not in (1.0, -1.0) for s in columns["sign"]):
+        raise KinematicsError(f"{what}.rsi: every sign is 1 or -1")
+    values = [v for column in columns.values() for v in column]
+    if not all(math.isfinite(v) for v in values):
+        raise KinematicsError(f"{what}.rsi: values must be finite")
+    if any(lo > 0.0 or hi < 0.0 for lo, hi in zip(columns["corr_min"], columns["corr_max"], strict=True)):
+        raise KinematicsError(f"{what}.rsi: need corr_min <= 0 <= corr_max on every axis")
+    return RsiAxes(axes, columns["sign"], columns["offset"], columns["corr_min"], columns["corr_max"])
 
 
 def load_cell_description(path: Path | str | None = None) -> CellDescription:
@@ -139,6 +191,8 @@ def load_cell_description(path: Path | str | None = None) -> CellDescription:
             work_volume_max=tuple(data["work_volume"]["max"]),
             locations=locations,
             tools=tools,
+            fr_rsi=_rsi_axes(fr.get("rsi"), "floor_robot"),
+            gr_rsi=_rsi_axes(gr.get("rsi"), "gantry_robot"),
         )
     except (KeyError, TypeError, ValueError, IndexError) as error:
         raise KinematicsError(f"cell file {path} is incomplete or malformed: {error!r}") from None

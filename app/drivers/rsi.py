@@ -1,0 +1,420 @@
+"""The RSI driver of one KUKA robot: a :class:`~app.control.robot_driver.RobotDriver` over UDP.
+
+The controller (the UDP client) sends a ``<Rob>`` datagram every RSI cycle (4 ms at
+``#IPO_FAST``, 12 ms at ``#IPO``) and expects the ``<Sen>`` answer within that cycle
+(KUKA.RobotSensorInterface manual; ROS-Industrial kuka_rsi_hw_interface documentation).
+The answering runs in a thread of its own that does nothing but receive, step the
+correction toward the *latest* command and send: the control loop only stores commands, so
+a slow control tick repeats the last command and never delays an answer.
+
+Session: the first ``<Rob>`` packet (with a zero ``Delay`` count, i.e. a fresh
+``RSI_ON``) fixes the start pose (its ASPos and external setpoints) and is answered with a
+zero correction. With ``RSI_ON(#ABSOLUTE)`` each answer's ``AK``/``EK`` is the commanded
+pose minus that start pose. Between two answers the correction moves by at most the joint
+speed limit times the cycle, per axis. A command outside the joint limits or the AXISCORR
+range is never sent: the driver holds and reports a fault. ``hold()`` freezes the
+correction from the next answer on (the controller's HOLDON=1 keeps it too when an answer
+is late).
+
+Link watch: no packet for ``link_timeout_s`` (100 ms) loses the link, with a fault that
+names the robot. It comes back only with a new RSI session (new start pose, zero
+correction, the command reset to it): packets of the old session (``Delay`` > 0) are not
+answered, since a zero answer to them would jump back to the old start pose.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import re
+import socket
+import struct
+import sys
+import threading
+import time
+from collections import deque
+
+import numpy as np
+
+from app.drivers.rsi_mapping import AxisMapping, robot_mapping
+from app.drivers.rsi_xml import (
+    ARM_AXES,
+    MAX_DATAGRAM_BYTES,
+    RsiPacketError,
+    build_sensor_answer,
+    parse_robot_packet,
+)
+from app.kinematics import CellModel
+
+_SO_TIMESTAMPNS = 35  # Linux: kernel receive timestamps (struct timespec) as ancillary data
+_TIMESPEC = struct.Struct("@ll")
+_SEN_TYPE = re.compile(r"[A-Za-z0-9_]{1,32}")
+_LIMIT_TOLERANCE = 1e-9  # [rad] or [m]: rounding slack on the joint-limit check
+_CORR_TOLERANCE = 1e-6  # [deg] or [mm]: rounding slack on the AXISCORR check
+
+
+class RsiConnectionError(RuntimeError):
+    """No RSI session came up within the wait."""
+
+
+class RsiDriver:
+    """One robot behind KUKA RSI: answers its controller and takes the control loop's commands.
+
+    Arguments are plain values so that a service can build one from its settings:
+    ``robot`` ("fr", "gr") names the robot in statuses and faults; ``host``/``port`` the
+    address to bind (port 0: any free port, see :attr:`address`); ``mapping`` the model ↔ RSI
+    axis mapping with the AXISCORR limits; ``lower``/``upper``/``velocity_limit`` the joint
+    limits [rad]/[m], [rad/s]/[m/s] in model order; ``initial_positions`` what
+    :meth:`read_positions` returns before the first packet; ``cycle_s`` the RSI cycle [s];
+    ``answer_budget_s`` the answer time above which an answer counts as late (default half
+    the cycle, leaving the other half to the network); ``realtime_priority`` > 0 asks
+    SCHED_FIFO for the answering thread (needs CAP_SYS_NICE).
+    """
+
+    def __init__(
+        self,
+        robot: str,
+        host: str,
+        port: int,
+        mapping: AxisMapping,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        velocity_limit: np.ndarray,
+        initial_positions: np.ndarray,
+        *,
+        sen_type: str = "ImFree",
+        cycle_s: float = 0.004,
+        link_timeout_s: float = 0.1,
+        answer_budget_s: float | None = None,
+        latency_window: int = 2500,
+        realtime_priority: int = 0,
+    ) -> None:
+        if not _SEN_TYPE.fullmatch(sen_type):
+            raise ValueError(f"SENTYPE {sen_type!r} must be 1-32 letters, digits or _")
+        missing = [a for a in ARM_AXES if a not in mapping.axes]
+        if missing:
+            raise ValueError(f"the RSI mapping of {robot} lacks arm axes {missing}")
+        self.robot = robot
+        self.label = robot.upper()
+        self.mapping = mapping
+        self.sen_type = sen_type
+        self.cycle_s = float(cycle_s)
+        self.link_timeout_s = float(link_timeout_s)
+        self.answer_budget_s = float(answer_budget_s if answer_budget_s is not None else cycle_s / 2)
+        self.lower = np.asarray(lower, dtype=float)
+        self.upper = np.asarray(upper, dtype=float)
+        self._rsi_low, self._rsi_high = mapping.limits_to_rsi(self.lower, self.upper)
+        # Largest correction change per answer [deg] or [mm]: the joint speed limit × one cycle.
+        self.max_step = mapping.rate_to_rsi(velocity_limit) * self.cycle_s
+        self._realtime_priority = realtime_priority
+        self._external = mapping.external_axes
+
+        self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._kernel_timestamps = False
+        if sys.platform == "linux":
+            with contextlib.suppress(OSError):
+                self._socket.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
+                self._kernel_timestamps = True
+        self._socket.bind((host, port))
+        self.address: tuple[str, int] = self._socket.getsockname()
+
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._connected_event = threading.Event()
+        self._thread: threading.Thread | None = None
+        # Session (written by the answering thread; the loop reads copies).
+        self._session_address: tuple[str, int] | None = None
+        self._start = np.zeros(mapping.dof)  # RSI start pose [deg]/[mm]
+        self._correction = np.zeros(mapping.dof)  # last correction sent [deg]/[mm]
+        self._measured = mapping.to_rsi(initial_positions)  # AIPos/EIPos [deg]/[mm]
+        self._last_rx = 0.0  # time.monotonic() of the last robot packet
+        # Commands (written by the control loop under the lock).
+        self._target: np.ndarray | None = None  # correction to move toward [deg]/[mm]
+        self._holding = True
+        self._fault: str | None = f"{self.label} robot not connected (waiting for its first RSI packet)"
+        # Link watch.
+        self.packets = 0
+        self.answers = 0
+        self.sessions = 0
+        self.dropped_malformed = 0
+        self.dropped_foreign = 0
+        self.ignored_old_session = 0
+        self.late_answers = 0
+        self.max_consecutive_late = 0
+        self._consecutive_late = 0
+        self.robot_delay = 0
+        self.ipoc: int | None = None
+        self.last_drop_reason: str | None = None
+        self._answer_ns: deque[int] = deque(maxlen=latency_window)
+        self._intervals_ns: deque[int] = deque(maxlen=500)
+        self._previous_rx_ns: int | None = None
+        self.realtime = False
+
+    # -- lifetime ------------------------------------------------------------------------
+    def start(self) -> RsiDriver:
+        """Start the answering thread (returns the driver, for chaining)."""
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._serve, name=f"rsi-{self.robot}", daemon=True)
+            self._thread.start()
+        return self
+
+    def close(self) -> None:
+        """Stop answering and release the port (the controller then stops RSI by its Timeout)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=1.0)
+        self._socket.close()
+
+    def __enter__(self) -> RsiDriver:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def wait_connected(self, timeout: float = 5.0) -> None:
+        """Wait for an RSI session; raises :class:`RsiConnectionError` with what to check."""
+        if not self._connected_event.wait(timeout):
+            host, port = self.address
+            raise RsiConnectionError(
+                f"{self.label} robot: no RSI packet on {host}:{port} within {timeout:g} s. Check that "
+                f"the KRL program has reached RSI_ON and that the controller's RSI Ethernet config "
+                f"(IP_NUMBER, PORT) names this PC and port {port}"
+            )
+
+    # -- RobotDriver ---------------------------------------------------------------------
+    def read_positions(self) -> np.ndarray:
+        """Measured joint positions [rad]/[m] (the last AIPos/EIPos; a copy)."""
+        return self.mapping.to_model(self._measured)
+
+    def command_positions(self, q: np.ndarray) -> None:
+        """Make ``q`` [rad]/[m] the target; refused (hold and a fault) if invalid or out of limits."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.mapping.dof,) or not np.isfinite(q).all():
+            self._refuse(f"{self.label} command refused: not {self.mapping.dof} finite joint positions")
+            return
+        outside = (q < self.lower - _LIMIT_TOLERANCE) | (q > self.upper + _LIMIT_TOLERANCE)
+        if outside.any():
+            axis = self.mapping.axes[int(np.argmax(outside))]
+            self._refuse(f"{self.label} command refused: {axis} outside the joint limits")
+            return
+        rsi = self.mapping.to_rsi(q)
+        with self._lock:
+            if self._session_address is None or self._fault is not None:
+                return  # no session, or a fault latched: keep holding
+            correction = rsi - self._start
+            outside = ((correction < self.mapping.corr_min - _CORR_TOLERANCE)
+                       | (correction > self.mapping.corr_max + _CORR_TOLERANCE))
+            if outside.any():
+                axis = self.mapping.axes[int(np.argmax(outside))]
+                self._fault = f"{self.label} command refused: {axis} correction outside AXISCORR"
+                self._holding = True
+                return
+            self._target = correction
+            self._holding = False
+
+    def hold(self) -> None:
+        """Keep the correction constant from the next answer on."""
+        with self._lock:
+            self._holding = True
+
+    # -- faults and status ---------------------------------------------------------------
+    @property
+    def fault(self) -> str | None:
+        """Why the loop must halt for this robot (None when the link is up and commands valid)."""
+        return self._fault
+
+    @property
+    def halt_reason(self) -> str | None:
+        """The same as :attr:`fault`, under the name the loop's supervisor uses."""
+        return self._fault
+
+    @property
+    def connected(self) -> bool:
+        """Whether an RSI session is up."""
+        return self._session_address is not None
+
+    def clear_fault(self) -> bool:
+        """Clear a refused-command fault (the correction stays held); False while the link is down."""
+        with self._lock:
+            if self._session_address is None:
+                return False
+            self._fault = None
+            self._holding = True
+            return True
+
+    def link_status(self) -> dict:
+        """The link's figures: the state's ``links`` entry of this robot."""
+        answers = np.asarray(self._answer_ns, dtype=float) / 1e6
+        intervals = np.asarray(self._intervals_ns, dtype=float) / 1e6
+        session = self._session_address
+        return {
+            "driver": "rsi",
+            "robot": self.robot,
+            "connected": session is not None,
+            "robot_address": f"{session[0]}:{session[1]}" if session else None,
+            "listen": f"{self.address[0]}:{self.address[1]}",
+            "cycle_ms": float(np.median(intervals)) if intervals.size else None,
+            "ipoc": self.ipoc,
+            "robot_delay": self.robot_delay,
+            "late_answers": self.late_answers,
+            "max_consecutive_late": self.max_consecutive_late,
+            "answer_p50_ms": float(np.percentile(answers, 50)) if answers.size else None,
+            "answer_p99_ms": float(np.percentile(answers, 99)) if answers.size else None,
+            "answer_max_ms": float(answers.max()) if answers.size else None,
+            "answer_budget_ms": self.answer_budget_s * 1e3,
+            "packets": self.packets,
+            "answers": self.answers,
+            "sessions": self.sessions,
+            "dropped_malformed": self.dropped_malformed,
+            "dropped_foreign": self.dropped_foreign,
+            "ignored_old_session": self.ignored_old_session,
+            "last_drop_reason": self.last_drop_reason,
+            "holding": self._holding,
+            "fault": self._fault,
+            "kernel_timestamps": self._kernel_timestamps,
+            "realtime": self.realtime,
+        }
+
+    def correction(self) -> np.ndarray:
+        """The last correction sent [deg]/[mm], in model joint order (a copy)."""
+        return self._correction.copy()
+
+    def start_pose(self) -> np.ndarray:
+        """The session's start pose [deg]/[mm], in model joint order (a copy)."""
+        return self._start.copy()
+
+    # -- the answering thread ------------------------------------------------------------
+    def _refuse(self, reason: str) -> None:
+        with self._lock:
+            if self._fault is None:
+                self._fault = reason
+            self._holding = True
+
+    def _serve(self) -> None:
+        if self._realtime_priority > 0:
+            try:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self._realtime_priority))
+                self.realtime = True
+            except (OSError, AttributeError):
+                self.realtime = False
+        sock = self._socket
+        ancillary = socket.CMSG_SPACE(_TIMESPEC.size) if self._kernel_timestamps else 0
+        while not self._stop.is_set():
+            if self._session_address is not None:
+                remaining = self._last_rx + self.link_timeout_s - time.monotonic()
+                if remaining <= 0.0:
+                    self._lose_link()
+                    continue
+                sock.settimeout(remaining)
+            else:
+                sock.settimeout(0.05)
+            try:
+                data, ancdata, flags, sender = sock.recvmsg(MAX_DATAGRAM_BYTES + 1, ancillary)
+            except TimeoutError:
+                continue
+            except OSError:
+                if self._stop.is_set():
+                    return
+                raise
+            rx_ns = self._receive_time(ancdata)
+            self._handle(data, flags, sender, rx_ns)
+
+    def _receive_time(self, ancdata: list) -> int:
+        for level, kind, payload in ancdata:
+            if level == socket.SOL_SOCKET and kind == _SO_TIMESTAMPNS and len(payload) >= _TIMESPEC.size:
+                seconds, nanoseconds = _TIMESPEC.unpack_from(payload)
+                return seconds * 1_000_000_000 + nanoseconds
+        return time.time_ns()
+
+    def _handle(self, data: bytes, flags: int, sender: tuple[str, int], rx_ns: int) -> None:
+        session = self._session_address
+        if session is not None and sender != session:
+            self.dropped_foreign += 1
+            return
+        if flags & socket.MSG_TRUNC or len(data) > MAX_DATAGRAM_BYTES:
+            self._drop(f"datagram over {MAX_DATAGRAM_BYTES} bytes")
+            return
+        try:
+            packet = parse_robot_packet(data, self._external)
+        except RsiPacketError as error:
+            self._drop(str(error))
+            return
+        if session is None:
+            if packet.delay != 0:
+                # A session that began before us (or before a loss): answering it with our zero
+                # correction would jump to its old start pose. Wait for a fresh RSI_ON.
+                self.ignored_old_session += 1
+                return
+            self._begin_session(sender, packet.setpoint)
+            correction = self._correction
+        else:
+            with self._lock:
+                target = None if self._holding else self._target
+            correction = self._correction
+            if target is not None:
+                correction = correction + np.clip(target - correction, -self.max_step, self.max_step)
+                self._correction = correction
+        answer = build_sensor_answer(self.sen_type, packet.ipoc, self.mapping.values_by_axis(correction))
+        self._socket.sendto(answer, sender)
+        self._account(rx_ns, time.time_ns())
+        self._measured = self.mapping.from_axis_values(packet.actual)
+        self.ipoc = packet.ipoc_value
+        self.robot_delay = packet.delay
+        self.packets += 1
+        self._last_rx = time.monotonic()
+
+    def _begin_session(self, sender: tuple[str, int], setpoint: dict[str, float]) -> None:
+        start = self.mapping.from_axis_values(setpoint)
+        with self._lock:
+            self._start = start
+            self._correction = np.zeros(self.mapping.dof)
+            self._target = np.zeros(self.mapping.dof)  # the command reset to the start pose
+            self._holding = True
+            self._fault = None
+            self._session_address = sender
+        self._previous_rx_ns = None
+        self._last_rx = time.monotonic()
+        self.sessions += 1
+        self._connected_event.set()
+
+    def _lose_link(self) -> None:
+        with self._lock:
+            self._session_address = None
+            self._holding = True
+            self._target = None
+            self._fault = (f"{self.label} robot link lost: no RSI packet for "
+                           f"{self.link_timeout_s * 1e3:.0f} ms")
+        self._connected_event.clear()
+
+    def _drop(self, reason: str) -> None:
+        self.dropped_malformed += 1
+        self.last_drop_reason = reason
+
+    def _account(self, rx_ns: int, tx_ns: int) -> None:
+        answer_ns = max(tx_ns - rx_ns, 0)
+        self._answer_ns.append(answer_ns)
+        self.answers += 1
+        if answer_ns > self.answer_budget_s * 1e9:
+            self.late_answers += 1
+            self._consecutive_late += 1
+            self.max_consecutive_late = max(self.max_consecutive_late, self._consecutive_late)
+        else:
+            self._consecutive_late = 0
+        if self._previous_rx_ns is not None:
+            self._intervals_ns.append(rx_ns - self._previous_rx_ns)
+        self._previous_rx_ns = rx_ns
+
+
+def build_rsi_driver(cell: CellModel, robot: str, host: str, port: int, *, sen_type: str = "ImFree",
+                     cycle_s: float = 0.004, **options: object) -> RsiDriver:
+    """The (not started) RSI driver of ``robot`` ("fr" or "gr") with the cell's mapping and limits.
+
+    Before its first packet it reports the cell's ready (FR) or home (GR) pose; ``options``
+    go to :class:`RsiDriver`.
+    """
+    index = cell.fr if robot == "fr" else cell.gr
+    return RsiDriver(
+        robot, host, port, robot_mapping(cell, robot), index.lower, index.upper,
+        index.velocity_limit, cell.neutral()[index.q_slice], sen_type=sen_type, cycle_s=cycle_s,
+        **options,  # type: ignore[arg-type]
+    )

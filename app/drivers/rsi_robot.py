@@ -1,0 +1,298 @@
+"""A robot-side RSI simulator: pretends to be a KR C4 running ``RSI_ON(#ABSOLUTE)``.
+
+For rehearsals without a robot and for the tests of the drivers. On its own clock, every
+cycle, it sends a ``<Rob>`` datagram to the driver's address and waits for the ``<Sen>``
+answer until the next cycle (KUKA.RobotSensorInterface: an answer whose IPOC is not the
+current cycle's counts as late). What it does with the answers follows the controller:
+
+- the corrections ``AK``/``EK`` are offsets from the start pose, clamped to the AXISCORR
+  limits; AXISCORRMON stops RSI when a correction exceeds its maximum;
+- a late answer keeps the last correction (HOLDON=1) and raises the ``Delay`` count; at
+  ``timeout`` late answers RSI stops ("RSI execution error - RSI stopped");
+- the setpoint (ASPos) follows start + correction at most at the axis speed limits, and the
+  actual position (AIPos) is the previous cycle's setpoint.
+"""
+
+from __future__ import annotations
+
+import argparse
+import select
+import socket
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.drivers.rsi_xml import (
+    ARM_AXES,
+    EXTERNAL_AXES,
+    MAX_DATAGRAM_BYTES,
+    RsiPacketError,
+    build_robot_packet,
+    parse_sensor_answer,
+)
+
+#: KR 16-2 axis speeds [deg/s] (KUKA data sheet), and a gantry axis speed [mm/s].
+KR16_SPEEDS_DEG_S = (156.0, 156.0, 156.0, 330.0, 330.0, 615.0)
+GANTRY_SPEED_MM_S = 600.0
+
+
+@dataclass(frozen=True)
+class CycleRecord:
+    """One RSI cycle as the simulated controller saw it."""
+
+    ipoc: int
+    on_time: bool  # an answer with this cycle's IPOC came back before the next cycle
+    correction: tuple[float, ...]  # applied correction [deg]/[mm], axis order of ``axes``
+    setpoint: tuple[float, ...]  # ASPos/ESPos sent in this cycle [deg]/[mm]
+
+
+class RsiRobotSimulator:
+    """A simulated KUKA controller sending RSI packets to one driver.
+
+    ``start`` maps A1..A6 and any external axes to the start pose [deg]/[mm];
+    ``corr_min``/``corr_max`` (AXISCORR) and ``speed_limit`` map the same axes; missing
+    entries mean no limit. ``monitor_max`` (AXISCORRMON) maps axes to the largest
+    correction magnitude before RSI stops.
+    """
+
+    def __init__(
+        self,
+        driver_address: tuple[str, int],
+        start: dict[str, float],
+        *,
+        cycle_s: float = 0.004,
+        ipoc_start: int = 0,
+        timeout: int = 100,
+        sen_type: str = "ImFree",
+        corr_min: dict[str, float] | None = None,
+        corr_max: dict[str, float] | None = None,
+        speed_limit: dict[str, float] | None = None,
+        monitor_max: dict[str, float] | None = None,
+        host: str = "127.0.0.1",
+        history: int = 200_000,
+    ) -> None:
+        self.axes = tuple(a for a in ARM_AXES + EXTERNAL_AXES if a in start)
+        if not set(ARM_AXES) <= set(self.axes):
+            raise ValueError("the start pose needs A1..A6")
+        self.external_axes = tuple(a for a in self.axes if a.startswith("E"))
+        self.driver_address = driver_address
+        self.cycle_s = float(cycle_s)
+        self.ipoc_step = max(round(self.cycle_s * 1000), 1)  # the IPOC counts milliseconds
+        self.ipoc_start = int(ipoc_start)
+        self.timeout = int(timeout)
+        self.sen_type = sen_type
+        self.start_pose = np.array([start[a] for a in self.axes], dtype=float)
+
+        def per_axis(values: dict[str, float] | None, default: float) -> np.ndarray:
+            values = values or {}
+            return np.array([values.get(a, default) for a in self.axes], dtype=float)
+
+        self.corr_min = per_axis(corr_min, -np.inf)
+        self.corr_max = per_axis(corr_max, np.inf)
+        self.max_step = per_axis(speed_limit, np.inf) * self.cycle_s
+        self.monitor_max = per_axis(monitor_max, np.inf)
+
+        self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._socket.bind((host, 0))
+        self.address: tuple[str, int] = self._socket.getsockname()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.stopped = threading.Event()
+        self.history: deque[CycleRecord] = deque(maxlen=history)
+        self.cycles = 0
+        self.late_answers = 0  # the Delay count
+        self.max_consecutive_late = 0
+        self.refused_answers = 0  # malformed, wrong SENTYPE or from another address
+        self.stale_answers = 0  # answers with an older IPOC (they came too late)
+        self.stop_reason: str | None = None
+        self._correction = np.zeros(len(self.axes))
+        self._setpoint = self.start_pose.copy()
+
+    # -- lifetime ------------------------------------------------------------------------
+    def start(self) -> RsiRobotSimulator:
+        """Start sending (RSI_ON); returns the simulator."""
+        self._thread = threading.Thread(target=self._run, name="rsi-robot", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        """Stop sending (as if the controller's program stopped) and release the socket."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+        self._socket.close()
+
+    def __enter__(self) -> RsiRobotSimulator:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def send_raw(self, datagram: bytes) -> None:
+        """Send ``datagram`` from the simulator's address to the driver (tests of bad input)."""
+        self._socket.sendto(datagram, self.driver_address)
+
+    # -- state ---------------------------------------------------------------------------
+    def setpoint(self) -> dict[str, float]:
+        """The setpoint now [deg]/[mm] by axis."""
+        return {a: float(v) for a, v in zip(self.axes, self._setpoint, strict=True)}
+
+    def correction(self) -> dict[str, float]:
+        """The applied correction now [deg]/[mm] by axis."""
+        return {a: float(v) for a, v in zip(self.axes, self._correction, strict=True)}
+
+    # -- the controller's cycle ----------------------------------------------------------
+    def _run(self) -> None:
+        try:
+            self._cycle_loop()
+        finally:
+            self.stopped.set()
+
+    def _cycle_loop(self) -> None:
+        actual = self._setpoint.copy()
+        next_cycle = time.perf_counter()
+        consecutive_late = 0
+        k = 0
+        while not self._stop.is_set():
+            ipoc = self.ipoc_start + k * self.ipoc_step
+            setpoint = self._setpoint.copy()
+            packet = build_robot_packet(
+                ipoc, dict(zip(self.axes, actual, strict=True)),
+                dict(zip(self.axes, setpoint, strict=True)), self.late_answers,
+            )
+            try:
+                self._socket.sendto(packet, self.driver_address)
+            except OSError:
+                if self._stop.is_set():
+                    return
+                raise
+            next_cycle += self.cycle_s
+            answer = self._await_answer(str(ipoc), next_cycle)
+            self.cycles += 1
+            if answer is None:
+                self.late_answers += 1
+                consecutive_late += 1
+                self.max_consecutive_late = max(self.max_consecutive_late, consecutive_late)
+            else:
+                consecutive_late = 0
+                self._correction = np.clip(answer, self.corr_min, self.corr_max)
+            self.history.append(CycleRecord(ipoc, answer is not None, tuple(self._correction),
+                                            tuple(setpoint)))
+            if self.late_answers >= self.timeout:
+                self._halt(f"RSI execution error - RSI stopped: {self.late_answers} late answers "
+                           f"(Ethernet Timeout {self.timeout})")
+                return
+            over = np.abs(self._correction) > self.monitor_max
+            if over.any():
+                axis = self.axes[int(np.argmax(over))]
+                self._halt(f"RSI stopped by AXISCORRMON: {axis} correction beyond its maximum")
+                return
+            actual = setpoint
+            step = self.start_pose + self._correction - self._setpoint
+            self._setpoint = self._setpoint + np.clip(step, -self.max_step, self.max_step)
+            k += 1
+            if time.perf_counter() > next_cycle + self.cycle_s:
+                next_cycle = time.perf_counter()  # this process was starved: keep the cycle going
+
+    def _await_answer(self, ipoc: str, deadline: float) -> np.ndarray | None:
+        """The corrections of the answer to ``ipoc`` if it comes before ``deadline``."""
+        answer = None
+        while True:
+            remaining = deadline - time.perf_counter()
+            if remaining <= 0.0:
+                return answer
+            readable, _, _ = select.select([self._socket], [], [], remaining)
+            if not readable:
+                return answer
+            try:
+                data, sender = self._socket.recvfrom(MAX_DATAGRAM_BYTES + 1)
+            except OSError:
+                return answer
+            if sender != self.driver_address:
+                self.refused_answers += 1
+                continue
+            try:
+                sen = parse_sensor_answer(data, self.external_axes)
+            except RsiPacketError:
+                self.refused_answers += 1
+                continue
+            if sen.sen_type != self.sen_type:
+                self.refused_answers += 1
+                continue
+            if sen.ipoc != ipoc:
+                self.stale_answers += 1
+                continue
+            answer = np.array([sen.corrections[a] for a in self.axes], dtype=float)
+
+    def _halt(self, reason: str) -> None:
+        self.stop_reason = reason
+        print(f"rsi-robot: {reason}", flush=True)
+
+
+# -- the ``learning-camera rsi-robot`` command ---------------------------------------------
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``learning-camera rsi-robot``."""
+    parser.add_argument("--port", type=int, required=True, help="the driver's RSI port")
+    parser.add_argument("--host", default="127.0.0.1", help="the driver's address")
+    parser.add_argument("--cycle-ms", type=int, choices=(4, 12), default=4,
+                        help="RSI cycle: 4 (#IPO_FAST) or 12 (#IPO)")
+    parser.add_argument("--external-axes", type=int, choices=(0, 3), default=0,
+                        help="3: the GR with its gantry as E1..E3 (start and limits of the GR)")
+    parser.add_argument("--start", type=lambda text: [float(v) for v in text.split(",")],
+                        help="start pose A1..A6[,E1..E3] [deg, mm] (default: the cell's ready/home)")
+    parser.add_argument("--ipoc-start", type=int, default=0, help="first IPOC")
+    parser.add_argument("--timeout", type=int, default=100, help="late answers before RSI stops")
+    parser.add_argument("--sen-type", default="ImFree", help="SENTYPE the answers must carry")
+    parser.add_argument("--seconds", type=float, default=0.0, help="stop after this long (0: never)")
+
+
+def simulator_for_cell(robot: str, driver_address: tuple[str, int], *, cycle_s: float,
+                       start: list[float] | None = None, **options: object) -> RsiRobotSimulator:
+    """A simulator of the cell's FR or GR: its start pose, AXISCORR limits and axis speeds."""
+    from app.drivers.rsi_mapping import robot_mapping
+    from app.kinematics import CellModel, load_cell_description
+
+    cell = CellModel(load_cell_description())
+    mapping = robot_mapping(cell, robot)
+    index = cell.fr if robot == "fr" else cell.gr
+    home = mapping.values_by_axis(mapping.to_rsi(cell.neutral()[index.q_slice]))
+    order = [a for a in ARM_AXES + EXTERNAL_AXES if a in mapping.axes]
+    if start is not None:
+        if len(start) != len(order):
+            raise ValueError(f"--start takes {len(order)} values ({', '.join(order)})")
+        home = dict(zip(order, start, strict=True))
+    speeds = mapping.values_by_axis(mapping.rate_to_rsi(index.velocity_limit))
+    return RsiRobotSimulator(
+        driver_address, home, cycle_s=cycle_s,
+        corr_min=mapping.values_by_axis(mapping.corr_min),
+        corr_max=mapping.values_by_axis(mapping.corr_max),
+        speed_limit=speeds, **options,  # type: ignore[arg-type]
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run a simulated controller until interrupted, RSI stops, or ``--seconds`` pass."""
+    robot = "gr" if args.external_axes == 3 else "fr"
+    try:
+        simulator = simulator_for_cell(
+            robot, (args.host, args.port), cycle_s=args.cycle_ms / 1000.0, start=args.start,
+            ipoc_start=args.ipoc_start, timeout=args.timeout, sen_type=args.sen_type,
+        )
+    except ValueError as error:
+        print(f"rsi-robot: {error}")
+        return 2
+    print(f"rsi-robot: {robot.upper()} controller sending every {args.cycle_ms} ms to "
+          f"{args.host}:{args.port} from {simulator.address[0]}:{simulator.address[1]}", flush=True)
+    simulator.start()
+    end = time.monotonic() + args.seconds if args.seconds > 0 else float("inf")
+    try:
+        while not simulator.stopped.wait(0.2) and time.monotonic() < end:
+            pass
+    except KeyboardInterrupt:
+        pass
+    simulator.stop()
+    print(f"rsi-robot: {simulator.cycles} cycles, {simulator.late_answers} late answers", flush=True)
+    return 1 if simulator.stop_reason else 0
