@@ -1,0 +1,287 @@
+"""The RSI driver against the simulated controller, over UDP on loopback, with the real cell."""
+
+from __future__ import annotations
+
+import itertools
+import math
+import socket
+import time
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from app.drivers.rsi import RsiConnectionError, RsiDriver, build_rsi_driver
+from app.drivers.rsi_mapping import AxisMapping, robot_mapping
+from app.drivers.rsi_robot import CycleRecord, RsiRobotSimulator, simulator_for_cell
+from app.drivers.rsi_xml import ARM_AXES, build_robot_packet, parse_sensor_answer
+from app.kinematics import CellModel, RsiAxes
+from tests.polling import wait_until
+
+CYCLE_S = 0.004
+
+
+@pytest.fixture
+def fr(cell: CellModel) -> Iterator[RsiDriver]:
+    """The FR's driver on a free loopback port."""
+    driver = build_rsi_driver(cell, "fr", "127.0.0.1", 0).start()
+    yield driver
+    driver.close()
+
+
+@pytest.fixture
+def gr(cell: CellModel) -> Iterator[RsiDriver]:
+    """The GR's driver (9 axes: E1..E3 and A1..A6) on a free loopback port."""
+    driver = build_rsi_driver(cell, "gr", "127.0.0.1", 0).start()
+    yield driver
+    driver.close()
+
+
+def _simulator(robot: str, driver: RsiDriver, **options) -> RsiRobotSimulator:
+    return simulator_for_cell(robot, driver.address, cycle_s=CYCLE_S, **options)
+
+
+def _records(simulator: RsiRobotSimulator) -> list[CycleRecord]:
+    return list(simulator.history)
+
+
+def _assert_no_step_above(records: list[CycleRecord], max_step: np.ndarray) -> None:
+    """Between answered cycles the correction changes by at most max_step per cycle elapsed."""
+    answered = [r for r in records if r.on_time]
+    assert len(answered) > 10
+    step = max_step + 1e-5  # the datagrams carry 6 decimals
+    for before, after in itertools.pairwise(answered):
+        cycles = (after.ipoc - before.ipoc) // 4
+        change = np.abs(np.subtract(after.correction, before.correction))
+        assert (change <= step * cycles).all(), (before, after)
+
+
+def _axis_order(simulator: RsiRobotSimulator, mapping: AxisMapping) -> list[int]:
+    """Index into the simulator's axis order of each model joint."""
+    return [simulator.axes.index(a) for a in mapping.axes]
+
+
+def test_first_answer_is_zero_and_a_large_ipoc_is_echoed(fr: RsiDriver) -> None:
+    with _simulator("fr", fr, ipoc_start=2**62) as robot:
+        fr.wait_connected(5.0)
+        fr.command_positions(fr.read_positions() + 0.2)  # a command right away: still no jump
+        wait_until(lambda: robot.cycles > 50)
+    records = _records(robot)
+    assert records[0].ipoc == 2**62 and records[0].on_time
+    assert records[0].correction == (0.0,) * 6
+    assert sum(r.on_time for r in records) >= 0.8 * len(records)  # echoed IPOCs count as on time
+    assert fr.ipoc is not None and fr.ipoc > 2**62
+    _assert_no_step_above(records, fr.max_step)
+
+
+def test_the_driver_echoes_the_ipoc_text_verbatim_from_a_raw_controller(fr: RsiDriver) -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as controller:
+        controller.bind(("127.0.0.1", 0))
+        controller.settimeout(2.0)
+        pose = dict(zip(ARM_AXES, (0.0, -132.0, 101.0, 0.0, 55.0, 0.0), strict=True))
+        datagram = build_robot_packet(0, pose, pose, 0).replace(b"<IPOC>0<", b"<IPOC>04611686018427387904<")
+        controller.sendto(datagram, fr.address)
+        answer = parse_sensor_answer(controller.recv(4096))
+    assert answer.ipoc == "04611686018427387904" and answer.sen_type == "ImFree"
+    assert answer.corrections == dict.fromkeys(ARM_AXES, 0.0)
+    assert fr.read_positions() == pytest.approx(np.radians([0.0, -132.0, 101.0, 0.0, 55.0, 0.0]))
+
+
+def test_following_a_trajectory_within_the_speed_limit(fr: RsiDriver, cell: CellModel) -> None:
+    mapping = robot_mapping(cell, "fr")
+    with _simulator("fr", fr) as robot:
+        fr.wait_connected(5.0)
+        q0 = fr.read_positions()
+        amplitude = np.radians([20.0, 10.0, 10.0, 40.0, 30.0, 90.0])
+        start = time.monotonic()
+        while (t := time.monotonic() - start) < 1.0:
+            fr.command_positions(q0 + amplitude * math.sin(2.0 * t))  # 100 Hz, as the loop does
+            time.sleep(0.01)
+        fr.command_positions(q0 + np.radians([30.0, 0, 0, 0, 0, 0]))  # a step: ramps, never jumps
+        wait_until(lambda: abs(robot.correction()["A1"] - 30.0) < 1e-3, timeout=5.0)
+        final = robot.setpoint()
+    _assert_no_step_above(_records(robot), fr.max_step)
+    assert final["A1"] == pytest.approx(30.0, abs=0.01)  # the robot got there, A1 from 0 to 30°
+    assert fr.read_positions()[0] == pytest.approx(math.radians(30.0), abs=math.radians(0.5))
+    assert fr.fault is None and mapping.dof == 6
+
+
+def test_hold_keeps_the_correction_constant(fr: RsiDriver) -> None:
+    with _simulator("fr", fr) as robot:
+        fr.wait_connected(5.0)
+        q0 = fr.read_positions()
+        for i in range(40):  # moving A6 at ~2 rad/s
+            fr.command_positions(q0 + np.array([0, 0, 0, 0, 0, 0.02 * i]))
+            time.sleep(0.01)
+        fr.hold()
+        held_at = robot.cycles
+        wait_until(lambda: robot.cycles > held_at + 60)
+        after_hold = [r for r in _records(robot)[held_at + 2:] if r.on_time]
+    assert after_hold and abs(after_hold[0].correction[5]) > 5.0  # it had moved
+    assert all(r.correction == after_hold[0].correction for r in after_hold)
+
+
+def test_a_command_beyond_the_joint_limits_is_never_sent(fr: RsiDriver, cell: CellModel) -> None:
+    with _simulator("fr", fr) as robot:
+        fr.wait_connected(5.0)
+        q = fr.read_positions()
+        q[1] = cell.fr.upper[1] + 0.01  # A2 past +35°
+        fr.command_positions(q)
+        assert fr.fault == "FR command refused: A2 outside the joint limits"
+        fr.command_positions(np.full(6, np.nan))
+        fr.command_positions(fr.read_positions() + 0.1)  # ignored while the fault is latched
+        wait_until(lambda: robot.cycles > 50)
+        assert all(r.correction == (0.0,) * 6 for r in _records(robot))
+        assert fr.link_status()["fault"] == fr.fault and fr.connected
+        assert fr.clear_fault() and fr.fault is None
+        fr.command_positions(fr.read_positions() + np.radians([1.0, 0, 0, 0, 0, 0]))
+        wait_until(lambda: robot.correction()["A1"] > 0.99)
+
+
+def test_a_command_outside_axiscorr_is_never_sent(cell: CellModel) -> None:
+    fr = cell.fr
+    table = RsiAxes(("A1", "A2", "A3", "A4", "A5", "A6"), (1.0,) * 6, (0.0,) * 6,
+                    (-5.0,) * 6, (5.0,) * 6)  # a tight AXISCORR: ±5° around the start
+    mapping = AxisMapping.from_table(table, (False,) * 6)
+    with RsiDriver("fr", "127.0.0.1", 0, mapping, fr.lower, fr.upper, fr.velocity_limit,
+                   cell.neutral()[fr.q_slice]) as driver, _simulator("fr", driver) as robot:
+        driver.wait_connected(5.0)
+        q0 = driver.read_positions()
+        driver.command_positions(q0 + np.radians([4.0, 0, 0, 0, 0, 0]))
+        wait_until(lambda: robot.correction()["A1"] > 3.99)
+        driver.command_positions(q0 + np.radians([6.0, 0, 0, 0, 0, 0]))  # within the joint limits
+        assert driver.fault == "FR command refused: A1 correction outside AXISCORR"
+        refused_at = robot.cycles
+        wait_until(lambda: robot.cycles > refused_at + 30)
+        assert max(r.correction[0] for r in _records(robot)) <= 4.0 + 1e-6
+
+
+def test_malformed_and_foreign_packets_are_dropped_and_counted(fr: RsiDriver) -> None:
+    with _simulator("fr", fr) as robot:
+        fr.wait_connected(5.0)
+        q0 = fr.read_positions()
+        fr.command_positions(q0 + np.radians([2.0, 0, 0, 0, 0, 0]))
+        wait_until(lambda: abs(robot.correction()["A1"] - 2.0) < 1e-6)
+        before = robot.cycles
+        for datagram in (b"garbage", b"<Rob><IPOC>1</IPOC></Rob>", b"<Sen/>" * 1000,
+                         build_robot_packet(9, dict.fromkeys(ARM_AXES, math.nan),
+                                            dict.fromkeys(ARM_AXES, 0.0), 0)):
+            robot.send_raw(datagram)  # from the robot's own address
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as stranger:
+            stranger.bind(("127.0.0.1", 0))
+            stranger.settimeout(0.3)
+            far = dict.fromkeys(ARM_AXES, 10.0)
+            stranger.sendto(build_robot_packet(7, far, far, 0), fr.address)
+            with pytest.raises(TimeoutError):
+                stranger.recv(4096)  # never answered
+        wait_until(lambda: robot.cycles > before + 30)
+        status = fr.link_status()
+        assert status["dropped_malformed"] == 4 and status["dropped_foreign"] == 1
+        assert fr.read_positions()[1] == pytest.approx(q0[1])  # the stranger's pose was not taken
+        assert all(r.correction[0] == pytest.approx(2.0) for r in _records(robot)[before:] if r.on_time)
+        assert fr.fault is None and fr.connected
+
+
+def test_packets_of_an_old_session_are_not_answered(fr: RsiDriver) -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as controller:
+        controller.bind(("127.0.0.1", 0))
+        controller.settimeout(0.3)
+        pose = dict.fromkeys(ARM_AXES, 1.0)
+        controller.sendto(build_robot_packet(100, pose, pose, delay=12), fr.address)
+        with pytest.raises(TimeoutError):
+            controller.recv(4096)
+    assert fr.link_status()["ignored_old_session"] == 1 and not fr.connected
+
+
+def test_no_packet_means_a_clear_error_and_a_fault(fr: RsiDriver) -> None:
+    with pytest.raises(RsiConnectionError, match=f"port {fr.address[1]}"):
+        fr.wait_connected(0.2)
+    assert fr.fault is not None and "FR robot not connected" in fr.fault
+    assert fr.link_status()["connected"] is False
+
+
+def test_link_lost_then_a_new_session_from_the_new_pose_without_a_jump(fr: RsiDriver) -> None:
+    with _simulator("fr", fr) as robot:
+        fr.wait_connected(5.0)
+        q0 = fr.read_positions()
+        fr.command_positions(q0 + np.radians([10.0, 0, 0, 0, 0, 0]))
+        wait_until(lambda: abs(robot.correction()["A1"] - 10.0) < 1e-6)
+        where = robot.setpoint()
+    wait_until(lambda: not fr.connected, timeout=2.0)
+    assert fr.fault == "FR robot link lost: no RSI packet for 100 ms"
+    fr.command_positions(q0)  # while lost: ignored
+    # A new RSI_ON where the robot stands now: its setpoints are the new start pose.
+    start = [where[a] for a in ARM_AXES]
+    with _simulator("fr", fr, start=start) as robot:
+        wait_until(lambda: fr.connected)
+        wait_until(lambda: robot.cycles > 30)
+        records = _records(robot)
+    assert fr.fault is None and fr.link_status()["sessions"] == 2
+    assert all(r.correction == (0.0,) * 6 for r in records)  # correction 0: stays put
+    assert fr.start_pose() == pytest.approx(start)
+    assert fr.read_positions()[0] == pytest.approx(math.radians(10.0), abs=1e-6)
+
+
+def test_gantry_robot_with_external_axes(gr: RsiDriver, cell: CellModel) -> None:
+    mapping = robot_mapping(cell, "gr")
+    with _simulator("gr", gr, ipoc_start=2**62) as robot:
+        gr.wait_connected(5.0)
+        q0 = gr.read_positions()
+        assert q0 == pytest.approx(cell.neutral()[cell.gr.q_slice])
+        target = q0 + np.array([0.1, -0.05, 0.02, 0.0, 0.1, 0.0, 0.0, 0.0, 0.2])  # [m] and [rad]
+        start = time.monotonic()
+        while time.monotonic() - start < 0.6:
+            gr.command_positions(target)
+            time.sleep(0.01)
+        wait_until(lambda: abs(robot.correction()["E1"] - 100.0) < 1e-3)
+        records = _records(robot)
+        correction = robot.correction()
+    assert records[0].correction == (0.0,) * 9 and robot.external_axes == ("E1", "E2", "E3")
+    order = _axis_order(robot, mapping)
+    _assert_no_step_above(records, gr.max_step[np.argsort(order)])
+    assert correction["E1"] == pytest.approx(100.0, abs=1e-3)  # mm
+    assert correction["E2"] == pytest.approx(-50.0, abs=1e-3)
+    assert correction["E3"] == pytest.approx(20.0, abs=1e-3)
+    assert correction["A2"] == pytest.approx(math.degrees(0.1), abs=1e-3)
+    assert gr.read_positions() == pytest.approx(target, abs=1e-3)
+
+
+def test_the_simulator_keeps_the_last_correction_then_stops_rsi_after_timeout() -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sensor:
+        sensor.bind(("127.0.0.1", 0))
+        sensor.settimeout(2.0)
+        start = dict(zip(ARM_AXES, (0.0, -90.0, 90.0, 0.0, 0.0, 0.0), strict=True))
+        robot = RsiRobotSimulator(sensor.getsockname(), start, cycle_s=0.012, timeout=10,
+                                  corr_min=dict.fromkeys(ARM_AXES, -5.0),
+                                  corr_max=dict.fromkeys(ARM_AXES, 5.0))
+        with robot:
+            for a1 in (1.0, 2.0, 50.0):  # 50° is clamped to AXISCORR's 5°
+                data, address = sensor.recvfrom(4096)
+                ipoc = data.split(b"<IPOC>")[1].split(b"</IPOC>")[0].decode()
+                sensor.sendto(f'<Sen Type="ImFree"><AK A1="{a1}" A2="0" A3="0" A4="0" A5="0" A6="0"/>'
+                              f"<IPOC>{ipoc}</IPOC></Sen>".encode(), address)
+            assert robot.stopped.wait(3.0)  # then silence: 10 late answers stop RSI
+    records = _records(robot)
+    assert robot.stop_reason == "RSI execution error - RSI stopped: 10 late answers (Ethernet Timeout 10)"
+    answered = [i for i, r in enumerate(records) if r.on_time]
+    assert answered and sum(not r.on_time for r in records) == robot.late_answers == 10
+    assert all(abs(records[i].correction[0]) <= 5.0 for i in answered)  # AXISCORR clamps 50° to 5°
+    held = records[answered[-1]].correction
+    assert all(r.correction == held for r in records[answered[-1]:])  # HOLDON=1 keeps it
+    assert robot.setpoint()["A1"] == pytest.approx(held[0])
+
+
+@pytest.mark.slow
+def test_the_rsi_robot_command_drives_a_driver(fr: RsiDriver) -> None:
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-m", "app", "rsi-robot", "--port", str(fr.address[1]), "--cycle-ms", "12",
+         "--ipoc-start", str(2**62), "--seconds", "1"],
+        capture_output=True, text=True, timeout=60,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "FR controller sending every 12 ms" in done.stdout
+    assert fr.link_status()["sessions"] == 1 and fr.ipoc is not None and fr.ipoc > 2**62
+    assert fr.link_status()["cycle_ms"] == pytest.approx(12.0, abs=3.0)
