@@ -108,6 +108,7 @@ class RsiRobotSimulator:
         self.refused_answers = 0  # malformed, wrong SENTYPE or from another address
         self.stale_answers = 0  # answers with an older IPOC (they came too late)
         self.stop_reason: str | None = None
+        self.round_trip_ns: deque[int] = deque(maxlen=history)  # send to on-time answer
         self._correction = np.zeros(len(self.axes))
         self._setpoint = self.start_pose.copy()
 
@@ -169,8 +170,9 @@ class RsiRobotSimulator:
                 if self._stop.is_set():
                     return
                 raise
+            sent_ns = time.perf_counter_ns()
             next_cycle += self.cycle_s
-            answer = self._await_answer(str(ipoc), next_cycle)
+            answer = self._await_answer(str(ipoc), next_cycle, sent_ns)
             self.cycles += 1
             if answer is None:
                 self.late_answers += 1
@@ -197,7 +199,7 @@ class RsiRobotSimulator:
             if time.perf_counter() > next_cycle + self.cycle_s:
                 next_cycle = time.perf_counter()  # this process was starved: keep the cycle going
 
-    def _await_answer(self, ipoc: str, deadline: float) -> np.ndarray | None:
+    def _await_answer(self, ipoc: str, deadline: float, sent_ns: int) -> np.ndarray | None:
         """The corrections of the answer to ``ipoc`` if it comes before ``deadline``."""
         answer = None
         while True:
@@ -225,6 +227,8 @@ class RsiRobotSimulator:
             if sen.ipoc != ipoc:
                 self.stale_answers += 1
                 continue
+            if answer is None:
+                self.round_trip_ns.append(time.perf_counter_ns() - sent_ns)
             answer = np.array([sen.corrections[a] for a in self.axes], dtype=float)
 
     def _halt(self, reason: str) -> None:
