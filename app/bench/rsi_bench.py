@@ -1,7 +1,8 @@
 """``learning-camera bench rsi``: the RSI drivers answering simulated KR C4s under a control load.
 
 This process holds what the control process will: the FR and GR drivers, each answering
-from its own thread, and a control thread at ``--control-rate`` that commands both a
+from its own thread (``--answer thread``) or from a process of its own (``--answer
+process``, :mod:`app.drivers.rsi_process`), and a control thread at ``--control-rate`` that commands both a
 synthetic trajectory (every joint on a slow sine within its limits) after doing the work of
 a real control step (``--work step``: one step of a second, simulated cell, pinocchio and
 numpy holding the GIL as the live loop does; ``idle``: none). The simulated controllers run
@@ -39,6 +40,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="what the control thread computes each tick besides commanding")
     parser.add_argument("--switch-interval-ms", type=float, default=None,
                         help="sys.setswitchinterval for this process (Python's default: 5 ms)")
+    parser.add_argument("--answer", choices=("thread", "process"), default="thread",
+                        help="where the drivers answer: a thread of this process, or a process each")
     parser.add_argument("--realtime-priority", type=int, default=0,
                         help="SCHED_FIFO priority of the answering threads (needs CAP_SYS_NICE)")
 
@@ -84,10 +87,18 @@ def run(args: argparse.Namespace) -> int:
     cycle_s = args.cycle_ms / 1000.0
     cell = CellModel(load_cell_description())
     window = int(args.seconds / cycle_s * 1.5) + 1000
-    drivers = {robot: build_rsi_driver(cell, robot, "127.0.0.1", 0, cycle_s=cycle_s,
-                                       latency_window=window,
-                                       realtime_priority=args.realtime_priority).start()
-               for robot in args.robots}
+    if args.answer == "process":
+        from app.drivers.rsi_process import build_rsi_driver_process
+
+        drivers = {robot: build_rsi_driver_process(cell, robot, "127.0.0.1", 0, cycle_s=cycle_s,
+                                                   latency_window=window,
+                                                   realtime_priority=args.realtime_priority)
+                   for robot in args.robots}
+    else:
+        drivers = {robot: build_rsi_driver(cell, robot, "127.0.0.1", 0, cycle_s=cycle_s,
+                                           latency_window=window,
+                                           realtime_priority=args.realtime_priority).start()
+                   for robot in args.robots}
     parent, child = multiprocessing.get_context("spawn").Pipe()
     controllers = multiprocessing.get_context("spawn").Process(
         target=_controllers, args=({r: d.address for r, d in drivers.items()}, cycle_s, child))
@@ -150,6 +161,7 @@ def run(args: argparse.Namespace) -> int:
         "seconds": args.seconds,
         "control_rate_hz": args.control_rate,
         "work": args.work,
+        "answer": args.answer,
         "control_tick_p50_ms": step["p50"],
         "control_tick_p99_ms": step["p99"],
         "switch_interval_ms": sys.getswitchinterval() * 1000.0,
@@ -160,7 +172,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(figures))
         return 0
-    print(f"RSI at {args.cycle_ms} ms for {args.seconds:g} s, control at {args.control_rate:g} Hz "
+    print(f"RSI at {args.cycle_ms} ms for {args.seconds:g} s, answering in a {args.answer}, "
+          f"control at {args.control_rate:g} Hz "
           f"({args.work}: tick p50 {step['p50']:.2f} ms, p99 {step['p99']:.2f} ms), "
           f"switch interval {figures['switch_interval_ms']:g} ms, load {figures['load_average']}")
     for link in links:

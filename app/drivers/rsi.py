@@ -33,6 +33,7 @@ import sys
 import threading
 import time
 from collections import deque
+from collections.abc import Callable
 
 import numpy as np
 
@@ -149,6 +150,8 @@ class RsiDriver:
         self._intervals_ns: deque[int] = deque(maxlen=500)
         self._previous_rx_ns: int | None = None
         self.realtime = False
+        #: Called in the answering thread after each answer is sent (and its bookkeeping done).
+        self.after_answer: Callable[[], None] | None = None
 
     # -- lifetime ------------------------------------------------------------------------
     def start(self) -> RsiDriver:
@@ -362,6 +365,8 @@ class RsiDriver:
         self.robot_delay = packet.delay
         self.packets += 1
         self._last_rx = time.monotonic()
+        if self.after_answer is not None:
+            self.after_answer()
 
     def _begin_session(self, sender: tuple[str, int], setpoint: dict[str, float]) -> None:
         start = self.mapping.from_axis_values(setpoint)

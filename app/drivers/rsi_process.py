@@ -1,0 +1,242 @@
+"""The RSI driver in a process of its own, so that its answers never wait on the control GIL.
+
+:class:`RsiDriverProcess` is the :class:`~app.control.robot_driver.RobotDriver` the control
+loop holds; the :class:`~app.drivers.rsi.RsiDriver` itself runs in a child process (spawned,
+optionally pinned to a CPU). Commands, hold and queries go to the child over a pipe, served
+by the child's main thread; the measured positions, the link flag and a fault counter come
+back through shared memory, written by the answering thread after each answer, so that
+``read_positions`` and ``fault`` cost the loop no round trip.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing
+import os
+import threading
+import time
+from multiprocessing.connection import Connection
+from typing import Any
+
+import numpy as np
+
+from app.drivers.rsi import RsiConnectionError, RsiDriver
+from app.drivers.rsi_mapping import AxisMapping, robot_mapping
+from app.kinematics import CellModel
+
+_SEQ, _CONNECTED, _FAULT_VERSION, _HEADER = 0, 1, 2, 3  # shared layout: header, then positions
+
+
+class _Publisher:
+    """Writes the driver's measured positions and flags into shared memory (a sequence lock)."""
+
+    def __init__(self, driver: RsiDriver, shared: Any) -> None:
+        self.driver = driver
+        self.shared = shared
+        self.lock = threading.Lock()
+        self.fault: str | None = driver.fault
+        self.version = 0
+
+    def publish(self, blocking: bool = False) -> None:
+        """Copy the state out; the answering thread never waits (it skips a busy turn)."""
+        if not self.lock.acquire(blocking=blocking):
+            return
+        try:
+            fault = self.driver.fault
+            if fault != self.fault:
+                self.fault = fault
+                self.version += 1
+            shared = self.shared
+            shared[_SEQ] += 1  # odd: writing
+            shared[_CONNECTED] = 1.0 if self.driver.connected else 0.0
+            shared[_FAULT_VERSION] = float(self.version)
+            shared[_HEADER:] = self.driver.read_positions().tolist()
+            shared[_SEQ] += 1  # even: consistent
+        finally:
+            self.lock.release()
+
+
+def _serve(arguments: dict, cpu: int | None, shared: Any, connection: Connection) -> None:
+    """The child process: run the driver, serve the parent's requests until told to close."""
+    if cpu is not None:
+        with contextlib.suppress(OSError, AttributeError):
+            os.sched_setaffinity(0, {cpu})
+    try:
+        driver = RsiDriver(**arguments)
+    except (OSError, ValueError) as error:
+        connection.send(("error", str(error)))
+        return
+    publisher = _Publisher(driver, shared)
+    publisher.publish(blocking=True)
+    driver.after_answer = publisher.publish
+    driver.start()
+    connection.send(("address", driver.address))
+    parent = os.getppid()
+    try:
+        while os.getppid() == parent:
+            if connection.poll(0.02):
+                operation, value = connection.recv()
+                if operation == "command":
+                    driver.command_positions(np.asarray(value, dtype=float))
+                elif operation == "hold":
+                    driver.hold()
+                elif operation == "status":
+                    connection.send({**driver.link_status(), "process": os.getpid()})
+                elif operation == "fault":
+                    connection.send(driver.fault)
+                elif operation == "clear_fault":
+                    connection.send(driver.clear_fault())
+                elif operation == "correction":
+                    connection.send((driver.correction(), driver.start_pose()))
+                elif operation == "close":
+                    break
+            publisher.publish(blocking=True)  # a lost link shows without packets too
+    except (EOFError, OSError):
+        pass  # the parent is gone: stop answering, the controller holds and times out
+    finally:
+        driver.close()
+
+
+class RsiDriverProcess:
+    """An :class:`RsiDriver` answering from its own process (same arguments, plus ``cpu``)."""
+
+    def __init__(self, robot: str, host: str, port: int, mapping: AxisMapping, lower: np.ndarray,
+                 upper: np.ndarray, velocity_limit: np.ndarray, initial_positions: np.ndarray, *,
+                 cpu: int | None = None, **options: Any) -> None:
+        self.robot = robot
+        self.label = robot.upper()
+        self.mapping = mapping
+        context = multiprocessing.get_context("spawn")
+        self._shared = context.RawArray("d", _HEADER + mapping.dof)
+        self._shared[_HEADER:] = np.asarray(initial_positions, dtype=float).tolist()
+        self._connection, child = context.Pipe()
+        arguments = dict(robot=robot, host=host, port=port, mapping=mapping, lower=lower, upper=upper,
+                         velocity_limit=velocity_limit, initial_positions=initial_positions, **options)
+        self._process = context.Process(target=_serve, args=(arguments, cpu, self._shared, child),
+                                        name=f"rsi-{robot}", daemon=True)
+        self._process.start()
+        self._lock = threading.Lock()  # one request at a time over the pipe
+        if not self._connection.poll(60.0):
+            self._process.terminate()
+            raise RsiConnectionError(f"{self.label} RSI driver process did not start")
+        kind, value = self._connection.recv()
+        if kind == "error":
+            self._process.join()
+            raise OSError(f"{self.label} RSI driver: {value}")
+        self.address: tuple[str, int] = tuple(value)  # type: ignore[assignment]
+        self._fault_version = -1.0
+        self._fault: str | None = None
+
+    # -- RobotDriver ---------------------------------------------------------------------
+    def read_positions(self) -> np.ndarray:
+        """Measured joint positions [rad]/[m] (the child's last AIPos/EIPos; a copy)."""
+        return np.array(self._consistent()[_HEADER:])
+
+    def command_positions(self, q: np.ndarray) -> None:
+        """Send the target to the child (checked there, as :meth:`RsiDriver.command_positions`)."""
+        self._send(("command", np.asarray(q, dtype=float).tolist()))
+
+    def hold(self) -> None:
+        """Keep the correction constant from the child's next answer on."""
+        self._send(("hold", None))
+
+    # -- faults and status ---------------------------------------------------------------
+    @property
+    def fault(self) -> str | None:
+        """Why the loop must halt for this robot (fetched from the child when it changes)."""
+        if not self._process.is_alive():
+            return f"{self.label} RSI driver process exited"
+        version = self._consistent()[_FAULT_VERSION]
+        if version != self._fault_version:
+            fault = self._request("fault")
+            self._fault, self._fault_version = fault, version
+        return self._fault
+
+    @property
+    def halt_reason(self) -> str | None:
+        """The same as :attr:`fault`."""
+        return self.fault
+
+    @property
+    def connected(self) -> bool:
+        """Whether an RSI session is up."""
+        return self._process.is_alive() and self._consistent()[_CONNECTED] == 1.0
+
+    def clear_fault(self) -> bool:
+        """Clear a refused-command fault in the child (False while the link is down)."""
+        return bool(self._request("clear_fault"))
+
+    def link_status(self) -> dict:
+        """The child driver's :meth:`RsiDriver.link_status`, plus its ``process`` id."""
+        if not self._process.is_alive():
+            return {"driver": "rsi", "robot": self.robot, "connected": False, "fault": self.fault}
+        return self._request("status")
+
+    def correction(self) -> np.ndarray:
+        """The last correction sent [deg]/[mm], in model joint order."""
+        return self._request("correction")[0]
+
+    def start_pose(self) -> np.ndarray:
+        """The session's start pose [deg]/[mm], in model joint order."""
+        return self._request("correction")[1]
+
+    def wait_connected(self, timeout: float = 5.0) -> None:
+        """Wait for an RSI session; raises :class:`RsiConnectionError` with what to check."""
+        end = time.monotonic() + timeout
+        while not self.connected:
+            if time.monotonic() > end or not self._process.is_alive():
+                host, port = self.address
+                raise RsiConnectionError(
+                    f"{self.label} robot: no RSI packet on {host}:{port} within {timeout:g} s. Check that "
+                    f"the KRL program has reached RSI_ON and that the controller's RSI Ethernet config "
+                    f"(IP_NUMBER, PORT) names this PC and port {port}"
+                )
+            time.sleep(0.005)
+
+    def close(self) -> None:
+        """Stop the child (the controller then stops RSI by its Timeout)."""
+        with contextlib.suppress(OSError, BrokenPipeError):
+            self._send(("close", None))
+        self._process.join(timeout=2.0)
+        if self._process.is_alive():
+            self._process.terminate()
+            self._process.join(timeout=2.0)
+        self._connection.close()
+
+    def __enter__(self) -> RsiDriverProcess:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- plumbing ------------------------------------------------------------------------
+    def _consistent(self) -> list[float]:
+        """A copy of the shared block that no write overlapped (the sequence lock's read side)."""
+        shared = self._shared
+        while True:
+            before = shared[_SEQ]
+            if before % 2 == 0:
+                values = shared[:]
+                if shared[_SEQ] == before:
+                    return values
+            time.sleep(0)
+
+    def _send(self, message: tuple) -> None:
+        with self._lock:
+            self._connection.send(message)
+
+    def _request(self, operation: str) -> Any:
+        with self._lock:
+            self._connection.send((operation, None))
+            return self._connection.recv()
+
+
+def build_rsi_driver_process(cell: CellModel, robot: str, host: str, port: int, *,
+                             sen_type: str = "ImFree", cycle_s: float = 0.004, cpu: int | None = None,
+                             **options: Any) -> RsiDriverProcess:
+    """The RSI driver of ``robot`` ("fr" or "gr") answering from its own process (started)."""
+    index = cell.fr if robot == "fr" else cell.gr
+    return RsiDriverProcess(
+        robot, host, port, robot_mapping(cell, robot), index.lower, index.upper, index.velocity_limit,
+        cell.neutral()[index.q_slice], cpu=cpu, sen_type=sen_type, cycle_s=cycle_s, **options,
+    )
