@@ -152,6 +152,7 @@ def run(args: argparse.Namespace) -> int:
             "late_answers": status["late_answers"],
             "late_ratio": status["late_answers"] / max(status["answers"], 1),
             "max_consecutive_late": status["max_consecutive_late"],
+            "sessions": status["sessions"],
             "faults": status["fault"],
             **robot_side[robot],
         })

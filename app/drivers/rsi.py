@@ -11,7 +11,8 @@ Session: the first ``<Rob>`` packet (with a zero ``Delay`` count, i.e. a fresh
 ``RSI_ON``) fixes the start pose (its ASPos and external setpoints) and is answered with a
 zero correction. With ``RSI_ON(#ABSOLUTE)`` each answer's ``AK``/``EK`` is the commanded
 pose minus that start pose. Between two answers the correction moves by at most the joint
-speed limit times the cycle, per axis. A command outside the joint limits or the AXISCORR
+speed limit times the cycle, per axis (times the real interval since the previous packet when
+that is shorter). A command outside the joint limits or the AXISCORR
 range is never sent: the driver holds and reports a fault. ``hold()`` freezes the
 correction from the next answer on (the controller's HOLDON=1 keeps it too when an answer
 is late).
@@ -52,6 +53,7 @@ _TIMESPEC = struct.Struct("@ll")
 _SEN_TYPE = re.compile(r"[A-Za-z0-9_]{1,32}")
 _LIMIT_TOLERANCE = 1e-9  # [rad] or [m]: rounding slack on the joint-limit check
 _CORR_TOLERANCE = 1e-6  # [deg] or [mm]: rounding slack on the AXISCORR check
+_CYCLE_CHECK_PACKETS = 250  # check the measured cycle against cycle_s every this many packets
 
 
 class RsiConnectionError(RuntimeError):
@@ -116,7 +118,11 @@ class RsiDriver:
             with contextlib.suppress(OSError):
                 self._socket.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
                 self._kernel_timestamps = True
-        self._socket.bind((host, port))
+        try:
+            self._socket.bind((host, port))
+        except OSError:
+            self._socket.close()
+            raise
         self.address: tuple[str, int] = self._socket.getsockname()
 
         self._lock = threading.Lock()
@@ -247,8 +253,8 @@ class RsiDriver:
 
     def link_status(self) -> dict:
         """The link's figures: the state's ``links`` entry of this robot."""
-        answers = np.asarray(self._answer_ns, dtype=float) / 1e6
-        intervals = np.asarray(self._intervals_ns, dtype=float) / 1e6
+        answers = np.array(list(self._answer_ns), dtype=float) / 1e6
+        intervals = np.array(list(self._intervals_ns), dtype=float) / 1e6
         session = self._session_address
         return {
             "driver": "rsi",
@@ -355,7 +361,13 @@ class RsiDriver:
                 target = None if self._holding else self._target
             correction = self._correction
             if target is not None:
-                correction = correction + np.clip(target - correction, -self.max_step, self.max_step)
+                # Never more than the speed limit over the time since the last packet, even when
+                # packets come faster than cycle_s (a misconfigured cycle, a burst).
+                step = self.max_step
+                if self._previous_rx_ns is not None:
+                    share = (rx_ns - self._previous_rx_ns) / (self.cycle_s * 1e9)
+                    step = step * min(max(share, 0.0), 1.0)
+                correction = correction + np.clip(target - correction, -step, step)
                 self._correction = correction
         answer = build_sensor_answer(self.sen_type, packet.ipoc, self.mapping.values_by_axis(correction))
         self._socket.sendto(answer, sender)
@@ -365,6 +377,8 @@ class RsiDriver:
         self.robot_delay = packet.delay
         self.packets += 1
         self._last_rx = time.monotonic()
+        if self.packets % _CYCLE_CHECK_PACKETS in (0, _CYCLE_CHECK_PACKETS // 5):
+            self._check_cycle()
         if self.after_answer is not None:
             self.after_answer()
 
@@ -381,6 +395,19 @@ class RsiDriver:
         self._last_rx = time.monotonic()
         self.sessions += 1
         self._connected_event.set()
+
+    def _check_cycle(self) -> None:
+        """Fault when the robot's cycle is clearly shorter than the one the step limit assumes."""
+        intervals = list(self._intervals_ns)
+        if len(intervals) < _CYCLE_CHECK_PACKETS // 10:
+            return
+        measured_s = float(np.median(intervals)) / 1e9
+        if measured_s < 0.75 * self.cycle_s:
+            with self._lock:
+                if self._fault is None:
+                    self._fault = (f"{self.label} RSI cycle is {measured_s * 1e3:.1f} ms but the driver is "
+                                   f"set for {self.cycle_s * 1e3:g} ms (its speed limit would be exceeded)")
+                self._holding = True
 
     def _lose_link(self) -> None:
         with self._lock:

@@ -99,10 +99,10 @@ def test_following_a_trajectory_within_the_speed_limit(fr: RsiDriver, cell: Cell
             time.sleep(0.01)
         fr.command_positions(q0 + np.radians([30.0, 0, 0, 0, 0, 0]))  # a step: ramps, never jumps
         wait_until(lambda: abs(robot.correction()["A1"] - 30.0) < 1e-3, timeout=5.0)
+        wait_until(lambda: abs(fr.read_positions()[0] - math.radians(30.0)) < 1e-6)  # AIPos lags
         final = robot.setpoint()
     _assert_no_step_above(_records(robot), fr.max_step)
     assert final["A1"] == pytest.approx(30.0, abs=0.01)  # the robot got there, A1 from 0 to 30°
-    assert fr.read_positions()[0] == pytest.approx(math.radians(30.0), abs=math.radians(0.5))
     assert fr.fault is None and mapping.dof == 6
 
 
@@ -285,3 +285,38 @@ def test_the_rsi_robot_command_drives_a_driver(fr: RsiDriver) -> None:
     assert "FR controller sending every 12 ms" in done.stdout
     assert fr.link_status()["sessions"] == 1 and fr.ipoc is not None and fr.ipoc > 2**62
     assert fr.link_status()["cycle_ms"] == pytest.approx(12.0, abs=3.0)
+
+
+def test_a_robot_cycle_shorter_than_the_drivers_is_a_fault(cell: CellModel) -> None:
+    # Set for 12 ms (#IPO) but the controller runs 4 ms: steps sized for 12 ms would triple the speed.
+    with build_rsi_driver(cell, "fr", "127.0.0.1", 0, cycle_s=0.012) as driver, \
+            _simulator("fr", driver) as robot:
+        driver.wait_connected(5.0)
+        driver.command_positions(driver.read_positions() + np.radians([20.0, 0, 0, 0, 0, 0]))
+        wait_until(lambda: driver.fault is not None, timeout=10.0)
+        assert driver.fault.startswith("FR RSI cycle is ") and "set for 12 ms" in driver.fault
+        stopped = robot.correction()
+        wait_until(lambda: robot.cycles > 300)
+        assert robot.correction() == stopped  # held
+
+
+def test_packets_closer_than_the_cycle_get_smaller_steps(fr: RsiDriver, cell: CellModel) -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as controller:
+        controller.bind(("127.0.0.1", 0))
+        controller.settimeout(2.0)
+        pose = dict(zip(ARM_AXES, (0.0, -132.0, 101.0, 0.0, 55.0, 0.0), strict=True))
+        first_sent = time.perf_counter()
+        controller.sendto(build_robot_packet(0, pose, pose, 0), fr.address)
+        controller.recv(4096)
+        fr.command_positions(fr.read_positions() + np.radians([20.0, 0, 0, 0, 0, 0]))
+        corrections = []
+        for ipoc in (4, 8, 12):  # back to back, faster than the 4 ms cycle
+            controller.sendto(build_robot_packet(ipoc, pose, pose, 0), fr.address)
+            corrections.append(parse_sensor_answer(controller.recv(4096)).corrections["A1"])
+        elapsed = time.perf_counter() - first_sent  # >= the time between the packets' arrivals
+    a1_limit = math.degrees(cell.fr.velocity_limit[0])  # [deg/s]
+    steps = np.diff([0.0, *corrections])
+    assert (steps > 0).all()
+    # The speed limit holds over the real time between packets, not per packet: a whole
+    # cycle's step each would be 3 * 0.62°.
+    assert steps.sum() <= a1_limit * elapsed + 1e-5
