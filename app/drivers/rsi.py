@@ -71,7 +71,8 @@ class RsiDriver:
     :meth:`read_positions` returns before the first packet; ``cycle_s`` the RSI cycle [s];
     ``answer_budget_s`` the answer time above which an answer counts as late (default half
     the cycle, leaving the other half to the network); ``realtime_priority`` > 0 asks
-    SCHED_FIFO for the answering thread (needs CAP_SYS_NICE).
+    SCHED_FIFO for the answering thread (needs CAP_SYS_NICE); ``robot_host``, when given,
+    is the only controller address accepted (else the first packet's sender is).
     """
 
     def __init__(
@@ -91,6 +92,7 @@ class RsiDriver:
         answer_budget_s: float | None = None,
         latency_window: int = 2500,
         realtime_priority: int = 0,
+        robot_host: str | None = None,
     ) -> None:
         if not _SEN_TYPE.fullmatch(sen_type):
             raise ValueError(f"SENTYPE {sen_type!r} must be 1-32 letters, digits or _")
@@ -110,6 +112,7 @@ class RsiDriver:
         # Largest correction change per answer [deg] or [mm]: the joint speed limit × one cycle.
         self.max_step = mapping.rate_to_rsi(velocity_limit) * self.cycle_s
         self._realtime_priority = realtime_priority
+        self.robot_host = robot_host  # when set, only this controller address may start a session
         self._external = mapping.external_axes
 
         self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -146,6 +149,7 @@ class RsiDriver:
         self.dropped_malformed = 0
         self.dropped_foreign = 0
         self.ignored_old_session = 0
+        self.send_errors = 0
         self.late_answers = 0
         self.max_consecutive_late = 0
         self._consecutive_late = 0
@@ -277,6 +281,7 @@ class RsiDriver:
             "dropped_malformed": self.dropped_malformed,
             "dropped_foreign": self.dropped_foreign,
             "ignored_old_session": self.ignored_old_session,
+            "send_errors": self.send_errors,
             "last_drop_reason": self.last_drop_reason,
             "holding": self._holding,
             "fault": self._fault,
@@ -300,6 +305,17 @@ class RsiDriver:
             self._holding = True
 
     def _serve(self) -> None:
+        try:
+            self._answer_packets()
+        except BaseException as error:
+            with self._lock:  # never silently: the loop sees the fault and halts
+                self._session_address = None
+                self._holding = True
+                self._fault = f"{self.label} RSI answering stopped: {error!r}"
+            self._connected_event.clear()
+            raise
+
+    def _answer_packets(self) -> None:
         if self._realtime_priority > 0:
             try:
                 os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self._realtime_priority))
@@ -326,7 +342,11 @@ class RsiDriver:
                     return
                 raise
             rx_ns = self._receive_time(ancdata)
-            self._handle(data, flags, sender, rx_ns)
+            try:
+                self._handle(data, flags, sender, rx_ns)
+            except OSError as error:  # the answer could not be sent (e.g. network down)
+                self.send_errors += 1
+                self.last_drop_reason = f"send failed: {error}"
 
     def _receive_time(self, ancdata: list) -> int:
         for level, kind, payload in ancdata:
@@ -337,7 +357,8 @@ class RsiDriver:
 
     def _handle(self, data: bytes, flags: int, sender: tuple[str, int], rx_ns: int) -> None:
         session = self._session_address
-        if session is not None and sender != session:
+        if (session is not None and sender != session) or (
+                self.robot_host is not None and sender[0] != self.robot_host):
             self.dropped_foreign += 1
             return
         if flags & socket.MSG_TRUNC or len(data) > MAX_DATAGRAM_BYTES:

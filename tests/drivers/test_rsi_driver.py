@@ -320,3 +320,37 @@ def test_packets_closer_than_the_cycle_get_smaller_steps(fr: RsiDriver, cell: Ce
     # The speed limit holds over the real time between packets, not per packet: a whole
     # cycle's step each would be 3 * 0.62°.
     assert steps.sum() <= a1_limit * elapsed + 1e-5
+
+
+def test_with_a_robot_host_set_no_other_address_starts_a_session(cell: CellModel) -> None:
+    with build_rsi_driver(cell, "fr", "127.0.0.1", 0, robot_host="127.0.0.2") as driver, \
+            socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as stranger:
+        stranger.bind(("127.0.0.1", 0))
+        stranger.settimeout(0.3)
+        pose = dict.fromkeys(ARM_AXES, 0.0)
+        stranger.sendto(build_robot_packet(0, pose, pose, 0), driver.address)
+        with pytest.raises(TimeoutError):
+            stranger.recv(4096)
+        assert driver.link_status()["dropped_foreign"] == 1 and not driver.connected
+
+
+def test_an_answer_that_cannot_be_sent_is_counted_not_fatal(fr: RsiDriver) -> None:
+    with _simulator("fr", fr) as robot:
+        fr.wait_connected(5.0)
+        fr._socket = _SendFails(fr._socket)  # the network goes away under the driver
+        wait_until(lambda: fr.link_status()["send_errors"] > 5)
+        assert fr._thread is not None and fr._thread.is_alive()
+        assert robot.late_answers > 0
+
+
+class _SendFails:
+    """A socket whose sends fail, as with the cable pulled."""
+
+    def __init__(self, sock: socket.socket) -> None:
+        self._sock = sock
+
+    def sendto(self, *_: object) -> int:
+        raise OSError("network is unreachable")
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self._sock, name)
