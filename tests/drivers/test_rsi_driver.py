@@ -234,6 +234,7 @@ def test_gantry_robot_with_external_axes(gr: RsiDriver, cell: CellModel) -> None
             gr.command_positions(target)
             time.sleep(0.01)
         wait_until(lambda: abs(robot.correction()["E1"] - 100.0) < 1e-3)
+        wait_until(lambda: bool(np.abs(gr.read_positions() - target).max() < 1e-6))  # AIPos lags
         records = _records(robot)
         correction = robot.correction()
     assert records[0].correction == (0.0,) * 9 and robot.external_axes == ("E1", "E2", "E3")
@@ -243,7 +244,6 @@ def test_gantry_robot_with_external_axes(gr: RsiDriver, cell: CellModel) -> None
     assert correction["E2"] == pytest.approx(-50.0, abs=1e-3)
     assert correction["E3"] == pytest.approx(20.0, abs=1e-3)
     assert correction["A2"] == pytest.approx(math.degrees(0.1), abs=1e-3)
-    assert gr.read_positions() == pytest.approx(target, abs=1e-3)
 
 
 def test_the_simulator_keeps_the_last_correction_then_stops_rsi_after_timeout() -> None:
