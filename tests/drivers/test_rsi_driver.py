@@ -354,3 +354,11 @@ class _SendFails:
 
     def __getattr__(self, name: str) -> object:
         return getattr(self._sock, name)
+
+
+def test_answers_of_another_sentype_count_as_late_and_stop_rsi(cell: CellModel) -> None:
+    with build_rsi_driver(cell, "fr", "127.0.0.1", 0, sen_type="Other") as driver, \
+            _simulator("fr", driver, timeout=20) as robot:
+        assert robot.stopped.wait(5.0)
+    assert robot.stop_reason is not None and "RSI stopped: 20 late answers" in robot.stop_reason
+    assert robot.refused_answers >= 19 and driver.link_status()["answers"] >= 19
