@@ -63,6 +63,7 @@ def _controllers(addresses: dict[str, tuple[str, int]], cycle_s: float, connecti
             "robot_cycles": simulator.cycles,
             "robot_late_answers": simulator.late_answers,
             "robot_max_consecutive_late": simulator.max_consecutive_late,
+            "robot_missed_cycles": simulator.missed_cycles,
             "round_trip_p50_ms": round_trip["p50"],
             "round_trip_p99_ms": round_trip["p99"],
         }

@@ -107,6 +107,7 @@ class RsiRobotSimulator:
         self.max_consecutive_late = 0
         self.refused_answers = 0  # malformed, wrong SENTYPE or from another address
         self.stale_answers = 0  # answers with an older IPOC (they came too late)
+        self.missed_cycles = 0  # cycles this process was too starved to send (counted late)
         self.stop_reason: str | None = None
         self.round_trip_ns: deque[int] = deque(maxlen=history)  # send to on-time answer
         self._correction = np.zeros(len(self.axes))
@@ -196,8 +197,21 @@ class RsiRobotSimulator:
             step = self.start_pose + self._correction - self._setpoint
             self._setpoint = self._setpoint + np.clip(step, -self.max_step, self.max_step)
             k += 1
-            if time.perf_counter() > next_cycle + self.cycle_s:
-                next_cycle = time.perf_counter()  # this process was starved: keep the cycle going
+            behind = time.perf_counter() - next_cycle
+            if behind > self.cycle_s:
+                # This process was starved. A controller's cycles go on regardless, each one
+                # unanswered: count them late and let the IPOC advance with the time.
+                missed = int(behind / self.cycle_s)
+                self.late_answers += missed
+                self.missed_cycles += missed
+                consecutive_late += missed
+                self.max_consecutive_late = max(self.max_consecutive_late, consecutive_late)
+                k += missed
+                next_cycle += missed * self.cycle_s
+                if self.late_answers >= self.timeout:
+                    self._halt(f"RSI execution error - RSI stopped: {self.late_answers} late answers "
+                               f"(Ethernet Timeout {self.timeout})")
+                    return
 
     def _await_answer(self, ipoc: str, deadline: float, sent_ns: int) -> np.ndarray | None:
         """The corrections of the answer to ``ipoc`` if it comes before ``deadline``."""
