@@ -17,6 +17,7 @@ them, and the robot side's late answers and round trip.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import multiprocessing
@@ -43,12 +44,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--answer", choices=("thread", "process"), default="thread",
                         help="where the drivers answer: a thread of this process, or a process each")
     parser.add_argument("--realtime-priority", type=int, default=0,
-                        help="SCHED_FIFO priority of the answering threads (needs CAP_SYS_NICE)")
+                        help="SCHED_FIFO priority of the answering threads and of the simulated "
+                             "controllers (needs CAP_SYS_NICE)")
 
 
-def _controllers(addresses: dict[str, tuple[str, int]], cycle_s: float, connection) -> None:
-    """Child process: one simulated controller per driver until told to stop; report back."""
+def _controllers(addresses: dict[str, tuple[str, int]], cycle_s: float, priority: int,
+                 connection) -> None:
+    """Child process: one simulated controller per driver until told to stop; report back.
+
+    ``priority`` > 0 runs them with SCHED_FIFO (their threads inherit it), as real
+    controllers run on real-time machines of their own.
+    """
     from app.drivers.rsi_robot import simulator_for_cell
+
+    if priority > 0:
+        with contextlib.suppress(OSError, AttributeError):
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
 
     simulators = {robot: simulator_for_cell(robot, address, cycle_s=cycle_s, timeout=10**9)
                   for robot, address in addresses.items()}
@@ -102,7 +113,8 @@ def run(args: argparse.Namespace) -> int:
                    for robot in args.robots}
     parent, child = multiprocessing.get_context("spawn").Pipe()
     controllers = multiprocessing.get_context("spawn").Process(
-        target=_controllers, args=({r: d.address for r, d in drivers.items()}, cycle_s, child))
+        target=_controllers,
+        args=({r: d.address for r, d in drivers.items()}, cycle_s, args.realtime_priority, child))
     controllers.start()
     for driver in drivers.values():
         driver.wait_connected(30.0)  # the child imports pinocchio first
