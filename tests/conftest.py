@@ -1,8 +1,12 @@
-"""Shared fixtures: the real cell model from the URDFs in robots/."""
+"""Shared fixtures: the real cell model from the URDFs in robots/, a real PostgreSQL server."""
 
 from __future__ import annotations
 
+import os
+from collections.abc import Iterator
+
 import pytest
+from postgres import PostgresUnavailableError, fresh_database, postgres_server
 
 from app.control import CellController, simulated_drivers
 from app.kinematics import CellModel, load_cell_description
@@ -22,3 +26,23 @@ def controller(cell: CellModel) -> CellController:
     cell.select_tool("laser_vibrometer")
     fr, gr = simulated_drivers(cell, CONTROL_PERIOD)
     return CellController(cell, fr, gr, CONTROL_PERIOD)
+
+
+@pytest.fixture(scope="session")
+def postgres_server_url() -> Iterator[str]:
+    """A PostgreSQL server for this test session (``LCP_TEST_POSTGRES_URL``, or a throwaway
+    one started here); skips where none can be had, but fails in CI."""
+    try:
+        with postgres_server() as url:
+            yield url
+    except PostgresUnavailableError as reason:
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail(f"CI needs PostgreSQL for these tests: {reason}")
+        pytest.skip(f"no PostgreSQL server: {reason}")
+
+
+@pytest.fixture
+def postgres_url(postgres_server_url: str) -> Iterator[str]:
+    """The URL of a fresh, empty PostgreSQL database of this test alone."""
+    with fresh_database(postgres_server_url) as url:
+        yield url

@@ -86,6 +86,7 @@ class ControlLoop:
         self._requests: queue.Queue[tuple[Callable[[], Any], Future]] = queue.Queue(maxsize=64)
         self._ack_listeners: list[Callable[[int, int], None]] = []
         self._tick_listeners: list[Callable[[LoopSnapshot], None]] = []
+        self._session_listeners: list[Callable[[str, str], None]] = []
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.snapshot: LoopSnapshot | None = None
@@ -125,9 +126,19 @@ class ControlLoop:
         return at once: set an event, never block)."""
         self._tick_listeners.append(listener)
 
+    def add_session_listener(self, listener: Callable[[str, str], None]) -> None:
+        """Call ``listener(operator, tool)`` when an operator takes the loop or a tool is
+        mounted (from the caller's thread, or the loop thread: it must return at once)."""
+        self._session_listeners.append(listener)
+
+    def _session_changed(self) -> None:
+        for listener in self._session_listeners:
+            listener(self.operator, self.tool)
+
     def set_operator(self, operator: str) -> None:
-        """Serve ``operator``'s memories from the next tick on."""
+        """Serve ``operator``'s memories from the next tick on (an operator took control)."""
         self.operator = operator
+        self._session_changed()
 
     def select_tool(self, tool: str) -> None:
         """Mount ``tool`` between two ticks; refused while the robots move.
@@ -142,6 +153,7 @@ class ControlLoop:
                 raise RuntimeError("the robots are moving: release the deadman to change tools")
             self.camera.controller.select_tool(tool)
             self.tool = tool
+            self._session_changed()
 
         self.call(change)
 

@@ -391,6 +391,11 @@ class WriterProxy:
         return self._process.request("committed_revision", operator, tool)
 
     def set_committed(self, operator: str, tool: str, revision: int) -> None:
-        """Record a revision committed by the service (an import, a deletion)."""
+        """Report ``revision`` as the committed one (a revision committed elsewhere)."""
         self._process.loop._changed(
             self._process.request("set_committed", operator, tool, revision))
+
+    def reload(self, operator: str, tool: str) -> int:
+        """Load the key's stored memory into the live one (after an import or a forget);
+        returns once the loop uses it, with the committed revision."""
+        return self._process.loop._changed(self._process.request("reload", operator, tool))

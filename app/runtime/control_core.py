@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 from app.control import CameraControlParameters, CellController, simulated_drivers
 from app.kinematics import CellModel
-from app.learning import PreferenceMemory
+from app.learning.journaled_memory import JournaledMemory
 from app.learning.presets import preset_parameters
 from app.loop.control_loop import ControlLoop
 from app.loop.correction_recorder import CorrectionRecorder
@@ -26,7 +26,7 @@ from app.store.repository import Repository
 class ControlCore:
     """The loop, the memories it trains and the writer that commits them."""
 
-    memory: PreferenceMemory
+    memory: JournaledMemory
     writer: MemoryWriter
     loop: ControlLoop
 
@@ -48,14 +48,18 @@ def build_control_core(settings: Settings, repository: Repository, cell: CellMod
     """Load the stored memories and make the simulated cell's loop (not started).
 
     The database must be migrated already; the loop starts on the first operator's
-    memories (``admin`` if there is none yet) with the default tool mounted.
+    memories (``admin`` if there is none yet) with the default tool mounted. Whenever an
+    operator takes the loop or a tool is mounted, the writer loads that memory from the
+    database again (another cell may have taught it since) and swaps it in between two
+    ticks.
     """
     params = {**preset_parameters(settings.mran_preset), **settings.mran_params}
-    memory = PreferenceMemory(3, params)
+    memory = JournaledMemory(3, params)
     writer = MemoryWriter(repository, memory, settings.mran_preset)
     for record in repository.memories():
-        memory.load(record.operator, record.tool, record.state, revision=record.revision)
-        writer.set_committed(record.operator, record.tool, record.revision)
+        if record.state:  # a forgotten memory has no network
+            memory.load(record.operator, record.tool, record.state, revision=record.revision)
+        writer.loaded(record.operator, record.tool, record.revision)
 
     period = 1.0 / settings.control_rate_hz  # [s]
     fr, gr = simulated_drivers(cell, period)
@@ -79,4 +83,6 @@ def build_control_core(settings: Settings, repository: Repository, cell: CellMod
         realtime_priority=settings.control_realtime_priority,
         spin=settings.control_wait == "spin",
     )
+    writer.run_between_ticks = loop.call
+    loop.add_session_listener(writer.request_reload)
     return ControlCore(memory, writer, loop)

@@ -8,7 +8,9 @@ process talks to it over two pipes:
 
 - ``commands`` (both ways): the service sends ``("notify", name, *args)`` (input, the
   controller's presence, the operator: no answer) and ``("request", id, name, *args)``,
-  answered by ``("ok", id, value)`` or ``("error", id, kind, message)``;
+  answered by ``("ok", id, value)`` or ``("error", id, kind, message)`` (a request that
+  waits for the database, ``reload``, is answered from the writer's thread when done, so
+  that input keeps flowing meanwhile);
 - ``events`` (child to service): ``("ready", facts)`` once, then ``("ack", seq, tick)``
   from the loop thread as soon as a tick has applied input ``seq``, and ``("tick",
   snapshot, MemoryFacts)`` from a publisher thread (every tick that
@@ -28,11 +30,12 @@ import signal
 import sys
 import threading
 import time
+from concurrent.futures import Future
 from multiprocessing.connection import Connection
 from typing import Any, NamedTuple
 
 from app.kinematics import CellModel, load_cell_description
-from app.loop.control_loop import LoopSnapshot
+from app.loop.control_loop import ControlLoop, LoopSnapshot
 from app.runtime.control_core import ControlCore, build_control_core
 from app.runtime.cpu_affinity import pin_process
 from app.settings import Settings
@@ -146,8 +149,25 @@ def _requests(core: ControlCore) -> dict[str, Any]:
         "forget": then_tick(memory.forget),
         "committed_revision": writer.committed_revision,
         "set_committed": then_tick(writer.set_committed),
+        "reload": lambda operator, tool: _then_tick_later(writer.request_reload(operator, tool), loop),
         "stop": lambda: None,
     }
+
+
+def _then_tick_later(pending: Future, loop: ControlLoop) -> Future:
+    """A future of ``(value, tick)`` once ``pending`` is done: the loop's tick then, as
+    ``then_tick`` answers a change made at once."""
+    answer: Future = Future()
+
+    def finished(done: Future) -> None:
+        error = done.exception()
+        if error is not None:
+            answer.set_exception(error)
+        else:
+            answer.set_result((done.result(), loop.snapshot.tick))
+
+    pending.add_done_callback(finished)
+    return answer
 
 
 def _notifications(core: ControlCore) -> dict[str, Any]:
@@ -222,13 +242,34 @@ def _answer(commands: Connection, requests: dict[str, Any], notifications: dict[
         except Exception as error:
             answer: tuple = ("error", request_id, type(error).__name__, str(error))
         else:
+            if isinstance(value, Future):  # answered when done, from the thread that ends it
+                value.add_done_callback(lambda done, rid=request_id: _answer_later(commands, rid, done))
+                continue
             answer = ("ok", request_id, value)
-        try:
-            commands.send(answer)
-        except (OSError, ValueError):
+        if not _send_answer(commands, answer):
             return
         if name == "stop":
             return
+
+
+_answer_lock = threading.Lock()  # answers come from the command thread and from futures
+
+
+def _send_answer(commands: Connection, answer: tuple) -> bool:
+    try:
+        with _answer_lock:
+            commands.send(answer)
+    except (OSError, ValueError):
+        return False
+    return True
+
+
+def _answer_later(commands: Connection, request_id: int, done: Future) -> None:
+    error = done.exception()
+    if error is not None:
+        _send_answer(commands, ("error", request_id, type(error).__name__, str(error)))
+    else:
+        _send_answer(commands, ("ok", request_id, done.result()))
 
 
 def main(argv: list[str]) -> int:

@@ -1,49 +1,139 @@
-"""The writer thread: commits memories and corrections off the control thread.
+"""The writer thread: commits memories and corrections off the control thread, and keeps
+the live memories in step with a database that other cells write too.
 
-It takes :class:`CommitRequest` s from a bounded queue, copies the named memory (its
-state at its current revision) from the :class:`PreferenceMemory`, and stores it with the
-new corrections in one transaction. Only then does the memory count as committed:
-:meth:`MemoryWriter.committed_revision` is what the state reports as ``memory.revision``.
+It takes :class:`CommitRequest` s (from the loop's correction recorder) and
+:class:`ReloadRequest` s from a bounded queue. For each key (operator, tool) it keeps the
+stored revision the live network is based on and, once read, that revision's network (the
+*base*). A commit replays the request's corrections onto the base with the loop's own
+arithmetic (``learn_error``, the same inputs in the same order: the result is the live
+network, bit for bit) and writes it as the next revisions, one per correction, by
+compare-and-swap on the base's revision, in one transaction with the corrections:
+
+- the stored revision is still the base's: committed; the corrections are numbered
+  base + 1, base + 2, …, so that the memory at revision R holds exactly the logged
+  corrections up to R;
+- another cell committed in between (:class:`MemoryConflictError`): the newer stored memory is
+  read, this cell's corrections are replayed onto it and written after it; nothing of
+  either side is lost. The live network then moves onto the merged one (see
+  :class:`JournaledMemory`), keeping the corrections trained meanwhile.
+
+A request fails only where the database does: the corrections stay pending and are tried
+again (every :data:`RETRY_INTERVAL`), and :meth:`MemoryWriter.committed_revision`, what
+the state reports as ``memory.revision``, names only revisions that are in the database.
+A reload (an operator takes control, a tool is mounted, an import or a forget) reads the
+stored memory and moves the live network onto it the same way.
+
+Moves onto a newer network are prepared here (decode, replay) and swapped in by
+``run_between_ticks`` (the loop's :meth:`~app.loop.control_loop.ControlLoop.call`), so
+that the control thread never waits for the database or a decode.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import queue
 import threading
+import time
+from collections.abc import Callable
+from concurrent.futures import Future
+from dataclasses import dataclass, field
 from datetime import UTC, datetime
+from typing import Any
 
-from app.learning import PreferenceMemory
+from app.learning import MRAN
+from app.learning.journaled_memory import JournaledMemory
 from app.loop.correction_recorder import CommitRequest
-from app.store.repository import MemoryRecord, Repository
+from app.store.repository import CorrectionRecord, MemoryConflictError, MemoryRecord, Repository, StoreError
 
 log = logging.getLogger(__name__)
+RETRY_INTERVAL = 1.0  # [s] between two tries of a commit the database refused
+CONFLICT_ATTEMPTS = 20  # merges in a row before a commit counts as failed (and is retried)
+RELOAD_TIMEOUT = 4.0  # [s] a blocking reload waits this long (the control client's 5 s)
+
+Key = tuple[str, str]
+
+
+@dataclass
+class ReloadRequest:
+    """Move the live memory of (operator, tool) onto the stored one; ``done`` gets the
+    committed revision (or the error)."""
+
+    operator: str
+    tool: str
+    done: Future = field(default_factory=Future)
+
+
+@dataclass
+class _KeyState:
+    """What the writer knows of one key."""
+
+    revision: int = 0  # the stored revision the live network is based on (0: none)
+    base: MRAN | None = None  # that revision's network (None: no network), if known
+    base_known: bool = False
+    included: int = 0  # the live memory's revision up to which the base holds its journal
+    live_behind: bool = False  # the live network could not be moved onto the base yet
+    pending: list[CorrectionRecord] = field(default_factory=list)  # not committed yet
+
+
+def _network(record: MemoryRecord | None) -> MRAN | None:
+    """A stored memory's network (None: nothing stored, or forgotten)."""
+    return MRAN.from_state(record.state) if record is not None and record.state else None
 
 
 class MemoryWriter:
-    """Commits what the control loop hands over, in its own thread."""
+    """Commits what the control loop hands over, and reloads, in its own thread."""
 
-    def __init__(self, repository: Repository, memory: PreferenceMemory, preset: str,
+    def __init__(self, repository: Repository, memory: JournaledMemory, preset: str,
                  queue_size: int = 1024) -> None:
         self.repository = repository
         self.memory = memory
         self.preset = preset
-        self.requests: queue.Queue[CommitRequest] = queue.Queue(maxsize=queue_size)
-        self._committed: dict[tuple[str, str], int] = {}
+        self.requests: queue.Queue[CommitRequest | ReloadRequest] = queue.Queue(maxsize=queue_size)
+        self.run_between_ticks: Callable[[Callable[[], Any]], Any] = lambda change: change()
+        self._keys: dict[Key, _KeyState] = {}  # the writer thread's alone (after start)
+        self._committed: dict[Key, int] = {}
         self._lock = threading.Lock()
+        self._overflow: list[ReloadRequest] = []  # reloads that found the queue full
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self.failures = 0
+        self._retry_at = 0.0  # [s] monotonic
+        self.failures = 0  # commits the database refused (each is tried again)
+        self.merges = 0  # commits that merged with another cell's newer revision
 
+    # -- from any thread ----------------------------------------------------------------
     def committed_revision(self, operator: str, tool: str) -> int:
         """The latest revision of (operator, tool) that is in the database."""
         with self._lock:
             return self._committed.get((operator, tool), 0)
 
     def set_committed(self, operator: str, tool: str, revision: int) -> None:
-        """Record a revision committed elsewhere (loaded at start, imported, forgotten)."""
+        """Report ``revision`` as the committed one (a revision committed elsewhere)."""
         with self._lock:
             self._committed[(operator, tool)] = revision
+
+    def loaded(self, operator: str, tool: str, revision: int) -> None:
+        """Before :meth:`start`: the live memory holds the stored ``revision`` of the key
+        (loaded at start-up)."""
+        self._keys[(operator, tool)] = _KeyState(
+            revision=revision, included=self.memory.revision(operator, tool))
+        self.set_committed(operator, tool, revision)
+
+    def request_reload(self, operator: str, tool: str) -> Future:
+        """Ask for the key's stored memory to be loaded into the live one; returns at once
+        (safe from the control thread) with a future of the committed revision."""
+        request = ReloadRequest(operator, tool)
+        try:
+            self.requests.put_nowait(request)
+        except queue.Full:  # the database is down and commits pile up: it waits its turn
+            with self._lock:
+                self._overflow.append(request)
+        return request.done
+
+    def reload(self, operator: str, tool: str, timeout: float = RELOAD_TIMEOUT) -> int:
+        """Load the key's stored memory into the live one and wait; returns the committed
+        revision (raises what the database or the network raised)."""
+        return self.request_reload(operator, tool).result(timeout)
 
     def start(self) -> None:
         """Start the thread."""
@@ -51,41 +141,154 @@ class MemoryWriter:
         self._thread.start()
 
     def stop(self) -> None:
-        """Commit what is queued, then stop."""
+        """Commit what is queued (one try each), then stop."""
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=10.0)
 
+    # -- the thread -----------------------------------------------------------------------
     def _run(self) -> None:
-        while not (self._stop.is_set() and self.requests.empty()):
+        while True:
+            stopping = self._stop.is_set()
+            commits: dict[Key, list[CorrectionRecord]] = {}
+            reloads: list[ReloadRequest] = []
             try:
                 first = self.requests.get(timeout=0.05)
             except queue.Empty:
-                continue
-            batch = {(first.operator, first.tool): list(first.corrections)}
-            while True:  # merge whatever else is waiting: one snapshot per key
+                first = None
+            while first is not None:  # take whatever else is waiting
+                if isinstance(first, ReloadRequest):
+                    reloads.append(first)
+                else:
+                    commits.setdefault((first.operator, first.tool), []).extend(first.corrections)
                 try:
-                    more = self.requests.get_nowait()
+                    first = self.requests.get_nowait()
                 except queue.Empty:
-                    break
-                batch.setdefault((more.operator, more.tool), []).extend(more.corrections)
-            for (operator, tool), corrections in batch.items():
-                self._commit(operator, tool, corrections)
+                    first = None
+            with self._lock:
+                reloads += self._overflow
+                self._overflow = []
+            for key, corrections in commits.items():
+                self._state(key).pending.extend(corrections)
+            retry = stopping or time.monotonic() >= self._retry_at
+            for key, state in self._keys.items():
+                if state.pending and (key in commits or retry):
+                    self._commit(key)
+            for request in reloads:
+                self._reload(request)
+            if stopping and self.requests.empty():
+                self._give_up()
+                return
 
-    def _commit(self, operator: str, tool: str, corrections: list) -> None:
-        snapshot = self.memory.snapshot(operator, tool)
-        revision = snapshot["revision"]
-        state = snapshot["state"]
-        record = MemoryRecord(
-            operator, tool, revision, self.memory.n_units(operator, tool),
-            state.get("params", {}), state, self.preset, datetime.now(UTC),
-        )
-        try:
-            self.repository.save_memory(record, corrections)
-        except Exception:  # the database is down or full: keep running, say so
-            self.failures += 1
-            log.exception("could not commit the memory of %s for %s", operator, tool)
+    def _state(self, key: Key) -> _KeyState:
+        state = self._keys.get(key)
+        if state is None:
+            state = self._keys[key] = _KeyState()
+        return state
+
+    def _commit(self, key: Key) -> None:
+        """Commit the key's pending corrections (merging with a newer stored memory)."""
+        operator, tool = key
+        state = self._keys[key]
+        corrections = state.pending
+        merged = False
+        for _ in range(CONFLICT_ATTEMPTS):
+            try:
+                if state.base_known:
+                    stored, base = state.revision, state.base
+                else:
+                    record = self.repository.memory(operator, tool)
+                    stored, base = (record.revision if record else 0), _network(record)
+                merged = merged or stored != state.revision
+                state.base_known = False  # the base changes below: read it again if this fails
+                if base is None:
+                    base = self.memory.new_network()
+                for c in corrections:
+                    base.learn_error(c.position, c.error)
+                revision = stored + len(corrections)
+                logged = [dataclasses.replace(c, memory_revision=stored + i)
+                          for i, c in enumerate(corrections, start=1)]
+                network = base.to_state()
+                self.repository.save_memory(
+                    MemoryRecord(operator, tool, revision, base.n_units, network["params"], network,
+                                 self.preset, datetime.now(UTC)),
+                    logged, expected_revision=stored)
+            except MemoryConflictError:
+                continue  # another cell committed since: merge onto its revision
+            except StoreError as error:  # the operator or the tool is gone: nothing to keep
+                log.error("dropping %d corrections of %s for %s: %s", len(corrections), operator,
+                          tool, error)
+                state.pending = []
+                self.memory.drop_journal(operator, tool, corrections[-1].memory_revision)
+                return
+            except Exception:  # the database is down or full: keep them, try again
+                self._failed(f"could not commit the memory of {operator} for {tool}")
+                return
+            state.revision, state.base, state.base_known = revision, base, True
+            state.included = corrections[-1].memory_revision  # the live memory's revision
+            state.pending = []
+            self.memory.drop_journal(operator, tool, state.included)
+            self.set_committed(operator, tool, revision)
+            if merged:
+                self.merges += 1
+                log.info("merged %d corrections of %s for %s onto another cell's revision %d",
+                         len(corrections), operator, tool, stored)
+                state.live_behind = True
+                try:
+                    self._move_live(key)
+                except Exception:  # the loop did not take it in time: again at the next turn
+                    log.exception("could not move the live memory of %s for %s", operator, tool)
+                    self.request_reload(operator, tool)
             return
+        self._failed(f"the memory of {operator} for {tool} changed {CONFLICT_ATTEMPTS} times "
+                     "in a row while committing", exc_info=False)
+
+    def _failed(self, message: str, *, exc_info: bool = True) -> None:
+        self.failures += 1
+        self._retry_at = time.monotonic() + RETRY_INTERVAL
+        log.error(message, exc_info=exc_info)
+
+    def _reload(self, request: ReloadRequest) -> None:
+        """Move the live memory onto the stored one, if that is newer than its base."""
+        key = (request.operator, request.tool)
+        state = self._state(key)
+        try:
+            if state.pending:
+                self._commit(key)  # may merge, and move the live memory itself
+            stored = self.repository.memory_revision(*key)
+            if stored != state.revision or (state.live_behind and not state.base_known):
+                record = self.repository.memory(*key)
+                state.revision = record.revision if record is not None else 0
+                state.base, state.base_known = _network(record), True
+                state.live_behind = True
+                self.set_committed(*key, state.revision)
+            if state.live_behind:
+                self._move_live(key)
+        except Exception as error:
+            log.warning("could not load the memory of %s for %s: %s", *key, error)
+            request.done.set_exception(error)
+            return
+        request.done.set_result(state.revision)
+
+    def _move_live(self, key: Key) -> None:
+        """Make the live network the base plus the live corrections it does not hold."""
+        state = self._keys[key]
+        net = state.base.copy() if state.base is not None else None
+        through = state.included
+        for entry in self.memory.journal_after(*key, state.included):
+            net = net or self.memory.new_network()
+            net.learn_error(entry.position, entry.error)
+            through = entry.revision
+        self.run_between_ticks(lambda: self.memory.install(*key, net, through))
+        state.live_behind = False
+
+    def _give_up(self) -> None:
+        """At stop: say what could not be committed (it was never reported committed)."""
+        for (operator, tool), state in self._keys.items():
+            if state.pending:
+                log.error("stopping with %d corrections of %s for %s not committed",
+                          len(state.pending), operator, tool)
         with self._lock:
-            if revision > self._committed.get((operator, tool), 0):
-                self._committed[(operator, tool)] = revision
+            left, self._overflow = self._overflow, []
+        for request in left:
+            request.done.set_exception(RuntimeError("the memory writer stopped"))

@@ -1,4 +1,13 @@
-"""The repository: every read and write of the database, one short transaction each."""
+"""The repository: every read and write of the database, one short transaction each.
+
+Memories are written by compare-and-swap on their revision: a write names the revision it
+was made from (``expected_revision``) and succeeds only if that is still the stored one,
+so two cells that share the database never overwrite each other's corrections unseen (the
+loser gets :class:`MemoryConflictError` and merges, see ``app/store/memory_writer.py``). A
+memory's revision only grows: an import or a forget is a new revision of the same row
+(a forgotten memory is a row with no network), never a deleted row whose numbers could
+come back.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +16,7 @@ from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from typing import Any
 
-from sqlalchemy import Engine, delete, func, select
+from sqlalchemy import Engine, delete, func, select, update
 from sqlalchemy.exc import IntegrityError
 
 from app.accounts.tokens import token_digest
@@ -17,6 +26,19 @@ from app.store.models import Correction, LoginSession, Memory, Operator, Tool
 
 class StoreError(ValueError):
     """A write the database refused (an existing name, an unknown operator or tool)."""
+
+
+class MemoryConflictError(StoreError):
+    """A memory write made from a revision that is no longer the stored one."""
+
+    def __init__(self, operator: str, tool: str, expected: int, stored: int) -> None:
+        super().__init__(f"the memory of {operator} for {tool} is at revision {stored}, "
+                         f"not {expected}")
+        self.expected = expected
+        self.stored = stored  # the revision in the database when the write was refused
+
+
+REPLACE_ATTEMPTS = 20  # compare-and-swap tries of an import or a forget before giving up
 
 
 @dataclass(frozen=True)
@@ -181,20 +203,43 @@ class Repository:
         self,
         record: MemoryRecord,
         corrections: Sequence[CorrectionRecord] = (),
+        *,
+        expected_revision: int = 0,
     ) -> None:
-        """Store a memory (a newer revision replaces an older one) and append corrections,
-        in one transaction."""
+        """Store a memory and append corrections, in one transaction, if the stored memory is
+        still at ``expected_revision`` (0: none is stored yet).
+
+        Raises:
+            MemoryConflictError: the stored revision is another (nothing is written).
+            StoreError: an unknown operator or tool, or a revision that does not grow.
+        """
+        if record.revision <= expected_revision:
+            raise StoreError(f"revision {record.revision} does not follow {expected_revision}")
         with self._session() as session:
             operator_id, tool_id = self._ids(session, record.operator, record.tool)
-            row = session.scalar(select(Memory).where(Memory.operator_id == operator_id,
-                                                      Memory.tool_id == tool_id))
-            if row is None:
-                row = Memory(operator_id=operator_id, tool_id=tool_id)
-                session.add(row)
-            if row.revision is None or record.revision >= row.revision:
-                row.revision, row.units = record.revision, record.units
-                row.parameters, row.state = record.parameters, record.state
-                row.preset, row.updated_at = record.preset, record.updated_at
+            values = {"revision": record.revision, "units": record.units,
+                      "parameters": record.parameters, "state": record.state,
+                      "preset": record.preset, "updated_at": record.updated_at}
+            written = session.execute(
+                update(Memory)
+                .where(Memory.operator_id == operator_id, Memory.tool_id == tool_id,
+                       Memory.revision == expected_revision)
+                .values(**values)
+                .execution_options(synchronize_session=False)
+            ).rowcount
+            if written != 1:
+                stored = session.scalar(select(Memory.revision).where(
+                    Memory.operator_id == operator_id, Memory.tool_id == tool_id))
+                if stored is not None or expected_revision != 0:
+                    session.rollback()
+                    raise MemoryConflictError(record.operator, record.tool, expected_revision, stored or 0)
+                session.add(Memory(operator_id=operator_id, tool_id=tool_id, **values))
+                try:
+                    session.flush()  # a cell that inserted the same key first wins
+                except IntegrityError:
+                    session.rollback()
+                    raise MemoryConflictError(record.operator, record.tool, 0,
+                                         self.memory_revision(record.operator, record.tool)) from None
             for c in corrections:
                 c_operator, c_tool = self._ids(session, c.operator, c.tool)
                 session.add(Correction(
@@ -202,6 +247,37 @@ class Repository:
                     y=c.position[1], z=c.position[2], joystick=c.joystick, error=c.error,
                     memory_revision=c.memory_revision))
             session.commit()
+
+    def replace_memory(self, operator: str, tool: str, *, state: dict[str, Any], units: int,
+                       parameters: dict[str, Any], preset: str | None) -> MemoryRecord:
+        """Store ``state`` as the next revision of the memory, whatever the stored one is (an
+        import; ``state`` ``{}`` forgets): compare-and-swap, retried while other cells write.
+
+        Raises:
+            StoreError: an unknown operator or tool, or the memory changed on every try.
+        """
+        for _ in range(REPLACE_ATTEMPTS):
+            expected = self.memory_revision(operator, tool)
+            record = MemoryRecord(operator, tool, expected + 1, units, parameters, state, preset,
+                                  _now())
+            try:
+                self.save_memory(record, expected_revision=expected)
+            except MemoryConflictError:
+                continue
+            return record
+        raise StoreError(f"the memory of {operator} for {tool} kept changing; try again")
+
+    def forget_memory(self, operator: str, tool: str) -> MemoryRecord:
+        """Forget a memory: its next revision has no network (the row stays, so that the
+        revision keeps growing)."""
+        return self.replace_memory(operator, tool, state={}, units=0, parameters={}, preset=None)
+
+    def memory_revision(self, operator: str, tool: str) -> int:
+        """The stored revision of the memory (0: none stored), without reading its state."""
+        with self._session() as session:
+            operator_id, tool_id = self._ids(session, operator, tool)
+            return session.scalar(select(Memory.revision).where(
+                Memory.operator_id == operator_id, Memory.tool_id == tool_id)) or 0
 
     def memory(self, operator: str, tool: str) -> MemoryRecord | None:
         """The stored memory of ``operator`` for ``tool``."""
@@ -223,15 +299,6 @@ class Repository:
                 MemoryRecord(o, t, m.revision, m.units, m.parameters, m.state, m.preset, m.updated_at)
                 for m, o, t in session.execute(query)
             ]
-
-    def delete_memory(self, operator: str, tool: str) -> bool:
-        """Forget a memory; returns whether there was one."""
-        with self._session() as session:
-            operator_id, tool_id = self._ids(session, operator, tool)
-            result = session.execute(delete(Memory).where(Memory.operator_id == operator_id,
-                                                          Memory.tool_id == tool_id))
-            session.commit()
-            return result.rowcount > 0
 
     # -- corrections ----------------------------------------------------------------------
     def corrections(self, *, operator: str | None, offset: int, limit: int) -> tuple[int, list[dict]]:

@@ -2,8 +2,10 @@
 
 An operator reads and changes only their own memories; an admin may read and import all.
 An import is validated whole (document, finite numbers, the network state itself) before
-anything changes, then stored in one transaction, and only then replaces the memory in
-use: a bad document changes nothing and the answer says what is wrong.
+anything changes, then stored in one transaction as the memory's next revision (by
+compare-and-swap: another cell's write in between is never overwritten unseen), and only
+then replaces the memory in use: a bad document changes nothing and the answer says what
+is wrong. A forget is a next revision too, with no network, so that revisions only grow.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from fastapi import APIRouter, HTTPException, Response
 from app.api.deps import CurrentOperator, ServiceDep
 from app.api.messages import MemoryDocument, PreferenceSummary
 from app.learning import MRAN, MRANError
-from app.store.repository import MemoryRecord, OperatorRecord
+from app.store.repository import OperatorRecord, StoreError
 
 router = APIRouter(prefix="/api/preferences", tags=["preferences"])
 
@@ -91,16 +93,15 @@ def update_preference(operator: str, tool: str, document: MemoryDocument, caller
         raise HTTPException(422, f"invalid network: {error}") from None
     if network.n_inputs != 3:
         raise HTTPException(422, f"the network takes {network.n_inputs} inputs; memories take 3")
-    memory = service.memory
-    revision = memory.revision(operator, tool) + 1
     state = network.to_state()
-    record = MemoryRecord(operator, tool, revision, network.n_units, state["params"], state,
-                          "import", datetime.now(UTC))
-    service.repository.save_memory(record)
-    memory.load(operator, tool, state, revision=revision)
-    service.writer.set_committed(operator, tool, revision)
+    try:  # the next revision, whatever another cell wrote meanwhile (compare-and-swap)
+        record = service.repository.replace_memory(operator, tool, state=state, units=network.n_units,
+                                                   parameters=state["params"], preset="import")
+    except StoreError as error:
+        raise HTTPException(409, str(error)) from None
+    service.writer.reload(operator, tool)  # the live memory, with any correction not yet committed
     return PreferenceSummary(operator=operator, tool=tool, units=network.n_units,
-                             revision=revision, updated_at=record.updated_at)
+                             revision=record.revision, updated_at=record.updated_at)
 
 
 @router.delete("/{operator}/{tool}", status_code=204)
@@ -108,7 +109,9 @@ def delete_preference(operator: str, tool: str, caller: CurrentOperator,
                       service: ServiceDep) -> Response:
     """Forget a memory: the camera goes back to the nominal zoom for that tool."""
     _check_access(service, caller, operator, tool)
-    revision = service.memory.forget(operator, tool)
-    service.repository.delete_memory(operator, tool)
-    service.writer.set_committed(operator, tool, revision)
+    try:
+        service.repository.forget_memory(operator, tool)
+    except StoreError as error:
+        raise HTTPException(409, str(error)) from None
+    service.writer.reload(operator, tool)
     return Response(status_code=204)

@@ -1,0 +1,71 @@
+"""What an operator does at the console, scripted over the websocket: arm, drive, teach."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.bench.console_client import ConsoleClient
+
+
+@dataclass(frozen=True)
+class Taught:
+    """A zoom correction taught at one place, as the teaching cell showed it afterwards."""
+
+    position: np.ndarray  # [m] the tool point where it was taught
+    offset: float  # [m] the learned zoom offset there after the correction
+    committed_revision: int  # the revision the cell reported committed after it
+
+
+def arm(client: ConsoleClient) -> dict:
+    """Release then hold the deadman until the state says running."""
+    client.set_input(deadman=False)
+    client.wait_for(lambda s: s["halt_reason"] == "deadman released")
+    client.set_input(deadman=True)
+    return client.wait_for(lambda s: s["mode"] == "running")
+
+
+def drive_to(client: ConsoleClient, goal: np.ndarray, timeout: float = 30.0) -> dict:
+    """Steer the GR tool to ``goal`` [m] with the joystick, as an operator would."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        state = client.state
+        error = goal - np.array(state["gr"]["tool_position"])
+        if np.linalg.norm(error) < 0.004:
+            client.set_input(deadman=True)
+            time.sleep(0.2)
+            return client.state
+        push = np.clip(error / 0.05, -1.0, 1.0)
+        client.set_input(deadman=True, x=float(push[0]), y=float(push[1]), z=float(push[2]))
+        time.sleep(0.02)
+    state = client.state
+    raise AssertionError(f"GR did not reach {goal}: at {state['gr']['tool_position']}, mode "
+                         f"{state['mode']} ({state['halt_reason']}), late ticks {state['late_ticks']}")
+
+
+def wait_committed(client: ConsoleClient, quiet: float = 0.8, timeout: float = 15.0) -> dict:
+    """The state once the committed revision has not changed for ``quiet`` [s]."""
+    deadline = time.monotonic() + timeout
+    last, since = client.state["memory"]["revision"], time.monotonic()
+    while time.monotonic() < deadline:
+        time.sleep(0.05)
+        revision = client.state["memory"]["revision"]
+        if revision != last:
+            last, since = revision, time.monotonic()
+        elif time.monotonic() - since >= quiet:
+            return client.state
+    raise AssertionError(f"the committed revision kept changing for {timeout} s")
+
+
+def teach(client: ConsoleClient, place: np.ndarray, zoom: float, seconds: float) -> Taught:
+    """Drive to ``place``, push the zoom axis to ``zoom`` for ``seconds``, let go, and wait
+    until the correction is committed."""
+    drive_to(client, place)
+    client.set_input(deadman=True, zoom=zoom)
+    time.sleep(seconds)
+    client.set_input(deadman=True)
+    state = wait_committed(client)
+    return Taught(np.array(state["gr"]["tool_position"]), state["zoom"]["learned_offset"],
+                  state["memory"]["revision"])
