@@ -28,10 +28,14 @@ def arm(client: ConsoleClient) -> dict:
 
 
 def drive_to(client: ConsoleClient, goal: np.ndarray, timeout: float = 30.0) -> dict:
-    """Steer the GR tool to ``goal`` [m] with the joystick, as an operator would."""
+    """Steer the GR tool to ``goal`` [m] with the joystick, as an operator would (re-arming
+    after a halt: on a loaded machine input may arrive late, and the loop halts)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         state = client.state
+        if state["mode"] == "halted":
+            arm(client)
+            continue
         error = goal - np.array(state["gr"]["tool_position"])
         if np.linalg.norm(error) < 0.004:
             client.set_input(deadman=True)

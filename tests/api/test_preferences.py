@@ -171,3 +171,35 @@ def test_corrections_are_paged_and_private(client):
     assert client.get("/api/corrections", headers=bearer(token)).json()["total"] == 0
     assert client.get("/api/corrections?operator=bob", headers=bearer(token)).status_code == 403
     assert client.get("/api/corrections?limit=0").status_code in (401, 422)
+
+
+def test_revisions_only_grow_through_a_forget_and_a_restart(tmp_path):
+    net = network_with_units(5)
+    with _app(tmp_path) as first:
+        login(first)
+        imported = first.put(f"/api/preferences/admin/{TOOL}", json=memory_document("admin", TOOL, net))
+        assert first.delete(f"/api/preferences/admin/{TOOL}").status_code == 204
+    with _app(tmp_path) as again:
+        login(again)
+        assert again.get(f"/api/preferences/admin/{TOOL}").status_code == 404
+        answer = again.put(f"/api/preferences/admin/{TOOL}", json=memory_document("admin", TOOL, net))
+        assert answer.json()["revision"] == imported.json()["revision"] + 2, "import, forget, import"
+
+
+def test_an_import_at_one_cell_is_never_hidden_by_another_cells_newer_revision(tmp_path):
+    shared = {"database_url": f"sqlite:///{tmp_path / 'site.sqlite3'}"}
+    settings = [Settings(data_dir=tmp_path / name, admin_password=ADMIN_PASSWORD, **shared)
+                for name in ("a", "b")]
+    with TestClient(create_app(settings[0])) as a, TestClient(create_app(settings[1])) as b:
+        login(a)
+        login(b)
+        for units in (3, 4):  # B's two imports: revisions 1 and 2, unseen by A
+            b.put(f"/api/preferences/admin/{TOOL}",
+                  json=memory_document("admin", TOOL, network_with_units(units)))
+        ours = network_with_units(6)
+        answer = a.put(f"/api/preferences/admin/{TOOL}", json=memory_document("admin", TOOL, ours))
+        assert answer.status_code == 200 and answer.json()["revision"] == 3
+        exported = b.get(f"/api/preferences/admin/{TOOL}").json()
+        assert exported["revision"] == 3 and exported["units"] == 6, "what A reported is stored"
+        assert a.app.state.service.memory.n_units("admin", TOOL) == 6
+        assert a.app.state.service.writer.committed_revision("admin", TOOL) == 3

@@ -1,4 +1,5 @@
-"""Alembic migrations: empty → head, and down and up again on a seeded database."""
+"""Alembic migrations on SQLite and on a real PostgreSQL: empty → head, and down and up
+again on a seeded database."""
 
 from __future__ import annotations
 
@@ -8,20 +9,35 @@ import sqlalchemy as sa
 from alembic.autogenerate import compare_metadata
 from alembic.migration import MigrationContext
 
-from app.store.database import downgrade, make_engine, sqlite_url, upgrade
+from app.store.database import downgrade, make_engine, upgrade
 from app.store.models import Base
 from app.store.repository import CorrectionRecord, MemoryRecord, Repository
 
 
-def test_upgrade_from_empty_to_head_matches_the_models(tmp_path):
-    url = sqlite_url(tmp_path / "db.sqlite3")
+def test_upgrade_from_empty_to_head_matches_the_models(url):
     upgrade(url)
     engine = make_engine(url)
     with engine.connect() as connection:
         assert compare_metadata(MigrationContext.configure(connection), Base.metadata) == []
         version = connection.execute(sa.text("select version_num from alembic_version")).scalar()
-        mode = connection.execute(sa.text("PRAGMA journal_mode")).scalar()
-    assert version == "0002" and mode == "wal"
+        if engine.dialect.name == "sqlite":
+            assert connection.execute(sa.text("PRAGMA journal_mode")).scalar() == "wal"
+    engine.dispose()
+    assert version == "0002"
+
+
+def test_down_to_nothing_and_up_again(url):
+    upgrade(url)
+    downgrade(url, "base")
+    engine = make_engine(url)
+    with engine.connect() as connection:
+        assert set(sa.inspect(connection).get_table_names()) == {"alembic_version"}
+    engine.dispose()
+    upgrade(url)
+    engine = make_engine(url)
+    with engine.connect() as connection:
+        assert compare_metadata(MigrationContext.configure(connection), Base.metadata) == []
+    engine.dispose()
 
 
 def _seed(repository: Repository) -> None:
@@ -34,10 +50,11 @@ def _seed(repository: Repository) -> None:
     )
 
 
-def test_downgrade_and_upgrade_again_keep_the_data(tmp_path):
-    url = sqlite_url(tmp_path / "db.sqlite3")
+def test_downgrade_and_upgrade_again_keep_the_data(url):
     upgrade(url)
-    _seed(Repository(make_engine(url)))
+    seeding = make_engine(url)
+    _seed(Repository(seeding))
+    seeding.dispose()
     downgrade(url, "0001")
     engine = make_engine(url)
     with engine.connect() as connection:
@@ -45,13 +62,15 @@ def test_downgrade_and_upgrade_again_keep_the_data(tmp_path):
     assert "preset" not in columns
     engine.dispose()
     upgrade(url)
-    repository = Repository(make_engine(url))
+    engine = make_engine(url)
+    repository = Repository(engine)
     memory = repository.memory("bob", "gripper")
     assert memory is not None and memory.revision == 3 and memory.state["state"] == {"x": [1, 2]}
     assert memory.preset is None, "the column came back empty, the row survived"
     total, rows = repository.corrections(operator="bob", offset=0, limit=10)
     assert total == 1 and rows[0]["position"] == [1.0, 2.0, 3.0]
     assert [o.name for o in repository.operators()] == ["bob"]
+    engine.dispose()
 
 
 def test_db_upgrade_command(tmp_path, monkeypatch, capsys):
