@@ -12,9 +12,9 @@ compare-and-swap on the base's revision, in one transaction with the corrections
 - the stored revision is still the base's: committed; the corrections are numbered
   base + 1, base + 2, …, so that the memory at revision R holds exactly the logged
   corrections up to R;
-- another cell committed in between (:class:`MemoryConflictError`): the newer stored memory is
-  read, this cell's corrections are replayed onto it and written after it; nothing of
-  either side is lost. The live network then moves onto the merged one (see
+- another cell committed in between (:class:`MemoryConflictError`): the newer stored
+  memory is read, this cell's corrections are replayed onto it and written after it;
+  nothing of either side is lost. The live network then moves onto the merged one (see
   :class:`JournaledMemory`), keeping the corrections trained meanwhile.
 
 A request fails only where the database does: the corrections stay pending and are tried
@@ -23,9 +23,12 @@ the state reports as ``memory.revision``, names only revisions that are in the d
 A reload (an operator takes control, a tool is mounted, an import or a forget) reads the
 stored memory and moves the live network onto it the same way.
 
-Moves onto a newer network are prepared here (decode, replay) and swapped in by
-``run_between_ticks`` (the loop's :meth:`~app.loop.control_loop.ControlLoop.call`), so
-that the control thread never waits for the database or a decode.
+Moves onto a newer network are prepared here (read, decode, replay) and swapped in by
+``run_between_ticks`` (the loop's :meth:`~app.loop.control_loop.ControlLoop.call`, a dict
+assignment between two ticks), so that the control thread never waits for the database.
+The decode does share the process's GIL with the loop: a reload of a 1000-unit memory
+raised the loop's compute p99 from about 1 to 3 ms (2 shared cores); a reload that finds
+the revision unchanged reads one integer and decodes nothing.
 """
 
 from __future__ import annotations
@@ -73,6 +76,7 @@ class _KeyState:
     base_known: bool = False
     included: int = 0  # the live memory's revision up to which the base holds its journal
     live_behind: bool = False  # the live network could not be moved onto the base yet
+    reload_failed: bool = False  # the last reload failed: it is tried again
     pending: list[CorrectionRecord] = field(default_factory=list)  # not committed yet
 
 
@@ -174,6 +178,9 @@ class MemoryWriter:
             for key, state in self._keys.items():
                 if state.pending and (key in commits or retry):
                     self._commit(key)
+            if retry and not stopping:  # reloads the database refused: once more
+                reloads += [ReloadRequest(*key) for key, state in self._keys.items()
+                            if state.reload_failed]
             for request in reloads:
                 self._reload(request)
             if stopping and self.requests.empty():
@@ -265,9 +272,13 @@ class MemoryWriter:
             if state.live_behind:
                 self._move_live(key)
         except Exception as error:
-            log.warning("could not load the memory of %s for %s: %s", *key, error)
+            log.warning("could not load the memory of %s for %s (tried again in %.0f s): %s",
+                        *key, RETRY_INTERVAL, error)
+            state.reload_failed = True
+            self._retry_at = time.monotonic() + RETRY_INTERVAL
             request.done.set_exception(error)
             return
+        state.reload_failed = False
         request.done.set_result(state.revision)
 
     def _move_live(self, key: Key) -> None:

@@ -10,6 +10,7 @@ is wrong. A forget is a next revision too, with no network, so that revisions on
 
 from __future__ import annotations
 
+import logging
 import math
 from datetime import UTC, datetime
 from typing import Any
@@ -22,6 +23,7 @@ from app.learning import MRAN, MRANError
 from app.store.repository import OperatorRecord, StoreError
 
 router = APIRouter(prefix="/api/preferences", tags=["preferences"])
+log = logging.getLogger(__name__)
 
 
 def _check_access(service, caller: OperatorRecord, operator: str, tool: str) -> None:
@@ -47,6 +49,18 @@ def _first_non_finite(value: Any, where: str = "network") -> str | None:
         if found:
             return found
     return None
+
+
+def _use_now(service, operator: str, tool: str) -> None:
+    """Load the stored memory into the running loop (with any correction of its own not yet
+    committed on top). The change is committed already: if the loop cannot load it now
+    (its process is restarting, the database just went away), it loads it later, when the
+    writer tries again or the operator next takes control."""
+    try:
+        service.writer.reload(operator, tool)
+    except Exception as error:
+        log.warning("the memory of %s for %s is stored; the loop will load it later: %s",
+                    operator, tool, error)
 
 
 @router.get("", response_model=list[PreferenceSummary])
@@ -99,7 +113,7 @@ def update_preference(operator: str, tool: str, document: MemoryDocument, caller
                                                    parameters=state["params"], preset="import")
     except StoreError as error:
         raise HTTPException(409, str(error)) from None
-    service.writer.reload(operator, tool)  # the live memory, with any correction not yet committed
+    _use_now(service, operator, tool)
     return PreferenceSummary(operator=operator, tool=tool, units=network.n_units,
                              revision=record.revision, updated_at=record.updated_at)
 
@@ -113,5 +127,5 @@ def delete_preference(operator: str, tool: str, caller: CurrentOperator,
         service.repository.forget_memory(operator, tool)
     except StoreError as error:
         raise HTTPException(409, str(error)) from None
-    service.writer.reload(operator, tool)
+    _use_now(service, operator, tool)
     return Response(status_code=204)
