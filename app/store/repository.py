@@ -267,9 +267,11 @@ class Repository:
             return record
         raise StoreError(f"the memory of {operator} for {tool} kept changing; try again")
 
-    def forget_memory(self, operator: str, tool: str) -> MemoryRecord:
+    def forget_memory(self, operator: str, tool: str) -> MemoryRecord | None:
         """Forget a memory: its next revision has no network (the row stays, so that the
-        revision keeps growing)."""
+        revision keeps growing); None if none was ever stored."""
+        if self.memory_revision(operator, tool) == 0:
+            return None
         return self.replace_memory(operator, tool, state={}, units=0, parameters={}, preset=None)
 
     def memory_revision(self, operator: str, tool: str) -> int:

@@ -88,6 +88,11 @@ def test_an_import_and_a_forget_are_next_revisions(repository: Repository) -> No
     assert again.revision == 7
 
 
+def test_forgetting_what_was_never_stored_writes_nothing(repository: Repository) -> None:
+    assert repository.forget_memory("ada", TOOL) is None
+    assert repository.memory("ada", TOOL) is None and repository.memory_revision("ada", TOOL) == 0
+
+
 def test_an_unknown_operator_or_tool_is_refused(repository: Repository) -> None:
     with pytest.raises(StoreError, match="unknown operator"):
         repository.forget_memory("nobody", TOOL)
