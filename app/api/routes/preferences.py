@@ -2,12 +2,15 @@
 
 An operator reads and changes only their own memories; an admin may read and import all.
 An import is validated whole (document, finite numbers, the network state itself) before
-anything changes, then stored in one transaction, and only then replaces the memory in
-use: a bad document changes nothing and the answer says what is wrong.
+anything changes, then stored in one transaction as the memory's next revision (by
+compare-and-swap: another cell's write in between is never overwritten unseen), and only
+then replaces the memory in use: a bad document changes nothing and the answer says what
+is wrong. A forget is a next revision too, with no network, so that revisions only grow.
 """
 
 from __future__ import annotations
 
+import logging
 import math
 from datetime import UTC, datetime
 from typing import Any
@@ -17,9 +20,10 @@ from fastapi import APIRouter, HTTPException, Response
 from app.api.deps import CurrentOperator, ServiceDep
 from app.api.messages import MemoryDocument, PreferenceSummary
 from app.learning import MRAN, MRANError
-from app.store.repository import MemoryRecord, OperatorRecord
+from app.store.repository import OperatorRecord, StoreError
 
 router = APIRouter(prefix="/api/preferences", tags=["preferences"])
+log = logging.getLogger(__name__)
 
 
 def _check_access(service, caller: OperatorRecord, operator: str, tool: str) -> None:
@@ -45,6 +49,18 @@ def _first_non_finite(value: Any, where: str = "network") -> str | None:
         if found:
             return found
     return None
+
+
+def _use_now(service, operator: str, tool: str) -> None:
+    """Load the stored memory into the running loop (with any correction of its own not yet
+    committed on top). The change is committed already: if the loop cannot load it now
+    (its process is restarting, the database just went away), it loads it later, when the
+    writer tries again or the operator next takes control."""
+    try:
+        service.writer.reload(operator, tool)
+    except Exception as error:
+        log.warning("the memory of %s for %s is stored; the loop will load it later: %s",
+                    operator, tool, error)
 
 
 @router.get("", response_model=list[PreferenceSummary])
@@ -91,16 +107,15 @@ def update_preference(operator: str, tool: str, document: MemoryDocument, caller
         raise HTTPException(422, f"invalid network: {error}") from None
     if network.n_inputs != 3:
         raise HTTPException(422, f"the network takes {network.n_inputs} inputs; memories take 3")
-    memory = service.memory
-    revision = memory.revision(operator, tool) + 1
     state = network.to_state()
-    record = MemoryRecord(operator, tool, revision, network.n_units, state["params"], state,
-                          "import", datetime.now(UTC))
-    service.repository.save_memory(record)
-    memory.load(operator, tool, state, revision=revision)
-    service.writer.set_committed(operator, tool, revision)
+    try:  # the next revision, whatever another cell wrote meanwhile (compare-and-swap)
+        record = service.repository.replace_memory(operator, tool, state=state, units=network.n_units,
+                                                   parameters=state["params"], preset="import")
+    except StoreError as error:
+        raise HTTPException(409, str(error)) from None
+    _use_now(service, operator, tool)
     return PreferenceSummary(operator=operator, tool=tool, units=network.n_units,
-                             revision=revision, updated_at=record.updated_at)
+                             revision=record.revision, updated_at=record.updated_at)
 
 
 @router.delete("/{operator}/{tool}", status_code=204)
@@ -108,7 +123,9 @@ def delete_preference(operator: str, tool: str, caller: CurrentOperator,
                       service: ServiceDep) -> Response:
     """Forget a memory: the camera goes back to the nominal zoom for that tool."""
     _check_access(service, caller, operator, tool)
-    revision = service.memory.forget(operator, tool)
-    service.repository.delete_memory(operator, tool)
-    service.writer.set_committed(operator, tool, revision)
+    try:
+        service.repository.forget_memory(operator, tool)
+    except StoreError as error:
+        raise HTTPException(409, str(error)) from None
+    _use_now(service, operator, tool)
     return Response(status_code=204)
