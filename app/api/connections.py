@@ -3,6 +3,12 @@
 The first connection controls when nobody does; the others observe. Control moves only
 openly: a connection takes it (the previous holder is told who took it) or releases it.
 When the controller leaves, nobody controls until a connection takes control.
+
+Each connection remembers the digest of the session token it opened with, so that a
+logout through this service can end that session's connections at once
+(:meth:`ConnectionHub.end_session`); sessions ended elsewhere (another service on the same
+database, an expiry, a removed operator) are found by the connection's own periodic check
+(``app/api/websocket.py``).
 """
 
 from __future__ import annotations
@@ -20,6 +26,8 @@ class Connection:
 
     operator: str
     role: str
+    session: str = ""  # SHA-256 of the session token the connection opened with
+    ended: asyncio.Event = field(default_factory=asyncio.Event)  # its session is over
     outbox: asyncio.Queue[str] = field(default_factory=lambda: asyncio.Queue(maxsize=512))
     id: int = field(default_factory=lambda: next(_ids))
     controller: bool = False
@@ -39,9 +47,10 @@ class ConnectionHub:
         self._connections: list[Connection] = []
         self.controller: Connection | None = None
 
-    def join(self, operator: str, role: str) -> Connection:
-        """Register a connection; it controls if nobody does."""
-        connection = Connection(operator, role)
+    def join(self, operator: str, role: str, session: str = "") -> Connection:
+        """Register a connection of the session with token digest ``session``; it
+        controls if nobody does."""
+        connection = Connection(operator, role, session)
         self._connections.append(connection)
         if self.controller is None:
             self._give_control(connection)
@@ -68,6 +77,14 @@ class ConnectionHub:
         connection.controller = False
         self.controller = None
         return True
+
+    def end_session(self, session: str) -> int:
+        """Mark every connection of the session with token digest ``session`` as ended
+        (each closes itself, halting first if it controls); returns how many."""
+        ended = [c for c in self._connections if c.session == session]
+        for connection in ended:
+            connection.ended.set()
+        return len(ended)
 
     def _give_control(self, connection: Connection) -> None:
         if self.controller is not None:

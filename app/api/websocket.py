@@ -11,17 +11,27 @@ as soon as they arrive, acks of applied input and control notices. A bad message
 answered with an ``error`` and changes nothing; after ``MAX_CONSECUTIVE_ERRORS`` in a row
 the connection is closed with 1008. The loop is told at once when the controlling
 connection goes, with or without a close frame.
+
+The session is checked for the connection's whole life, not only at the handshake: a
+third task looks it up in the database every ``SESSION_CHECK_INTERVAL`` (an indexed
+lookup, run off the event loop), so that a logout on any service that shares the
+database, an expiry or the removal of the operator ends the connection within a second;
+a logout through this service ends it at once (:meth:`ConnectionHub.end_session`). An
+ended session halts the robots first (if the connection controls them), then closes the
+socket with 1008; nothing the connection sends is applied after that.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import logging
 import time
 
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from pydantic import TypeAdapter, ValidationError
 
+from app.accounts.tokens import token_digest
 from app.api.connections import Connection, ConnectionHub
 from app.api.deps import token_from
 from app.api.messages import (
@@ -39,9 +49,12 @@ from app.loop.joystick import JoystickInput
 from app.loop.safety import InputSample
 from app.service import Service
 
+log = logging.getLogger(__name__)
 router = APIRouter()
 MAX_CONSECUTIVE_ERRORS = 10
 OBSERVER_NOTICE_INTERVAL = 1.0  # [s] between notices to an observer that tries to move
+SESSION_CHECK_INTERVAL = 0.4  # [s] between two database checks of a connection's session
+SESSION_CHECK_FAILURES = 5  # database errors in a row after which the session counts as ended
 _client_message = TypeAdapter(ClientMessage)
 
 
@@ -78,7 +91,7 @@ async def joystick_socket(websocket: WebSocket) -> None:
         await websocket.close(code=1008, reason="log in first")
         return
     await websocket.accept()
-    connection = hub.join(operator.name, operator.role)
+    connection = hub.join(operator.name, operator.role, token_digest(token))
     if connection.controller:
         _hand_over(service, connection)
     loop = asyncio.get_running_loop()
@@ -90,15 +103,56 @@ async def joystick_socket(websocket: WebSocket) -> None:
 
     service.loop.add_ack_listener(on_ack)
     writer = asyncio.create_task(_write(websocket, service, hub, connection))
+    reader = asyncio.create_task(_read(websocket, service, hub, connection))
+    guard = asyncio.create_task(_guard_session(service, connection, token, operator.name))
     try:
-        await _read(websocket, service, hub, connection)
+        await asyncio.wait({reader, guard}, return_when=asyncio.FIRST_COMPLETED)
+        if connection.ended.is_set():
+            _leave(service, hub, connection)  # halt before anything else
+            writer.cancel()
+            with contextlib.suppress(Exception):
+                await websocket.close(code=1008, reason="the session has ended: log in again")
     finally:
         service.loop.remove_ack_listener(on_ack)
-        writer.cancel()
-        with contextlib.suppress(asyncio.CancelledError, Exception):
-            await writer
-        if hub.leave(connection):
-            service.loop.set_controller_connected(False)
+        for task in (reader, guard, writer):
+            task.cancel()
+        for task in (reader, guard, writer):
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await task
+        _leave(service, hub, connection)
+
+
+def _leave(service: Service, hub: ConnectionHub, connection: Connection) -> None:
+    """Forget ``connection``; the robots halt at once if it controlled them."""
+    if hub.leave(connection):
+        service.loop.set_controller_connected(False)
+
+
+async def _guard_session(service: Service, connection: Connection, token: str,
+                         operator: str) -> None:
+    """Return (with ``connection.ended`` set) once the connection's session has ended:
+    at once for a logout through this service, else within ``SESSION_CHECK_INTERVAL`` of
+    the database no longer holding it (logout elsewhere, expiry, operator removed)."""
+    failures = 0
+    while True:
+        with contextlib.suppress(TimeoutError):
+            await asyncio.wait_for(connection.ended.wait(), SESSION_CHECK_INTERVAL)
+            return
+        try:
+            current = await asyncio.to_thread(service.repository.session_operator, token)
+        except Exception:  # the database is unreachable: it cannot vouch for the session
+            failures += 1
+            log.warning("could not check %s's session (%d in a row)", operator, failures,
+                        exc_info=failures == 1)
+            if failures < SESSION_CHECK_FAILURES:
+                continue
+            current = None
+        else:
+            failures = 0
+        if current is None or current.name != operator:
+            log.info("%s's session has ended: closing their console connection", operator)
+            connection.ended.set()
+            return
 
 
 def _hand_over(service: Service, connection: Connection) -> None:
@@ -145,6 +199,8 @@ async def _apply(websocket: WebSocket, service: Service, hub: ConnectionHub,
                  connection: Connection, message) -> None:
     if isinstance(message, EstopMessage):
         service.loop.estop(f"e-stop from {connection.operator}'s console")  # anyone may stop
+    elif connection.ended.is_set():
+        return  # the session is over: nothing but an e-stop is applied
     elif isinstance(message, TakeControlMessage):
         previous = hub.take(connection)
         if previous is not None or connection.controller:

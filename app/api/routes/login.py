@@ -6,9 +6,10 @@ from datetime import timedelta
 
 from fastapi import APIRouter, HTTPException, Request, Response
 from fastapi.responses import RedirectResponse
+from starlette.concurrency import run_in_threadpool
 
 from app.accounts.passwords import verify_password
-from app.accounts.tokens import new_token
+from app.accounts.tokens import new_token, token_digest
 from app.api.deps import SESSION_COOKIE, CurrentOperator, ServiceDep, token_from
 from app.api.messages import LoginAnswer, LoginRequest, LoginStatus, OperatorInfo
 
@@ -61,11 +62,13 @@ def create_login(body: LoginRequest, request: Request, response: Response,
 
 
 @router.post("/logout", status_code=204)
-def delete_login(request: Request, service: ServiceDep, _operator: CurrentOperator) -> Response:
-    """End this session (its token stops working) and clear the cookie."""
+async def delete_login(request: Request, service: ServiceDep, _operator: CurrentOperator) -> Response:
+    """End this session (its token stops working), close its console connections (the
+    robots halt if one of them was in control) and clear the cookie."""
     token = token_from(request.headers, request.cookies)
     if token:
-        service.repository.end_session(token)
+        await run_in_threadpool(service.repository.end_session, token)
+        request.app.state.hub.end_session(token_digest(token))
     response = Response(status_code=204)
     response.delete_cookie(SESSION_COOKIE, path="/")
     return response
