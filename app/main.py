@@ -8,6 +8,7 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
 from fastapi import Depends, FastAPI, Request
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
@@ -28,6 +29,7 @@ from app.api.routes import (
     state,
     tools,
 )
+from app.api.validation_errors import validation_error_answer
 from app.runtime.control_client import ControlProcessError
 from app.scene import CellScene
 from app.service import Service
@@ -72,6 +74,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         lifespan=lifespan,
     )
     app.add_middleware(BodyLimitMiddleware, max_bytes=MAX_BODY_BYTES)
+    app.add_exception_handler(RequestValidationError, validation_error_answer)
 
     @app.exception_handler(ControlProcessError)
     async def control_process_unavailable(_request: Request, error: ControlProcessError) -> JSONResponse:

@@ -103,5 +103,5 @@ def _ensure_admin(settings: Settings, repository: Repository) -> str | None:
     if given:
         return None
     token = new_token()
-    repository.create_session("admin", token, LOGIN_LINK_LIFETIME, one_time=True)
+    repository.create_login_link("admin", token, LOGIN_LINK_LIFETIME)
     return f"http://{settings.host}:{settings.port}/api/login/link?token={token}"

@@ -40,6 +40,11 @@ class Settings(BaseSettings):
     mran_params: dict[str, Any] = Field(
         default_factory=dict, description='M-RAN parameters over the preset, as JSON: {"kappa": 0.2}'
     )
+    max_memory_units: int = Field(
+        2000, ge=1, le=100_000,
+        description="most units of one memory (operator x tool): imports above are refused "
+        "and learning stops growing the network there",
+    )
     input_timeout_ms: float = Field(
         100.0, gt=0.0, le=1000.0, description="input older than this halts the robots [ms]"
     )

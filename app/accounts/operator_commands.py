@@ -5,7 +5,8 @@ from __future__ import annotations
 import getpass
 import os
 
-from app.accounts.passwords import MIN_PASSWORD_LENGTH, hash_password
+from app.accounts.operator_names import check_operator_name
+from app.accounts.passwords import MAX_PASSWORD_LENGTH, MIN_PASSWORD_LENGTH, hash_password
 from app.settings import Settings
 from app.store.database import make_engine, upgrade
 from app.store.repository import Repository, StoreError
@@ -36,14 +37,17 @@ def _new_password() -> str:
 
 
 def add_operator(settings: Settings, name: str, admin: bool) -> int:
-    """Create an account; the password comes from LCP_NEW_PASSWORD or a prompt."""
+    """Create an account (a name valid as for the API); the password comes from
+    LCP_NEW_PASSWORD or a prompt."""
     try:
+        name = check_operator_name(name)
         password = _new_password()
     except ValueError as error:
         print(f"learning-camera: {error}")
         return 1
-    if len(password) < MIN_PASSWORD_LENGTH:
-        print(f"learning-camera: a password needs at least {MIN_PASSWORD_LENGTH} characters")
+    if not MIN_PASSWORD_LENGTH <= len(password) <= MAX_PASSWORD_LENGTH:
+        print(f"learning-camera: a password needs {MIN_PASSWORD_LENGTH}-{MAX_PASSWORD_LENGTH} "
+              "characters")
         return 1
     try:
         _repository(settings).create_operator(name, hash_password(password),
@@ -63,7 +67,8 @@ def list_operators(settings: Settings) -> int:
 
 
 def remove_operator(settings: Settings, name: str) -> int:
-    """Delete an account with its memories and corrections."""
+    """Delete an account with its memories and corrections (any stored name, also one
+    the name rule refuses: so a bad row can be removed)."""
     if not _repository(settings).remove_operator(name):
         print(f"learning-camera: no operator called {name!r}")
         return 1

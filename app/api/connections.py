@@ -32,6 +32,7 @@ class Connection:
     id: int = field(default_factory=lambda: next(_ids))
     controller: bool = False
     last_notice: float = float("-inf")  # [s] monotonic, last "you observe" notice
+    last_seq: int = -1  # seq of the last input accepted (older or repeated input is refused)
 
     def send_later(self, text: str) -> None:
         """Queue a message for this connection's writer (drops the oldest if full)."""

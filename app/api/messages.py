@@ -11,6 +11,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from app.accounts.operator_names import OperatorName
+
 Axis = Annotated[float, Field(ge=-1.0, le=1.0, allow_inf_nan=False, strict=True)]
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Vector3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
@@ -103,6 +105,8 @@ class MemoryState(Message):
 
     units: int
     revision: int
+    max_units: int  # LCP_MAX_MEMORY_UNITS: at this size the network grows no more
+    full: bool  # units >= max_units: corrections only adjust the existing units
 
 
 class StateMessage(Message):
@@ -116,6 +120,8 @@ class StateMessage(Message):
     tool: str
     mode: Literal["running", "halted", "estop"]
     halt_reason: str | None
+    estop_by: str | None  # operator who latched the last e-stop (None: the system, or none yet)
+    estop_reset_by: str | None  # operator who reset it (None while latched, or never reset)
     zoom: ZoomState
     pointing_error_deg: Finite
     gr: GantryRobotState
@@ -184,10 +190,11 @@ class SessionInfo(Message):
 
 
 class EstopState(Message):
-    """The e-stop latch."""
+    """The e-stop latch, and who latched or reset it."""
 
     mode: Literal["running", "halted", "estop"]
     halt_reason: str | None
+    by: str | None = None  # the operator who latched (``POST /api/estop``) or reset it
 
 
 class LoopTiming(Message):
@@ -238,7 +245,7 @@ class LoginStatus(Message):
 class OperatorCreate(Message):
     """``POST /api/operators`` (admin)."""
 
-    name: Name
+    name: OperatorName  # the rule of app/accounts/operator_names.py, as the command line
     password: Password
     role: Literal["operator", "admin"] = "operator"
 
@@ -262,10 +269,10 @@ class MemoryDocument(Message):
 
     format: Literal["learning-camera/memory"] = MEMORY_FORMAT
     version: Literal[1] = 1
-    operator: Name
+    operator: OperatorName
     tool: Name
-    revision: int = Field(ge=0)
-    units: int = Field(ge=0)
+    revision: int = Field(ge=0, le=2**63 - 1)
+    units: int = Field(ge=0, le=2**63 - 1)
     parameters: dict[str, Any]
     network: dict[str, Any]  # MRAN.to_state(): validated by MRAN.from_state on import
     exported_at: datetime | None = None

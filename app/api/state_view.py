@@ -39,6 +39,8 @@ def state_message(
         tool=snapshot.tool,
         mode=snapshot.decision.mode,
         halt_reason=snapshot.decision.halt_reason,
+        estop_by=snapshot.estop_by,
+        estop_reset_by=snapshot.estop_reset_by,
         zoom=ZoomState(
             nominal=nominal,
             learned_offset=report.learned_offset,
@@ -55,7 +57,9 @@ def state_message(
         ),
         clearance_m=cell.fr_clearance,
         memory=MemoryState(
-            units=units, revision=service.writer.committed_revision(snapshot.operator, snapshot.tool)
+            units=units, revision=service.writer.committed_revision(snapshot.operator, snapshot.tool),
+            max_units=service.settings.max_memory_units,
+            full=units >= service.settings.max_memory_units,
         ),
         input_age_ms=age,
         late_ticks=snapshot.late_ticks,

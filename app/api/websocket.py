@@ -185,9 +185,10 @@ async def _read(websocket: WebSocket, service: Service, hub: ConnectionHub,
             except ValidationError as error:
                 problem = describe(error)
             else:
-                errors = 0
-                await _apply(websocket, service, hub, connection, parsed)
-                continue
+                problem = await _apply(websocket, service, hub, connection, parsed)
+                if problem is None:
+                    errors = 0
+                    continue
         errors += 1
         await websocket.send_text(ErrorMessage(message=problem).model_dump_json())
         if errors >= MAX_CONSECUTIVE_ERRORS:
@@ -196,11 +197,13 @@ async def _read(websocket: WebSocket, service: Service, hub: ConnectionHub,
 
 
 async def _apply(websocket: WebSocket, service: Service, hub: ConnectionHub,
-                 connection: Connection, message) -> None:
+                 connection: Connection, message) -> str | None:
+    """Carry out a valid message; returns why it was refused, if it was."""
     if isinstance(message, EstopMessage):
-        service.loop.estop(f"e-stop from {connection.operator}'s console")  # anyone may stop
+        service.loop.estop(f"e-stop from {connection.operator}'s console",  # anyone may stop
+                           by=connection.operator)
     elif connection.ended.is_set():
-        return  # the session is over: nothing but an e-stop is applied
+        return None  # the session is over: nothing but an e-stop is applied
     elif isinstance(message, TakeControlMessage):
         previous = hub.take(connection)
         if previous is not None or connection.controller:
@@ -218,12 +221,17 @@ async def _apply(websocket: WebSocket, service: Service, hub: ConnectionHub,
             connection.send_later(ControlMessage(
                 controller=False, holder=None, message="you released control").model_dump_json())
     elif isinstance(message, InputMessage):
+        if message.seq <= connection.last_seq:
+            return (f"input seq {message.seq} is not newer than {connection.last_seq}, the last "
+                    "one accepted: refused")
+        connection.last_seq = message.seq
         if connection.controller:
             axes = message.axes
             joystick = JoystickInput(axes.x, axes.y, axes.z, axes.yaw, axes.zoom, message.deadman)
             service.loop.submit_input(InputSample(message.seq, joystick, time.monotonic()))
         else:
             await _tell_observer(websocket, connection, message)
+    return None
 
 
 async def _tell_observer(websocket: WebSocket, connection: Connection, message) -> None:

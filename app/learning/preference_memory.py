@@ -20,10 +20,18 @@ while other threads (web API, 3D scene, persistence) read. One lock guards the
 table; it is held for one learning step or for copying one network (tens of
 µs at K = 1000), never while a state is serialised. :meth:`snapshot` and
 :meth:`network` return independent copies, safe to use from any thread.
+
+Size: with ``max_units`` set (the service's ``LCP_MAX_MEMORY_UNITS``), no network of the
+table grows past it, nor past :data:`GLOBAL_EKF_MAX_UNITS` with the global EKF (its
+covariance grows with K²): a sample that would add a unit to a full network takes an
+EKF step on the existing units instead (:class:`MRAN`'s ``max_units``), and the first
+time a network is full a warning is logged. A loaded state keeps the units it has even
+if more than the bound (refusing it would lose a stored memory), but never grows.
 """
 
 from __future__ import annotations
 
+import logging
 import threading
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -32,6 +40,10 @@ from app.learning.errors import MRANError
 from app.learning.mran import MRAN
 
 Key = tuple[str, str]
+log = logging.getLogger(__name__)
+#: Most units of a network with the global EKF: its (1+7K)² covariance is 4 MB and a
+#: step ~1.4 ms at K = 100 (``learning-camera bench mran``), 392 MB at K = 1000.
+GLOBAL_EKF_MAX_UNITS = 100
 
 
 class PreferenceMemory:
@@ -41,6 +53,8 @@ class PreferenceMemory:
         n_inputs: dimension of the position p (3: wrist position in metres).
         params: keyword arguments of :class:`MRAN` for every new network
             (default: the paper's Table 1 and MRAN's documented defaults).
+        max_units: most units of any network of the table (None: the networks' own
+            ``max_units``), see the module docstring.
 
     Example:
         >>> memory = PreferenceMemory()
@@ -52,17 +66,33 @@ class PreferenceMemory:
         (3, [('ada', 'vibrometer')])
     """
 
-    def __init__(self, n_inputs: int = 3, params: Mapping[str, Any] | None = None) -> None:
+    def __init__(self, n_inputs: int = 3, params: Mapping[str, Any] | None = None, *,
+                 max_units: int | None = None) -> None:
         """Validate the network parameters once; the table starts empty."""
+        if max_units is not None and (isinstance(max_units, bool) or not isinstance(max_units, int)
+                                      or max_units < 0):
+            raise MRANError(f"max_units must be None or an integer >= 0, got {max_units!r}")
         self.n_inputs = n_inputs
+        self.max_units = max_units
         self.params = dict(params or {})
         try:
             self._empty = MRAN(n_inputs, **self.params)  # validates; answers unknown keys
         except TypeError as exc:
             raise MRANError(f"invalid M-RAN parameters for the memory: {exc}") from None
+        self._empty.max_units = self.unit_bound(self._empty)
+        self.params["max_units"] = self._empty.max_units
         self._lock = threading.Lock()
         self._nets: dict[Key, MRAN] = {}
         self._revisions: dict[Key, int] = {}
+        self._full: set[Key] = set()  # keys whose network was reported full
+
+    def unit_bound(self, net: MRAN) -> int | None:
+        """The most units ``net`` may have in this table: its own ``max_units``, the
+        table's and, with the global EKF, :data:`GLOBAL_EKF_MAX_UNITS`, whichever is least."""
+        bounds = [b for b in (net.max_units, self.max_units) if b is not None]
+        if net.ekf == "global":
+            bounds.append(GLOBAL_EKF_MAX_UNITS)
+        return min(bounds) if bounds else None
 
     @staticmethod
     def _key(operator: str, tool: str) -> Key:
@@ -94,6 +124,18 @@ class PreferenceMemory:
             if fresh:
                 self._nets[key] = net
             self._revisions[key] = self._revisions.get(key, 0) + 1
+            full = net.max_units is not None and net.n_units >= net.max_units
+        if full and key not in self._full:
+            self._full.add(key)
+            log.warning("the memory of %s for %s is full (%d units): it no longer grows; "
+                        "corrections adjust its existing units", operator, tool, net.n_units)
+
+    def is_full(self, operator: str, tool: str) -> bool:
+        """Whether the key's network has reached its unit bound (it grows no more)."""
+        key = self._key(operator, tool)
+        with self._lock:
+            net = self._nets.get(key)
+            return net is not None and net.max_units is not None and net.n_units >= net.max_units
 
     def revision(self, operator: str, tool: str) -> int:
         """How many times the key's network has changed (0 for an unknown key)."""
@@ -138,9 +180,11 @@ class PreferenceMemory:
             raise MRANError(
                 f"state has n_inputs={net.n_inputs}, this memory takes {self.n_inputs}"
             )
+        net.max_units = self.unit_bound(net)
         with self._lock:
             current = self._revisions.get(key, 0)
             self._nets[key] = net
+            self._full.discard(key)
             self._revisions[key] = current + 1 if revision is None else max(current, revision)
 
     def forget(self, operator: str, tool: str) -> int:
@@ -148,6 +192,7 @@ class PreferenceMemory:
         key = self._key(operator, tool)
         with self._lock:
             self._nets.pop(key, None)
+            self._full.discard(key)
             self._revisions[key] = self._revisions.get(key, 0) + 1
             return self._revisions[key]
 

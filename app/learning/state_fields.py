@@ -1,7 +1,8 @@
 """Validated reading of the fields of a saved network state.
 
 A saved state comes from JSON, a database or another process, so every field
-is checked for presence, type, shape and finiteness before it is used. Every
+is checked for presence, type, shape, finiteness and range (±1e100, as the learners'
+inputs) before it is used. Every
 refusal is an :class:`MRANError` that names the field.
 """
 
@@ -13,6 +14,9 @@ from typing import Any
 import numpy as np
 
 from app.learning.errors import MRANError
+from app.learning.input_checks import LIMIT
+
+MAX_COUNT = 2**63 - 1  # largest count in a state (a sample counter: never reached)
 
 
 def require_mapping(value: Any, name: str) -> Mapping:
@@ -42,12 +46,16 @@ def as_finite_array(state: Mapping, key: str, shape: tuple[int, ...]) -> np.ndar
         raise MRANError(f"state field {key!r} is not numeric")
     try:
         array = np.asarray(value, dtype=float)
+    except OverflowError:  # an integer such as 10**400
+        raise MRANError(f"state field {key!r} holds a number out of range (|v| <= {LIMIT:g})") from None
     except (TypeError, ValueError) as exc:
         raise MRANError(f"state field {key!r} is not numeric or ragged: {exc}") from None
     if array.shape != shape:
         raise MRANError(f"state field {key!r} has shape {array.shape}, expected {shape}")
     if not np.isfinite(array).all():
         raise MRANError(f"state field {key!r} holds NaN or infinity")
+    if array.size and np.abs(array).max() > LIMIT:
+        raise MRANError(f"state field {key!r} holds a number out of range (|v| <= {LIMIT:g})")
     return array
 
 
@@ -56,6 +64,6 @@ def as_count(state: Mapping, key: str) -> int:
     if key not in state:
         raise MRANError(f"state field {key!r} is missing")
     value = state[key]
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-        raise MRANError(f"state field {key!r} must be a non-negative integer, got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 0 <= value <= MAX_COUNT:
+        raise MRANError(f"state field {key!r} must be an integer in [0, 2**63), got {value!r:.40}")
     return int(value)

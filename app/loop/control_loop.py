@@ -44,6 +44,8 @@ class LoopSnapshot:
     late_ticks: int
     worst_lateness: float  # [s]
     compute_time: float  # [s] of this tick
+    estop_by: str | None = None  # who latched the last e-stop (None: the system or nobody)
+    estop_reset_by: str | None = None  # who reset it (None while latched or never reset)
 
 
 def spin_until(wake: float, clock: Callable[[], float]) -> None:
@@ -100,7 +102,11 @@ class ControlLoop:
 
     # -- inputs from other threads ------------------------------------------------------
     def submit_input(self, sample: InputSample) -> None:
-        """Hand the latest joystick input to the loop (replaces any older one)."""
+        """Hand the latest joystick input to the loop (replaces any older one); input with
+        a ``seq`` older than the latest one's is ignored."""
+        latest = self._latest_input
+        if latest is not None and sample.seq < latest.seq:
+            return
         if not sample.joystick.deadman:
             self._releases += 1
         self._latest_input = sample
@@ -145,9 +151,10 @@ class ControlLoop:
 
         self.call(change)
 
-    def reset_estop(self) -> bool:
-        """Release the e-stop latch (motion still needs the deadman re-pressed); False if none."""
-        return self.supervisor.reset_estop()
+    def reset_estop(self, by: str | None = None) -> bool:
+        """Release the e-stop latch (motion still needs the deadman re-pressed); False if
+        none. ``by`` is the operator who reset it."""
+        return self.supervisor.reset_estop(by)
 
     def call(self, function: Callable[[], Any], timeout: float = 2.0) -> Any:
         """Run ``function`` in the loop thread between ticks and return its result."""
@@ -158,9 +165,10 @@ class ControlLoop:
         self._requests.put((function, future), timeout=timeout)
         return future.result(timeout=timeout)
 
-    def estop(self, reason: str = "e-stop") -> None:
-        """Latch an e-stop (takes effect at the next tick)."""
-        self.supervisor.estop(reason)
+    def estop(self, reason: str = "e-stop", by: str | None = None) -> None:
+        """Latch an e-stop (takes effect at the next tick); ``by`` is the operator who
+        latched it (None: the system)."""
+        self.supervisor.estop(reason, by)
 
     def timing(self) -> dict[str, float]:
         """Compute time of the latest ticks (up to 10 000) and the late-tick count."""
@@ -291,6 +299,8 @@ class ControlLoop:
             late_ticks=self.late_ticks,
             worst_lateness=self.worst_lateness,
             compute_time=compute,
+            estop_by=self.supervisor.estop_by,
+            estop_reset_by=self.supervisor.estop_reset_by,
         )
         self._compute[self.ticks % COMPUTE_HISTORY] = compute
         self._compute_cpu[self.ticks % COMPUTE_HISTORY] = compute_cpu

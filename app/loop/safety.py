@@ -12,7 +12,8 @@ the memory learns, only while all of these hold:
   pressed again (re-arming), so that a reconnecting client with a stuck button, or a
   reset e-stop, never restarts motion by itself.
 
-The supervisor is a pure state machine, stepped once per control tick.
+The supervisor is a pure state machine, stepped once per control tick. It also keeps who
+latched the last e-stop and who reset it (operator names, for the state).
 """
 
 from __future__ import annotations
@@ -55,6 +56,8 @@ class SafetySupervisor:
         self.input_timeout = input_timeout  # [s]
         self.deadline_misses_halt = deadline_misses_halt
         self._estop_reason: str | None = None
+        self.estop_by: str | None = None  # who latched the last e-stop (None: the system)
+        self.estop_reset_by: str | None = None  # who reset it (None while latched)
         self._needs_rearm = True
         self._releases_at_halt = 0  # re-armed once more releases than this were seen
 
@@ -63,16 +66,21 @@ class SafetySupervisor:
         """Whether an e-stop is latched."""
         return self._estop_reason is not None
 
-    def estop(self, reason: str = "e-stop") -> None:
-        """Latch an e-stop; the first reason is kept."""
+    def estop(self, reason: str = "e-stop", by: str | None = None) -> None:
+        """Latch an e-stop; the first reason (and who gave it: ``by``) is kept."""
         if self._estop_reason is None:
             self._estop_reason = reason
+            self.estop_by = by
+            self.estop_reset_by = None
         self._needs_rearm = True
         self._releases_at_halt = 2**62  # only releases after the reset count
 
-    def reset_estop(self) -> bool:
-        """Release the latch (motion still needs the deadman re-pressed); False if none."""
+    def reset_estop(self, by: str | None = None) -> bool:
+        """Release the latch (motion still needs the deadman re-pressed); False if none.
+        ``by`` is who reset it."""
         was_latched = self._estop_reason is not None
+        if was_latched:
+            self.estop_reset_by = by
         self._estop_reason = None
         self._needs_rearm = True
         self._releases_at_halt = 2**62

@@ -302,15 +302,15 @@ class LoopProxy:
         self._process.request("select_tool", tool)
         self.tool = tool
 
-    def estop(self, reason: str = "e-stop") -> None:
-        """Latch an e-stop; returns once the loop has it (at once if the control process
-        is gone: nothing drives the robots then)."""
+    def estop(self, reason: str = "e-stop", by: str | None = None) -> None:
+        """Latch an e-stop (``by``: who); returns once the loop has it (at once if the
+        control process is gone: nothing drives the robots then)."""
         if self._process.alive:
-            self._process.request("estop", reason)
+            self._process.request("estop", reason, by)
 
-    def reset_estop(self) -> bool:
-        """Release the e-stop latch; False if there was none."""
-        return self._process.request("reset_estop")
+    def reset_estop(self, by: str | None = None) -> bool:
+        """Release the e-stop latch (``by``: who); False if there was none."""
+        return self._process.request("reset_estop", by)
 
     def timing(self) -> dict[str, float]:
         """The loop's timing figures."""

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from app.accounts.operator_names import is_operator_name
 from app.control import CameraControlParameters, CellController, simulated_drivers
 from app.kinematics import CellModel
 from app.learning import PreferenceMemory
@@ -51,7 +52,7 @@ def build_control_core(settings: Settings, repository: Repository, cell: CellMod
     memories (``admin`` if there is none yet) with the default tool mounted.
     """
     params = {**preset_parameters(settings.mran_preset), **settings.mran_params}
-    memory = PreferenceMemory(3, params)
+    memory = PreferenceMemory(3, params, max_units=settings.max_memory_units)
     writer = MemoryWriter(repository, memory, settings.mran_preset)
     for record in repository.memories():
         memory.load(record.operator, record.tool, record.state, revision=record.revision)
@@ -71,7 +72,8 @@ def build_control_core(settings: Settings, repository: Repository, cell: CellMod
         train_every=settings.train_every,
     )
     supervisor = SafetySupervisor(settings.input_timeout_ms / 1000.0, settings.deadline_misses_halt)
-    operators = repository.operators()
+    # A row with a name the rule refuses (stored before it) never stops the service.
+    operators = [o for o in repository.operators() if is_operator_name(o.name)]
     loop = ControlLoop(
         LearningCamera(controller, memory, zoom), supervisor, settings.control_rate_hz,
         operators[0].name if operators else "admin", settings.default_tool,

@@ -2,6 +2,8 @@
 
 - ``operators``: accounts, with an argon2 password hash and a role;
 - ``sessions``: login tokens (only their SHA-256 is stored);
+- ``login_links``: one-time login links (since 0003; SHA-256 only), a kind of token of
+  their own: a session token is never a link, and a link is used up by its one use;
 - ``tools``: the cell's tools, mirrored from ``robots/cell.toml``;
 - ``memories``: one M-RAN state per operator × tool, with its parameters and a revision
   that grows with every committed change;
@@ -14,7 +16,6 @@ from datetime import datetime
 
 from sqlalchemy import (
     JSON,
-    Boolean,
     DateTime,
     Float,
     ForeignKey,
@@ -49,7 +50,17 @@ class LoginSession(Base):
     operator_id: Mapped[int] = mapped_column(ForeignKey("operators.id", ondelete="CASCADE"))
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
     expires_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
-    one_time: Mapped[bool] = mapped_column(Boolean, default=False)  # a login link
+
+
+class LoginLink(Base):
+    """A one-time login link of an operator (since 0003; the token itself is never stored)."""
+
+    __tablename__ = "login_links"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    token_sha256: Mapped[str] = mapped_column(String(64), unique=True, index=True)
+    operator_id: Mapped[int] = mapped_column(ForeignKey("operators.id", ondelete="CASCADE"))
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+    expires_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
 
 
 class Tool(Base):

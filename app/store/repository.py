@@ -12,7 +12,7 @@ from sqlalchemy.exc import IntegrityError
 
 from app.accounts.tokens import token_digest
 from app.store.database import session_factory
-from app.store.models import Correction, LoginSession, Memory, Operator, Tool
+from app.store.models import Correction, LoginLink, LoginSession, Memory, Operator, Tool
 
 
 class StoreError(ValueError):
@@ -58,6 +58,11 @@ class CorrectionRecord:
 
 def _now() -> datetime:
     return datetime.now(UTC)
+
+
+def _aware(moment: datetime) -> datetime:
+    """``moment`` with a time zone (SQLite returns naive UTC datetimes)."""
+    return moment if moment.tzinfo else moment.replace(tzinfo=UTC)
 
 
 def _operator(record: Operator) -> OperatorRecord:
@@ -110,50 +115,77 @@ class Repository:
             record = session.scalar(select(Operator).where(Operator.name == name))
             if record is None:
                 return False
-            for table in (LoginSession, Memory, Correction):
+            for table in (LoginSession, LoginLink, Memory, Correction):
                 session.execute(delete(table).where(table.operator_id == record.id))
             session.delete(record)
             session.commit()
             return True
 
     # -- login sessions -------------------------------------------------------------------
-    def create_session(self, name: str, token: str, lifetime: timedelta, *,
-                       one_time: bool = False) -> None:
-        """Store a login token of ``name``."""
+    def create_session(self, name: str, token: str, lifetime: timedelta) -> None:
+        """Store a session token of ``name``."""
         with self._session() as session:
-            operator_id = session.scalar(select(Operator.id).where(Operator.name == name))
-            if operator_id is None:
-                raise StoreError(f"unknown operator {name!r}")
+            operator_id = self._operator_id(session, name)
             now = _now()
             session.add(LoginSession(token_sha256=token_digest(token), operator_id=operator_id,
-                                     created_at=now, expires_at=now + lifetime, one_time=one_time))
+                                     created_at=now, expires_at=now + lifetime))
             session.commit()
 
-    def session_operator(self, token: str, *, consume_one_time: bool = False) -> OperatorRecord | None:
-        """The operator a valid token belongs to; a login link is used up when consumed."""
+    def session_operator(self, token: str) -> OperatorRecord | None:
+        """The operator a valid (known, unexpired) session token belongs to."""
         with self._session() as session:
             found = session.execute(
-                select(LoginSession, Operator)
+                select(LoginSession.expires_at, Operator)
                 .join(Operator, Operator.id == LoginSession.operator_id)
                 .where(LoginSession.token_sha256 == token_digest(token))
             ).first()
-            if found is None:
+            if found is None or _aware(found[0]) < _now():
                 return None
-            login, operator = found
-            expires = login.expires_at if login.expires_at.tzinfo else login.expires_at.replace(
-                tzinfo=UTC)
-            if expires < _now() or (login.one_time and not consume_one_time):
-                return None
-            if login.one_time:
-                session.delete(login)
-                session.commit()
-            return _operator(operator)
+            return _operator(found[1])
 
     def end_session(self, token: str) -> None:
         """Forget a token (logout)."""
         with self._session() as session:
             session.execute(delete(LoginSession).where(LoginSession.token_sha256 == token_digest(token)))
             session.commit()
+
+    # -- login links ----------------------------------------------------------------------
+    def create_login_link(self, name: str, token: str, lifetime: timedelta) -> None:
+        """Store a one-time login link of ``name`` (a token of its own kind)."""
+        with self._session() as session:
+            operator_id = self._operator_id(session, name)
+            now = _now()
+            session.add(LoginLink(token_sha256=token_digest(token), operator_id=operator_id,
+                                  created_at=now, expires_at=now + lifetime))
+            session.commit()
+
+    def use_login_link(self, token: str) -> OperatorRecord | None:
+        """Use up a login link: its operator if it was known and unexpired, else None.
+
+        The link's row is deleted in the same transaction, and only the one transaction
+        that deletes it gets the operator: two uses at once cannot both succeed. A
+        session token is never a link.
+        """
+        digest = token_digest(token)
+        with self._session() as session:
+            found = session.execute(
+                select(LoginLink.expires_at, Operator)
+                .join(Operator, Operator.id == LoginLink.operator_id)
+                .where(LoginLink.token_sha256 == digest)
+            ).first()
+            if found is None:
+                return None
+            deleted = session.execute(delete(LoginLink).where(LoginLink.token_sha256 == digest))
+            session.commit()
+            if deleted.rowcount != 1 or _aware(found[0]) < _now():
+                return None
+            return _operator(found[1])
+
+    def _operator_id(self, session, name: str) -> int:
+        operator_id = session.scalar(select(Operator.id).where(Operator.name == name))
+        if operator_id is None:
+            raise StoreError(f"unknown operator {name!r}")
+        return operator_id
 
     # -- tools ----------------------------------------------------------------------------
     def sync_tools(self, tools: Iterable[tuple[str, str]]) -> None:

@@ -21,7 +21,7 @@ def test_upgrade_from_empty_to_head_matches_the_models(tmp_path):
         assert compare_metadata(MigrationContext.configure(connection), Base.metadata) == []
         version = connection.execute(sa.text("select version_num from alembic_version")).scalar()
         mode = connection.execute(sa.text("PRAGMA journal_mode")).scalar()
-    assert version == "0002" and mode == "wal"
+    assert version == "0003_login_links" and mode == "wal"
 
 
 def _seed(repository: Repository) -> None:

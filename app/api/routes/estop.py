@@ -1,8 +1,13 @@
-"""``POST /api/estop`` and ``POST /api/estop/reset``."""
+"""``POST /api/estop`` and ``POST /api/estop/reset``.
 
-from fastapi import APIRouter
+Anyone logged in may latch an e-stop; only the operator in control of the robots (the
+one whose console connection controls them) or an admin may reset it. The state names
+who latched the last e-stop and who reset it.
+"""
 
-from app.api.deps import ServiceDep
+from fastapi import APIRouter, HTTPException, Request
+
+from app.api.deps import CurrentOperator, ServiceDep
 from app.api.messages import EstopState
 from app.runtime.control_client import ControlProcess
 
@@ -10,22 +15,29 @@ router = APIRouter(prefix="/api", tags=["estop"])
 
 
 @router.post("/estop", response_model=EstopState)
-def create_estop(service: ServiceDep) -> EstopState:
+def create_estop(caller: CurrentOperator, service: ServiceDep) -> EstopState:
     """Latch an e-stop: both robots halt until it is reset. The wired e-stop stays primary."""
-    service.loop.estop("e-stop from the API")
-    return EstopState(mode="estop", halt_reason="e-stop from the API")
+    reason = f"e-stop from the API by {caller.name}"
+    service.loop.estop(reason, by=caller.name)
+    return EstopState(mode="estop", halt_reason=reason, by=caller.name)
 
 
 @router.post("/estop/reset", response_model=EstopState)
-def reset_estop(service: ServiceDep) -> EstopState:
+def reset_estop(request: Request, caller: CurrentOperator, service: ServiceDep) -> EstopState:
     """Release the e-stop latch; motion resumes only after the deadman is pressed again.
 
-    If the control process has died, this starts a new one (the e-stop it read as).
+    Only the operator in control or an admin may (403 otherwise). If the control process
+    has died, this starts a new one (the e-stop it read as).
     """
+    in_control = request.app.state.hub.controller_name
+    if caller.role != "admin" and caller.name != in_control:
+        holder = f"{in_control}, who is in control," if in_control else "the operator in control"
+        raise HTTPException(403, f"only {holder} or an admin may reset the e-stop")
     control = service.control
     if isinstance(control, ControlProcess) and not control.alive:
         control.restart()
         return EstopState(mode="halted", halt_reason="control process restarted: release and "
-                                                     "press the deadman to resume")
-    service.loop.reset_estop()
-    return EstopState(mode="halted", halt_reason="release and press the deadman to resume")
+                                                     "press the deadman to resume", by=caller.name)
+    service.loop.reset_estop(by=caller.name)
+    return EstopState(mode="halted", halt_reason="release and press the deadman to resume",
+                      by=caller.name)

@@ -82,8 +82,11 @@ def read_me(operator: CurrentOperator) -> OperatorInfo:
 
 @router.get("/login/link", include_in_schema=False)
 def read_login_link(token: str, service: ServiceDep) -> Response:
-    """Use a one-time login link (printed at first start): sets the cookie, opens the console."""
-    operator = service.repository.session_operator(token, consume_one_time=True)
+    """Use a one-time login link (printed at first start): sets the cookie, opens the console.
+
+    Only a login link works here, once: a session token is refused (it would renew itself).
+    """
+    operator = service.repository.use_login_link(token)
     if operator is None:
         raise HTTPException(401, "this login link is unknown, used or expired")
     response = RedirectResponse("/", status_code=303)

@@ -1,7 +1,8 @@
 """``/api/preferences``: the memories, their export, import and deletion.
 
 An operator reads and changes only their own memories; an admin may read and import all.
-An import is validated whole (document, finite numbers, the network state itself) before
+An import is validated whole (document, finite numbers, the network state itself, its
+hyper-parameters within their bounds, at most ``LCP_MAX_MEMORY_UNITS`` units) before
 anything changes, then stored in one transaction, and only then replaces the memory in
 use: a bad document changes nothing and the answer says what is wrong.
 """
@@ -91,6 +92,10 @@ def update_preference(operator: str, tool: str, document: MemoryDocument, caller
         raise HTTPException(422, f"invalid network: {error}") from None
     if network.n_inputs != 3:
         raise HTTPException(422, f"the network takes {network.n_inputs} inputs; memories take 3")
+    most = service.settings.max_memory_units
+    if network.n_units > most:
+        raise HTTPException(422, f"the network has {network.n_units} units; a memory holds at "
+                                 f"most {most} (LCP_MAX_MEMORY_UNITS)")
     memory = service.memory
     revision = memory.revision(operator, tool) + 1
     state = network.to_state()
