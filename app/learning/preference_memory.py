@@ -46,6 +46,16 @@ log = logging.getLogger(__name__)
 GLOBAL_EKF_MAX_UNITS = 100
 
 
+def unit_bound(net: MRAN, max_units: int | None) -> int | None:
+    """The most units ``net`` may have in a table bounded by ``max_units``: its own
+    ``max_units``, the table's and, with the global EKF, :data:`GLOBAL_EKF_MAX_UNITS`,
+    whichever is least (None: no bound)."""
+    bounds = [b for b in (net.max_units, max_units) if b is not None]
+    if net.ekf == "global":
+        bounds.append(GLOBAL_EKF_MAX_UNITS)
+    return min(bounds) if bounds else None
+
+
 class PreferenceMemory:
     """A table (operator, tool) -> M-RAN, with Algorithm 1's ``calc`` and ``train``.
 
@@ -87,12 +97,8 @@ class PreferenceMemory:
         self._full: set[Key] = set()  # keys whose network was reported full
 
     def unit_bound(self, net: MRAN) -> int | None:
-        """The most units ``net`` may have in this table: its own ``max_units``, the
-        table's and, with the global EKF, :data:`GLOBAL_EKF_MAX_UNITS`, whichever is least."""
-        bounds = [b for b in (net.max_units, self.max_units) if b is not None]
-        if net.ekf == "global":
-            bounds.append(GLOBAL_EKF_MAX_UNITS)
-        return min(bounds) if bounds else None
+        """The most units ``net`` may have in this table (:func:`unit_bound`)."""
+        return unit_bound(net, self.max_units)
 
     @staticmethod
     def _key(operator: str, tool: str) -> Key:

@@ -18,6 +18,7 @@ from fastapi import APIRouter, HTTPException, Response
 from app.api.deps import CurrentOperator, ServiceDep
 from app.api.messages import MemoryDocument, PreferenceSummary
 from app.learning import MRAN, MRANError
+from app.learning.preference_memory import GLOBAL_EKF_MAX_UNITS, unit_bound
 from app.store.repository import MemoryRecord, OperatorRecord
 
 router = APIRouter(prefix="/api/preferences", tags=["preferences"])
@@ -92,10 +93,12 @@ def update_preference(operator: str, tool: str, document: MemoryDocument, caller
         raise HTTPException(422, f"invalid network: {error}") from None
     if network.n_inputs != 3:
         raise HTTPException(422, f"the network takes {network.n_inputs} inputs; memories take 3")
-    most = service.settings.max_memory_units
-    if network.n_units > most:
+    most = unit_bound(network, service.settings.max_memory_units)
+    if most is not None and network.n_units > most:
         raise HTTPException(422, f"the network has {network.n_units} units; a memory holds at "
-                                 f"most {most} (LCP_MAX_MEMORY_UNITS)")
+                                 f"most {most} (LCP_MAX_MEMORY_UNITS; {GLOBAL_EKF_MAX_UNITS} with the "
+                                 "global EKF)")
+    network.max_units = most  # as the memory will hold it: it never grows past the cap
     memory = service.memory
     revision = memory.revision(operator, tool) + 1
     state = network.to_state()
