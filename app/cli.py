@@ -11,6 +11,10 @@ import argparse
 import importlib
 import os
 from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from app.settings import Settings
 
 # Small matrices everywhere: BLAS threads only add latency (and after one large threaded
 # operation, every later small numpy call was measured up to 40% slower on 2 cores).
@@ -112,8 +116,22 @@ def serve(host: str | None, port: int | None, certfile: str | None = None,
         log_level="info",
         ssl_certfile=certfile,
         ssl_keyfile=keyfile,
+        **forwarding_options(settings),
     )
     return 0
+
+
+def forwarding_options(settings: Settings) -> dict[str, Any]:
+    """uvicorn's proxy options from ``LCP_TRUSTED_PROXIES``.
+
+    uvicorn believes ``X-Forwarded-For`` from 127.0.0.1 unless told otherwise, so that any
+    local process, or any client behind a local proxy that passes the header on, could
+    choose the address the login limiter sees. Here the header is read only when it
+    comes from a proxy named in the setting (the client then is the last address in it
+    that is not such a proxy), and not at all when the setting is empty.
+    """
+    proxies = list(settings.trusted_proxies)
+    return {"proxy_headers": bool(proxies), "forwarded_allow_ips": proxies}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

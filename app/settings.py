@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import ipaddress
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import Field, SecretStr, model_validator
+from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 
@@ -86,8 +87,24 @@ class Settings(BaseSettings):
     allowed_origins: list[str] = Field(
         default_factory=list, description='extra websocket origins, JSON: ["https://console.plant"]'
     )
+    trusted_proxies: list[str] = Field(
+        default_factory=list,
+        description='reverse proxies whose X-Forwarded-For names the client, JSON: ["10.0.0.5"] '
+        "(addresses or networks; empty: the header is never believed)",
+    )
     session_hours: float = Field(12.0, gt=0.0, le=24.0 * 30, description="login lifetime [h]")
     secure_cookies: bool = Field(False, description="mark the session cookie Secure (behind TLS)")
+
+    @field_validator("trusted_proxies")
+    @classmethod
+    def _proxies_are_addresses(cls, proxies: list[str]) -> list[str]:
+        for proxy in proxies:
+            try:
+                ipaddress.ip_network(proxy, strict=False)
+            except ValueError:
+                raise ValueError(f"trusted proxy {proxy!r} is not an IP address or network "
+                                 "(a '*' would let any client choose its own address)") from None
+        return proxies
 
     @model_validator(mode="after")
     def _zoom_limits_nest(self) -> Settings:

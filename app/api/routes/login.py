@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+import math
 from datetime import timedelta
 
 from fastapi import APIRouter, HTTPException, Request, Response
@@ -14,6 +16,9 @@ from app.api.deps import SESSION_COOKIE, CurrentOperator, ServiceDep, token_from
 from app.api.messages import LoginAnswer, LoginRequest, LoginStatus, OperatorInfo
 
 router = APIRouter(prefix="/api", tags=["login"])
+log = logging.getLogger(__name__)
+DEVICE_COOKIE = "lcp_device"  # a browser that logged in before (app/accounts/login_limiter.py)
+DEVICE_COOKIE_DAYS = 30
 
 
 def _set_cookie(response: Response, service, token: str) -> None:
@@ -42,22 +47,34 @@ def read_login(request: Request, service: ServiceDep) -> LoginStatus:
 @router.post("/login", response_model=LoginAnswer)
 def create_login(body: LoginRequest, request: Request, response: Response,
                  service: ServiceDep) -> LoginAnswer:
-    """Log in: answers a token and sets an HttpOnly, SameSite=Strict session cookie."""
+    """Log in: answers a token and sets an HttpOnly, SameSite=Strict session cookie.
+
+    Failed logins are throttled (``app/accounts/login_limiter.py``): 429 with
+    ``Retry-After`` while the account (or this address) is in back-off, whatever the
+    password; a browser that logged in as this operator before (its device cookie) is
+    not held by the back-off that others' guesses set.
+    """
     address = request.client.host if request.client else "?"
+    device = request.cookies.get(DEVICE_COOKIE)
     limiter = service.login_limiter
-    wait = limiter.retry_after(body.name, address)
+    wait = limiter.attempt(body.name, address, device)
     if wait > 0:
-        raise HTTPException(429, f"too many failed logins; try again in {wait:.0f} s",
-                            headers={"Retry-After": str(int(wait) + 1)})
+        log.warning("login for %r from %r refused: in back-off for %.1f s", body.name, address, wait)
+        raise HTTPException(429, f"too many failed logins; try again in {math.ceil(wait)} s",
+                            headers={"Retry-After": str(math.ceil(wait))})
     stored = service.repository.password_hash(body.name)
     if not verify_password(body.password, stored):
-        limiter.failed(body.name, address)
+        log.warning("failed login for %r from %r", body.name, address)
         raise HTTPException(401, "wrong operator name or password")
-    limiter.succeeded(body.name, address)
+    device = limiter.succeeded(body.name, address, device)
     operator = service.repository.operator(body.name)
     assert operator is not None
     token = _open_session(service, operator.name)
     _set_cookie(response, service, token)
+    response.set_cookie(
+        DEVICE_COOKIE, device, max_age=DEVICE_COOKIE_DAYS * 86400, httponly=True,
+        samesite="strict", secure=service.settings.secure_cookies, path="/api/login",
+    )
     return LoginAnswer(token=token, operator=operator.name, role=operator.role)
 
 
