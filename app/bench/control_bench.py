@@ -5,6 +5,13 @@ Jacobians, near-pair distances, the GR jog solve, the FR camera solve with its l
 monitor, and the servo commands. The GR drives the paper's course (A → B → C → …) at
 0.25 m/s so that distances, collision levels and tracking are all live. As a baseline in
 the same run, the bare pinocchio kinematics (``CellConfiguration.update``) is timed too.
+
+With ``--memory-units K`` it also times Algorithm 1's whole tick as the loop runs it
+(``LearningCamera.tick``: the memory's lookup at the tool, the step, and at every policy
+tick a correction at full deflection that trains the memory), once with a memory of
+:data:`SMALL_MEMORY` units and once with K (the largest allowed: ``LCP_MAX_MEMORY_UNITS``,
+2000), in the same run, against the tick's budget (the period). The memory is full at K,
+so its corrections are EKF steps on the existing units, as in the service.
 """
 
 from __future__ import annotations
@@ -19,7 +26,14 @@ from app.bench.timing import percentiles_ms
 from app.control import CellController, simulated_drivers
 from app.control.tool_course import axes_toward
 from app.kinematics import CellModel, load_cell_description
+from app.learning import MRAN, PreferenceMemory
+from app.learning.presets import preset_parameters
 from app.loop.control_loop import spin_until
+from app.loop.joystick import JoystickInput
+from app.loop.learning_camera import LearningCamera, ZoomParameters
+
+SMALL_MEMORY = 10  # [units] the baseline memory of --memory-units
+WORK_VOLUME = ((1.8, -0.55, 0.6), (2.05, 0.55, 1.45))  # [m] where the GR tool works
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -30,6 +44,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="wait this long before each step, as the live loop does")
     parser.add_argument("--wait", choices=("sleep", "spin"), default="sleep",
                         help="how to wait the gap: sleep, or spin (as LCP_CONTROL_WAIT=spin)")
+    parser.add_argument("--memory-units", type=int, default=0, metavar="K",
+                        help="also time Algorithm 1's whole tick with a memory of K units "
+                        f"(e.g. 2000, LCP_MAX_MEMORY_UNITS) against one of {SMALL_MEMORY}")
 
 
 def time_steps(steps: int, rate_hz: float, gap_ms: float = 0.0,
@@ -68,13 +85,66 @@ def time_steps(steps: int, rate_hz: float, gap_ms: float = 0.0,
     return step_ns, kinematics_ns
 
 
+def full_memory(units: int, seed: int = 0) -> PreferenceMemory:
+    """A memory (product preset) whose one network has ``units`` units over the work
+    volume and is full (``max_units = units``)."""
+    rng = np.random.default_rng(seed)
+    memory = PreferenceMemory(3, preset_parameters("product"), max_units=units)
+    params = {k: v for k, v in memory.params.items() if k != "max_units"}
+    net = MRAN.from_units(rng.uniform(*WORK_VOLUME, (units, 3)), np.full((units, 3), 0.1),
+                          rng.uniform(-0.3, 0.3, units), max_units=units, **params)
+    memory.load("bench", "laser_vibrometer", net.to_state())
+    return memory
+
+
+def time_learning_ticks(steps: int, rate_hz: float, units: int) -> dict[str, list[int]]:
+    """Wall times [ns] of ``steps`` ticks of Algorithm 1 with a full memory of ``units``
+    units: ``"tick"`` every tick, ``"policy"`` the policy ticks (those that train)."""
+    cell = CellModel(load_cell_description())
+    cell.select_tool("laser_vibrometer")
+    dt = 1.0 / rate_hz
+    fr, gr = simulated_drivers(cell, dt)
+    controller = CellController(cell, fr, gr, dt)
+    camera = LearningCamera(controller, full_memory(units), ZoomParameters(train_every=10))
+    course = [np.array(cell.description.locations[n].position) for n in "ABCBACA"]
+    leg, ticks, policy = 0, [], []
+    clock = time.perf_counter_ns
+    for index in range(300 + steps):  # 300 to settle, not timed
+        tool = controller.configuration.frame_position(cell.tool_frame)
+        if np.linalg.norm(course[leg] - tool) < 2e-3:
+            leg = (leg + 1) % len(course)
+        x, y, z, yaw = axes_toward(tool, course[leg], speed=0.25, max_speed=0.25)
+        joystick = JoystickInput(x, y, z, yaw, zoom=-1.0 if index % 20 < 10 else 1.0, deadman=True)
+        start = clock()
+        report = camera.tick(joystick, "bench", "laser_vibrometer")
+        elapsed = clock() - start
+        if index >= 300:
+            ticks.append(elapsed)
+            if report.policy_tick:
+                policy.append(elapsed)
+    assert camera.memory.n_units("bench", "laser_vibrometer") == units, "the full memory grew"
+    return {"tick": ticks, "policy": policy}
+
+
+def _memory_rows(args: argparse.Namespace) -> list[dict]:
+    rows = []
+    for units in (SMALL_MEMORY, args.memory_units):
+        times = time_learning_ticks(args.steps, args.rate, units)
+        tick, policy = percentiles_ms(times["tick"]), percentiles_ms(times["policy"])
+        rows.append({"memory_units": units, "tick_p50_ms": tick["p50"], "tick_p99_ms": tick["p99"],
+                     "tick_max_ms": tick["max"], "policy_tick_p50_ms": policy["p50"],
+                     "policy_tick_p99_ms": policy["p99"], "budget_ms": 1000.0 / args.rate})
+    return rows
+
+
 def run(args: argparse.Namespace) -> int:
     """Time ``args.steps`` control steps; print a table or JSON."""
     step_ns, kinematics_ns = time_steps(args.steps, args.rate, args.gap_ms, args.wait)
     step = percentiles_ms(step_ns)
     base = percentiles_ms(kinematics_ns)
+    memory_rows = _memory_rows(args) if args.memory_units > 0 else []
     if args.json:
-        print(json.dumps({
+        figures = {
             "steps": args.steps,
             "step_p50_ms": step["p50"],
             "step_p99_ms": step["p99"],
@@ -82,7 +152,10 @@ def run(args: argparse.Namespace) -> int:
             "kinematics_p99_ms": base["p99"],
             "gap_ms": args.gap_ms,
             "wait": args.wait,
-        }))
+        }
+        if memory_rows:
+            figures["algorithm_1_ticks"] = memory_rows
+        print(json.dumps(figures))
         return 0
     from rich.console import Console
     from rich.table import Table
@@ -95,4 +168,15 @@ def run(args: argparse.Namespace) -> int:
         table.add_row(name, f"{figures['p50']:.4f}", f"{figures['p99']:.4f}",
                       f"{figures['max']:.3f}", f"{figures['p50'] / base['p50']:.1f}×")
     Console().print(table)
+    if memory_rows:
+        table = Table(title=f"Algorithm 1's whole tick by memory size ({args.steps} ticks, "
+                            f"budget {1000.0 / args.rate:g} ms)")
+        for column in ("memory units", "tick p50", "tick p99", "tick max", "training tick p50",
+                       "training tick p99"):
+            table.add_column(column + (" (ms)" if column != "memory units" else ""), justify="right")
+        for row in memory_rows:
+            table.add_row(str(row["memory_units"]), f"{row['tick_p50_ms']:.3f}",
+                          f"{row['tick_p99_ms']:.3f}", f"{row['tick_max_ms']:.3f}",
+                          f"{row['policy_tick_p50_ms']:.3f}", f"{row['policy_tick_p99_ms']:.3f}")
+        Console().print(table)
     return 0

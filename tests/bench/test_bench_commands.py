@@ -29,6 +29,16 @@ def test_bench_control_times_the_step_and_its_kinematics_baseline() -> None:
     assert figures["step_p50_ms"] > figures["kinematics_p50_ms"]
 
 
+def test_bench_control_times_algorithm_1_with_a_small_and_the_largest_memory() -> None:
+    figures = _bench("control", "--steps", "40", "--memory-units", "2000")
+    rows = figures["algorithm_1_ticks"]
+    assert [row["memory_units"] for row in rows] == [10, 2000]
+    for row in rows:
+        assert 0 < row["tick_p50_ms"] <= row["tick_p99_ms"] <= row["tick_max_ms"]
+        assert 0 < row["policy_tick_p50_ms"] <= row["policy_tick_p99_ms"]
+        assert row["budget_ms"] == 10.0
+
+
 @pytest.mark.slow
 def test_bench_service_measures_a_real_server_under_an_operator() -> None:
     figures = _bench("service", "--seconds", "2", "--rates", "100", "--control", "process")
