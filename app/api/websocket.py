@@ -53,7 +53,7 @@ log = logging.getLogger(__name__)
 router = APIRouter()
 MAX_CONSECUTIVE_ERRORS = 10
 OBSERVER_NOTICE_INTERVAL = 1.0  # [s] between notices to an observer that tries to move
-SESSION_CHECK_INTERVAL = 0.4  # [s] between two database checks of a connection's session
+SESSION_CHECK_INTERVAL = 0.25  # [s] between two database checks of a connection's session
 SESSION_CHECK_FAILURES = 5  # database errors in a row after which the session counts as ended
 _client_message = TypeAdapter(ClientMessage)
 
