@@ -39,9 +39,10 @@ class JournalEntry(NamedTuple):
 class JournaledMemory(PreferenceMemory):
     """A :class:`PreferenceMemory` whose trainings are journaled until committed."""
 
-    def __init__(self, n_inputs: int = 3, params: dict | None = None) -> None:
+    def __init__(self, n_inputs: int = 3, params: dict | None = None, *,
+                 max_units: int | None = None) -> None:
         """As :class:`PreferenceMemory`; the journal starts empty."""
-        super().__init__(n_inputs, params)
+        super().__init__(n_inputs, params, max_units=max_units)
         self._journal_lock = threading.RLock()  # train, install: one at a time per memory
         self._journal: dict[Key, list[JournalEntry]] = {}
 
@@ -89,6 +90,8 @@ class JournaledMemory(PreferenceMemory):
             later = [e for e in self._journal.get(key, ()) if e.revision > replayed_through]
             if later and net is None:
                 net = self.new_network()
+            if net is not None:  # a stored network never grows past this table's bound
+                net.max_units = self.unit_bound(net)
             for entry in later:
                 net.learn_error(entry.position, entry.error)
             with self._lock:
@@ -96,5 +99,6 @@ class JournaledMemory(PreferenceMemory):
                     self._nets.pop(key, None)
                 else:
                     self._nets[key] = net
+                self._full.discard(key)  # a fuller network is told of again
                 self._revisions[key] = self._revisions.get(key, 0) + 1
                 return self._revisions[key]

@@ -7,10 +7,13 @@ runs it in a process of its own (:mod:`app.runtime.control_process`) or, with
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
+from app.accounts.operator_names import is_operator_name
 from app.control import CameraControlParameters, CellController, simulated_drivers
 from app.kinematics import CellModel
+from app.learning import MRANError
 from app.learning.journaled_memory import JournaledMemory
 from app.learning.presets import preset_parameters
 from app.loop.control_loop import ControlLoop
@@ -20,6 +23,8 @@ from app.loop.safety import SafetySupervisor
 from app.settings import Settings
 from app.store.memory_writer import MemoryWriter
 from app.store.repository import Repository
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -54,11 +59,15 @@ def build_control_core(settings: Settings, repository: Repository, cell: CellMod
     ticks.
     """
     params = {**preset_parameters(settings.mran_preset), **settings.mran_params}
-    memory = JournaledMemory(3, params)
+    memory = JournaledMemory(3, params, max_units=settings.max_memory_units)
     writer = MemoryWriter(repository, memory, settings.mran_preset)
     for record in repository.memories():
         if record.state:  # a forgotten memory has no network
-            memory.load(record.operator, record.tool, record.state, revision=record.revision)
+            try:
+                memory.load(record.operator, record.tool, record.state, revision=record.revision)
+            except MRANError as error:  # one bad row must not stop the cell
+                log.error("the stored memory of %r for %r (revision %d) is unusable and is "
+                          "not loaded: %s", record.operator, record.tool, record.revision, error)
         writer.loaded(record.operator, record.tool, record.revision)
 
     period = 1.0 / settings.control_rate_hz  # [s]
@@ -75,7 +84,8 @@ def build_control_core(settings: Settings, repository: Repository, cell: CellMod
         train_every=settings.train_every,
     )
     supervisor = SafetySupervisor(settings.input_timeout_ms / 1000.0, settings.deadline_misses_halt)
-    operators = repository.operators()
+    # A row with a name the rule refuses (stored before it) never stops the service.
+    operators = [o for o in repository.operators() if is_operator_name(o.name)]
     loop = ControlLoop(
         LearningCamera(controller, memory, zoom), supervisor, settings.control_rate_hz,
         operators[0].name if operators else "admin", settings.default_tool,

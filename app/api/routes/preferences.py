@@ -1,7 +1,8 @@
 """``/api/preferences``: the memories, their export, import and deletion.
 
 An operator reads and changes only their own memories; an admin may read and import all.
-An import is validated whole (document, finite numbers, the network state itself) before
+An import is validated whole (document, finite numbers, the network state itself, its
+hyper-parameters within their bounds, at most ``LCP_MAX_MEMORY_UNITS`` units) before
 anything changes, then stored in one transaction as the memory's next revision (by
 compare-and-swap: another cell's write in between is never overwritten unseen), and only
 then replaces the memory in use: a bad document changes nothing and the answer says what
@@ -20,6 +21,7 @@ from fastapi import APIRouter, HTTPException, Response
 from app.api.deps import CurrentOperator, ServiceDep
 from app.api.messages import MemoryDocument, PreferenceSummary
 from app.learning import MRAN, MRANError
+from app.learning.preference_memory import GLOBAL_EKF_MAX_UNITS, unit_bound
 from app.store.repository import OperatorRecord, StoreError
 
 router = APIRouter(prefix="/api/preferences", tags=["preferences"])
@@ -107,6 +109,12 @@ def update_preference(operator: str, tool: str, document: MemoryDocument, caller
         raise HTTPException(422, f"invalid network: {error}") from None
     if network.n_inputs != 3:
         raise HTTPException(422, f"the network takes {network.n_inputs} inputs; memories take 3")
+    most = unit_bound(network, service.settings.max_memory_units)
+    if most is not None and network.n_units > most:
+        raise HTTPException(422, f"the network has {network.n_units} units; a memory holds at "
+                                 f"most {most} (LCP_MAX_MEMORY_UNITS; {GLOBAL_EKF_MAX_UNITS} with the "
+                                 "global EKF)")
+    network.max_units = most  # as the memory will hold it: it never grows past the cap
     state = network.to_state()
     try:  # the next revision, whatever another cell wrote meanwhile (compare-and-swap)
         record = service.repository.replace_memory(operator, tool, state=state, units=network.n_units,
