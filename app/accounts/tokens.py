@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
-import hashlib
 import secrets
+
+from app.store.token_digest import token_digest
+
+__all__ = ["TOKEN_BYTES", "new_token", "token_digest"]
 
 TOKEN_BYTES = 32
 
@@ -11,8 +14,3 @@ TOKEN_BYTES = 32
 def new_token() -> str:
     """A fresh random token (256 bits)."""
     return secrets.token_urlsafe(TOKEN_BYTES)
-
-
-def token_digest(token: str) -> str:
-    """The SHA-256 hex digest kept in the database instead of the token."""
-    return hashlib.sha256(token.encode()).hexdigest()

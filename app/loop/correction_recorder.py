@@ -11,20 +11,11 @@ stay here for the next try, so the control loop never waits on the database.
 from __future__ import annotations
 
 import queue
-from dataclasses import dataclass, field
 from datetime import UTC, datetime
 
 from app.loop.learning_camera import TickReport
+from app.store.commit_request import CommitRequest
 from app.store.repository import CorrectionRecord
-
-
-@dataclass
-class CommitRequest:
-    """Commit the memory of (operator, tool) with these new corrections."""
-
-    operator: str
-    tool: str
-    corrections: list[CorrectionRecord] = field(default_factory=list)
 
 
 class CorrectionRecorder:

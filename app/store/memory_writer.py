@@ -46,7 +46,7 @@ from typing import Any
 
 from app.learning import MRAN
 from app.learning.journaled_memory import JournaledMemory
-from app.loop.correction_recorder import CommitRequest
+from app.store.commit_request import CommitRequest
 from app.store.repository import CorrectionRecord, MemoryConflictError, MemoryRecord, Repository, StoreError
 
 log = logging.getLogger(__name__)

@@ -19,9 +19,9 @@ from typing import Any
 from sqlalchemy import Engine, delete, func, select, update
 from sqlalchemy.exc import IntegrityError
 
-from app.accounts.tokens import token_digest
 from app.store.database import session_factory
 from app.store.models import Correction, LoginLink, LoginSession, Memory, Operator, Tool
+from app.store.token_digest import token_digest
 
 
 class StoreError(ValueError):

@@ -15,7 +15,7 @@ from polling import wait_until
 from app.learning import MRAN
 from app.learning.journaled_memory import JournaledMemory
 from app.learning.presets import preset_parameters
-from app.loop.correction_recorder import CommitRequest
+from app.store.commit_request import CommitRequest
 from app.store.database import make_engine, upgrade
 from app.store.memory_writer import MemoryWriter
 from app.store.repository import CorrectionRecord, Repository
