@@ -77,6 +77,34 @@ class Settings(BaseSettings):
         description="pin the control process to this CPU and keep the web server off it "
         "(with the kernel's isolcpus=, a core of its own)",
     )
+    fr_driver: Literal["sim", "rsi"] = Field(
+        "sim", description="the FR: simulated, or a real KR 16 over KUKA RSI (robots/krl/)"
+    )
+    gr_driver: Literal["sim", "rsi"] = Field(
+        "sim", description="the GR and its gantry: simulated, or real over KUKA RSI"
+    )
+    rsi_host: str = Field("0.0.0.0", description="address the RSI drivers bind (the robot LAN's)")
+    fr_rsi_port: int = Field(49152, ge=1, le=65535, description="UDP port of the FR's RSI link")
+    gr_rsi_port: int = Field(49153, ge=1, le=65535, description="UDP port of the GR's RSI link")
+    rsi_sen_type: str = Field(
+        "ImFree", pattern=r"^[A-Za-z0-9_]{1,32}$",
+        description="SENTYPE of the controllers' RSI Ethernet config (the answers' Type)",
+    )
+    rsi_cycle_ms: int = Field(4, description="the robots' RSI cycle: 4 (#IPO_FAST) or 12 (#IPO) ms")
+    rsi_answer: Literal["process", "thread"] = Field(
+        "process",
+        description="where the RSI answers are made: a process of their own per robot (keeps "
+        "the cycle's deadline; see docs/rsi.md), or a thread of the control process",
+    )
+    rsi_realtime_priority: int = Field(
+        0, ge=0, le=99,
+        description="SCHED_FIFO priority of the RSI answering processes (0: normal; needs "
+        "CAP_SYS_NICE; put it above LCP_CONTROL_REALTIME_PRIORITY)",
+    )
+    rsi_connect_timeout_s: float = Field(
+        5.0, gt=0.0, le=60.0,
+        description="how long the start waits for each robot's first RSI packet [s]",
+    )
     default_tool: str = Field("laser_vibrometer", description="tool mounted at start")
     database_url: str | None = Field(
         None, description="SQLAlchemy URL (default: SQLite file learning-camera.sqlite3 in data_dir)"
@@ -130,6 +158,24 @@ class Settings(BaseSettings):
     def _cpu_for_a_process(self) -> Settings:
         if self.control_cpu is not None and not self.control_process:
             raise ValueError("control_cpu pins the control process: it needs control_process=true")
+        return self
+
+    @field_validator("rsi_cycle_ms")
+    @classmethod
+    def _an_rsi_cycle(cls, value: int) -> int:
+        if value not in (4, 12):
+            raise ValueError("an RSI cycle is 4 ms (#IPO_FAST) or 12 ms (#IPO)")
+        return value
+
+    @model_validator(mode="after")
+    def _rsi_ports_differ(self) -> Settings:
+        if self.fr_driver == self.gr_driver == "rsi" and self.fr_rsi_port == self.gr_rsi_port:
+            raise ValueError("fr_rsi_port and gr_rsi_port must differ: each robot has its own link")
+        if self.rsi_realtime_priority > 0 and self.rsi_answer != "process":
+            raise ValueError(
+                "rsi_realtime_priority needs rsi_answer=process: a real-time thread that shares "
+                "the control process's GIL made answers far later (docs/performance.md)"
+            )
         return self
 
     @property

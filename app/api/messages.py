@@ -109,6 +109,24 @@ class MemoryState(Message):
     full: bool  # units >= max_units: corrections only adjust the existing units
 
 
+class LinkState(Message):
+    """One robot's link: a simulated robot, or a real one over KUKA RSI."""
+
+    driver: Literal["sim", "rsi", "unknown"]
+    connected: bool
+    cycle_ms: Finite | None = None  # the robot's cycle, measured from its packets
+    ipoc: int | None = None  # the robot's latest IPOC timestamp
+    robot_delay: int | None = None  # the robot's count of our late answers (its Delay)
+    late_answers: int | None = None  # answers of ours over the answer budget
+    max_consecutive_late: int | None = None
+    answer_p99_ms: Finite | None = None  # our answer time, packet in to answer out
+    packets: int | None = None
+    sessions: int | None = None  # RSI sessions since start (a new one after a lost link)
+    dropped_malformed: int | None = None
+    dropped_foreign: int | None = None
+    fault: str | None = None  # why this robot may not move now
+
+
 class StateMessage(Message):
     """The controller's state, sent at 30 Hz or more and by ``GET /api/state``."""
 
@@ -134,6 +152,7 @@ class StateMessage(Message):
     controller: bool  # whether this connection controls the robots
     controller_name: str | None  # the operator in control (None: nobody)
     observers: int  # connections that only observe
+    links: dict[Literal["fr", "gr"], LinkState]  # each robot's link
 
 
 class ControlMessage(Message):

@@ -7,12 +7,16 @@ import time
 from app.api.messages import (
     FloorRobotState,
     GantryRobotState,
+    LinkState,
     MemoryState,
     StateMessage,
     ZoomState,
 )
 from app.loop.control_loop import LoopSnapshot
 from app.service import Service
+
+#: The links of a loop that has no link monitor (both robots simulated, in tests).
+SIMULATED = {"fr": {"driver": "sim", "connected": True}, "gr": {"driver": "sim", "connected": True}}
 
 
 def state_message(
@@ -67,4 +71,5 @@ def state_message(
         controller=controller,
         controller_name=controller_name,
         observers=observers,
+        links={name: LinkState(**figures) for name, figures in (snapshot.links or SIMULATED).items()},
     )

@@ -193,9 +193,19 @@ class CellController:
             gr_monitor_scale=gr_scale,
         )
         self._fr_velocity, self._gr_velocity = fr_velocity, gr_velocity
-        self.fr_driver.command_positions(fr_q + fr_velocity * dt)
-        self.gr_driver.command_positions(gr_q + gr_velocity * dt)
+        self._command(self.fr_driver, fr_q, fr_velocity, moving=move_fr)
+        self._command(self.gr_driver, gr_q, gr_velocity, moving=move_gr)
         return report
+
+    def _command(self, driver: RobotDriver, q: np.ndarray, velocity: np.ndarray, *,
+                 moving: bool) -> None:
+        """Command ``q + velocity·dt``; a halted robot at rest holds its last command
+        instead, so that a real robot's correction stays constant while halted (its
+        measured positions lag the command, and commanding them would creep back)."""
+        if not moving and not velocity.any():
+            driver.hold()
+        else:
+            driver.command_positions(q + velocity * self.dt)
 
     def _ramp_down(self, velocity: np.ndarray, velocity_limit: np.ndarray) -> np.ndarray:
         step = velocity_limit * self.dt / self.halt_time

@@ -26,5 +26,18 @@ class RobotDriver(Protocol):
         ...
 
     def hold(self) -> None:
-        """Stop where the robot is: command the measured positions."""
+        """Stay at the last command (a real robot's correction stays constant)."""
+        ...
+
+    @property
+    def fault(self) -> str | None:
+        """Why the robot must not be moved now (a lost link, a refused command), or None."""
+        ...
+
+    def clear_fault(self) -> bool:
+        """Clear a fault the operator may clear (a refused command); False if it stays."""
+        ...
+
+    def link_status(self) -> dict:
+        """The link to the robot as the state shows it: at least ``driver`` and ``connected``."""
         ...

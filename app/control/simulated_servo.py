@@ -48,6 +48,19 @@ class SimulatedServo:
     def hold(self) -> None:
         """Stay where it is."""
 
+    @property
+    def fault(self) -> str | None:
+        """A simulated robot has no link to lose."""
+        return None
+
+    def clear_fault(self) -> bool:
+        """Nothing to clear."""
+        return True
+
+    def link_status(self) -> dict:
+        """A simulated robot is always connected."""
+        return {"driver": "sim", "connected": True}
+
     def set_positions(self, q: np.ndarray) -> None:
         """Place the simulated robot at ``q`` (setting up a scene, never in control)."""
         self._q = np.clip(np.asarray(q, dtype=float), self.lower, self.upper)

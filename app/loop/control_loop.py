@@ -46,6 +46,7 @@ class LoopSnapshot:
     compute_time: float  # [s] of this tick
     estop_by: str | None = None  # who latched the last e-stop (None: the system or nobody)
     estop_reset_by: str | None = None  # who reset it (None while latched or never reset)
+    links: dict | None = None  # each robot's link figures ("fr", "gr"; see LinkMonitor)
 
 
 def spin_until(wake: float, clock: Callable[[], float]) -> None:
@@ -92,6 +93,8 @@ class ControlLoop:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.snapshot: LoopSnapshot | None = None
+        #: Each robot's link figures, replaced whole by a LinkMonitor (None: not watched).
+        self.links: dict | None = None
         self.late_ticks = 0
         self.worst_lateness = 0.0
         self.consecutive_misses = 0
@@ -163,9 +166,17 @@ class ControlLoop:
 
         self.call(change)
 
+    def set_links(self, links: dict) -> None:
+        """The robots' latest link figures, shown from the next snapshot on."""
+        self.links = links
+
     def reset_estop(self, by: str | None = None) -> bool:
         """Release the e-stop latch (motion still needs the deadman re-pressed); False if
-        none. ``by`` is the operator who reset it."""
+        none. ``by`` is the operator who reset it. A robot's refused-command fault is
+        cleared with it (a lost link clears only by a new session of its own)."""
+        controller = self.camera.controller
+        for driver in (controller.fr_driver, controller.gr_driver):
+            driver.clear_fault()
         return self.supervisor.reset_estop(by)
 
     def call(self, function: Callable[[], Any], timeout: float = 2.0) -> Any:
@@ -283,8 +294,11 @@ class ControlLoop:
         began_cpu = time.thread_time()
         now = time.monotonic()
         latest = self._latest_input
+        controller = self.camera.controller
+        robot_fault = controller.fr_driver.fault or controller.gr_driver.fault
         decision = self.supervisor.evaluate(
-            now, latest, self._controller_connected, self.consecutive_misses, self._releases
+            now, latest, self._controller_connected, self.consecutive_misses, self._releases,
+            robot_fault,
         )
         operator, tool = self.operator, self.tool
         report = self.camera.tick(
@@ -313,6 +327,7 @@ class ControlLoop:
             compute_time=compute,
             estop_by=self.supervisor.estop_by,
             estop_reset_by=self.supervisor.estop_reset_by,
+            links=self.links,
         )
         self._compute[self.ticks % COMPUTE_HISTORY] = compute
         self._compute_cpu[self.ticks % COMPUTE_HISTORY] = compute_cpu

@@ -94,18 +94,24 @@ class SafetySupervisor:
         controller_connected: bool,
         consecutive_misses: int,
         releases: int,
+        robot_fault: str | None = None,
     ) -> Decision:
         """The decision for the tick starting at ``now`` [s, monotonic].
 
         ``releases`` counts the inputs received with the deadman released; re-arming
         needs one received after the halt, even if the loop never sampled it.
+        ``robot_fault`` is a robot driver's reason not to move (a lost RSI link, a refused
+        command): it halts like stale input, and motion needs the deadman re-pressed after
+        it clears.
         """
         if self._estop_reason is not None:
             return Decision("estop", self._estop_reason, NEUTRAL)
         if self._releases_at_halt == 2**62:
             self._releases_at_halt = releases  # first tick after an e-stop or its reset
         reason = None
-        if consecutive_misses >= self.deadline_misses_halt:
+        if robot_fault is not None:
+            reason = robot_fault
+        elif consecutive_misses >= self.deadline_misses_halt:
             reason = f"{consecutive_misses} control deadlines missed in a row"
         elif not controller_connected:
             reason = "no controlling connection"

@@ -11,7 +11,7 @@ import logging
 from dataclasses import dataclass
 
 from app.accounts.operator_names import is_operator_name
-from app.control import CameraControlParameters, CellController, simulated_drivers
+from app.control import CameraControlParameters, CellController
 from app.kinematics import CellModel
 from app.learning import MRANError
 from app.learning.journaled_memory import JournaledMemory
@@ -19,7 +19,9 @@ from app.learning.presets import preset_parameters
 from app.loop.control_loop import ControlLoop
 from app.loop.correction_recorder import CorrectionRecorder
 from app.loop.learning_camera import LearningCamera, ZoomParameters
+from app.loop.link_monitor import LinkMonitor
 from app.loop.safety import SafetySupervisor
+from app.runtime.robot_drivers import close_drivers, make_drivers
 from app.settings import Settings
 from app.store.memory_writer import MemoryWriter
 from app.store.repository import Repository
@@ -34,10 +36,12 @@ class ControlCore:
     memory: JournaledMemory
     writer: MemoryWriter
     loop: ControlLoop
+    links: LinkMonitor
 
     def start(self) -> None:
-        """Start the writer, then the loop."""
+        """Start the writer, the robots' link monitor, then the loop."""
         self.writer.start()
+        self.links.start()
         self.loop.start()
 
     def stop(self) -> None:
@@ -47,10 +51,13 @@ class ControlCore:
         if self.loop.recorder is not None:
             self.loop.recorder.flush()
         self.writer.stop()
+        self.links.stop()
+        controller = self.loop.camera.controller
+        close_drivers(controller.fr_driver, controller.gr_driver)
 
 
 def build_control_core(settings: Settings, repository: Repository, cell: CellModel) -> ControlCore:
-    """Load the stored memories and make the simulated cell's loop (not started).
+    """Load the stored memories, connect the robots and make the loop (not started).
 
     The database must be migrated already; the loop starts on the first operator's
     memories (``admin`` if there is none yet) with the default tool mounted. Whenever an
@@ -71,7 +78,7 @@ def build_control_core(settings: Settings, repository: Repository, cell: CellMod
         writer.loaded(record.operator, record.tool, record.revision)
 
     period = 1.0 / settings.control_rate_hz  # [s]
-    fr, gr = simulated_drivers(cell, period)
+    fr, gr = make_drivers(settings, cell, period)
     controller = CellController(
         cell, fr, gr, period, CameraControlParameters(target_point=settings.target_point)
     )
@@ -95,4 +102,5 @@ def build_control_core(settings: Settings, repository: Repository, cell: CellMod
     )
     writer.run_between_ticks = loop.call
     loop.add_session_listener(writer.request_reload)
-    return ControlCore(memory, writer, loop)
+    links = LinkMonitor({"fr": fr, "gr": gr}, publish=loop.set_links)
+    return ControlCore(memory, writer, loop, links)

@@ -1,0 +1,65 @@
+"""The two robots' drivers, as the settings choose them: simulated, or real over KUKA RSI."""
+
+from __future__ import annotations
+
+import logging
+import threading
+
+from app.control import RobotDriver, simulated_drivers
+from app.drivers.rsi import RsiConnectionError, RsiDriver, build_rsi_driver
+from app.drivers.rsi_process import RsiDriverProcess, build_rsi_driver_process
+from app.kinematics import CellModel
+from app.settings import Settings
+
+log = logging.getLogger(__name__)
+
+
+def make_drivers(settings: Settings, cell: CellModel, period: float) -> tuple[RobotDriver, RobotDriver]:
+    """The FR's and the GR's drivers; each real one is answering its robot already.
+
+    ``period`` [s] is the control loop's. A real robot is waited for at most
+    ``rsi_connect_timeout_s`` (both at once); one that has not sent its first packet by
+    then is logged with what to check, and its driver's fault keeps the loop halted
+    until it does.
+    """
+    fr, gr = simulated_drivers(cell, period)
+    drivers: dict[str, RobotDriver] = {"fr": fr, "gr": gr}
+    for robot, choice, port in (("fr", settings.fr_driver, settings.fr_rsi_port),
+                                ("gr", settings.gr_driver, settings.gr_rsi_port)):
+        if choice != "rsi":
+            continue
+        options = dict(sen_type=settings.rsi_sen_type, cycle_s=settings.rsi_cycle_ms / 1000.0)
+        if settings.rsi_answer == "process":
+            drivers[robot] = build_rsi_driver_process(
+                cell, robot, settings.rsi_host, port, cpu=None,
+                realtime_priority=settings.rsi_realtime_priority, **options,
+            )
+        else:
+            drivers[robot] = build_rsi_driver(cell, robot, settings.rsi_host, port, **options).start()
+        log.info("%s: KUKA RSI on %s:%d (%s)", robot.upper(), settings.rsi_host, port,
+                 settings.rsi_answer)
+    _wait_for_robots([d for d in drivers.values() if isinstance(d, RsiDriver | RsiDriverProcess)],
+                     settings.rsi_connect_timeout_s)
+    return drivers["fr"], drivers["gr"]
+
+
+def _wait_for_robots(drivers: list[RsiDriver | RsiDriverProcess], timeout: float) -> None:
+    """Wait for every real robot's first packet at once; log the ones that did not come."""
+    def wait(driver: RsiDriver | RsiDriverProcess) -> None:
+        try:
+            driver.wait_connected(timeout)
+        except RsiConnectionError as error:
+            log.error("%s", error)
+
+    waiters = [threading.Thread(target=wait, args=(d,), daemon=True) for d in drivers]
+    for waiter in waiters:
+        waiter.start()
+    for waiter in waiters:
+        waiter.join()
+
+
+def close_drivers(*drivers: RobotDriver) -> None:
+    """Release the real robots' links (their controllers then stop RSI by its Timeout)."""
+    for driver in drivers:
+        if isinstance(driver, RsiDriver | RsiDriverProcess):
+            driver.close()

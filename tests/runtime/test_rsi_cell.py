@@ -1,0 +1,232 @@
+"""The service driving two real robots over KUKA RSI: ``serve`` with both drivers on ``rsi``
+against two simulated KR C4 controllers on loopback (the FR with 6 axes, the GR with 6 plus
+its gantry as E1..E3), the console's websocket driving it as an operator would."""
+
+from __future__ import annotations
+
+import socket
+import threading
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import httpx
+import numpy as np
+import pytest
+
+from app.bench.console_client import ConsoleClient
+from app.bench.server_process import ServerProcess, start_server
+from app.drivers.rsi_robot import RsiRobotSimulator, simulator_for_cell
+
+CYCLE_S = 0.004  # the robots' RSI cycle (#IPO_FAST)
+IPOC_START = 2**62  # a controller's timestamp far beyond 32 bits: echoed as it is
+pytestmark = pytest.mark.slow
+
+
+def _free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def _bound(port: int) -> bool:
+    """Whether something (the service's driver) has bound UDP ``port`` on loopback."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        try:
+            probe.bind(("127.0.0.1", port))
+        except OSError:
+            return True
+        return False
+
+
+@dataclass
+class Robots:
+    """The two simulated controllers of a cell (replaced when a session restarts)."""
+
+    fr_port: int
+    gr_port: int
+    fr: RsiRobotSimulator | None = None
+    gr: RsiRobotSimulator | None = None
+
+    def start(self, robot: str, start: list[float] | None = None, timeout: int = 10**6) -> RsiRobotSimulator:
+        """Start a controller's RSI session (RSI_ON) once the service listens for it."""
+        port = self.fr_port if robot == "fr" else self.gr_port
+        deadline = time.monotonic() + 60.0
+        while not _bound(port):
+            assert time.monotonic() < deadline, f"the service never bound the {robot} RSI port"
+            time.sleep(0.02)
+        simulator = simulator_for_cell(robot, ("127.0.0.1", port), cycle_s=CYCLE_S, start=start,
+                                       ipoc_start=IPOC_START, timeout=timeout).start()
+        setattr(self, robot, simulator)
+        return simulator
+
+    def stop(self) -> None:
+        """Stop both controllers."""
+        for simulator in (self.fr, self.gr):
+            if simulator is not None:
+                simulator.stop()
+
+
+def _serve(tmp_path, robots: Robots) -> ServerProcess:
+    """``serve`` on RSI for both robots, the controllers starting their sessions meanwhile."""
+    starters = [threading.Thread(target=robots.start, args=(robot,), daemon=True) for robot in ("fr", "gr")]
+    for starter in starters:
+        starter.start()
+    server = start_server(
+        tmp_path / "data", LCP_FR_DRIVER="rsi", LCP_GR_DRIVER="rsi", LCP_RSI_HOST="127.0.0.1",
+        LCP_FR_RSI_PORT=str(robots.fr_port), LCP_GR_RSI_PORT=str(robots.gr_port),
+        LCP_RSI_CYCLE_MS="4",
+    )
+    for starter in starters:
+        starter.join(10.0)
+    return server
+
+
+@pytest.fixture
+def robots() -> Iterator[Robots]:
+    """Two controllers' ports (their sessions start in each test)."""
+    cell = Robots(_free_udp_port(), _free_udp_port())
+    yield cell
+    cell.stop()
+
+
+def _arm(client: ConsoleClient) -> dict:
+    client.set_input(deadman=False)
+    client.wait_for(lambda s: s["halt_reason"] == "deadman released", timeout=15)
+    time.sleep(0.1)  # releases sent after the halt began (the first such state may predate them)
+    client.set_input(deadman=True)
+    return client.wait_for(lambda s: s["mode"] == "running", timeout=15)
+
+
+def _values(correction: dict[str, float]) -> np.ndarray:
+    return np.array(list(correction.values()))
+
+
+def _held(simulator: RsiRobotSimulator, seconds: float = 0.5) -> float:
+    """Largest change of the robot's applied correction over ``seconds`` [deg]/[mm]."""
+    before = _values(simulator.correction())
+    time.sleep(seconds)
+    return float(np.max(np.abs(_values(simulator.correction()) - before)))
+
+
+def test_two_real_robots_track_learn_hold_and_survive_a_lost_link(tmp_path, robots):
+    server = _serve(tmp_path, robots)
+    client = ConsoleClient(server.ws, token=server.login())
+    try:
+        state = client.wait_for(lambda s: all(link["connected"] for link in s["links"].values()),
+                                timeout=15)
+        for name in ("fr", "gr"):
+            link = state["links"][name]
+            assert link["driver"] == "rsi" and link["ipoc"] >= IPOC_START
+            assert link["cycle_ms"] == pytest.approx(4.0, abs=1.0)
+        assert robots.fr.refused_answers == robots.gr.refused_answers == 0
+
+        # The camera tracks the jogged GR: the gantry (E axes) and the arm both move.
+        start = _arm(client)
+        client.set_input(deadman=True, y=1.0)
+        time.sleep(1.0)
+        client.set_input(deadman=True)
+        time.sleep(1.0)  # the camera settles on the tool
+        moved = client.state
+        travelled = np.linalg.norm(np.subtract(moved["gr"]["tool_position"], start["gr"]["tool_position"]))
+        assert travelled > 0.1, f"the GR tool moved {travelled:.3f} m"
+        assert np.abs(_values(robots.gr.correction())).max() > 1.0
+        assert np.abs(_values(robots.fr.correction())).max() > 0.1, "the camera platform did not follow"
+        assert moved["pointing_error_deg"] < 2.0
+        assert moved["mode"] == "running"
+
+        # The zoom is taught, then kept.
+        client.set_input(deadman=True, zoom=-1.0)
+        time.sleep(1.5)
+        client.set_input(deadman=True)
+        taught = client.wait_for(lambda s: s["memory"]["revision"] > 0, timeout=10)
+        assert taught["zoom"]["learned_offset"] < -0.05
+
+        # Deadman released, then an e-stop: the robots hold (the corrections stay constant).
+        client.set_input(deadman=False)
+        client.wait_for(lambda s: s["halt_reason"] == "deadman released", timeout=5)
+        time.sleep(0.3)  # the halt ramp (0.1 s) is over
+        assert _held(robots.fr) < 1e-9 and _held(robots.gr) < 1e-9
+        answer = httpx.post(server.http + "/api/estop", headers={"Authorization": f"Bearer {server.login()}"})
+        assert answer.status_code < 300
+        client.wait_for(lambda s: s["mode"] == "estop", timeout=5)
+        assert _held(robots.fr) < 1e-9 and _held(robots.gr) < 1e-9
+
+        # The FR's controller goes silent while the deadman is held: the loop halts, naming it.
+        token = server.login()
+        httpx.post(server.http + "/api/estop/reset", headers={"Authorization": f"Bearer {token}"})
+        _arm(client)
+        stopped_at = robots.fr.setpoint()
+        robots.fr.stop()
+        lost = client.wait_for(lambda s: "FR robot link lost" in (s["halt_reason"] or ""), timeout=5)
+        assert lost["mode"] != "running"
+        client.wait_for(lambda s: s["links"]["fr"]["connected"] is False, timeout=2)  # read at 5 Hz
+
+        # A new RSI session from where the robot stands: no jump, and the deadman re-pressed.
+        fr = robots.start("fr", start=list(stopped_at.values()))
+        back = client.wait_for(lambda s: s["links"]["fr"]["connected"], timeout=5)
+        assert back["links"]["fr"]["sessions"] == 2
+        time.sleep(0.3)
+        assert np.abs(_values(fr.correction())).max() < 1e-9, "the new session's first answers move"
+        time.sleep(0.3)  # the deadman has been held all along
+        held = client.state
+        assert held["mode"] == "halted", "motion resumed without the deadman re-pressed"
+        assert held["halt_reason"] == "release and press the deadman to resume"
+        _arm(client)
+        client.set_input(deadman=True, x=-1.0)
+        time.sleep(0.8)
+        client.set_input(deadman=True)
+        assert client.state["mode"] == "running"
+        assert np.abs(_values(fr.correction())).max() < 5.0, "the camera jumped after the new session"
+    finally:
+        client.close()
+        server.stop()
+
+
+def test_a_killed_service_stops_rsi_and_a_restart_resumes_without_a_jump(tmp_path, robots):
+    server = _serve(tmp_path, robots)
+    client = ConsoleClient(server.ws, token=server.login())
+    try:
+        client.wait_for(lambda s: all(link["connected"] for link in s["links"].values()), timeout=15)
+        _arm(client)
+        client.set_input(deadman=True, x=-1.0)
+        time.sleep(0.8)
+        client.set_input(deadman=True)
+        time.sleep(0.5)
+        before = client.state
+    finally:
+        client.close()
+    # A crash: the controllers get no more answers and stop RSI by their own Timeout.
+    for robot in ("fr", "gr"):
+        getattr(robots, robot).timeout = 100
+    server.kill()
+    for simulator in (robots.fr, robots.gr):
+        assert simulator.stopped.wait(10.0), "the controller kept RSI on without answers"
+        assert "RSI stopped" in (simulator.stop_reason or "")
+    poses = {robot: list(getattr(robots, robot).setpoint().values()) for robot in ("fr", "gr")}
+
+    # The integrator restarts the service and the KRL programs (a new RSI_ON at that pose).
+    starters = [threading.Thread(target=robots.start, args=(robot, poses[robot]), daemon=True)
+                for robot in ("fr", "gr")]
+    for starter in starters:
+        starter.start()
+    server = start_server(
+        tmp_path / "data", LCP_FR_DRIVER="rsi", LCP_GR_DRIVER="rsi", LCP_RSI_HOST="127.0.0.1",
+        LCP_FR_RSI_PORT=str(robots.fr_port), LCP_GR_RSI_PORT=str(robots.gr_port),
+        LCP_RSI_CYCLE_MS="4",
+    )
+    for starter in starters:
+        starter.join(10.0)
+    client = ConsoleClient(server.ws, token=server.login())
+    try:
+        after = client.wait_for(lambda s: all(link["connected"] for link in s["links"].values()),
+                                timeout=15)
+        time.sleep(0.3)
+        assert np.abs(_values(robots.fr.correction())).max() < 1e-9
+        assert np.abs(_values(robots.gr.correction())).max() < 1e-9
+        after = client.state
+        for robot in ("fr", "gr"):  # where it stood before the crash (the robot's own lag aside)
+            np.testing.assert_allclose(after[robot]["q"], before[robot]["q"], atol=2e-3)
+    finally:
+        client.close()
+        server.stop()
