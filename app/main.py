@@ -52,11 +52,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.state.service = service
         app.state.hub = ConnectionHub()
         service.start()
-        scene = CellScene(service)  # viser on loopback only; reached through /scene/
+        # viser on a loopback port of the OS's choosing, reached only through /scene/: it
+        # admits no websocket that the relay did not vouch for.
+        scene = CellScene(service)
         scene.start()
-        # viser's panel is shared by every viewer, observers included: offer only the live
-        # operator's fields, so that nobody sees another operator's memory there.
-        scene.set_operator_choices([])
         app.state.scene = scene
         try:
             yield

@@ -9,7 +9,8 @@ const state = {
   ws: null, seq: 0, sent: new Map(), rtt: null, last: null, keys: new Set(),
   touch: { axes: { x: 0, y: 0, z: 0, yaw: 0, zoom: 0 }, deadman: false, estop: false },
   estopHeld: false, units: null, corrections: [], lastRevision: null, lastChange: -1e9,
-  sender: null,
+  sender: null, reconnect: null, backoff: 500, ended: false, badFrames: 0, plotting: false,
+  shown: {}, announced: null, plotsDrawnAt: 0, plotsDirty: false, ticket: null,
 };
 
 const zoomPlot = new TimePlot($("zoom-plot"), {
@@ -24,14 +25,32 @@ const correctionsPlot = new TimePlot($("corrections-plot"), {
   span: 300, min: 0, series: [{ label: "per minute", color: "#46a758" }],
 });
 
+/** A REST call; never throws: a network failure answers {ok: false, status: 0}. */
 async function api(method, path, body) {
-  const response = await fetch(path, {
-    method, headers: body ? { "content-type": "application/json" } : {},
-    body: body ? JSON.stringify(body) : undefined, credentials: "same-origin",
-  });
+  let response;
+  try {
+    response = await fetch(path, {
+      method, headers: body ? { "content-type": "application/json" } : {},
+      body: body ? JSON.stringify(body) : undefined, credentials: "same-origin",
+    });
+  } catch (error) {
+    return { ok: false, status: 0, data: { detail: `the service is unreachable (${error.message})` } };
+  }
   let data = null;
   try { data = await response.json(); } catch { data = null; }
   return { ok: response.ok, status: response.status, data };
+}
+
+/** What went wrong with a REST answer, in words. */
+function failure(answer) {
+  return (answer.data && typeof answer.data.detail === "string" && answer.data.detail)
+    || `HTTP ${answer.status}`;
+}
+
+/** Show an error in the page's alert line (announced at once). */
+function showError(text) {
+  $("error").textContent = `${new Date().toLocaleTimeString()} ${text}`;
+  $("error").hidden = false;
 }
 
 function notice(text) {
@@ -44,9 +63,15 @@ function notice(text) {
 // -- login -------------------------------------------------------------------------------
 async function boot() {
   const login = await api("GET", "/api/login");
-  if (login.ok && login.data.logged_in) return startConsole(login.data.operator);
+  if (login.ok && login.data && login.data.logged_in) return startConsole(login.data.operator);
+  showLogin(login.status === 0 ? failure(login) : "");
+}
+
+/** Back to the login form, with ``message`` (why) under it. */
+function showLogin(message) {
   $("login-view").hidden = false;
   $("console-view").hidden = true;
+  $("login-error").textContent = message;
 }
 
 $("login-form").addEventListener("submit", async (event) => {
@@ -55,7 +80,7 @@ $("login-form").addEventListener("submit", async (event) => {
     name: $("login-name").value, password: $("login-password").value,
   });
   if (!answer.ok) {
-    $("login-error").textContent = (answer.data && answer.data.detail) || `login failed (${answer.status})`;
+    $("login-error").textContent = `login failed: ${failure(answer)}`;
     return;
   }
   $("login-error").textContent = "";
@@ -63,57 +88,111 @@ $("login-form").addEventListener("submit", async (event) => {
 });
 
 $("logout").addEventListener("click", async () => {
-  await api("POST", "/api/logout");
-  if (state.ws) state.ws.close();
-  location.reload();
+  const answer = await api("POST", "/api/logout");
+  if (!answer.ok) { showError(`logout failed: ${failure(answer)}`); return; }
+  endConsole("You logged out.");
 });
+
+/** Stop the console (input, views, reconnects) and go back to the login form. */
+function endConsole(message) {
+  state.ended = true;
+  if (state.sender) { clearInterval(state.sender); state.sender = null; }
+  if (state.reconnect) { clearTimeout(state.reconnect); state.reconnect = null; }
+  const ws = state.ws;
+  state.ws = null;
+  if (ws) ws.close();
+  showViews(false);
+  $("st-connection").textContent = "offline";
+  showLogin(message);
+}
 
 // -- console -----------------------------------------------------------------------------
 async function startConsole(me) {
+  state.ended = false;
   $("login-view").hidden = true;
   $("console-view").hidden = false;
-  $("st-operator").textContent = me.name;
+  $("login-error").textContent = "";
+  show("st-operator", me.name);
   const tools = await api("GET", "/api/tools");
+  if (!tools.ok) showError(`cannot read the tools: ${failure(tools)}`);
   const select = $("tool-select");
-  select.replaceChildren(...(tools.data || []).map((t) => new Option(t.label, t.name)));
+  select.replaceChildren(...(Array.isArray(tools.data) ? tools.data : [])
+    .map((t) => new Option(t.label, t.name)));
   const session = await api("GET", "/api/session");
-  if (session.ok) select.value = session.data.tool;
-  const show = $("show-3d");
-  show.checked = new URLSearchParams(location.search).get("views") !== "off"
+  if (session.ok && session.data) select.value = session.data.tool;
+  else showError(`cannot read the session: ${failure(session)}`);
+  const toggle = $("show-3d");
+  toggle.checked = new URLSearchParams(location.search).get("views") !== "off"
     && localStorage.getItem("show-3d") !== "off";
-  showViews(show.checked);
+  showViews(toggle.checked);
+  state.backoff = RECONNECT_FIRST_MS;
   connect();
   if (!state.sender) state.sender = setInterval(sendInput, SEND_PERIOD_MS);
-  requestAnimationFrame(drawPlots);
+  if (!state.plotting) { state.plotting = true; requestAnimationFrame(drawPlots); }
 }
 
+// Reconnects wait 0.5 s, then twice as long each time up to 10 s, with some jitter so
+// that consoles do not all come back at once; a connection that opens starts afresh.
+const RECONNECT_FIRST_MS = 500;
+const RECONNECT_MAX_MS = 10000;
+const SESSION_ENDED = 1008; // the service's close code when the session is gone
+
 function connect() {
+  state.reconnect = null;
+  if (state.ended) return;
   const scheme = location.protocol === "https:" ? "wss:" : "ws:";
   const ws = new WebSocket(`${scheme}//${location.host}/ws`);
   state.ws = ws;
-  ws.onopen = () => { $("st-connection").textContent = "connected"; };
-  ws.onclose = () => {
+  ws.onopen = () => {
+    $("st-connection").textContent = "connected";
+    state.backoff = RECONNECT_FIRST_MS;
+  };
+  ws.onclose = (event) => {
+    if (state.ws !== ws) return;
     $("st-connection").textContent = "offline";
-    if (state.ws === ws) setTimeout(connect, 1000);
+    if (event.code === SESSION_ENDED) {
+      endConsole(`Your session ended${event.reason ? ` (${event.reason})` : ""}: log in again.`);
+      return;
+    }
+    const delay = state.backoff * (0.8 + 0.4 * Math.random());
+    state.backoff = Math.min(RECONNECT_MAX_MS, state.backoff * 2);
+    $("st-connection").textContent = `offline, retrying in ${(delay / 1000).toFixed(1)} s`;
+    state.reconnect = setTimeout(connect, delay);
   };
   ws.onmessage = (event) => {
-    const message = JSON.parse(event.data);
-    if (message.type === "state") onState(message);
-    else if (message.type === "ack") onAck(message);
-    else if (message.type === "control") notice(message.message);
-    else if (message.type === "error") notice(`refused: ${message.message}`);
+    let message;
+    try {
+      message = JSON.parse(event.data);
+    } catch {
+      state.badFrames += 1;
+      if (state.badFrames === 1 || state.badFrames % 100 === 0) {
+        notice(`ignored ${state.badFrames} unreadable message(s) from the service`);
+      }
+      return;
+    }
+    try {
+      if (message.type === "state") onState(message);
+      else if (message.type === "ack") onAck(message);
+      else if (message.type === "control") notice(message.message);
+      else if (message.type === "error") notice(`refused: ${message.message}`);
+    } catch (error) {
+      state.badFrames += 1;
+      if (state.badFrames === 1 || state.badFrames % 100 === 0) {
+        notice(`ignored a malformed ${message && message.type} message (${error.message})`);
+      }
+    }
   };
 }
 
 function currentInput() {
   const pad = firstGamepad();
-  $("gamepad-prompt").hidden = !!pad;
+  if ($("gamepad-prompt").hidden !== !!pad) $("gamepad-prompt").hidden = !!pad;
   return combine(pad ? readGamepad(pad) : null, readKeyboard(state.keys), state.touch);
 }
 
 function sendInput() {
   const input = currentInput();
-  $("st-deadman").textContent = input.deadman ? "held" : "released";
+  show("st-deadman", input.deadman ? "held" : "released");
   const ws = state.ws;
   if (!ws || ws.readyState !== WebSocket.OPEN) return;
   if (input.estop && !state.estopHeld) ws.send(JSON.stringify({ type: "estop" })); // pad B
@@ -128,26 +207,39 @@ function onAck(message) {
   const sentAt = state.sent.get(message.seq);
   if (sentAt !== undefined) {
     state.rtt = performance.now() - sentAt;
-    $("st-rtt").textContent = `${state.rtt.toFixed(1)} ms`;
+    show("st-rtt", `${state.rtt.toFixed(0)} ms`);
   }
+}
+
+/** Set an element's text only when it changes (the bar is fed 50 times a second). */
+function show(id, text) {
+  if (state.shown[id] === text) return;
+  state.shown[id] = text;
+  $(id).textContent = text;
 }
 
 function onState(s) {
   state.last = s;
-  const mode = $("st-mode");
-  mode.textContent = s.mode;
-  mode.className = `mode-${s.mode}`;
-  $("halt-reason").textContent = s.halt_reason ? `Halted: ${s.halt_reason}` : "";
-  $("st-input-age").textContent = s.input_age_ms === null ? "–" : `${s.input_age_ms.toFixed(0)} ms`;
-  $("st-control").textContent = `${s.controller ? "you" : s.controller_name || "nobody"}`
-    + ` · ${s.observers} observing`;
-  $("st-late").textContent = String(s.late_ticks);
-  $("st-operator").textContent = s.operator;
-  $("st-tool").textContent = s.tool;
-  $("st-zoom").textContent = `${s.zoom.actual.toFixed(3)} m`;
-  $("st-learned").textContent = `${s.zoom.commanded.toFixed(3)} m (${s.zoom.learned_offset >= 0 ? "+" : ""}`
-    + `${s.zoom.learned_offset.toFixed(3)})`;
-  $("st-units").textContent = String(s.memory.units);
+  show("st-mode", s.mode);
+  $("st-mode").className = `mode-${s.mode}`;
+  const halt = s.halt_reason ? `Halted: ${s.halt_reason}` : "";
+  show("halt-reason", halt);
+  // Only a change of mode or halt reason is announced (role="status"), never the bar.
+  const announcement = s.mode === "running" ? "Running" : `${s.mode === "estop" ? "E-stop" : "Halted"}`
+    + (s.halt_reason ? `: ${s.halt_reason}` : "");
+  if (announcement !== state.announced) {
+    state.announced = announcement;
+    $("announcer").textContent = announcement;
+  }
+  show("st-input-age", s.input_age_ms === null ? "–" : `${s.input_age_ms.toFixed(0)} ms`);
+  show("st-control", `${s.controller ? "you" : s.controller_name || "nobody"} · ${s.observers} observing`);
+  show("st-late", String(s.late_ticks));
+  show("st-operator", s.operator);
+  show("st-tool", s.tool);
+  show("st-zoom", `${s.zoom.actual.toFixed(3)} m`);
+  show("st-learned", `${s.zoom.commanded.toFixed(3)} m (${s.zoom.learned_offset >= 0 ? "+" : ""}`
+    + `${s.zoom.learned_offset.toFixed(3)})`);
+  show("st-units", String(s.memory.units));
   $("take-control").disabled = s.controller;
   $("release-control").disabled = !s.controller;
   if (document.activeElement !== $("tool-select")) $("tool-select").value = s.tool;
@@ -164,22 +256,75 @@ function onState(s) {
   state.lastRevision = s.memory.revision;
   while (state.corrections.length && state.corrections[0] < s.time - 60) state.corrections.shift();
   correctionsPlot.add(s.time, [state.corrections.length]);
+  state.plotsDirty = true;
 }
 
-function drawPlots() {
-  zoomPlot.draw();
-  correctionsPlot.draw();
+const PLOT_PERIOD_MS = 100; // the plots redraw at most 10 times a second
+
+function drawPlots(now) {
+  if (state.plotsDirty && now - state.plotsDrawnAt >= PLOT_PERIOD_MS) {
+    zoomPlot.draw();
+    correctionsPlot.draw();
+    state.plotsDrawnAt = now;
+    state.plotsDirty = false;
+  }
   requestAnimationFrame(drawPlots);
 }
 
-// The 3D views render in this page's process: on a machine without a GPU they can take
-// so much of it that the joystick input goes stale (the robots then halt, safely). The
-// operator can turn them off; the input loop then has the page to itself.
-function showViews(on) {
-  $("scene-frame").src = on ? "/scene/" : "about:blank";
-  $("camera-frame").src = on ? "/scene/camera/" : "about:blank";
-  document.querySelector(".views").classList.toggle("off", !on);
+// The 3D views are sandboxed iframes (scripts only, an opaque origin): Chromium renders
+// them in a process of their own, so their WebGL never blocks this page's input loop.
+// A sandboxed frame has no cookies: the service gives it a ticket of this session.
+// On software rendering (no usable GPU) they are capped to SOFTWARE_MAX_FPS and a
+// lower resolution, which keeps the CPU for the rest; the console says so once.
+const SOFTWARE_MAX_FPS = 12;
+const SOFTWARE_DPR = 0.75;
+const SOFTWARE_RENDERERS = ["swiftshader", "llvmpipe", "softpipe", "software"];
+
+/** The WebGL renderer's name and whether it renders in software. */
+function webglRenderer() {
+  try {
+    const gl = document.createElement("canvas").getContext("webgl");
+    const info = gl && gl.getExtension("WEBGL_debug_renderer_info");
+    const name = info ? String(gl.getParameter(info.UNMASKED_RENDERER_WEBGL)) : "";
+    if (gl) gl.getExtension("WEBGL_lose_context")?.loseContext();
+    return { name, software: SOFTWARE_RENDERERS.some((s) => name.toLowerCase().includes(s)) };
+  } catch {
+    return { name: "", software: false };
+  }
 }
+const renderer = webglRenderer();
+
+async function showViews(on) {
+  document.querySelector(".views").classList.toggle("off", !on);
+  $("render-note").hidden = !(on && renderer.software);
+  if (!on) {
+    $("scene-frame").src = "about:blank";
+    $("camera-frame").src = "about:blank";
+    return;
+  }
+  const ticket = await api("POST", "/scene/tickets");
+  if (!ticket.ok || !ticket.data) {
+    showError(`the 3D views are unavailable: ${failure(ticket)}`);
+    return;
+  }
+  const query = renderer.software ? `?lcpMaxFps=${SOFTWARE_MAX_FPS}&fixedDpr=${SOFTWARE_DPR}` : "";
+  $("scene-frame").src = ticket.data.cell + query;
+  $("camera-frame").src = ticket.data.camera + query;
+}
+$("render-note").textContent = "Your browser renders 3D in software (no GPU in use): the 3D views"
+  + ` are limited to ${SOFTWARE_MAX_FPS} frames per second at reduced resolution so that the`
+  + " joystick stays responsive. They still cost CPU; turn them off with \"Show 3D views\" if"
+  + " the input age climbs.";
+
+// Each view reports its frame rate (static/scene-frame.js).
+window.addEventListener("message", (event) => {
+  const frames = { cell: $("scene-frame"), camera: $("camera-frame") };
+  const data = event.data;
+  if (!data || data.type !== "lcp-scene-fps" || typeof data.fps !== "number") return;
+  const frame = frames[data.view];
+  if (!frame || event.source !== frame.contentWindow) return;
+  show(`fps-${data.view}`, `${data.fps.toFixed(0)} fps`);
+});
 $("show-3d").addEventListener("change", (event) => {
   localStorage.setItem("show-3d", event.target.checked ? "on" : "off");
   showViews(event.target.checked);
@@ -195,19 +340,26 @@ function sendMessage(message) {
 }
 
 async function estop() {
-  if (!sendMessage({ type: "estop" })) await api("POST", "/api/estop");
+  if (sendMessage({ type: "estop" })) return;
+  const answer = await api("POST", "/api/estop");
+  if (!answer.ok) {
+    showError(`E-STOP NOT SENT: ${failure(answer)}. Use the cell's wired e-stop.`);
+  } else {
+    notice("e-stop latched (sent over REST)");
+  }
 }
 $("estop").addEventListener("click", estop);
 $("estop-reset").addEventListener("click", async () => {
   const answer = await api("POST", "/api/estop/reset");
   if (answer.ok) notice("e-stop reset: release and press the deadman to resume");
+  else showError(`e-stop not reset: ${failure(answer)}`);
 });
 $("take-control").addEventListener("click", () => sendMessage({ type: "take_control" }));
 $("release-control").addEventListener("click", () => sendMessage({ type: "release_control" }));
 $("tool-select").addEventListener("change", async (event) => {
   const answer = await api("PUT", "/api/session", { tool: event.target.value });
   if (!answer.ok) {
-    notice(`tool not changed: ${(answer.data && answer.data.detail) || answer.status}`);
+    showError(`tool not changed: ${failure(answer)}`);
     if (state.last) event.target.value = state.last.tool;
   }
 });
@@ -226,18 +378,45 @@ window.addEventListener("keydown", (event) => {
 window.addEventListener("keyup", (event) => state.keys.delete(event.code));
 window.addEventListener("blur", () => state.keys.clear()); // a lost focus releases everything
 
-const deadman = $("touch-deadman");
-const hold = (on) => { state.touch.deadman = on; deadman.classList.toggle("held", on); };
-deadman.addEventListener("pointerdown", () => hold(true));
-for (const type of ["pointerup", "pointerleave", "pointercancel"]) {
-  deadman.addEventListener(type, () => hold(false));
+/**
+ * Hold-to-act on a button with a mouse, a pen or a finger: pointer events where the
+ * browser has them, touch events as well (some touch browsers send only those, and a
+ * pointer that starts a scroll is cancelled). ``set(true)`` while held, ``set(false)``
+ * when every pointer and finger is off it.
+ */
+function holdable(element, set) {
+  const pointers = new Set(), touches = new Set();
+  const update = () => set(pointers.size + touches.size > 0);
+  element.addEventListener("pointerdown", (event) => {
+    if (event.pointerType === "touch") return; // counted by the touch events
+    pointers.add(event.pointerId);
+    element.setPointerCapture?.(event.pointerId);
+    update();
+  });
+  for (const type of ["pointerup", "pointercancel", "lostpointercapture"]) {
+    element.addEventListener(type, (event) => { pointers.delete(event.pointerId); update(); });
+  }
+  element.addEventListener("touchstart", (event) => {
+    event.preventDefault(); // no emulated mouse events, no scrolling
+    for (const touch of event.changedTouches) touches.add(touch.identifier);
+    update();
+  }, { passive: false });
+  for (const type of ["touchend", "touchcancel"]) {
+    element.addEventListener(type, (event) => {
+      for (const touch of event.changedTouches) touches.delete(touch.identifier);
+      update();
+    });
+  }
 }
+
+const deadman = $("touch-deadman");
+holdable(deadman, (on) => { state.touch.deadman = on; deadman.classList.toggle("held", on); });
 for (const button of document.querySelectorAll(".pad button")) {
   const axis = button.dataset.axis, value = Number(button.dataset.value);
-  button.addEventListener("pointerdown", () => { state.touch.axes[axis] = value; });
-  for (const type of ["pointerup", "pointerleave", "pointercancel"]) {
-    button.addEventListener(type, () => { state.touch.axes[axis] = 0; });
-  }
+  holdable(button, (on) => {
+    state.touch.axes[axis] = on ? value : 0;
+    button.classList.toggle("held", on);
+  });
 }
 window.addEventListener("gamepadconnected", (event) => notice(`gamepad connected: ${event.gamepad.id}`));
 window.addEventListener("gamepaddisconnected", () => notice("gamepad disconnected"));

@@ -9,24 +9,33 @@ zoom axis, the tool trail and the viewports that look through the camera; the le
 field and the units are redrawn only when the memory's revision of the shown
 (operator, tool) changes, and at most every ``field_interval`` seconds while the
 operator teaches.
+
+Each browser has its own GUI and field (``client.gui``, ``client.scene``): the relay
+tells the scene who the viewer is through a one-time admission
+(:class:`~app.scene.scene_admissions.SceneAdmissions`), which is also the only way in:
+a websocket to viser's port without one is closed before viser reads a message of it.
 """
 
 from __future__ import annotations
 
 import ipaddress
+import logging
 import queue
 import time
-from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
+import numpy as np
 import viser
 
 from app.scene.camera_view import CameraView, look_through, release_view
+from app.scene.colour_scale import colour_limit
 from app.scene.field_grid import FieldGrid
 from app.scene.field_layer import FieldLayer
 from app.scene.robot_views import RobotView, ToolBody
-from app.scene.scene_controls import CameraFollowers, SceneControls
+from app.scene.scene_admissions import ADMISSION_HEADER, SceneAdmissions
+from app.scene.scene_controls import CameraFollowers, ClientControls
 from app.scene.scene_thread import RateThread, ThreadStats
+from app.scene.scene_viewer import SceneViewer
 from app.scene.static_scene import add_static_scene, set_overview_camera
 from app.scene.tool_trail import ToolTrail
 
@@ -34,7 +43,9 @@ if TYPE_CHECKING:
     from app.loop.control_loop import LoopSnapshot
     from app.service import Service
 
+log = logging.getLogger(__name__)
 OPERATORS_REFRESH_S = 1.0  # [s] between looks at the memory's operators
+REFUSED_CLOSE_CODE = 1008  # a websocket that did not come through the relay
 
 
 class SceneError(ValueError):
@@ -53,18 +64,15 @@ def _require_loopback(host: str) -> None:
 
 
 class CellScene:
-    """The viser scene of one service: robots, camera, learned field, units and trail.
+    """The viser scene of one service: robots, camera, learned fields, units and trail.
 
     Parameters:
         service: the running service; only ``loop.snapshot``, ``memory`` and ``cell``
             are read.
-        host, port: where viser listens; loopback only. ``port=0`` picks a free port;
-            viser moves on to the next port if the one asked is taken, so read
-            :attr:`port` after :meth:`start`.
+        host, port: where viser listens; loopback only. ``port=0`` (the default) lets the
+            OS pick a free port; read :attr:`port` after :meth:`start`.
         rate_hz: update rate of the scene thread [Hz].
-        field_interval: least time between two redraws of the field [s].
-        operator_choices: operators whose fields the dropdown offers; None: every
-            operator with a memory (see :meth:`set_operator_choices`).
+        field_interval: least time between two redraws of one browser's field [s].
     """
 
     def __init__(
@@ -75,7 +83,6 @@ class CellScene:
         port: int = 0,
         rate_hz: float = 25.0,
         field_interval: float = 0.5,
-        operator_choices: Sequence[str] | None = None,
     ) -> None:
         _require_loopback(host)
         if not 1.0 <= rate_hz <= 60.0:
@@ -84,27 +91,29 @@ class CellScene:
         self.host, self._port = host, port
         self.rate_hz = rate_hz
         self.field_interval = field_interval  # [s]
-        self._operator_choices = operator_choices
         self.server: viser.ViserServer | None = None
+        self.admissions = SceneAdmissions()
         self.followers = CameraFollowers()
+        self.controls: dict[int, ClientControls] = {}  # per overview client (scene thread)
+        self.refused = 0  # websockets closed for coming without an admission
         self._thread = RateThread(self._step, rate_hz, name="cell-scene")
-        self._follow_ports: set[int] = set()
+        self._viewers: dict[int, SceneViewer] = {}  # admitted, not yet connected to viser
         # Connects and disconnects arrive on viser's threads; the scene thread applies them.
-        self._arrivals: queue.SimpleQueue[tuple[viser.ClientHandle, bool] | int] = queue.SimpleQueue()
+        self._arrivals: queue.SimpleQueue[tuple[viser.ClientHandle, SceneViewer] | int] = (
+            queue.SimpleQueue())
         self._last_tick = -1
-        self._field_version: tuple[tuple[str, str], int] | None = None
-        self._field_drawn_at = -float("inf")
         self._operators_at = -float("inf")
         self._followed: set[int] = set()
 
     # -- life cycle ------------------------------------------------------------------------
     def start(self) -> None:
-        """Start viser, build the scene and start the update thread."""
+        """Start viser, guard its door, build the scene and start the update thread."""
         if self.server is not None:
             raise SceneError("scene already started")
         description = self.service.cell.description
         server = viser.ViserServer(host=self.host, port=self._port, verbose=False)
         self.server = server
+        self._guard_door(server)
         # The share button would open a public tunnel to the cell: never in a plant.
         server.gui.configure_theme(show_share_button=False)
         server.scene.set_up_direction("+z")
@@ -115,13 +124,43 @@ class CellScene:
         self.tool_body = ToolBody(server)
         self.camera = CameraView(server)
         self.trail = ToolTrail(server)
-        self.controls = SceneControls(server, tuple(description.tools), self._operator_choices)
+        self.tools = tuple(description.tools)
         grid = FieldGrid(description.work_volume_min, description.work_volume_max)
-        self.field = FieldLayer(server, grid)
+        self.field = FieldLayer(grid, self.field_interval)
         server.on_client_connect(self._on_connect)
         server.on_client_disconnect(lambda client: self._arrivals.put(client.client_id))
         self._step()  # a first picture before any browser connects
         self._thread.start()
+
+    def _guard_door(self, server: viser.ViserServer) -> None:
+        """Check every websocket's admission before viser reads a message of it.
+
+        viser has no public hook for this: its websocket server (``_websock_server``)
+        calls connect callbacks with the new connection registered in
+        ``_live_connections``, before it starts reading the client's messages. Without
+        those internals the scene refuses to start rather than run unguarded.
+        """
+        door = getattr(server, "_websock_server", None)
+        if door is None or not isinstance(getattr(door, "_live_connections", None), dict) or (
+                not callable(getattr(door, "on_client_connect", None))):
+            server.stop()
+            self.server = None
+            raise SceneError("this viser version offers no connection hook: the scene would be "
+                             "open to every local process, so it does not start")
+
+        async def check_admission(connection: Any) -> None:
+            websocket = door._live_connections[connection.client_id]  # KeyError: refused
+            viewer = self.admissions.take(websocket.request.headers.get(ADMISSION_HEADER))
+            if viewer is None:
+                self.refused += 1
+                log.warning("scene: refused a websocket without an admission from %s",
+                            websocket.remote_address)
+                await websocket.close(REFUSED_CLOSE_CODE, "the scene is reached through the console")
+                return
+            self._viewers[connection.client_id] = viewer
+
+        door.on_client_connect(check_admission)
+        door.disconnect_all_clients()  # any that slipped in before the hook was in place
 
     def stop(self) -> None:
         """Stop the update thread and viser."""
@@ -154,26 +193,24 @@ class CellScene:
         """OS id of the scene thread (for /proc figures)."""
         return self._thread.native_id
 
-    # -- choices ---------------------------------------------------------------------------
-    def set_operator_choices(self, names: Sequence[str] | None) -> None:
-        """Operators whose fields may be chosen ([]: the live operator only; None: all)."""
-        self._operator_choices = names
-        self.controls.set_operator_choices(names)
+    # -- clients ---------------------------------------------------------------------------
+    def admit(self, viewer: SceneViewer) -> str:
+        """A one-time key for the ``X-Scene-Admission`` header of one websocket to viser."""
+        return self.admissions.admit(viewer)
+
+    def viewer_of(self, client_id: int) -> SceneViewer | None:
+        """Who an overview client is (None for a camera view or an unknown id)."""
+        controls = self.controls.get(client_id)
+        return None if controls is None else controls.viewer
 
     def follow_camera(self, client: viser.ClientHandle, follow: bool = True) -> None:
         """Make ``client``'s viewport look through the FR camera (or stop)."""
         self.followers.set(client.client_id, follow)
 
-    def follow_connection_from(self, port: int) -> None:
-        """Make the client whose websocket arrives from local ``port`` look through the
-        camera when it connects (the relay's ``/scene/camera/`` view)."""
-        self._follow_ports.add(port)
-
     def _on_connect(self, client: viser.ClientHandle) -> None:
-        peer = _peer_port(self.server, client.client_id)
-        follow = peer is not None and peer in self._follow_ports
-        self._follow_ports.discard(peer)
-        self._arrivals.put((client, follow))
+        viewer = self._viewers.pop(client.client_id, None)
+        if viewer is not None:  # never None: the door closed those without an admission
+            self._arrivals.put((client, viewer))
 
     def _admit_clients(self) -> None:
         while True:
@@ -184,10 +221,17 @@ class CellScene:
             if isinstance(arrival, int):
                 self.followers.remove_client(arrival)
                 self.field.remove_client(arrival)
-            else:
-                client, follow = arrival
-                self.followers.add_client(client, follow)
-                self.field.add_client(client)
+                self.controls.pop(arrival, None)
+                continue
+            client, viewer = arrival
+            if viewer.view == "camera":  # a clean camera image: no GUI, no field
+                self.followers.add_client(client, True, toggle=False)
+                continue
+            controls = ClientControls(client, self.tools, viewer, colour_limit(np.zeros(0)))
+            controls.offer_operators(self.service.memory.keys())
+            self.controls[client.client_id] = controls
+            self.followers.add_client(client, False)
+            self.field.add_client(client)
 
     # -- one update ------------------------------------------------------------------------
     def _step(self) -> None:
@@ -196,16 +240,19 @@ class CellScene:
             return
         now = time.monotonic()
         self._admit_clients()
+        trail = any(c.shows()[2] for c in self.controls.values())
         with self.server.atomic():
             if snapshot.tick != self._last_tick:
                 self._draw_motion(snapshot, now)
                 self._last_tick = snapshot.tick
-            self.trail.set_visible(self.controls.trail.value)
+            self.trail.set_visible(trail)
             self.trail.draw()
         if now - self._operators_at >= OPERATORS_REFRESH_S:
-            self.controls.refresh_operators(self.service.memory.keys())
+            keys = self.service.memory.keys()
+            for controls in self.controls.values():
+                controls.offer_operators(keys)
             self._operators_at = now
-        self._update_field(snapshot, now)
+        self._update_fields(snapshot, now)
         self._update_followers()
 
     def _draw_motion(self, snapshot: LoopSnapshot, now: float) -> None:
@@ -221,21 +268,24 @@ class CellScene:
         )
         self.trail.add(now, cell.tool_position)
 
-    def _update_field(self, snapshot: LoopSnapshot, now: float) -> None:
-        key = self.controls.selected_key(snapshot.operator, snapshot.tool)
-        version = (key, self.service.memory.revision(*key))
-        if version == self._field_version or now - self._field_drawn_at < self.field_interval:
-            return
-        network = self.service.memory.network(*key)  # an independent copy
-        self.field.draw(network, key[0], key[1], version[1])
-        self._field_version, self._field_drawn_at = version, now
+    def _update_fields(self, snapshot: LoopSnapshot, now: float) -> None:
+        memory = self.service.memory
+        revisions: dict[tuple[str, str], int] = {}
+        for client_id, controls in list(self.controls.items()):
+            key = controls.selected_key(snapshot.operator, snapshot.tool)
+            if key not in revisions:
+                revisions[key] = memory.revision(*key)
+            picture = self.field.update(client_id, key, revisions[key],
+                                        lambda key=key: memory.network(*key), now)
+            if picture is not None:
+                controls.describe_field(picture.title, picture.legend)
 
     def _update_followers(self) -> None:
         """Viewports that look through the camera follow it and hide the field overlay."""
         following = self.followers.following()
         clients = self.server.get_clients()
-        points, units = self.controls.points.value, self.controls.units.value
-        for client_id in clients:
+        for client_id, controls in self.controls.items():
+            points, units, _ = controls.shows()
             overview = client_id not in following
             self.field.show(client_id, points=points and overview, units=units and overview,
                             box=overview)
@@ -246,13 +296,3 @@ class CellScene:
             if client_id in clients:
                 look_through(clients[client_id], self.camera.world_from_camera, self.camera.distance)
         self._followed = following
-
-
-def _peer_port(server: viser.ViserServer | None, client_id: int) -> int | None:
-    """The remote port of a client's websocket. viser has no public API for it, so this
-    reads its connection table and answers None if that ever changes."""
-    try:
-        connection = server._websock_server._live_connections[client_id]  # type: ignore[union-attr]
-        return int(connection.remote_address[1])
-    except (AttributeError, KeyError, IndexError, TypeError):
-        return None

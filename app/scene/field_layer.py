@@ -1,14 +1,18 @@
-"""The learned zoom field and the M-RAN units in the viser scene, with their legend.
+"""The learned zoom field and the M-RAN units in the viser scene, per browser.
 
 Drawn from an independent copy of one network (``PreferenceMemory.network``), so the
-control loop's memory is never touched while the scene computes. The caller decides
-when to redraw (on a new memory revision). The field is computed once per redraw and
-sent to each browser as that client's own nodes (``client.scene``): a viewport that
-looks through the camera hides them, as the operator's video monitor shows no field,
-while the overview beside it keeps them.
+control loop's memory is never touched while the scene computes. Each browser chooses
+whose field it shows (``ClientControls``), so the nodes are that client's own
+(``client.scene``). A field is computed once per (operator, tool, revision) and shared by
+every browser that shows it; a viewport that looks through the camera hides its nodes,
+as the operator's video monitor shows no field.
 """
 
 from __future__ import annotations
+
+from collections import OrderedDict
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 import trimesh
@@ -20,7 +24,10 @@ from app.scene.field_grid import FieldGrid, FieldSample, UnitsSample, units_to_d
 
 POINT_SIZE_M = 0.018  # [m] a little under the grid spacing, so neighbours stay apart
 UNIT_OPACITY = 0.35
+PICTURES_KEPT = 8  # computed fields kept for other browsers that show the same one
 _SPHERE = trimesh.creation.icosphere(subdivisions=2, radius=1.0)  # scaled by the widths
+
+FieldKey = tuple[str, str]  # (operator, tool)
 
 
 def box_edges(low: np.ndarray, high: np.ndarray) -> np.ndarray:
@@ -30,6 +37,33 @@ def box_edges(low: np.ndarray, high: np.ndarray) -> np.ndarray:
     pairs = [(i, j) for i in range(8) for j in range(i + 1, 8)
              if bin(i ^ j).count("1") == 1]  # corners differing in one coordinate
     return np.array([[corners[i], corners[j]] for i, j in pairs])
+
+
+@dataclass(frozen=True)
+class FieldPicture:
+    """One computed field: points, units, colour limit, and the words that go with it."""
+
+    key: FieldKey
+    revision: int
+    field: FieldSample
+    units: UnitsSample
+    limit: float  # [m] half-range of the colour scale
+    title: str  # markdown
+    legend: str  # html
+
+    @classmethod
+    def compute(cls, grid: FieldGrid, network: MRAN, key: FieldKey, revision: int) -> FieldPicture:
+        """Evaluate ``network`` (the key's copy at ``revision``) on ``grid``."""
+        field = grid.evaluate(network)
+        units = units_to_draw(network)
+        limit = colour_limit(np.array([field.peak]))  # units beyond it saturate
+        drawn = units.weights.shape[0]
+        capped = f" ({drawn} largest drawn)" if units.total > drawn else ""
+        title = (
+            f"**Learned zoom field** of `{key[0]}` with `{key[1]}`  \n"
+            f"revision {revision}, {units.total} units{capped}, peak {100.0 * field.peak:.1f} cm"
+        )
+        return cls(key, revision, field, units, limit, title, legend_html(limit))
 
 
 class _ClientNodes:
@@ -43,9 +77,12 @@ class _ClientNodes:
         self.points: viser.PointCloudHandle | None = None
         self.units: viser.BatchedMeshHandle | None = None
         self.shown = (True, True, True)  # points, units, box
+        self.picture: FieldPicture | None = None
+        self.drawn_at = -float("inf")  # [s] monotonic
 
-    def draw(self, field: FieldSample, units: UnitsSample, limit: float) -> None:
+    def draw(self, picture: FieldPicture) -> None:
         points_on, units_on, _ = self.shown
+        field, units, limit = picture.field, picture.units, picture.limit
         if field.points.shape[0]:
             self.points = self.scene.add_point_cloud(
                 "/field/points", field.points.astype(np.float32),
@@ -68,6 +105,7 @@ class _ClientNodes:
         elif self.units is not None:
             self.units.remove()
             self.units = None
+        self.picture = picture
 
     def show(self, points: bool, units: bool, box: bool) -> None:
         self.shown = (points, units, box)
@@ -77,34 +115,27 @@ class _ClientNodes:
 
 
 class FieldLayer:
-    """Point grid of the learned offset, unit ellipsoids, work-volume box and legend.
+    """Each browser's point grid of the learned offset, unit ellipsoids and work-volume box.
 
-    Call from one thread only (the scene thread): :meth:`draw`, :meth:`add_client`,
-    :meth:`remove_client` and :meth:`show`.
+    Call from one thread only (the scene thread).
     """
 
-    def __init__(self, server: viser.ViserServer, grid: FieldGrid, gui_folder: str = "Learned field"):
+    def __init__(self, grid: FieldGrid, interval_s: float = 0.5) -> None:
         self.grid = grid
-        self.redraws = 0  # how many times a network was drawn (for tests and the bench)
-        self.limit = colour_limit(np.zeros(0))  # [m] current half-range of the colour scale
-        self.shown_points = 0
+        self.interval_s = interval_s  # [s] least time between two redraws for one browser
+        self.redraws = 0  # fields computed (for tests and the bench)
+        self.shown_points = 0  # of the field computed last
         self.shown_units = 0
         self.total_units = 0
-        self.key: tuple[str, str] | None = None  # (operator, tool) last drawn
-        self.revision = -1  # memory revision last drawn
-        self._field = FieldSample(np.zeros((0, 3)), np.zeros(0), 0.0)
-        self._units = UnitsSample(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), 0)
+        self.key: FieldKey | None = None  # (operator, tool) computed last
+        self.revision = -1  # memory revision computed last
+        self._pictures: OrderedDict[tuple[FieldKey, int], FieldPicture] = OrderedDict()
         self._clients: dict[int, _ClientNodes] = {}
-        with server.gui.add_folder(gui_folder):
-            self._title = server.gui.add_markdown("**Learned zoom field** (no network yet)")
-            self._legend = server.gui.add_html(legend_html(self.limit))
 
     # -- clients ---------------------------------------------------------------------------
     def add_client(self, client: viser.ClientHandle) -> None:
-        """Give a new browser its own field nodes, drawn with the current field."""
-        nodes = _ClientNodes(client, self.grid)
-        nodes.draw(self._field, self._units, self.limit)
-        self._clients[client.client_id] = nodes
+        """Give a new browser its own field nodes (drawn at its first :meth:`update`)."""
+        self._clients[client.client_id] = _ClientNodes(client, self.grid)
 
     def remove_client(self, client_id: int) -> None:
         """Forget a browser that left (its nodes went with it)."""
@@ -121,24 +152,40 @@ class FieldLayer:
         nodes = self._clients.get(client_id)
         return None if nodes is None else nodes.shown[:2]
 
+    def picture_of(self, client_id: int) -> FieldPicture | None:
+        """The field a browser shows now, or None."""
+        nodes = self._clients.get(client_id)
+        return None if nodes is None else nodes.picture
+
     # -- drawing ---------------------------------------------------------------------------
-    def draw(self, network: MRAN, operator: str, tool: str, revision: int) -> None:
-        """Redraw the field and the units of ``network`` (the key's copy at ``revision``)."""
-        field = self.grid.evaluate(network)
-        units = units_to_draw(network)
-        self.limit = colour_limit(np.array([field.peak]))  # units beyond it saturate
-        self._field, self._units = field, units
-        for nodes in list(self._clients.values()):
-            nodes.draw(field, units, self.limit)
-        drawn = units.weights.shape[0]
-        capped = f" ({drawn} largest drawn)" if units.total > drawn else ""
-        self._title.content = (
-            f"**Learned zoom field** of `{operator}` with `{tool}`  \n"
-            f"revision {revision}, {units.total} units{capped}, peak {100.0 * field.peak:.1f} cm"
-        )
-        self._legend.content = legend_html(self.limit)
-        self.shown_points = int(field.points.shape[0])
-        self.shown_units = int(drawn)
-        self.total_units = units.total
-        self.key, self.revision = (operator, tool), revision
+    def update(self, client_id: int, key: FieldKey, revision: int,
+               network: Callable[[], MRAN], now: float) -> FieldPicture | None:
+        """Draw ``key`` at ``revision`` for one browser, unless it shows that already or
+        was redrawn less than ``interval_s`` ago; ``network()`` gives the key's copy and is
+        called only when no other browser's picture of it can be reused. Returns the
+        browser's picture (None before its first)."""
+        nodes = self._clients.get(client_id)
+        if nodes is None:
+            return None
+        current = nodes.picture
+        if current is not None and (current.key, current.revision) == (key, revision):
+            return current
+        if now - nodes.drawn_at < self.interval_s:
+            return current
+        picture = self._pictures.get((key, revision))
+        if picture is None:
+            picture = FieldPicture.compute(self.grid, network(), key, revision)
+            self._pictures[(key, revision)] = picture
+            while len(self._pictures) > PICTURES_KEPT:
+                self._pictures.popitem(last=False)
+            self._record(picture)
+        nodes.draw(picture)
+        nodes.drawn_at = now
+        return picture
+
+    def _record(self, picture: FieldPicture) -> None:
         self.redraws += 1
+        self.key, self.revision = picture.key, picture.revision
+        self.shown_points = int(picture.field.points.shape[0])
+        self.shown_units = int(picture.units.weights.shape[0])
+        self.total_units = picture.units.total

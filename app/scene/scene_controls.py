@@ -1,9 +1,12 @@
-"""The scene's GUI: whose learned field to show, what to draw, and the per-client
-"look through the camera" toggle.
+"""Each browser's own GUI in the scene: whose learned field to show, what to draw, and
+the "look through the camera" toggle.
 
-viser's server-wide GUI is shared by every connected browser, so the field choice is
-one choice for all of them; the camera toggle is added per client (``client.gui``).
-The scene thread reads the values; callbacks only record per-client wishes.
+Every control is per client (``client.gui``): what one browser chooses changes that
+browser's scene only. A client can send any value for any of its GUI elements (viser
+applies it to the handle before any callback runs), so the scene thread never uses a
+value as it arrives: :meth:`ClientControls.selected_key` checks it against what *this
+viewer* may choose, a small set the scene computed itself, and puts anything else back to
+``(live)``. Only an admin may choose another operator's field.
 """
 
 from __future__ import annotations
@@ -13,77 +16,107 @@ from collections.abc import Iterable, Sequence
 
 import viser
 
+from app.scene.colour_scale import legend_html
+from app.scene.scene_viewer import SceneViewer
+
 LIVE = "(live)"  # dropdown choice: follow the control loop's current operator or tool
 FOLLOW_LABEL = "Look through camera"
+NO_FIELD_TITLE = "**Learned zoom field** (no network yet)"
 
 
-class SceneControls:
-    """Dropdowns for the field's operator and tool, and visibility checkboxes."""
+class ClientControls:
+    """One browser's dropdowns for the field's operator and tool, its visibility
+    checkboxes and its field legend."""
 
-    def __init__(
-        self,
-        server: viser.ViserServer,
-        tools: Sequence[str],
-        operator_choices: Sequence[str] | None = None,
-    ) -> None:
-        self._operator_choices = None if operator_choices is None else tuple(operator_choices)
-        with server.gui.add_folder("Show field of"):
-            self.operator = server.gui.add_dropdown(
-                "Operator", (LIVE, *(self._operator_choices or ())), initial_value=LIVE,
+    def __init__(self, client: viser.ClientHandle, tools: Sequence[str], viewer: SceneViewer,
+                 legend_limit: float) -> None:
+        self.client_id = client.client_id
+        self.viewer = viewer
+        self._tools = frozenset(tools)
+        self._operators: frozenset[str] = frozenset({viewer.name})
+        gui = client.gui
+        gui.configure_theme(show_share_button=False)  # a public tunnel to the cell: never
+        with gui.add_folder("Show field of"):
+            self.operator = gui.add_dropdown(
+                "Operator", (LIVE, viewer.name), initial_value=LIVE,
                 hint="whose learned field to draw; (live): the operator in control",
             )
-            self.tool = server.gui.add_dropdown(
+            self.tool = gui.add_dropdown(
                 "Tool", (LIVE, *tools), initial_value=LIVE,
                 hint="which tool's learned field to draw; (live): the mounted tool",
             )
-        with server.gui.add_folder("Draw"):
-            self.points = server.gui.add_checkbox("Field points", True)
-            self.units = server.gui.add_checkbox("M-RAN units", True)
-            self.trail = server.gui.add_checkbox("Tool trail", True)
+        with gui.add_folder("Draw"):
+            self.points = gui.add_checkbox("Field points", True)
+            self.units = gui.add_checkbox("M-RAN units", True)
+            self.trail = gui.add_checkbox("Tool trail", True)
+        with gui.add_folder("Learned field"):
+            self.title = gui.add_markdown(NO_FIELD_TITLE)
+            self.legend = gui.add_html(legend_html(legend_limit))
+
+    @property
+    def operator_choices(self) -> tuple[str, ...]:
+        """The operators this viewer may choose (besides ``(live)``)."""
+        return tuple(sorted(self._operators))
+
+    def offer_operators(self, keys: Iterable[tuple[str, str]]) -> None:
+        """Offer an admin every operator that has a memory; anyone else only themselves."""
+        names = {self.viewer.name}
+        if self.viewer.admin:
+            names |= {operator for operator, _ in keys}
+        if names == self._operators:
+            return
+        self._operators = frozenset(names)
+        self.operator.options = (LIVE, *self.operator_choices)  # resets a value that left
 
     def selected_key(self, live_operator: str, live_tool: str) -> tuple[str, str]:
-        """The (operator, tool) whose field to draw, given the loop's live pair."""
+        """The (operator, tool) whose field to draw; a value the viewer may not choose
+        (whatever the browser sent) is put back to ``(live)`` and not used."""
         operator = self.operator.value
+        if operator != LIVE and operator not in self._operators:
+            self.operator.value = LIVE
+            operator = LIVE
         tool = self.tool.value
+        if tool != LIVE and tool not in self._tools:
+            self.tool.value = LIVE
+            tool = LIVE
         return (live_operator if operator == LIVE else operator, live_tool if tool == LIVE else tool)
 
-    def set_operator_choices(self, names: Sequence[str] | None) -> None:
-        """Restrict the operator dropdown to ``names`` ([]: live only); None: every operator
-        that has a memory (refreshed by :meth:`refresh_operators`)."""
-        self._operator_choices = None if names is None else tuple(names)
-        self._set_operator_options(self._operator_choices or ())
+    def shows(self) -> tuple[bool, bool, bool]:
+        """(field points, units, trail) this viewer wants drawn."""
+        return bool(self.points.value), bool(self.units.value), bool(self.trail.value)
 
-    def refresh_operators(self, keys: Iterable[tuple[str, str]]) -> None:
-        """Offer the operators that have a memory, unless the choices are restricted."""
-        if self._operator_choices is None:
-            self._set_operator_options(sorted({operator for operator, _ in keys}))
-
-    def _set_operator_options(self, names: Iterable[str]) -> None:
-        options = (LIVE, *names)
-        if tuple(self.operator.options) != options:
-            self.operator.options = options  # resets the value to (live) if it left the list
+    def describe_field(self, title: str, legend: str) -> None:
+        """Show the drawn field's title and colour legend (sent only on a change)."""
+        if self.title.content != title:
+            self.title.content = title
+        if self.legend.content != legend:
+            self.legend.content = legend
 
 
 class CameraFollowers:
-    """Which clients look through the FR camera; a checkbox per client toggles it."""
+    """Which clients look through the FR camera; a checkbox per overview client toggles
+    it, the camera view follows always."""
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
         self._following: dict[int, bool] = {}
         self._checkboxes: dict[int, viser.GuiCheckboxHandle] = {}
 
-    def add_client(self, client: viser.ClientHandle, follow: bool = False) -> None:
-        """Give ``client`` its own checkbox, initially ``follow``."""
-        checkbox = client.gui.add_checkbox(
-            FOLLOW_LABEL, follow, hint="view the cell as the operator's video monitor does"
-        )
+    def add_client(self, client: viser.ClientHandle, follow: bool = False, *,
+                   toggle: bool = True) -> None:
+        """Track ``client``, initially ``follow``; ``toggle`` gives it its own checkbox."""
+        if toggle:
+            checkbox = client.gui.add_checkbox(
+                FOLLOW_LABEL, follow, hint="view the cell as the operator's video monitor does"
+            )
 
-        @checkbox.on_update
-        def _(event: viser.GuiEvent) -> None:
-            self.set(client.client_id, bool(checkbox.value))
+            @checkbox.on_update
+            def _(event: viser.GuiEvent) -> None:
+                self.set(client.client_id, bool(checkbox.value))
 
+            with self._lock:
+                self._checkboxes[client.client_id] = checkbox
         with self._lock:
-            self._checkboxes[client.client_id] = checkbox
             self._following[client.client_id] = follow
 
     def remove_client(self, client_id: int) -> None:
