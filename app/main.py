@@ -34,6 +34,7 @@ from app.service import Service
 from app.settings import Settings
 
 STATIC_DIR = PROJECT_ROOT / "static"
+SCENE_RATE_HZ = 15.0  # [Hz] scene updates: above the views' 12 fps cap on software rendering
 MAX_BODY_BYTES = 2 * 1024 * 1024  # an export of a 1000-unit memory is about 0.3 MB
 
 
@@ -54,7 +55,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         service.start()
         # viser on a loopback port of the OS's choosing, reached only through /scene/: it
         # admits no websocket that the relay did not vouch for.
-        scene = CellScene(service)
+        scene = CellScene(service, rate_hz=SCENE_RATE_HZ)
         scene.start()
         app.state.scene = scene
         try:

@@ -271,9 +271,11 @@ function drawPlots(now) {
   requestAnimationFrame(drawPlots);
 }
 
-// The 3D views are sandboxed iframes (scripts only, an opaque origin): Chromium renders
-// them in a process of their own, so their WebGL never blocks this page's input loop.
-// A sandboxed frame has no cookies: the service gives it a ticket of this session.
+// The 3D views load from the other name of the loopback address (localhost for
+// 127.0.0.1 and back): another site, so Chromium renders them in a process of their own
+// and their WebGL never blocks this page's input loop. Cookies do not cross sites: the
+// service gives the frames a ticket of this session in their path. Under any other host
+// name the views stay on this origin (same process), with the software cap below.
 // On software rendering (no usable GPU) they are capped to SOFTWARE_MAX_FPS and a
 // lower resolution, which keeps the CPU for the rest; the console says so once.
 const SOFTWARE_MAX_FPS = 12;
@@ -294,6 +296,14 @@ function webglRenderer() {
 }
 const renderer = webglRenderer();
 
+const SIBLING_HOSTS = { "127.0.0.1": "localhost", localhost: "127.0.0.1" };
+
+/** Where the 3D views load from: this service under its other loopback name, if any. */
+function sceneOrigin() {
+  const sibling = SIBLING_HOSTS[location.hostname];
+  return sibling ? `${location.protocol}//${sibling}${location.port ? `:${location.port}` : ""}` : "";
+}
+
 async function showViews(on) {
   document.querySelector(".views").classList.toggle("off", !on);
   $("render-note").hidden = !(on && renderer.software);
@@ -308,8 +318,8 @@ async function showViews(on) {
     return;
   }
   const query = renderer.software ? `?lcpMaxFps=${SOFTWARE_MAX_FPS}&fixedDpr=${SOFTWARE_DPR}` : "";
-  $("scene-frame").src = ticket.data.cell + query;
-  $("camera-frame").src = ticket.data.camera + query;
+  $("scene-frame").src = sceneOrigin() + ticket.data.cell + query;
+  $("camera-frame").src = sceneOrigin() + ticket.data.camera + query;
 }
 $("render-note").textContent = "Your browser renders 3D in software (no GPU in use): the 3D views"
   + ` are limited to ${SOFTWARE_MAX_FPS} frames per second at reduced resolution so that the`

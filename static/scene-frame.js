@@ -1,5 +1,5 @@
 // Loaded first by viser's page when the service relays it (app/api/scene_relay.py), inside
-// the console's sandboxed iframes. It caps the frame rate the console asks for
+// the console's iframes. It caps the frame rate the console asks for
 // (?lcpMaxFps=N, on software rendering), counts the frames the view really draws, hides
 // viser's own software-rendering notice (the console says it once, in its own words) and,
 // in the camera view, viser's control panel. It reports the frame rate to the console.

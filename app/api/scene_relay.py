@@ -11,8 +11,9 @@ Two ways in, both checked by :func:`scene_access`:
   HTML file), ``GET /scene/camera/`` (the same page for a viewport that looks through
   the FR camera), ``GET /scene/{path}`` (anything else viser serves);
 - with a ticket (``POST /scene/tickets``, :mod:`app.api.scene_tickets`): the same under
-  ``/scene/t/<ticket>/``. The console uses these in sandboxed iframes, which have no
-  cookies, so that their rendering runs in a process of its own.
+  ``/scene/t/<ticket>/``. The console loads these from another site (the other name of
+  the loopback address), where its cookie does not go, so that their rendering runs in a
+  process of its own.
 
 viser's client opens its websocket at the page's URL without the query and the trailing
 slash (``/scene`` for ``/scene/``, ``/scene/t/<ticket>/camera`` for
@@ -84,11 +85,10 @@ def scene_tickets(connection: HTTPConnection) -> SceneTickets:
     return state.scene_tickets
 
 
-def _origin_allowed(connection: HTTPConnection, allowed: list[str], *, sandboxed: bool) -> bool:
-    """No Origin, the service's own, one on the allow-list, or (for a ticket, whose
-    sandboxed frame has an opaque origin) ``null``."""
+def _origin_allowed(connection: HTTPConnection, allowed: list[str]) -> bool:
+    """No Origin (not a browser), the service's own, or one on the allow-list."""
     origin = connection.headers.get("origin")
-    if origin is None or (sandboxed and origin == "null"):
+    if origin is None:
         return True
     host = connection.headers.get("host", "")
     return origin in {f"http://{host}", f"https://{host}"} or origin in allowed
@@ -111,7 +111,7 @@ async def scene_access(connection: HTTPConnection) -> SceneAccess:
         token = token_from(connection.headers, connection.cookies)
     is_websocket = connection.scope["type"] == "websocket"
     if is_websocket and service is not None and not _origin_allowed(
-        connection, service.settings.allowed_origins, sandboxed=ticket is not None
+        connection, service.settings.allowed_origins
     ):
         raise WebSocketException(code=1008, reason="origin not allowed")
     operator = None
@@ -148,7 +148,7 @@ def _scene(connection: HTTPConnection):
 
 @router.post("/tickets", include_in_schema=False)
 async def issue_ticket(request: Request, access: SceneAccessDep) -> dict:
-    """A ticket for the sandboxed 3D views of this session, and their page URLs."""
+    """A ticket for the 3D views of this session, and their page URLs."""
     if access.session_token is None:
         raise HTTPException(status_code=409, detail="no session to issue a ticket for")
     ticket = scene_tickets(request).issue(access.session_token)
@@ -163,13 +163,13 @@ async def read_scene_page(request: Request) -> Response:
 
 @router.get("/t/{ticket}/", include_in_schema=False)
 async def read_ticket_page(ticket: str, request: Request) -> Response:
-    """viser's page, for a sandboxed frame with a ticket."""
+    """viser's page, for a frame with a ticket."""
     return await _relay_get(request, "")
 
 
 @router.get("/t/{ticket}/{path:path}", include_in_schema=False)
 async def read_ticket_file(ticket: str, path: str, request: Request) -> Response:
-    """A file viser serves, for a sandboxed frame; ``<view>/`` is the page itself."""
+    """A file viser serves, for a frame with a ticket; ``<view>/`` is the page itself."""
     return await _relay_get(request, "" if path.strip("/") in VIEWS else path)
 
 

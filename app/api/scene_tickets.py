@@ -1,10 +1,11 @@
-"""Scene tickets: how a sandboxed 3D view proves whose session it belongs to.
+"""Scene tickets: how a 3D view on another site proves whose session it belongs to.
 
-The console embeds the 3D views in ``<iframe sandbox="allow-scripts">`` so that Chromium
-renders them in a process of their own (their software WebGL then cannot stall the
-page's input loop). A sandboxed frame has an opaque origin: the browser sends it no
-SameSite cookie, so the console asks for a ticket (``POST /scene/tickets``, with its
-cookie) and puts it in the frames' path (``/scene/t/<ticket>/``). A ticket is random
+The console loads the 3D views from another site (``localhost`` for a console on
+``127.0.0.1`` and back) so that Chromium renders them in a process of their own (their
+software WebGL then cannot stall the page's input loop). The session cookie is the
+console's site's and SameSite=Strict: it does not go there. So the console asks for a
+ticket (``POST /scene/tickets``, with its cookie) and puts it in the frames' path
+(``/scene/t/<ticket>/``). A ticket is random
 (256 bits), bound to the session that asked for it, and worth only as long as that
 session is (the relay checks the session in the database at every use and every
 0.5 s while a websocket is open). It grants the scene only, never the API.
