@@ -55,8 +55,8 @@ def relay_app(scene: CellScene) -> FastAPI:
     return app
 
 
-async def _allow_all() -> None:
-    return None
+async def _allow_all() -> scene_relay.SceneAccess:
+    return scene_relay.SceneAccess("tester", True, None)
 
 
 @pytest.fixture(scope="module")

@@ -1,13 +1,22 @@
-"""Helpers of the scene tests: a relay served by uvicorn."""
+"""Helpers of the scene tests: a relay served by uvicorn, a client of viser's websocket."""
 
 from __future__ import annotations
 
+import contextlib
 import socket
 import threading
 
+import msgspec
 import uvicorn
+import viser
 from fastapi import FastAPI
 from polling import wait_until
+from websockets.exceptions import ConnectionClosed
+from websockets.sync.client import connect
+
+from app.scene import CellScene
+from app.scene.scene_admissions import ADMISSION_HEADER
+from app.scene.scene_viewer import SceneViewer
 
 
 class RelayServer:
@@ -29,3 +38,63 @@ class RelayServer:
     def stop(self) -> None:
         self.server.should_exit = True
         self.thread.join(timeout=10)
+
+
+VISER_SUBPROTOCOL = f"viser-v{viser.__version__}"
+
+
+def client_message(kind: str, **fields: object) -> bytes:
+    """A message as viser's browser client sends it: msgpack of its fields and type."""
+    return msgspec.msgpack.encode({"type": kind, **fields})
+
+
+CAMERA = client_message(
+    "ViewerCameraMessage", wxyz=(1.0, 0.0, 0.0, 0.0), position=(3.0, 3.0, 3.0), fov=1.0,
+    near=0.01, far=100.0, image_height=480, image_width=640, look_at=(0.0, 0.0, 0.0),
+    up_direction=(0.0, 0.0, 1.0),
+)
+
+
+class ViserTestClient:
+    """A websocket straight to viser's port (or the relay), speaking as viser's browser
+    client does: it reports a camera (viser counts a client connected after its first
+    camera message) and reads whatever comes back in a thread."""
+
+    def __init__(self, url: str, headers: dict[str, str] | None = None) -> None:
+        self.ws = connect(url, subprotocols=[VISER_SUBPROTOCOL], additional_headers=headers or {},
+                          open_timeout=10, max_size=2**26)
+        self.received = 0  # messages from viser
+        self.closed: tuple[int | None, str | None] | None = None
+        self._thread = threading.Thread(target=self._read, daemon=True)
+        self._thread.start()
+        self.send(CAMERA)
+
+    def send(self, data: bytes) -> None:
+        """Send one frame (errors once closed are ignored: the close is what tests read)."""
+        with contextlib.suppress(ConnectionClosed):
+            self.ws.send(data)
+
+    def _read(self) -> None:
+        try:
+            for _ in self.ws:
+                self.received += 1
+        except ConnectionClosed:
+            pass
+        self.closed = (self.ws.close_code, self.ws.close_reason)
+
+    def close(self) -> None:
+        """Close the websocket."""
+        self.ws.close()
+        self._thread.join(timeout=5)
+
+
+def admitted_client(scene: CellScene, viewer: SceneViewer) -> tuple[ViserTestClient, int]:
+    """A client let in by an admission as ``viewer``, and its id once the scene has it."""
+    before = set(scene.server.get_clients())
+    client = ViserTestClient(f"ws://127.0.0.1:{scene.port}/",
+                             {ADMISSION_HEADER: scene.admit(viewer)})
+    wait_until(lambda: set(scene.server.get_clients()) - before, timeout=10)
+    (client_id,) = set(scene.server.get_clients()) - before
+    if viewer.view == "cell":
+        wait_until(lambda: client_id in scene.controls)
+    return client, client_id

@@ -1,5 +1,7 @@
 """The viser scene: loopback only, robots and camera follow the snapshots, the field
-redraws on a new memory revision only, and the units are drawn as they are."""
+redraws on a new memory revision only, the units are drawn as they are, each browser
+chooses its own field (an admin any operator's, anyone else only their own), and no
+websocket gets in without the relay's admission."""
 
 from __future__ import annotations
 
@@ -9,12 +11,14 @@ import httpx
 import numpy as np
 import pytest
 from polling import wait_until
+from scene_helpers import ViserTestClient, admitted_client, client_message
 
 from app.kinematics.configuration import CellConfiguration
 from app.learning.mran import MRAN
 from app.scene import CellScene, SceneError
 from app.scene.field_grid import MAX_UNITS_DRAWN
 from app.scene.scene_controls import LIVE
+from app.scene.scene_viewer import SceneViewer
 from app.service import Service
 
 
@@ -83,7 +87,16 @@ def test_robots_are_not_redrawn_while_they_stand_still(service: Service, scene: 
     assert (scene.fr.updates, scene.gr.updates) == before
 
 
-def test_field_redraws_only_when_the_revision_changes(service: Service, scene: CellScene) -> None:
+@pytest.fixture(scope="module")
+def overview(scene: CellScene):
+    """An admin's overview client, admitted as the relay admits one; its id."""
+    client, client_id = admitted_client(scene, SceneViewer("admin", True, "cell"))
+    yield client_id
+    client.close()
+
+
+def test_field_redraws_only_when_the_revision_changes(service: Service, scene: CellScene,
+                                                      overview: int) -> None:
     snapshot = service.loop.snapshot
     key = (snapshot.operator, snapshot.tool)
     steps_pass(scene)
@@ -110,41 +123,117 @@ def _load_units(service: Service, key: tuple[str, str], count: int, seed: int) -
 
 @pytest.mark.parametrize("count", [7, MAX_UNITS_DRAWN + 50])
 def test_units_are_drawn_with_their_count_capped(service: Service, scene: CellScene,
-                                                 count: int) -> None:
+                                                 overview: int, count: int) -> None:
     key = (service.loop.snapshot.operator, "gripper")
     _load_units(service, key, count, seed=count)
-    scene.controls.tool.value = "gripper"
+    controls = scene.controls[overview]
+    controls.tool.value = "gripper"
     try:
         wait_until(lambda: scene.field.key == key
                    and scene.field.revision == service.memory.revision(*key))
         assert scene.field.total_units == count
         assert scene.field.shown_units == min(count, MAX_UNITS_DRAWN)
     finally:
-        scene.controls.tool.value = LIVE
+        controls.tool.value = LIVE
 
 
-def test_another_operators_field_can_be_chosen(service: Service, scene: CellScene) -> None:
+def test_an_admin_may_choose_another_operators_field(service: Service, scene: CellScene,
+                                                     overview: int) -> None:
     key = ("someone_else", service.loop.snapshot.tool)
     _load_units(service, key, 3, seed=1)
-    wait_until(lambda: "someone_else" in scene.controls.operator.options)
-    scene.controls.operator.value = "someone_else"
+    controls = scene.controls[overview]
+    wait_until(lambda: "someone_else" in controls.operator.options)
+    controls.operator.value = "someone_else"
     try:
-        wait_until(lambda: scene.field.key == key)
-        assert scene.field.total_units == 3
+        wait_until(lambda: scene.field.picture_of(overview) is not None
+                   and scene.field.picture_of(overview).key == key)
+        assert scene.field.picture_of(overview).units.total == 3
+        assert "someone_else" in controls.title.content  # the browser's own legend says whose
     finally:
-        scene.controls.operator.value = LIVE
-    wait_until(lambda: scene.field.key == (service.loop.snapshot.operator, key[1]))
+        controls.operator.value = LIVE
+    live = (service.loop.snapshot.operator, key[1])
+    wait_until(lambda: scene.field.picture_of(overview).key == live)
 
 
-def test_operator_choices_can_be_restricted(service: Service, scene: CellScene) -> None:
+def test_an_operator_is_offered_only_their_own_field(service: Service, scene: CellScene) -> None:
+    _load_units(service, ("someone_else", service.loop.snapshot.tool), 3, seed=2)
+    client, client_id = admitted_client(scene, SceneViewer("ada", False, "cell"))
     try:
-        scene.set_operator_choices([])
-        steps_pass(scene, 2)
-        assert tuple(scene.controls.operator.options) == (LIVE,)
-        scene.set_operator_choices(["ada"])
-        assert tuple(scene.controls.operator.options) == (LIVE, "ada")
+        steps_pass(scene, 3)
+        assert tuple(scene.controls[client_id].operator.options) == (LIVE, "ada")
     finally:
-        scene.set_operator_choices(None)
+        client.close()
+
+
+def test_each_browser_chooses_its_own_field(service: Service, scene: CellScene,
+                                            overview: int) -> None:
+    key = ("someone_else", service.loop.snapshot.tool)
+    _load_units(service, key, 4, seed=3)
+    other, other_id = admitted_client(scene, SceneViewer("admin", True, "cell"))
+    controls = scene.controls[other_id]
+    try:
+        wait_until(lambda: "someone_else" in controls.operator.options)
+        controls.operator.value = "someone_else"
+        wait_until(lambda: scene.field.picture_of(other_id) is not None
+                   and scene.field.picture_of(other_id).key == key)
+        steps_pass(scene, 3)
+        live = (service.loop.snapshot.operator, service.loop.snapshot.tool)
+        assert scene.field.picture_of(overview).key == live  # the first browser kept its own
+        assert scene.controls[overview].operator.value == LIVE
+    finally:
+        other.close()
+
+
+def _gui_update(handle, value: object) -> bytes:
+    """A GuiUpdateMessage for ``handle`` as any client of viser's port could send it."""
+    return client_message("GuiUpdateMessage", uuid=handle._impl.uuid, updates={"value": value})
+
+
+@pytest.mark.parametrize("value", ["bob", "", "x" * 20_000_000])
+def test_a_field_the_viewer_may_not_choose_is_never_drawn(service: Service, scene: CellScene,
+                                                           value: str) -> None:
+    _load_units(service, ("bob", service.loop.snapshot.tool), 3, seed=4)
+    client, client_id = admitted_client(scene, SceneViewer("ada", False, "cell"))
+    try:
+        controls = scene.controls[client_id]
+        client.send(_gui_update(controls.operator, value))
+        steps_pass(scene, 5)
+        live = (service.loop.snapshot.operator, service.loop.snapshot.tool)
+        assert scene.field.picture_of(client_id).key == live
+        assert controls.operator.value == LIVE  # put back, for this browser only
+        assert scene.stats().errors == 0
+    finally:
+        client.close()
+
+
+def test_a_websocket_without_an_admission_is_closed_before_viser_reads_it(
+        service: Service, scene: CellScene, overview: int) -> None:
+    refused = scene.refused
+    controls = scene.controls[overview]
+    intruder = ViserTestClient(f"ws://127.0.0.1:{scene.port}/")
+    intruder.send(_gui_update(controls.operator, "someone_else"))
+    wait_until(lambda: intruder.closed is not None)
+    assert intruder.closed[0] == 1008
+    assert intruder.received == 0  # not one message of the scene
+    assert scene.refused == refused + 1
+    steps_pass(scene, 3)
+    assert controls.operator.value == LIVE  # its update never reached viser
+    forged = ViserTestClient(f"ws://127.0.0.1:{scene.port}/", {"X-Scene-Admission": "guessed"})
+    wait_until(lambda: forged.closed is not None)
+    assert forged.closed[0] == 1008 and forged.received == 0
+
+
+def test_an_admission_lets_one_websocket_in_once(scene: CellScene) -> None:
+    key = scene.admit(SceneViewer("ada", False, "cell"))
+    first = ViserTestClient(f"ws://127.0.0.1:{scene.port}/", {"X-Scene-Admission": key})
+    try:
+        wait_until(lambda: first.received > 0)
+        again = ViserTestClient(f"ws://127.0.0.1:{scene.port}/", {"X-Scene-Admission": key})
+        wait_until(lambda: again.closed is not None)
+        assert again.closed[0] == 1008 and again.received == 0
+        assert first.closed is None
+    finally:
+        first.close()
 
 
 def test_tool_change_rebuilds_the_tool_body(service: Service, scene: CellScene) -> None:
