@@ -6,23 +6,22 @@ import time
 
 import httpx
 import pytest
-from browser_setup import EMULATED_GAMEPAD, SCREENSHOTS
+from browser_setup import EMULATED_GAMEPAD
 
 from app.bench.server_process import ADMIN_PASSWORD
 
 pytestmark = pytest.mark.browser
 
 
-def _open_console(browser, server, name="admin", password=ADMIN_PASSWORD, views=False):
-    """Log in through the page; ``views`` False opens it with the 3D views off (headless
-    Chromium renders WebGL in software, which would starve the page's input loop)."""
+def _open_console(browser, server, name="admin", password=ADMIN_PASSWORD):
+    """Log in through the default page (3D views on, in their own renderer process)."""
     context = browser.new_context(viewport={"width": 1400, "height": 900})
     context.add_init_script(EMULATED_GAMEPAD)
     page = context.new_page()
     problems: list[str] = []
     page.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
     page.on("pageerror", lambda e: problems.append(str(e)))
-    page.goto(server.http + ("/" if views else "/?views=off"))
+    page.goto(server.http + "/")
     page.get_by_label("Operator").fill(name)
     page.get_by_label("Password").fill(password)
     page.get_by_role("button", name="Log in").click()
@@ -53,15 +52,33 @@ def _pad(page, axes=(0, 0, 0, 0), buttons=()):
     page.evaluate("([a, b]) => window.__setPad(a, b)", [list(axes), list(buttons)])
 
 
-def test_the_3d_views_connect_through_the_relay(browser, live_server):
-    context, page, problems = _open_console(browser, live_server, views=True)
+def _wait_for_views(page) -> tuple:
+    """Both 3D views connected and drawing; their frames (cell, camera)."""
+    cell = page.frame_locator("#scene-frame")
+    cell.get_by_text("Connected").first.wait_for(timeout=60000)
+    cell.locator("canvas").first.wait_for(timeout=60000)
+    page.frame_locator("#camera-frame").locator("canvas").first.wait_for(timeout=60000)
+    frames = tuple(page.locator(f"#{name}").element_handle().content_frame()
+                   for name in ("scene-frame", "camera-frame"))
+    for frame in frames:
+        frame.wait_for_function("() => window.lcpSceneFrames && window.lcpSceneFrames() > 0",
+                                timeout=60000)
+    return frames
+
+
+def test_the_3d_views_connect_through_the_relay_in_their_own_process(browser, live_server):
+    context, page, problems = _open_console(browser, live_server)
     try:
+        cell, camera = _wait_for_views(page)
+        for frame in (cell, camera):  # another site: Chromium's own renderer process for them
+            assert frame.url.startswith(f"http://localhost:{live_server.port}/scene/t/")
+        # The camera view is a clean image: no viser panel, no viser notice.
+        assert page.frame_locator("#camera-frame").get_by_text("Connected").count() == 0 or (
+            not page.frame_locator("#camera-frame").get_by_text("Connected").first.is_visible())
         for frame in ("#scene-frame", "#camera-frame"):
-            page.frame_locator(frame).get_by_text("Connected").first.wait_for(timeout=60000)
-        page.wait_for_timeout(3000)  # let both views draw the cell
-        SCREENSHOTS.mkdir(parents=True, exist_ok=True)
-        page.screenshot(path=str(SCREENSHOTS / "console-overview.png"))
-        page.locator("#camera-frame").screenshot(path=str(SCREENSHOTS / "console-camera-view.png"))
+            notice = page.frame_locator(frame).get_by_text("Software WebGL rendering detected")
+            assert notice.count() == 0
+        page.locator("#render-note", has_text="software").wait_for(timeout=5000)  # ours, once
         page.get_by_label("Show 3D views").uncheck()
         assert page.locator("#scene-frame").get_attribute("src") == "about:blank"
         assert not problems, problems

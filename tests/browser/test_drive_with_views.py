@@ -1,0 +1,119 @@
+"""Issue 15's acceptance test: the default console (3D views on) in headless, software-
+rendered Chromium is driven for 60 s with an emulated gamepad while the service measures
+the input age.
+
+What is measured, and where:
+
+- the input age and the mode as the *service* reports them: an observer's websocket
+  (``/ws``) receives the state 50 times a second, each with ``input_age_ms`` (the age of
+  the latest input by the server's clock when the state was made) and the halt reason;
+- the views' frame rates inside each iframe: ``static/scene-frame.js`` counts the
+  animation-frame turns in which the view issued WebGL draw calls
+  (``window.lcpSceneFrames()``), read at the start and at the end of the drive.
+
+The figures are printed and written to ``drive-figures.json`` in the test's temporary
+folder; ``uptime``'s load is in them, as the machine's load shifts them.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+import time
+
+import pytest
+from browser_setup import SCREENSHOTS
+from test_console import _open_console, _pad, _state, _wait, _wait_for_views
+
+from app.bench.console_client import ConsoleClient
+
+pytestmark = [pytest.mark.browser, pytest.mark.slow]
+
+DRIVE_S = 60.0  # [s] as the issue asks
+MAX_INPUT_AGE_P99_MS = 50.0
+MIN_VIEW_FPS = 10.0
+SETTLE_MS = 5000  # [ms] after both views drew their first frame, before the deadman
+
+
+def _percentile(values: list[float], share: float) -> float:
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, math.ceil(share * len(ordered)) - 1)]
+
+
+def test_the_default_console_is_drivable_for_60_s_with_both_views_updating(
+        browser, live_server, tmp_path):
+    # Both logins (an argon2 hash each, on the server) before the page opens.
+    token = live_server.login()
+    _state(live_server)
+    context, page, problems = _open_console(browser, live_server)  # the page takes control
+    observer = ConsoleClient(live_server.ws, token=token, stream=False)  # then an observer
+    try:
+        cell, camera = _wait_for_views(page)
+        page.wait_for_timeout(SETTLE_MS)  # the views' first seconds: scene, shaders, field
+        _pad(page)
+        _pad(page, buttons=[4])  # LB: the deadman
+        _wait(lambda: _state(live_server)["mode"] == "running", what="running after LB")
+        start = _state(live_server)
+        observer.states.clear()
+        frames_before = [frame.evaluate("window.lcpSceneFrames()") for frame in (cell, camera)]
+        began = time.monotonic()
+        while (elapsed := time.monotonic() - began) < DRIVE_S:
+            # Back and forth along y (2 s each way) and up and down, the zoom pulled
+            # closer for the first 10 s: the GR moves all along and the memory learns.
+            y = -0.6 if int(elapsed / 2.0) % 2 == 0 else 0.6
+            z = 0.4 if int(elapsed / 3.0) % 2 == 0 else -0.4
+            zoom = -1.0 if elapsed < 10.0 else 0.0
+            if observer.states and observer.states[-1]["mode"] != "running":
+                _pad(page, axes=(y, 0, zoom, -z))  # after a halt: release, then press again,
+                time.sleep(0.1)                    # so the figures still cover the whole drive
+            _pad(page, axes=(y, 0, zoom, -z), buttons=[4])
+            time.sleep(0.25)
+        drove_s = time.monotonic() - began
+        frames_after = [frame.evaluate("window.lcpSceneFrames()") for frame in (cell, camera)]
+        states = list(observer.states)
+        end = _state(live_server)
+        # Still driving: the pictures of the default page and of the camera view pane
+        # (taken after the measurement, as a screenshot stalls the page for a moment).
+        SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(SCREENSHOTS / "console-overview.png"))
+        page.locator("#camera-frame").screenshot(path=str(SCREENSHOTS / "console-camera-view.png"))
+        _pad(page)  # deadman released
+
+        first_halt = next((i for i, s in enumerate(states) if s["mode"] != "running"), None)
+        ages = [s["input_age_ms"] for s in states if s["input_age_ms"] is not None]
+        halts: dict[str, int] = {}
+        for s in states:
+            if s["mode"] != "running":
+                halts[s["halt_reason"]] = halts.get(s["halt_reason"], 0) + 1
+        fps = [(after - before) / drove_s for before, after in zip(frames_before, frames_after, strict=False)]
+        moved = math.dist(start["gr"]["tool_position"], end["gr"]["tool_position"])
+        travelled = sum(
+            math.dist(a["gr"]["tool_position"], b["gr"]["tool_position"])
+            for a, b in itertools.pairwise(states))
+        figures = {
+            "drive_s": round(drove_s, 1), "states": len(states),
+            "input_age_p50_ms": round(_percentile(ages, 0.5), 1),
+            "input_age_p99_ms": round(_percentile(ages, 0.99), 1),
+            "input_age_max_ms": round(max(ages), 1),
+            "halts": halts, "first_halt_at_s": None if first_halt is None else first_halt / 50,
+            "cell_view_fps": round(fps[0], 1), "camera_view_fps": round(fps[1], 1),
+            "gr_travelled_m": round(travelled, 3), "gr_end_to_end_m": round(moved, 3),
+            "learned_offset_m": end["zoom"]["learned_offset"], "units": end["memory"]["units"],
+            "load_average": os.getloadavg(),
+        }
+        print("drive figures:", json.dumps(figures))
+        (tmp_path / "drive-figures.json").write_text(json.dumps(figures, indent=2))
+
+        assert len(states) >= 0.9 * 50 * DRIVE_S  # the observer saw the whole drive
+        assert not [r for r in halts if r and "input older than" in r], figures
+        assert halts == {}, figures  # running from the first state to the last (no re-arm)
+        assert figures["input_age_p99_ms"] <= MAX_INPUT_AGE_P99_MS, figures
+        assert min(fps) >= MIN_VIEW_FPS, figures
+        assert travelled > 1.0, figures  # the GR moved, back and forth, all along
+        assert end["zoom"]["learned_offset"] < -0.02 and end["memory"]["units"] >= 1, figures
+        assert not problems, problems
+    finally:
+        observer.close()
+        context.close()
