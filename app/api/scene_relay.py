@@ -207,9 +207,10 @@ async def _relay_get(request: Request, path: str) -> Response:
         if name in upstream.headers:
             headers[name] = upstream.headers[name]
     if path == "" and upstream.status_code == 200:
-        page = _with_frame_script(body)
+        page = _with_frame_script(body)  # once per viser start; off the event loop, which
+        zipped = await run_in_threadpool(gzip.compress, page, 6)  # also serves /ws input
         _pages.clear()
-        _pages[port] = (page, gzip.compress(page, compresslevel=6))
+        _pages[port] = (page, zipped)
         return await _relay_get(request, path)
     return Response(body, status_code=upstream.status_code, headers=headers)
 

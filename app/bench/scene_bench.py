@@ -28,6 +28,8 @@ from app.learning.mran import MRAN
 from app.loop.joystick import JoystickInput
 from app.loop.safety import InputSample
 from app.scene import CellScene
+from app.scene.scene_admissions import ADMISSION_HEADER
+from app.scene.scene_viewer import SceneViewer
 from app.service import Service
 from app.settings import Settings
 
@@ -134,6 +136,10 @@ def measure(seconds: float, rate: float, units: int, browser: bool) -> dict[str,
                         profile, executable_path=str(CHROMIUM), args=CHROMIUM_ARGS,
                         headless=True, viewport={"width": 1280, "height": 800},
                     )
+                    # viser admits a websocket only with an admission (the relay's job in
+                    # the service); the page opens one, its handshake carries the key.
+                    viewer = SceneViewer("bench", admin=True, view="cell")
+                    context.set_extra_http_headers({ADMISSION_HEADER: scene.admit(viewer)})
                     page = context.new_page()
                     page.goto(f"http://127.0.0.1:{scene.port}/")
                     page.get_by_text("Connected").first.wait_for(timeout=30_000)

@@ -13,8 +13,10 @@ from app.bench.server_process import ADMIN_PASSWORD
 pytestmark = pytest.mark.browser
 
 
-def _open_console(browser, server, name="admin", password=ADMIN_PASSWORD):
-    """Log in through the default page (3D views on, in their own renderer process)."""
+def _open_console(browser, server, name="admin", password=ADMIN_PASSWORD, views=True):
+    """Log in through the default page (3D views on, in their own renderer process);
+    ``views`` waits until both views draw, as an operator starts driving once the cell
+    is on screen."""
     context = browser.new_context(viewport={"width": 1400, "height": 900})
     context.add_init_script(EMULATED_GAMEPAD)
     page = context.new_page()
@@ -26,6 +28,8 @@ def _open_console(browser, server, name="admin", password=ADMIN_PASSWORD):
     page.get_by_label("Password").fill(password)
     page.get_by_role("button", name="Log in").click()
     page.locator("#st-connection", has_text="connected").wait_for(timeout=15000)
+    if views:
+        _wait_for_views(page)
     return context, page, problems
 
 
@@ -92,7 +96,8 @@ def test_gamepad_drives_the_gr_teaches_the_zoom_and_the_deadman_stops_it(browser
         _pad(page)  # the pad appears: the prompt goes
         page.locator("#gamepad-prompt").wait_for(state="hidden")
         _pad(page, buttons=[4])  # LB held: the deadman
-        _wait(lambda: _state(live_server)["mode"] == "running", what="running after LB")
+        _wait(lambda: _state(live_server)["mode"] == "running",
+              what=f"running after LB ({_state(live_server)['halt_reason']})")
         start = _state(live_server)["gr"]["tool_position"]
         _pad(page, axes=(-1, 0, 0, 0), buttons=[4])  # left stick left: the tool moves to +y
         _wait(lambda: _state(live_server)["gr"]["tool_position"][1] > start[1] + 0.05)
