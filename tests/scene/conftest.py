@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 from fastapi import FastAPI
+from fastapi.staticfiles import StaticFiles
 from scene_helpers import RelayServer
 
 from app.api import scene_relay
@@ -17,6 +18,7 @@ from app.service import Service
 from app.settings import Settings
 
 CHROMIUM = Path("/usr/bin/chromium")
+STATIC_DIR = Path(__file__).resolve().parents[2] / "static"
 
 
 @pytest.fixture(scope="module")
@@ -50,6 +52,7 @@ def relay_app(scene: CellScene) -> FastAPI:
     """
     app = FastAPI()
     app.include_router(scene_relay.router)
+    app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")  # scene-frame.js
     app.dependency_overrides[scene_relay.scene_access] = _allow_all
     app.state.scene = scene
     return app

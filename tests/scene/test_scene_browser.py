@@ -64,7 +64,8 @@ def _open(context, url: str) -> tuple[object, list[str]]:
     page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
     page.on("pageerror", lambda error: errors.append(str(error)))
     page.goto(url)
-    page.get_by_text("Connected").first.wait_for(timeout=30_000)
+    if not url.rstrip("/").endswith("/camera"):  # the camera view shows no viser panel
+        page.get_by_text("Connected").first.wait_for(timeout=30_000)
     page.locator("canvas").first.wait_for(timeout=30_000)
     page.wait_for_function(CANVAS_OPAQUE, timeout=60_000)
     return page, errors
@@ -89,7 +90,9 @@ def test_camera_view_follows_the_fr_camera(
     wait_until(lambda: set(scene.server.get_clients()) - before, timeout=30)
     (client_id,) = set(scene.server.get_clients()) - before
     wait_until(lambda: client_id in scene.followers.following())
-    wait_until(lambda: scene.field.visible_in(client_id) == (False, False))  # no overlay
+    assert scene.field.visible_in(client_id) is None  # a clean camera image: no field
+    assert client_id not in scene.controls  # and no GUI of its own
+    assert not page.get_by_text("Show field of").first.is_visible()
     client = scene.server.get_clients()[client_id]
     camera = scene.camera.world_from_camera
     wait_until(lambda: np.allclose(client.camera.position, camera[:3, 3], atol=1e-3), timeout=20)
@@ -98,7 +101,21 @@ def test_camera_view_follows_the_fr_camera(
     page.wait_for_timeout(1000)  # a few frames at the followed pose
     page.screenshot(path=str(screenshot_dir / "scene-camera.png"))
 
+    assert [e for e in errors if not any(b in e for b in BENIGN_CONSOLE)] == []
+
+
+def test_the_overview_can_look_through_the_camera_and_back(
+    relay: RelayServer, scene: CellScene, browser_context
+) -> None:
+    before = set(scene.server.get_clients())
+    page, errors = _open(browser_context, relay.http + "/scene/")
+    wait_until(lambda: set(scene.server.get_clients()) - before, timeout=30)
+    (client_id,) = set(scene.server.get_clients()) - before
+    wait_until(lambda: scene.field.visible_in(client_id) == (True, True))
     page.get_by_label("Look through camera").dispatch_event("click")  # the per-client toggle
+    wait_until(lambda: client_id in scene.followers.following())
+    wait_until(lambda: scene.field.visible_in(client_id) == (False, False))  # no overlay
+    page.get_by_label("Look through camera").dispatch_event("click")
     wait_until(lambda: client_id not in scene.followers.following())
     wait_until(lambda: scene.field.visible_in(client_id) == (True, True))
     assert [e for e in errors if not any(b in e for b in BENIGN_CONSOLE)] == []
