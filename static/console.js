@@ -279,7 +279,7 @@ function drawPlots(now) {
 // On software rendering (no usable GPU) they are capped to SOFTWARE_MAX_FPS and a
 // lower resolution, which keeps the CPU for the rest; the console says so once.
 const SOFTWARE_MAX_FPS = 12;
-const SOFTWARE_DPR = 0.75;
+const SOFTWARE_DPR = 0.5;
 const SOFTWARE_RENDERERS = ["swiftshader", "llvmpipe", "softpipe", "software"];
 
 /** The WebGL renderer's name and whether it renders in software. */

@@ -117,6 +117,9 @@ class CellScene:
         # The share button would open a public tunnel to the cell: never in a plant.
         server.gui.configure_theme(show_share_button=False)
         server.scene.set_up_direction("+z")
+        # Shadows need extra render passes per frame: on a software renderer they cost more
+        # than the rest of the view, for little an operator needs.
+        server.scene.configure_default_lights(cast_shadow=False)
         add_static_scene(server, description)
         set_overview_camera(server, description)
         self.fr = RobotView(server, "fr", description.fr_urdf, description.fr_base)
