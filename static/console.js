@@ -322,9 +322,9 @@ async function showViews(on) {
   $("camera-frame").src = sceneOrigin() + ticket.data.camera + query;
 }
 $("render-note").textContent = "Your browser renders 3D in software (no GPU in use): the 3D views"
-  + ` are limited to ${SOFTWARE_MAX_FPS} frames per second at reduced resolution so that the`
-  + " joystick stays responsive. They still cost CPU; turn them off with \"Show 3D views\" if"
-  + " the input age climbs.";
+  + ` are limited to ${SOFTWARE_MAX_FPS} frames per second at half resolution, without shadows,`
+  + " to leave CPU for the joystick input. They still cost much of a small machine's CPU: if the"
+  + " input age climbs towards 100 ms (the robots then halt), turn them off with \"Show 3D views\".";
 
 // Each view reports its frame rate (static/scene-frame.js).
 window.addEventListener("message", (event) => {
