@@ -35,6 +35,7 @@ from app.scene import CellScene
 from app.service import Service
 from app.settings import Settings
 
+SCENE_RATE_HZ = 15.0  # [Hz] scene updates: above the views' 12 fps cap on software rendering
 MAX_BODY_BYTES = 2 * 1024 * 1024  # an export of a 1000-unit memory is about 0.3 MB
 
 
@@ -53,11 +54,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.state.service = service
         app.state.hub = ConnectionHub()
         service.start()
-        scene = CellScene(service)  # viser on loopback only; reached through /scene/
+        # viser on a loopback port of the OS's choosing, reached only through /scene/: it
+        # admits no websocket that the relay did not vouch for.
+        scene = CellScene(service, rate_hz=SCENE_RATE_HZ)
         scene.start()
-        # viser's panel is shared by every viewer, observers included: offer only the live
-        # operator's fields, so that nobody sees another operator's memory there.
-        scene.set_operator_choices([])
         app.state.scene = scene
         try:
             yield
