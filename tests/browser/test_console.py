@@ -95,6 +95,10 @@ def test_gamepad_drives_the_gr_teaches_the_zoom_and_the_deadman_stops_it(browser
     try:
         _pad(page)  # the pad appears: the prompt goes
         page.locator("#gamepad-prompt").wait_for(state="hidden")
+        # The pad's first samples (deadman released) reach the service: an operator presses
+        # LB after the page says so; pressed sooner, it would need releasing and pressing again.
+        _wait(lambda: _state(live_server)["halt_reason"] == "deadman released",
+              what="the pad's input at the service")
         _pad(page, buttons=[4])  # LB held: the deadman
         _wait(lambda: _state(live_server)["mode"] == "running",
               what=f"running after LB ({_state(live_server)['halt_reason']})")

@@ -53,6 +53,8 @@ def test_the_default_console_is_drivable_for_60_s_with_both_views_updating(
         cell, camera = _wait_for_views(page)
         page.wait_for_timeout(SETTLE_MS)  # the views' first seconds: scene, shaders, field
         _pad(page)
+        _wait(lambda: _state(live_server)["halt_reason"] == "deadman released",
+              what="the pad's input at the service")  # then LB, as an operator would
         _pad(page, buttons=[4])  # LB: the deadman
         _wait(lambda: _state(live_server)["mode"] == "running", what="running after LB")
         start = _state(live_server)
