@@ -14,6 +14,8 @@ from app.control.joint_limit_weighting import JointLimitWeighting
 from app.control.pointing_task import PointingTask
 from app.control.proximity_points import ProximityRow
 from app.control.repulsion import RepulsionLevel
+from app.control.sight_level import SightAvoidanceLevel
+from app.control.sight_rows import SightRow
 from app.control.velocity_limits import VelocityLimits
 from app.control.zoom_task import ZoomTask
 from app.kinematics.cell_model import CellModel
@@ -53,7 +55,11 @@ class CameraController:
             pointing_gain=p.pointing_gain,
             damping_threshold=p.damping_threshold,
             max_damping=p.max_damping,
-        )
+            sight=SightAvoidanceLevel(
+                p.sight_margin, p.sight_activation, p.sight_influence, p.sight_repulsion_speed,
+                p.sight_approach_speed,
+            ) if p.sight_avoidance else None,
+        )  # fmt: skip
         robot = cell.fr
         self.weighting = JointLimitWeighting(robot.lower, robot.upper)
         self.limits = VelocityLimits(
@@ -77,8 +83,12 @@ class CameraController:
         target_velocity: np.ndarray | None,
         rows: list[ProximityRow],
         dt: float,
+        sight_rows: list[SightRow] | tuple[()] = (),
     ) -> CameraCommand:
-        """The FR joint velocity for this tick [rad/s]; ``dt`` is the control period [s]."""
+        """The FR joint velocity for this tick [rad/s]; ``dt`` is the control period [s].
+
+        ``sight_rows`` are the bodies near the line of sight to the tool point (unused when
+        occlusion avoidance is off)."""
         robot = self.cell.fr
         q = configuration.robot_q(robot)
         jacobian = configuration.frame_jacobian(self.cell.camera_frame, robot)
@@ -87,7 +97,7 @@ class CameraController:
             target_velocity = None
         def solve(w_inv: np.ndarray) -> tuple[np.ndarray, np.ndarray, CameraSolution]:
             solution = solve_camera(configuration, self.tasks, jacobian, target, target_velocity,
-                                    distance_command, rows, w_inv)
+                                    distance_command, rows, w_inv, sight_rows)
             return solution.primary, solution.secondary, solution
 
         w_inv = 1.0 / self.weighting.weights(q, self._previous_velocity)

@@ -29,6 +29,25 @@ class CameraControlParameters:
       monitor ramps the allowed approach speed from the 0.25 m/s cap down to zero over these
       6 cm (a deceleration of about 0.5 m/s², well within a KR 16's), leaving 6 cm for
       calibration error of a real cell and one tick of servo lag (1 mm at 250 mm/s, 4 ms).
+
+    Occlusion avoidance keeps the line of sight to the tool point (a 1 cm capsule, see
+    :mod:`app.kinematics.line_of_sight`) clear of the GR and the structure, below pointing
+    and above the zoom in priority (:mod:`app.control.sight_level`):
+
+    - ``sight_margin`` 0.03 m, the clearance kept: the collision primitives are already
+      1–3 cm larger than the links they stand for, so 3 cm on top leaves the real tool point
+      a clear view of at least 4 cm. It covers one tick of the GR's fastest relative motion
+      (its 0.5 rad/s yaw swings a body 0.4 m behind the tool point by 2 mm per 10 ms tick)
+      and a hand-eye calibration error of the camera's pose of about 1 cm at 1 m (0.5°).
+    - ``sight_activation`` 0.06 m: inside it the clearance's rate is bounded (a velocity
+      damper), twice the margin so that the bound ramps from ``sight_approach_speed``
+      (0.1 m/s) to zero over 3 cm, a deceleration the camera's 0.25 m/s cap allows.
+    - ``sight_influence`` 0.15 m: the repulsion starts here. The tool point may be as close as
+      0.22 m in front of its changer (the vibrometer), so a larger zone would push the
+      camera whenever it looks along the tool; at the GR's 0.5 rad/s yaw a body this far
+      out reaches the margin in about 0.5 s, time for the 0.25 m/s camera to move 0.12 m.
+    - ``sight_repulsion_speed`` 0.2 m/s at the margin, a little under the camera's cap.
+    - ``sight_avoidance`` False switches the level off (the experiments compare both).
     """
 
     pointing_gain: float = 4.0  # k_p of equation (2) [1/s]
@@ -47,6 +66,12 @@ class CameraControlParameters:
     camera_speed_cap: float = 0.25  # [m/s] Cartesian speed of the camera (ISO 10218-1)
     max_increment: float = 0.02  # [rad] largest joint step per tick (paper, section 4)
     joint_margin: float = 0.1  # [rad] stop short of each URDF limit (as MoveIt Servo)
+    sight_avoidance: bool = True  # keep the line of sight to the tool point clear
+    sight_margin: float = 0.03  # [m] line-of-sight clearance kept
+    sight_activation: float = 0.06  # [m] the clearance's rate is bounded inside this
+    sight_influence: float = 0.15  # [m] the line-of-sight repulsion starts here
+    sight_repulsion_speed: float = 0.2  # [m/s] escape speed asked for at the margin
+    sight_approach_speed: float = 0.1  # [m/s] fastest approach allowed at sight_activation
 
     def __post_init__(self) -> None:
         if not (
@@ -55,6 +80,10 @@ class CameraControlParameters:
         ):
             raise ControlError(
                 "collision distances must nest: influence > constraint > slow > stop >= 0"
+            )
+        if not self.sight_influence > self.sight_activation > self.sight_margin > 0.0:
+            raise ControlError(
+                "line-of-sight distances must nest: influence > activation > margin > 0"
             )
         for name in ("pointing_gain", "zoom_gain", "camera_speed_cap", "max_increment"):
             if not getattr(self, name) > 0.0:

@@ -1,4 +1,5 @@
-"""The solve step of the active camera control: equation (2) with collision levels (a), (b).
+"""The solve step of the active camera control: equation (2) with collision levels (a), (b)
+and occlusion avoidance.
 
 Without an active distance constraint this is the paper's equation (2),
 
@@ -11,6 +12,15 @@ level (b) finds constraints that this solution breaks, they are stacked above po
     q̇₁ = J_d,w⁺ ḋ_min,   N₁ = I − J_d,w⁺ J_d,
     q̇₂ = q̇₁ + (J_t N₁)_w⁺ (σ̇* − J_t q̇₁),   N₂ = N₁ − (J_t N₁)_w⁺ (J_t N₁),
     q̇  = q̇₂ + N₂ W⁻¹ (F_d + F_rep).
+
+Occlusion avoidance (:mod:`app.control.sight_level`) adds its repulsion to F_rep, and when
+the solution so far breaks a line-of-sight inequality J_s q̇ ≥ ṡ*, stacks it under
+pointing (and under level (b) if that is active), above the zoom:
+
+    q̇₃ = q̇₂ + (J_s N₂)_w⁺ (ṡ* − J_s q̇₂),   N₃ = N₂ − (J_s N₂)_w⁺ (J_s N₂),
+    q̇  = q̇₃ + N₃ W⁻¹ (F_d + F_rep).
+
+Its part stays in the primary command, so the speed limits cut the zoom first.
 
 The function is pure: same inputs, same output, nothing stored.
 """
@@ -25,6 +35,8 @@ from app.control.distance_constraint import DistanceConstraintLevel
 from app.control.pointing_task import LineOfSight, PointingTask
 from app.control.proximity_points import ProximityRow
 from app.control.repulsion import RepulsionLevel
+from app.control.sight_level import SightAvoidanceLevel
+from app.control.sight_rows import SightRow
 from app.control.weighted_pseudoinverse import damped_weighted_pinv
 from app.control.zoom_task import ZoomTask
 from app.kinematics.configuration import CellConfiguration
@@ -45,6 +57,7 @@ class CameraTasks:
     pointing_gain: float  # [1/s]
     damping_threshold: float
     max_damping: float
+    sight: SightAvoidanceLevel | None = None  # occlusion avoidance, None when switched off
 
 
 @dataclass(frozen=True)
@@ -55,6 +68,7 @@ class CameraSolution:
     secondary: np.ndarray  # [rad/s] (6,): the null-space part, zoom and repulsion
     sight: LineOfSight
     active_constraints: int
+    active_sight_constraints: int = 0  # line-of-sight inequalities stacked this tick
 
 
 def solve_camera(
@@ -66,10 +80,12 @@ def solve_camera(
     distance_command: float,
     rows: list[ProximityRow],
     w_inv: np.ndarray,
+    sight_rows: list[SightRow] | tuple[()] = (),
 ) -> CameraSolution:
     """One camera control step: the FR joint velocity for this tick.
 
     ``w_inv`` is the diagonal of W⁻¹; a zero takes that joint out of the solve.
+    ``sight_rows`` are the line of sight's near bodies (used when ``tasks.sight`` is set).
     """
     sight = tasks.pointing.line_of_sight(configuration, target)
     sigma = tasks.pointing.compute_error(sight)
@@ -89,11 +105,17 @@ def solve_camera(
         rate_per_gain = float(gradient @ project(w_inv * gradient))  # g of ZoomTask
         secondary = secondary / max(rate_per_gain, _MIN_ZOOM_RATE)
     secondary = secondary + tasks.repulsion.compute_velocity(rows, dof)
+    avoid = tasks.sight is not None and len(sight_rows) > 0
+    if avoid:
+        secondary = secondary + tasks.sight.compute_velocity(sight_rows, dof)
     primary = pinv @ sigma_rate
     null_space = project(w_inv * secondary)
 
     j_d, rate_d = tasks.constraint.violated(rows, primary + null_space)
     if j_d.shape[0] == 0:
+        if avoid:
+            null_t = np.eye(dof) - pinv @ j_t
+            return _clear_sight(tasks, sight_rows, primary, null_t, w_inv, secondary, sight, 0)
         return CameraSolution(primary, null_space, sight, 0)
     pinv_d = damped_weighted_pinv(j_d, w_inv, tasks.damping_threshold, tasks.max_damping)
     first = pinv_d @ rate_d
@@ -104,4 +126,30 @@ def solve_camera(
     )
     second = first + pinv_t @ (sigma_rate - j_t @ first)
     null_dt = null_d - pinv_t @ j_t_projected
+    if avoid:
+        return _clear_sight(tasks, sight_rows, second, null_dt, w_inv, secondary, sight,
+                            j_d.shape[0])  # fmt: skip
     return CameraSolution(second, null_dt @ (w_inv * secondary), sight, j_d.shape[0])
+
+
+def _clear_sight(
+    tasks: CameraTasks,
+    sight_rows: list[SightRow],
+    primary: np.ndarray,
+    null: np.ndarray,
+    w_inv: np.ndarray,
+    secondary: np.ndarray,
+    sight: LineOfSight,
+    active: int,
+) -> CameraSolution:
+    """Stack the broken line-of-sight inequalities in the null space ``null`` of the
+    tasks above them (primary solves those), with the zoom and repulsion below."""
+    null_space = null @ (w_inv * secondary)
+    j_s, rate_s = tasks.sight.violated(sight_rows, primary + null_space)
+    if j_s.shape[0] == 0:
+        return CameraSolution(primary, null_space, sight, active)
+    j_s_projected = j_s @ null
+    pinv_s = damped_weighted_pinv(j_s_projected, w_inv, tasks.damping_threshold, tasks.max_damping)
+    third = primary + pinv_s @ (rate_s - j_s @ primary)
+    null_s = null - pinv_s @ j_s_projected
+    return CameraSolution(third, null_s @ (w_inv * secondary), sight, active, j_s.shape[0])

@@ -1,10 +1,11 @@
 """One control step of the whole cell: GR jog, then FR camera control, then the servos.
 
-Per tick, in this order: read both robots' joints → kinematics once → near pairs once →
-GR jog from the joystick axes (with its clearance monitor) → FR camera control toward the
-GR target point, fed forward with the velocity the jog just commanded → command both
-drivers. The fixed-rate loop, input handling and learning live outside (the service and
-the experiments call :meth:`CellController.step`).
+Per tick, in this order: read both robots' joints → kinematics once → near pairs and the
+line of sight to the tool once → GR jog from the joystick axes (with its clearance
+monitor) → FR camera control toward the GR target point, fed forward with the velocity
+the jog just commanded (also in the line of sight's rate) → command both drivers. The
+fixed-rate loop, input handling and learning live outside (the service and the
+experiments call :meth:`CellController.step`).
 """
 
 from __future__ import annotations
@@ -19,12 +20,15 @@ from app.control.camera_parameters import CameraControlParameters
 from app.control.gantry_jog import GantryJog, JogParameters
 from app.control.proximity_points import proximity_rows
 from app.control.robot_driver import RobotDriver
+from app.control.sight_rows import sight_rows
 from app.control.simulated_servo import SimulatedServo
 from app.kinematics.cell_model import CellModel
 from app.kinematics.configuration import CellConfiguration
 from app.kinematics.distances import DistanceQuery
+from app.kinematics.line_of_sight import LineOfSightQuery, Visibility
 
 ALL_GROUPS = ("fr-gr", "fr-structure", "gr-structure")
+SIGHT_REPORT_DISTANCE = 0.25  # [m] the line-of-sight clearance is measured (and capped) up to this
 
 
 @dataclass(frozen=True)
@@ -47,6 +51,10 @@ class CellStep:
     active_constraints: int  # level (b) constraints stacked this tick
     fr_monitor_scale: float  # level (c), 1 = no intervention
     gr_monitor_scale: float
+    visible: bool = True  # the tool point in the camera's view with a clear line of sight
+    los_clearance_m: float = math.inf  # [m] line of sight to the nearest body (capped), ≤ 0 blocked
+    los_blockers: tuple[str, ...] = ()  # bodies the line of sight touches
+    line_of_sight: Visibility | None = None  # witness points and normal of the nearest bodies
 
 
 def simulated_drivers(cell: CellModel, dt: float) -> tuple[SimulatedServo, SimulatedServo]:
@@ -81,6 +89,7 @@ class CellController:
         self.camera = CameraController(cell, camera_parameters)
         self.jog = GantryJog(cell, jog_parameters)
         self.distances = DistanceQuery(cell)
+        self.sight = LineOfSightQuery(cell)
         self.configuration = CellConfiguration(cell)
         # Each pair group matters out to the farthest distance a level acts at.
         influence = self.camera.parameters.influence_distance
@@ -90,6 +99,7 @@ class CellController:
             "fr-structure": influence,
             "gr-structure": gr_slow,
         }
+        self._sight_cutoff = max(SIGHT_REPORT_DISTANCE, self.camera.parameters.sight_influence)
         self._excluded = self._inactive_tools()
         self.read_state()
 
@@ -117,8 +127,8 @@ class CellController:
         move_fr: bool = True,
         configuration: CellConfiguration | None = None,
     ) -> CellStep:
-        """One tick: jog the GR by ``gr_axes`` (x, y, z, yaw in [−1, 1]), keep the camera
-        on the target at ``zoom_distance`` [m].
+        """One tick: jog the GR by ``gr_axes`` (x, y, z, yaw[, pitch] in [−1, 1]), keep the
+        camera on the target at ``zoom_distance`` [m].
 
         ``configuration`` is this tick's state if the caller already read it with
         :meth:`read_state` (Algorithm 1 reads the tool position first); None reads now.
@@ -138,6 +148,7 @@ class CellController:
             configuration, cell.gr, gr_near_b, False
         )
         fr_rows = proximity_rows(configuration, cell.fr, fr_near, True)
+        visibility = self.sight.measure(configuration, self._sight_cutoff)
 
         gr_q = configuration.robot_q(cell.gr)
         fr_q = configuration.robot_q(cell.fr)
@@ -158,8 +169,12 @@ class CellController:
             if self.camera.target_frame != cell.tool_frame:
                 target_jacobian = configuration.frame_jacobian(self.camera.target_frame, cell.gr)
                 target_velocity = target_jacobian[:3] @ gr_velocity
+            near_sight = []
+            if self.camera.tasks.sight is not None:
+                near_sight = sight_rows(configuration, cell, visibility, gr_velocity,
+                                        tool_velocity, self.camera.parameters.sight_influence)
             camera: CameraCommand = self.camera.command(
-                configuration, zoom_distance, target_velocity, fr_rows, dt
+                configuration, zoom_distance, target_velocity, fr_rows, dt, near_sight
             )
             fr_velocity, sight = camera.velocity, camera.solution.sight
             active, fr_scale = camera.solution.active_constraints, camera.monitor_scale
@@ -191,6 +206,10 @@ class CellController:
             active_constraints=active,
             fr_monitor_scale=fr_scale,
             gr_monitor_scale=gr_scale,
+            visible=visibility.visible,
+            los_clearance_m=visibility.clearance,
+            los_blockers=visibility.blockers,
+            line_of_sight=visibility,
         )
         self._fr_velocity, self._gr_velocity = fr_velocity, gr_velocity
         self.fr_driver.command_positions(fr_q + fr_velocity * dt)
