@@ -1,9 +1,11 @@
 """GR teleoperation: a Cartesian jog of the tool from normalised joystick axes.
 
-The axes (x, y, z, yaw) in [−1, 1] ask for the tool point's linear velocity
-``v = max_speed · (x, y, z)`` (its norm capped at ``max_speed``) and a yaw rate about the
-world z axis; the tool's orientation is otherwise held, with a proportional correction of
-any drift. The 6-D task is resolved over gantry and arm (9 joints) by weighted damped least
+The axes (x, y, z, yaw, pitch) in [−1, 1] ask for the tool point's linear velocity
+``v = max_speed · (x, y, z)`` (its norm capped at ``max_speed``), a yaw rate about the
+world z axis and a pitch rate that tilts the tool's axis a up (positive) or down, about
+the horizontal axis a × z (the tool frame's y axis when the tool points straight up or
+down), so that the laser can be aimed; the tool's orientation is otherwise held, with a
+proportional correction of any drift. Four axes (x, y, z, yaw) still work: no pitch. The 6-D task is resolved over gantry and arm (9 joints) by weighted damped least
 squares; the arm is dearer to move than the gantry, and the null space pulls the arm
 toward its home posture, so long moves go to the gantry and the wrist stays well
 conditioned. The command then passes the same joint limits as the FR and a clearance
@@ -31,6 +33,7 @@ class JogParameters:
 
     max_speed: float = 0.25  # [m/s] tool point at full deflection (ISO 10218-1 reduced speed)
     max_yaw_rate: float = 0.5  # [rad/s] at full yaw deflection
+    max_pitch_rate: float = 0.5  # [rad/s] at full pitch deflection
     orientation_gain: float = 2.0  # [1/s] correction of orientation drift
     posture_gain: float = 1.0  # [1/s] pull of the arm toward home, in the null space
     arm_weight: float = 4.0  # arm joints cost this much more than gantry axes
@@ -47,6 +50,14 @@ class JogCommand:
     velocity: np.ndarray  # (9,) [m/s] gantry, [rad/s] arm
     tool_velocity: np.ndarray  # [m/s] world, after limits and monitor
     monitor_scale: float
+
+
+def pitch_axis(tool_rotation: np.ndarray) -> np.ndarray:
+    """The unit world axis a positive pitch turns the tool about: a × z, tilting its axis a
+    (the frame's z column) up; the frame's own y axis when a is vertical."""
+    axis = np.cross(tool_rotation[:, 2], np.array([0.0, 0.0, 1.0]))
+    size = float(np.linalg.norm(axis))
+    return axis / size if size > 1e-6 else tool_rotation[:, 1].copy()
 
 
 class GantryJog:
@@ -76,7 +87,7 @@ class GantryJog:
         rows: list[ProximityRow],
         dt: float,
     ) -> JogCommand:
-        """GR joint velocity for axes (x, y, z, yaw) in [−1, 1]; ``dt`` [s]."""
+        """GR joint velocity for axes (x, y, z, yaw[, pitch]) in [−1, 1]; ``dt`` [s]."""
         p = self.parameters
         robot = self.cell.gr
         if self._reference is None:
@@ -86,13 +97,17 @@ class GantryJog:
         if norm > p.max_speed:
             linear *= p.max_speed / norm
         yaw_rate = p.max_yaw_rate * float(axes[3])
+        pitch_rate = p.max_pitch_rate * float(axes[4]) if len(axes) > 4 else 0.0
         reference = self._reference
-        if yaw_rate != 0.0:
-            reference = pin.exp3(np.array([0.0, 0.0, yaw_rate * dt])) @ reference
+        turn = np.array([0.0, 0.0, yaw_rate])  # [rad/s] world
+        if pitch_rate != 0.0:
+            turn = turn + pitch_rate * pitch_axis(reference)
+        if yaw_rate != 0.0 or pitch_rate != 0.0:
+            reference = pin.exp3(turn * dt) @ reference
             self._reference = reference
         rotation = configuration.frame_pose(self.cell.tool_frame).rotation
         drift = pin.log3(reference @ rotation.T)  # world-frame rotation still to make
-        angular = np.array([0.0, 0.0, yaw_rate]) + p.orientation_gain * drift
+        angular = turn + p.orientation_gain * drift
         twist = np.concatenate([linear, angular])
 
         jacobian = configuration.frame_jacobian(self.cell.tool_frame, robot)

@@ -56,3 +56,58 @@ def test_backing_off_from_the_structure_is_allowed(controller):
         controller.step(np.array([1.0, 0.0, 0.0, 0.0]), 1.0)
     step = controller.step(np.array([-1.0, 0.0, 0.0, 0.0]), 1.0)
     assert step.tool_velocity[0] < -0.2
+
+
+def tool_axis_angles(rotation: np.ndarray) -> tuple[float, float]:
+    """Heading about world z and elevation above the horizontal [rad] of the tool's axis."""
+    axis = rotation[:, 2]
+    return float(np.arctan2(axis[1], axis[0])), float(np.arcsin(np.clip(axis[2], -1.0, 1.0)))
+
+
+def test_pitch_axis_tilts_the_tool_up_about_the_horizontal(controller):
+    cell = controller.cell
+    before = controller.configuration.frame_pose(cell.tool_frame)
+    heading0, elevation0 = tool_axis_angles(before.rotation)
+    point0 = before.translation.copy()
+    for _ in range(100):
+        controller.step(np.array([0.0, 0.0, 0.0, 0.0, 0.5]), 1.0)
+    after = controller.read_state().frame_pose(cell.tool_frame)
+    heading, elevation = tool_axis_angles(after.rotation)
+    assert elevation - elevation0 == pytest.approx(0.25, abs=0.02)  # 0.5 × 0.5 rad/s × 1 s
+    assert abs(heading - heading0) < 0.01
+    assert np.linalg.norm(after.translation - point0) < 3e-3, "the tool point stays put"
+
+
+def test_yaw_and_pitch_together_aim_the_tool(controller):
+    cell = controller.cell
+    heading0, elevation0 = tool_axis_angles(controller.configuration.frame_pose(cell.tool_frame).rotation)
+    for _ in range(100):
+        controller.step(np.array([0.0, 0.0, 0.0, 0.6, -0.6]), 1.0)
+    heading, elevation = tool_axis_angles(controller.read_state().frame_pose(cell.tool_frame).rotation)
+    assert heading - heading0 == pytest.approx(0.3, abs=0.03)
+    assert elevation - elevation0 == pytest.approx(-0.3, abs=0.03)
+
+
+def test_four_axes_still_mean_no_pitch(controller):
+    cell = controller.cell
+    _, elevation0 = tool_axis_angles(controller.configuration.frame_pose(cell.tool_frame).rotation)
+    for _ in range(50):
+        controller.step(np.array([0.0, 0.5, 0.0, 0.5]), 1.0)
+    _, elevation = tool_axis_angles(controller.read_state().frame_pose(cell.tool_frame).rotation)
+    assert abs(elevation - elevation0) < 0.01
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("pitch", [1.0, -1.0])
+def test_pitching_on_and_on_stays_within_the_joint_limits(controller, pitch):
+    """Held at full pitch for 8 s (4 rad asked for): the wrist runs into its limits and
+    stops short of them, never past them, and the GR keeps its clearances."""
+    cell = controller.cell
+    limits = controller.jog.limits
+    for _ in range(800):
+        step = controller.step(np.array([0.0, 0.0, 0.0, 0.3, pitch]), 1.0)
+        q = controller.configuration.robot_q(cell.gr)
+        assert np.all(q >= limits.lower - 1e-9) and np.all(q <= limits.upper + 1e-9)
+        assert step.gr_clearance >= controller.jog.parameters.stop_distance - 1e-4
+    _, elevation = tool_axis_angles(controller.configuration.frame_pose(cell.tool_frame).rotation)
+    assert pitch * elevation > 0.5, "the tool did turn a long way in pitch"
