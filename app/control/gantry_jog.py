@@ -5,7 +5,8 @@ The axes (x, y, z, yaw, pitch) in [−1, 1] ask for the tool point's linear velo
 world z axis and a pitch rate that tilts the tool's axis a up (positive) or down, about
 the horizontal axis a × z (the tool frame's y axis when the tool points straight up or
 down), so that the laser can be aimed; the tool's orientation is otherwise held, with a
-proportional correction of any drift. Four axes (x, y, z, yaw) still work: no pitch. The 6-D task is resolved over gantry and arm (9 joints) by weighted damped least
+proportional correction of any drift. Four axes (x, y, z, yaw) still work: no pitch.
+The 6-D task is resolved over gantry and arm (9 joints) by weighted damped least
 squares; the arm is dearer to move than the gantry, and the null space pulls the arm
 toward its home posture, so long moves go to the gantry and the wrist stays well
 conditioned. The command then passes the same joint limits as the FR and a clearance
