@@ -30,6 +30,7 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
 EXPERIMENTS: dict[str, tuple[str, str]] = {
     "paper": ("app.experiments.paper_experiment", "the paper's section 5: Tables 2 and 3, Fig. 6"),
     "operators": ("app.experiments.operator_study", "simulated operators, learners compared"),
+    "visibility": ("app.experiments.visibility_experiment", "the tool in sight, avoidance on/off"),
 }
 
 

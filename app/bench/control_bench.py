@@ -2,9 +2,13 @@
 
 A step is what the control loop runs every tick: read both robots, kinematics and
 Jacobians, near-pair distances, the GR jog solve, the FR camera solve with its limits and
-monitor, and the servo commands. The GR drives the paper's course (A → B → C → …) at
-0.25 m/s so that distances, collision levels and tracking are all live. As a baseline in
-the same run, the bare pinocchio kinematics (``CellConfiguration.update``) is timed too.
+monitor, and the servo commands, with the line of sight to the tool and occlusion
+avoidance. The GR drives the paper's course (A → B → C → …) at 0.25 m/s so that
+distances, collision levels and tracking are all live; at each point it turns the tool
+a quarter of a yaw, so that the line of sight passes near the GR's bodies. Baselines in
+the same run, stepped alternately with it on the same course: the same step without the
+line of sight and the avoidance (``measure_visibility=False``), and the bare pinocchio
+kinematics (``CellConfiguration.update``).
 """
 
 from __future__ import annotations
@@ -68,16 +72,74 @@ def time_steps(steps: int, rate_hz: float, gap_ms: float = 0.0,
     return step_ns, kinematics_ns
 
 
+def time_compared_steps(steps: int, rate_hz: float, gap_ms: float = 0.0,
+                        wait: str = "sleep") -> dict[str, list[int]]:
+    """Wall times [ns] of ``steps`` control steps ("step"), of as many steps without the
+    line of sight ("without_sight", a second controller stepped alternately on the same
+    course), and of the bare kinematics after each ("kinematics").
+
+    ``gap_ms`` > 0 waits that long before each step (``wait``: "sleep" or "spin"), as the
+    live loop does between ticks; 0 runs the steps back to back.
+    """
+    cell = CellModel(load_cell_description())
+    dt = 1.0 / rate_hz
+    controllers = {}
+    for name, measure in (("step", True), ("without_sight", False)):
+        fr, gr = simulated_drivers(cell, dt)
+        controllers[name] = CellController(cell, fr, gr, dt, measure_visibility=measure)
+    course = [np.array(cell.description.locations[n].position) for n in "ABCBACA"]
+    turn_ticks = round(np.pi / 2 / controllers["step"].jog.parameters.max_yaw_rate / dt)
+    state = {name: {"leg": 0, "turn": 0} for name in controllers}
+    for controller in controllers.values():
+        for _ in range(300):  # settle on the first point; not timed
+            controller.step(np.zeros(4), 1.0)
+    times: dict[str, list[int]] = {"step": [], "without_sight": [], "kinematics": []}
+    clock = time.perf_counter_ns
+
+    def axes_for(name: str, controller: CellController) -> np.ndarray:
+        where = state[name]
+        if where["turn"] > 0:  # a quarter yaw at the point reached, alternately left, right
+            where["turn"] -= 1
+            return np.array([0.0, 0.0, 0.0, 1.0 if where["leg"] % 2 else -1.0])
+        tool = controller.configuration.frame_position(cell.tool_frame)
+        if np.linalg.norm(course[where["leg"]] - tool) < 2e-3:
+            where["leg"] = (where["leg"] + 1) % len(course)
+            where["turn"] = turn_ticks
+        return axes_toward(tool, course[where["leg"]], speed=0.25, max_speed=0.25)
+
+    for _ in range(steps):
+        for name, controller in controllers.items():
+            axes = axes_for(name, controller)
+            if gap_ms > 0 and wait == "spin":
+                spin_until(time.perf_counter() + gap_ms / 1000.0, time.perf_counter)
+            elif gap_ms > 0:
+                time.sleep(gap_ms / 1000.0)
+            start = clock()
+            controller.step(axes, 1.0)
+            times[name].append(clock() - start)
+        controller = controllers["step"]
+        q = controller.configuration.q.copy()
+        start = clock()
+        controller.configuration.update(q)
+        times["kinematics"].append(clock() - start)
+    return times
+
+
 def run(args: argparse.Namespace) -> int:
     """Time ``args.steps`` control steps; print a table or JSON."""
-    step_ns, kinematics_ns = time_steps(args.steps, args.rate, args.gap_ms, args.wait)
-    step = percentiles_ms(step_ns)
-    base = percentiles_ms(kinematics_ns)
+    times = time_compared_steps(args.steps, args.rate, args.gap_ms, args.wait)
+    step = percentiles_ms(times["step"])
+    plain = percentiles_ms(times["without_sight"])
+    base = percentiles_ms(times["kinematics"])
     if args.json:
         print(json.dumps({
             "steps": args.steps,
             "step_p50_ms": step["p50"],
             "step_p99_ms": step["p99"],
+            "without_sight_p50_ms": plain["p50"],
+            "without_sight_p99_ms": plain["p99"],
+            "sight_p50_ratio": step["p50"] / plain["p50"],
+            "sight_p99_ratio": step["p99"] / plain["p99"],
             "kinematics_p50_ms": base["p50"],
             "kinematics_p99_ms": base["p99"],
             "gap_ms": args.gap_ms,
@@ -89,10 +151,14 @@ def run(args: argparse.Namespace) -> int:
 
     gap = f", {args.gap_ms:g} ms {args.wait} before each" if args.gap_ms > 0 else ", back to back"
     table = Table(title=f"One control step of both robots ({args.steps} steps{gap})")
-    for column in ("what", "p50 (ms)", "p99 (ms)", "max (ms)", "p50 / kinematics"):
+    for column in ("what", "p50 (ms)", "p99 (ms)", "max (ms)", "p50 / kinematics",
+                   "p50, p99 / without sight"):  # fmt: skip
         table.add_column(column, justify="right" if column != "what" else "left")
-    for name, figures in (("full control step", step), ("kinematics only (baseline)", base)):
+    for name, figures in (("full control step", step),
+                          ("without line of sight and avoidance", plain),
+                          ("kinematics only (baseline)", base)):  # fmt: skip
         table.add_row(name, f"{figures['p50']:.4f}", f"{figures['p99']:.4f}",
-                      f"{figures['max']:.3f}", f"{figures['p50'] / base['p50']:.1f}×")
+                      f"{figures['max']:.3f}", f"{figures['p50'] / base['p50']:.1f}×",
+                      f"{figures['p50'] / plain['p50']:.2f}×, {figures['p99'] / plain['p99']:.2f}×")
     Console().print(table)
     return 0

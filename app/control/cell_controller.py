@@ -51,10 +51,20 @@ class CellStep:
     active_constraints: int  # level (b) constraints stacked this tick
     fr_monitor_scale: float  # level (c), 1 = no intervention
     gr_monitor_scale: float
+    # Visibility of the tool point; the defaults stand when it was not measured
+    # (line_of_sight None: CellController(measure_visibility=False), the zoom plant).
     visible: bool = True  # the tool point in the camera's view with a clear line of sight
     los_clearance_m: float = math.inf  # [m] line of sight to the nearest body (capped), ≤ 0 blocked
     los_blockers: tuple[str, ...] = ()  # bodies the line of sight touches
     line_of_sight: Visibility | None = None  # witness points and normal of the nearest bodies
+
+
+def _visibility_fields(visibility: Visibility | None) -> dict:
+    """CellStep's visibility fields (their defaults when the line of sight was not measured)."""
+    if visibility is None:
+        return {}
+    return {"visible": visibility.visible, "los_clearance_m": visibility.clearance,
+            "los_blockers": visibility.blockers, "line_of_sight": visibility}  # fmt: skip
 
 
 def simulated_drivers(cell: CellModel, dt: float) -> tuple[SimulatedServo, SimulatedServo]:
@@ -78,8 +88,12 @@ class CellController:
         camera_parameters: CameraControlParameters | None = None,
         jog_parameters: JogParameters | None = None,
         halt_time: float = 0.1,
+        measure_visibility: bool = True,
     ) -> None:
+        """``measure_visibility`` False skips the line of sight (and so occlusion
+        avoidance): the step as it was before them, for benchmarks to compare."""
         self.cell = cell
+        self.measure_visibility = measure_visibility
         self.fr_driver = fr_driver
         self.gr_driver = gr_driver
         self.dt = dt  # [s]
@@ -148,7 +162,8 @@ class CellController:
             configuration, cell.gr, gr_near_b, False
         )
         fr_rows = proximity_rows(configuration, cell.fr, fr_near, True)
-        visibility = self.sight.measure(configuration, self._sight_cutoff)
+        visibility = (self.sight.measure(configuration, self._sight_cutoff)
+                      if self.measure_visibility else None)  # fmt: skip
 
         gr_q = configuration.robot_q(cell.gr)
         fr_q = configuration.robot_q(cell.fr)
@@ -170,7 +185,7 @@ class CellController:
                 target_jacobian = configuration.frame_jacobian(self.camera.target_frame, cell.gr)
                 target_velocity = target_jacobian[:3] @ gr_velocity
             near_sight = []
-            if self.camera.tasks.sight is not None:
+            if self.camera.tasks.sight is not None and visibility is not None:
                 near_sight = sight_rows(configuration, cell, visibility, gr_velocity,
                                         tool_velocity, self.camera.parameters.sight_influence)
             camera: CameraCommand = self.camera.command(
@@ -206,10 +221,7 @@ class CellController:
             active_constraints=active,
             fr_monitor_scale=fr_scale,
             gr_monitor_scale=gr_scale,
-            visible=visibility.visible,
-            los_clearance_m=visibility.clearance,
-            los_blockers=visibility.blockers,
-            line_of_sight=visibility,
+            **_visibility_fields(visibility),
         )
         self._fr_velocity, self._gr_velocity = fr_velocity, gr_velocity
         self.fr_driver.command_positions(fr_q + fr_velocity * dt)
