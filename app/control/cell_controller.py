@@ -28,7 +28,7 @@ from app.kinematics.distances import DistanceQuery
 from app.kinematics.line_of_sight import LineOfSightQuery, Visibility
 
 ALL_GROUPS = ("fr-gr", "fr-structure", "gr-structure")
-SIGHT_REPORT_DISTANCE = 0.25  # [m] the line-of-sight clearance is measured (and capped) up to this
+SIGHT_REPORT_DISTANCE = 0.15  # [m] the line-of-sight clearance is measured (and capped) up to this
 
 
 @dataclass(frozen=True)

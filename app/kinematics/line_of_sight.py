@@ -15,8 +15,9 @@ Definitions (issue 14, so that figures compare):
 Each tick the capsule is placed anew between the two points. As in
 :class:`~app.kinematics.distances.DistanceQuery`, bodies are first bounded from below
 cheaply and conservatively (a moving body by its bounding sphere against the segment, a
-body fixed to the world by its world box against boxes around pieces of the segment);
-coal is asked only about those that may be nearer than the cut-off.
+body fixed to the world by its world box against boxes around pieces of the segment, a
+set kept while the segment moves less than 5 cm); coal is asked only about those that may
+be nearer than the cut-off.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ CAMERA_ASPECT = 4.0 / 3.0  # image width / height
 LOS_RADIUS_M = 0.01  # radius of the line-of-sight capsule [m]
 LOS_START_M = 0.02  # the capsule starts this far in front of the camera, on its axis [m]
 _PIECES = 4  # pieces of the segment boxed separately for the cull of static bodies
+_STATIC_SLACK = 0.05  # [m] the static bodies' cull is redone when an end moved this far
 
 
 @dataclass(frozen=True)
@@ -80,7 +82,7 @@ def in_field_of_view(
 
 def _frame_along(axis: np.ndarray) -> np.ndarray:
     """A rotation whose z column is the unit vector ``axis`` (Frisvad's basis, 2012)."""
-    x, y, z = axis
+    x, y, z = axis.tolist()
     if z < -0.9999999:
         return np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
     a = 1.0 / (1.0 + z)
@@ -136,6 +138,8 @@ class LineOfSightQuery:
         self._centres = np.empty((len(self._moving), 3))
         self._views: list[np.ndarray] = []
         self._views_of: object = None  # the geometry data the views belong to
+        self._static_near: list[int] = []
+        self._static_key: tuple[np.ndarray, np.ndarray, float] | None = None  # start, end, reach
         self._capsule = coal.Capsule(radius, 1.0)
         self._capsule_transform = coal.Transform3s()
         self._request = coal.DistanceRequest()
@@ -156,11 +160,10 @@ class LineOfSightQuery:
         """Field of view and line of sight in ``configuration``; bodies farther than
         ``cutoff`` [m] from the capsule are not measured (the clearance is then ``cutoff``)."""
         camera = configuration.frame_pose(self.cell.camera_frame)
+        rotation, origin = camera.rotation, camera.translation
         end = configuration.frame_position(self.cell.tool_frame)
-        in_view = in_field_of_view(
-            camera.rotation.T @ (end - camera.translation), self.hfov_deg, self.aspect
-        )
-        start, _ = self.segment(configuration)
+        in_view = in_field_of_view(rotation.T @ (end - origin), self.hfov_deg, self.aspect)
+        start = origin + self.start_offset * rotation[:, 2]
         contacts = self._contacts(configuration, start, end, cutoff)
         clearance = contacts[0].distance if contacts else cutoff
         blockers = tuple(c.body for c in contacts if c.distance <= 0.0)
@@ -183,29 +186,48 @@ class LineOfSightQuery:
         """Bodies that may be nearer than ``cutoff`` [m] to the capsule (a superset)."""
         reach = cutoff + self.radius
         centres = self._moving_centres(configuration)
-        length2 = float(axis @ axis)
-        along = (centres - start) @ axis / max(length2, 1e-18)
-        gap = centres - start - np.minimum(np.maximum(along, 0.0), 1.0)[:, None] * axis
+        rel = centres - start
+        along = np.minimum(np.maximum(rel @ axis / max(float(axis @ axis), 1e-18), 0.0), 1.0)
+        gap = rel - np.outer(along, axis)
         near = np.einsum("ij,ij->i", gap, gap) < (reach + self._radius[self._moving]) ** 2
-        # Static bodies: world box against the box of each piece of the segment.
+        return [*self._moving[near].tolist(), *self._static_candidates(start, axis, reach)]
+
+    def _static_candidates(self, start: np.ndarray, axis: np.ndarray, reach: float) -> list[int]:
+        """Static bodies whose world box is within ``reach`` [m] of a piece of the segment.
+
+        Found with ``reach`` + ``_STATIC_SLACK`` and kept while neither end has moved more
+        than the slack since: every point of the segment then moved less (a convex
+        combination of the ends), so no body outside the set can have come within reach.
+        """
+        end = start + axis
+        key = self._static_key
+        if key is not None and key[2] == reach:
+            moved_start, moved_end = start - key[0], end - key[1]
+            if max(moved_start @ moved_start, moved_end @ moved_end) < _STATIC_SLACK**2:
+                return self._static_near
         ends = start + self._fractions * axis
         low = np.minimum(ends[:-1], ends[1:])[:, None, :]  # (pieces, 1, 3)
         high = np.maximum(ends[:-1], ends[1:])[:, None, :]
         gaps = np.maximum(np.maximum(self._box_min - high, low - self._box_max), 0.0)
         box_gap2 = np.einsum("pbk,pbk->pb", gaps, gaps).min(axis=0)
-        return [*self._moving[near].tolist(), *self._static[box_gap2 < reach * reach].tolist()]
+        self._static_near = self._static[box_gap2 < (reach + _STATIC_SLACK) ** 2].tolist()
+        self._static_key = (start.copy(), end.copy(), reach)
+        return self._static_near
 
     def _contacts(self, configuration: CellConfiguration, start: np.ndarray, end: np.ndarray,
                   cutoff: float) -> tuple[SightContact, ...]:  # fmt: skip
         axis = end - start
-        length = float(np.linalg.norm(axis))
+        candidates = self._candidates(configuration, start, axis, cutoff)
+        if not candidates:
+            return ()
+        length = math.sqrt(float(axis @ axis))
         direction = axis / length if length > 1e-9 else np.array([0.0, 0.0, 1.0])
         self._capsule.halfLength = 0.5 * length
         self._capsule.computeLocalAABB()
         self._capsule_transform.setRotation(_frame_along(direction))
         self._capsule_transform.setTranslation(0.5 * (start + end))
         data, found = configuration.geometry_data, []
-        for n in self._candidates(configuration, start, axis, cutoff):
+        for n in candidates:
             if self._joints[n] != 0:
                 placement = data.oMg[int(self._index[n])]
                 self._transforms[n].setRotation(placement.rotation)

@@ -27,6 +27,12 @@ def test_bench_control_times_the_step_and_its_kinematics_baseline() -> None:
     assert 0 < figures["step_p50_ms"] <= figures["step_p99_ms"]
     # A control step runs the kinematics and much more (distances, two solves, limits).
     assert figures["step_p50_ms"] > figures["kinematics_p50_ms"]
+    # The same step without the line of sight, timed alternately with it on the same course.
+    assert 0 < figures["without_sight_p50_ms"] <= figures["without_sight_p99_ms"]
+    assert figures["sight_p50_ratio"] == pytest.approx(
+        figures["step_p50_ms"] / figures["without_sight_p50_ms"])
+    assert figures["sight_p99_ratio"] == pytest.approx(
+        figures["step_p99_ms"] / figures["without_sight_p99_ms"])
 
 
 @pytest.mark.slow

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from app.cli import main
+from app.control.cell_controller import SIGHT_REPORT_DISTANCE
 from app.kinematics import CellConfiguration
 from app.kinematics.line_of_sight import LineOfSightQuery
 
@@ -67,7 +68,7 @@ def test_the_files_are_a_figure_per_course_and_a_recomputable_time_series(cell, 
         # Any tick recomputed from the joints stored (rounded to 1 µrad) agrees.
         for tick in np.linspace(0, row["ticks"] - 1, 40).astype(int):
             q = np.concatenate([run["fr_q_rad"][tick], run["gr_q"][tick]])
-            sight = query.measure(CellConfiguration(cell, q))
+            sight = query.measure(CellConfiguration(cell, q), SIGHT_REPORT_DISTANCE)
             if abs(sight.clearance) > 1e-4:  # not on the edge, where rounding may flip it
                 assert sight.visible == run["visible"][tick]
             assert sight.clearance == pytest.approx(run["los_clearance_m"][tick], abs=1e-4)

@@ -144,3 +144,17 @@ def test_field_of_view_is_the_scenes_60_degree_4_by_3_view():
     assert not in_field_of_view(at(0.0, vertical_half + 0.01))
     assert not in_field_of_view(np.array([0.0, 0.0, -1.0]))  # behind the camera
     assert not in_field_of_view(np.array([0.0, 0.0, 0.0]))
+
+
+def test_one_query_stepped_through_many_poses_measures_as_a_fresh_one(cell):
+    """The static bodies' cull is kept while the segment moves little: stepping one query
+    through a sweep (small steps, then jumps) must give what a fresh query gives."""
+    kept = LineOfSightQuery(cell)
+    angles = [*np.arange(-180.0, 180.0, 1.5), 0.0, 135.0, -90.0, 170.0]
+    for k, gr_a1 in enumerate(angles):
+        config = configuration(cell, gr_a1, fr_a1_deg=10.0 * math.sin(k / 7.0))
+        ours = kept.measure(config, cutoff=0.3)
+        fresh = LineOfSightQuery(cell).measure(config, cutoff=0.3)
+        assert ours.clearance == fresh.clearance, gr_a1
+        assert ours.blockers == fresh.blockers
+        assert [c.body for c in ours.contacts] == [c.body for c in fresh.contacts]
