@@ -113,10 +113,15 @@ def solve_camera(
 
     j_d, rate_d = tasks.constraint.violated(rows, primary + null_space)
     if j_d.shape[0] == 0:
-        if avoid:
-            null_t = np.eye(dof) - pinv @ j_t
-            return _clear_sight(tasks, sight_rows, primary, null_t, w_inv, secondary, sight, 0)
-        return CameraSolution(primary, null_space, sight, 0)
+        if not avoid:
+            return CameraSolution(primary, null_space, sight, 0)
+        null_t = np.eye(dof) - pinv @ j_t
+        clear = _clear_sight(tasks, sight_rows, primary, null_t, w_inv, secondary, sight, 0)
+        # Level (b) keeps its priority: if clearing the sight now breaks a distance
+        # constraint, stack that constraint on top and clear the sight under both.
+        j_d, rate_d = tasks.constraint.violated(rows, clear.primary + clear.secondary)
+        if j_d.shape[0] == 0:
+            return clear
     pinv_d = damped_weighted_pinv(j_d, w_inv, tasks.damping_threshold, tasks.max_damping)
     first = pinv_d @ rate_d
     null_d = np.eye(dof) - pinv_d @ j_d
