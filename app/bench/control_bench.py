@@ -34,6 +34,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="wait this long before each step, as the live loop does")
     parser.add_argument("--wait", choices=("sleep", "spin"), default="sleep",
                         help="how to wait the gap: sleep, or spin (as LCP_CONTROL_WAIT=spin)")
+    parser.add_argument("--no-turns", dest="turns", action="store_false",
+                        help="no quarter yaw at the points (the course before occlusion avoidance)")
 
 
 def time_steps(steps: int, rate_hz: float, gap_ms: float = 0.0,
@@ -73,13 +75,14 @@ def time_steps(steps: int, rate_hz: float, gap_ms: float = 0.0,
 
 
 def time_compared_steps(steps: int, rate_hz: float, gap_ms: float = 0.0,
-                        wait: str = "sleep") -> dict[str, list[int]]:
+                        wait: str = "sleep", turns: bool = True) -> dict[str, list[int]]:
     """Wall times [ns] of ``steps`` control steps ("step"), of as many steps without the
     line of sight ("without_sight", a second controller stepped alternately on the same
     course), and of the bare kinematics after each ("kinematics").
 
     ``gap_ms`` > 0 waits that long before each step (``wait``: "sleep" or "spin"), as the
-    live loop does between ticks; 0 runs the steps back to back.
+    live loop does between ticks; 0 runs the steps back to back. ``turns`` False drives
+    the course without the quarter yaws.
     """
     cell = CellModel(load_cell_description())
     dt = 1.0 / rate_hz
@@ -104,7 +107,7 @@ def time_compared_steps(steps: int, rate_hz: float, gap_ms: float = 0.0,
         tool = controller.configuration.frame_position(cell.tool_frame)
         if np.linalg.norm(course[where["leg"]] - tool) < 2e-3:
             where["leg"] = (where["leg"] + 1) % len(course)
-            where["turn"] = turn_ticks
+            where["turn"] = turn_ticks if turns else 0
         return axes_toward(tool, course[where["leg"]], speed=0.25, max_speed=0.25)
 
     for _ in range(steps):
@@ -127,7 +130,7 @@ def time_compared_steps(steps: int, rate_hz: float, gap_ms: float = 0.0,
 
 def run(args: argparse.Namespace) -> int:
     """Time ``args.steps`` control steps; print a table or JSON."""
-    times = time_compared_steps(args.steps, args.rate, args.gap_ms, args.wait)
+    times = time_compared_steps(args.steps, args.rate, args.gap_ms, args.wait, args.turns)
     step = percentiles_ms(times["step"])
     plain = percentiles_ms(times["without_sight"])
     base = percentiles_ms(times["kinematics"])
@@ -144,12 +147,14 @@ def run(args: argparse.Namespace) -> int:
             "kinematics_p99_ms": base["p99"],
             "gap_ms": args.gap_ms,
             "wait": args.wait,
+            "turns": args.turns,
         }))
         return 0
     from rich.console import Console
     from rich.table import Table
 
     gap = f", {args.gap_ms:g} ms {args.wait} before each" if args.gap_ms > 0 else ", back to back"
+    gap += ", quarter yaws at the points" if args.turns else ", no turns"
     table = Table(title=f"One control step of both robots ({args.steps} steps{gap})")
     for column in ("what", "p50 (ms)", "p99 (ms)", "max (ms)", "p50 / kinematics",
                    "p50, p99 / without sight"):  # fmt: skip
