@@ -25,7 +25,7 @@ from app.control.simulated_servo import SimulatedServo
 from app.kinematics.cell_model import CellModel
 from app.kinematics.configuration import CellConfiguration
 from app.kinematics.distances import DistanceQuery
-from app.kinematics.line_of_sight import LineOfSightQuery, Visibility
+from app.kinematics.line_of_sight import LineOfSightQuery, SightContact, Visibility
 
 ALL_GROUPS = ("fr-gr", "fr-structure", "gr-structure")
 SIGHT_REPORT_DISTANCE = 0.15  # [m] the line-of-sight clearance is measured (and capped) up to this
@@ -51,20 +51,26 @@ class CellStep:
     active_constraints: int  # level (b) constraints stacked this tick
     fr_monitor_scale: float  # level (c), 1 = no intervention
     gr_monitor_scale: float
-    # Visibility of the tool point; the defaults stand when it was not measured
-    # (line_of_sight None: CellController(measure_visibility=False), the zoom plant).
-    visible: bool = True  # the tool point in the camera's view with a clear line of sight
+    # Visibility of the tool point (app.kinematics.line_of_sight); the defaults stand when
+    # it was not measured (CellController(measure_visibility=False), the zoom plant).
+    los_measured: bool = False
+    visible: bool = True  # in the camera's view with a clear line of sight
+    los_in_view: bool = True  # in the camera's view, whatever is in between
     los_clearance_m: float = math.inf  # [m] line of sight to the nearest body (capped), ≤ 0 blocked
-    los_blockers: tuple[str, ...] = ()  # bodies the line of sight touches
-    line_of_sight: Visibility | None = None  # witness points and normal of the nearest bodies
+    los_blockers: tuple[str, ...] = ()  # bodies the line of sight touches, nearest first
+    los_nearest: SightContact | None = None  # the nearest body: witness points and normal
 
 
 def _visibility_fields(visibility: Visibility | None) -> dict:
-    """CellStep's visibility fields (their defaults when the line of sight was not measured)."""
+    """CellStep's visibility fields (their defaults when the line of sight was not measured).
+
+    Only the nearest body's contact is kept: a step is pickled to the service every tick.
+    """
     if visibility is None:
         return {}
-    return {"visible": visibility.visible, "los_clearance_m": visibility.clearance,
-            "los_blockers": visibility.blockers, "line_of_sight": visibility}  # fmt: skip
+    return {"los_measured": True, "visible": visibility.visible,
+            "los_in_view": visibility.in_view, "los_clearance_m": visibility.clearance,
+            "los_blockers": visibility.blockers, "los_nearest": visibility.nearest}  # fmt: skip
 
 
 def simulated_drivers(cell: CellModel, dt: float) -> tuple[SimulatedServo, SimulatedServo]:

@@ -94,7 +94,7 @@ def run_course(cell: CellModel, course: str, avoidance: bool, rate: float = 100.
         run.fr_q.append(step.fr_q)
         run.gr_q.append(step.gr_q)
         run.visible.append(step.visible)
-        run.in_view.append(step.line_of_sight.in_view if step.line_of_sight else True)
+        run.in_view.append(step.los_in_view)
         run.los_clearance.append(step.los_clearance_m)
         run.blockers.append(step.los_blockers)
         run.pointing_error_deg.append(step.pointing_error_deg)

@@ -101,4 +101,26 @@ def test_switched_off_the_controller_has_no_sight_level(cell):
     off = CellController(cell, fr, gr, PERIOD, CameraControlParameters(sight_avoidance=False))
     assert off.camera.tasks.sight is None
     step = off.step(np.zeros(4), 1.0)
-    assert step.line_of_sight is not None and step.visible == step.line_of_sight.visible
+    assert step.los_measured, "switched off, the line of sight is still measured and reported"
+    assert step.visible == (step.los_in_view and step.los_clearance_m > 0.0)
+
+
+def test_a_step_reports_the_nearest_body_of_the_line_of_sight(cell):
+    """GR turned so that its tool changer is 1–2 cm off the line: the step carries the
+    clearance, the nearest body with its witness points, and no blockers."""
+    from app.control import SimulatedServo
+
+    cell.select_tool("laser_vibrometer")
+    q = cell.neutral()
+    q[cell.gr.q_slice.start + 3] = np.radians(100.0)
+    fr, _ = simulated_drivers(cell, PERIOD)
+    robot = cell.gr
+    gr = SimulatedServo(robot.lower, robot.upper, robot.velocity_limit, PERIOD, q[robot.q_slice])
+    step = CellController(cell, fr, gr, PERIOD).step(np.zeros(4), 1.0)
+    nearest = step.los_nearest
+    assert step.los_measured and nearest is not None
+    assert nearest.body == "tool_changer"
+    assert nearest.distance == step.los_clearance_m and 0.0 < step.los_clearance_m < 0.05
+    assert np.linalg.norm(nearest.point_sight - nearest.point_body) == pytest.approx(
+        nearest.distance, abs=1e-6)
+    assert step.los_blockers == ()
