@@ -7,7 +7,7 @@ const $ = (id) => document.getElementById(id);
 
 const state = {
   ws: null, seq: 0, sent: new Map(), rtt: null, last: null, keys: new Set(),
-  touch: { axes: { x: 0, y: 0, z: 0, yaw: 0, zoom: 0 }, deadman: false, estop: false },
+  touch: { axes: { x: 0, y: 0, z: 0, yaw: 0, pitch: 0, zoom: 0 }, deadman: false, estop: false },
   estopHeld: false, units: null, corrections: [], lastRevision: null, lastChange: -1e9,
   sender: null, reconnect: null, backoff: 500, ended: false, badFrames: 0, plotting: false,
   shown: {}, announced: null, plotsDrawnAt: 0, plotsDirty: false, ticket: null,
@@ -240,6 +240,17 @@ function onState(s) {
   show("st-learned", `${s.zoom.commanded.toFixed(3)} m (${s.zoom.learned_offset >= 0 ? "+" : ""}`
     + `${s.zoom.learned_offset.toFixed(3)})`);
   show("st-units", String(s.memory.units));
+  if (s.visibility) {
+    const sight = s.visibility.visible ? "yes" : `no (${s.visibility.blockers.join(", ") || "out of view"})`;
+    show("st-visible", `${sight} · ${(100 * s.visibility.share_last_minute).toFixed(1)} % last min`);
+  }
+  for (const robot of ["fr", "gr"]) {
+    const link = s.links && s.links[robot];
+    if (!link) continue;
+    show(`st-link-${robot}`, link.driver === "sim" ? "simulated"
+      : link.connected ? `RSI ${link.cycle_ms === null ? "–" : link.cycle_ms.toFixed(1)} ms, `
+        + `${link.late_answers} late, delay ${link.robot_delay}` : "RSI down");
+  }
   $("take-control").disabled = s.controller;
   $("release-control").disabled = !s.controller;
   if (document.activeElement !== $("tool-select")) $("tool-select").value = s.tool;
@@ -375,8 +386,8 @@ $("tool-select").addEventListener("change", async (event) => {
 });
 
 // -- keyboard and touch ------------------------------------------------------------------
-const KEYS = new Set(["KeyW", "KeyA", "KeyS", "KeyD", "KeyQ", "KeyE", "ArrowLeft", "ArrowRight",
-  "ShiftLeft", "ShiftRight", "Space"]);
+const KEYS = new Set(["KeyW", "KeyA", "KeyS", "KeyD", "KeyQ", "KeyE", "KeyJ", "KeyL", "KeyI", "KeyK",
+  "ArrowLeft", "ArrowRight", "ShiftLeft", "ShiftRight", "Space"]);
 window.addEventListener("keydown", (event) => {
   if (event.target instanceof HTMLInputElement || event.target instanceof HTMLSelectElement) return;
   if (!KEYS.has(event.code)) return;

@@ -1,5 +1,5 @@
 // Operator input: the Gamepad API (standard mapping), a keyboard fallback and touch.
-// Each source yields {axes: {x, y, z, yaw, zoom} in [-1, 1], deadman, estop}.
+// Each source yields {axes: {x, y, z, yaw, pitch, zoom} in [-1, 1], deadman, estop}.
 
 export const DEAD_ZONE = 0.1; // radial on the left stick, per axis elsewhere
 
@@ -22,21 +22,29 @@ const pressed = (b) => !!b && (b.pressed || b.value > 0.5);
 /**
  * Standard mapping: left stick = GR x/y (up = toward the structure, right = -y), triggers
  * (RT − LT) or right stick vertical = GR z, right stick horizontal = zoom correction j,
- * LB (button 4) held = deadman, B (button 1) = e-stop.
+ * LB (button 4) held = deadman, B (button 1) = e-stop. RB (button 5) held turns the right
+ * stick into the tool's aim: horizontal = yaw (right turns clockwise from above), vertical =
+ * pitch (up tilts the tool up); z then comes from the triggers only, and no zoom.
  */
 export function readGamepad(pad) {
   const a = pad.axes, b = pad.buttons;
   const [lx, ly] = radial(a[0] || 0, a[1] || 0);
   const triggers = (b[7] ? b[7].value : 0) - (b[6] ? b[6].value : 0);
-  const z = Math.abs(triggers) > DEAD_ZONE ? triggers : -single(a[3] || 0);
+  const aim = pressed(b[5]);
+  const rx = single(a[2] || 0), ry = single(a[3] || 0);
+  const z = Math.abs(triggers) > DEAD_ZONE ? single(triggers) : (aim ? 0 : -ry);
   return {
-    axes: { x: clamp(-ly), y: clamp(-lx), z: clamp(single(z)), yaw: 0, zoom: clamp(single(a[2] || 0)) },
+    axes: {
+      x: clamp(-ly), y: clamp(-lx), z: clamp(z),
+      yaw: aim ? clamp(-rx) : 0, pitch: aim ? clamp(-ry) : 0, zoom: aim ? 0 : clamp(rx),
+    },
     deadman: pressed(b[4]),
     estop: pressed(b[1]),
   };
 }
 
-/** Keyboard: W/S x, A/D y, E/Q z, arrows left/right zoom, Shift deadman, Space e-stop. */
+/** Keyboard: W/S x, A/D y, E/Q z, J/L yaw, I/K pitch, arrows left/right zoom, Shift deadman,
+ * Space e-stop. */
 export function readKeyboard(keys) {
   const k = (code) => (keys.has(code) ? 1 : 0);
   return {
@@ -44,7 +52,8 @@ export function readKeyboard(keys) {
       x: k("KeyW") - k("KeyS"),
       y: k("KeyA") - k("KeyD"),
       z: k("KeyE") - k("KeyQ"),
-      yaw: 0,
+      yaw: k("KeyJ") - k("KeyL"),
+      pitch: k("KeyI") - k("KeyK"),
       zoom: k("ArrowRight") - k("ArrowLeft"),
     },
     deadman: keys.has("ShiftLeft") || keys.has("ShiftRight"),
@@ -61,7 +70,7 @@ export function firstGamepad() {
 
 /** Combine sources: the largest deflection per axis wins; any deadman or e-stop counts. */
 export function combine(...sources) {
-  const out = { axes: { x: 0, y: 0, z: 0, yaw: 0, zoom: 0 }, deadman: false, estop: false };
+  const out = { axes: { x: 0, y: 0, z: 0, yaw: 0, pitch: 0, zoom: 0 }, deadman: false, estop: false };
   for (const s of sources) {
     if (!s) continue;
     for (const name of Object.keys(out.axes)) {

@@ -34,6 +34,7 @@ class Axes(Message):
     y: Axis = 0.0  # GR tool along world y
     z: Axis = 0.0  # GR tool along world z
     yaw: Axis = 0.0  # GR tool about world z
+    pitch: Axis = 0.0  # GR tool's axis tilted up (> 0) or down; optional (older clients: 0)
     zoom: Axis = 0.0  # zoom correction j (< 0 closer, > 0 farther)
 
 
@@ -127,6 +128,15 @@ class LinkState(Message):
     fault: str | None = None  # why this robot may not move now
 
 
+class VisibilityState(Message):
+    """Whether the camera sees the tool point: in its view, with a clear line of sight."""
+
+    visible: bool
+    clearance_m: Finite  # the line of sight's least distance to a GR or structure body (capped)
+    blockers: list[str]  # bodies the line of sight touches, nearest first
+    share_last_minute: Finite  # share of the last minute's ticks with the tool visible
+
+
 class StateMessage(Message):
     """The controller's state, sent at 30 Hz or more and by ``GET /api/state``."""
 
@@ -153,6 +163,7 @@ class StateMessage(Message):
     controller_name: str | None  # the operator in control (None: nobody)
     observers: int  # connections that only observe
     links: dict[Literal["fr", "gr"], LinkState]  # each robot's link
+    visibility: VisibilityState
 
 
 class ControlMessage(Message):

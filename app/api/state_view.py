@@ -10,11 +10,13 @@ from app.api.messages import (
     LinkState,
     MemoryState,
     StateMessage,
+    VisibilityState,
     ZoomState,
 )
 from app.loop.control_loop import LoopSnapshot
 from app.service import Service
 
+LOS_CLEARANCE_SHOWN_M = 1.0  # [m] a line of sight that was not measured shows this far clear
 #: The links of a loop that has no link monitor (both robots simulated, in tests).
 SIMULATED = {"fr": {"driver": "sim", "connected": True}, "gr": {"driver": "sim", "connected": True}}
 
@@ -72,4 +74,8 @@ def state_message(
         controller_name=controller_name,
         observers=observers,
         links={name: LinkState(**figures) for name, figures in (snapshot.links or SIMULATED).items()},
+        visibility=VisibilityState(
+            visible=cell.visible, clearance_m=min(cell.los_clearance_m, LOS_CLEARANCE_SHOWN_M),
+            blockers=list(cell.los_blockers), share_last_minute=snapshot.visible_share,
+        ),
     )

@@ -27,6 +27,7 @@ from app.loop.safety import Decision, InputSample, SafetySupervisor
 
 log = logging.getLogger(__name__)
 COMPUTE_HISTORY = 10_000  # ticks kept for the loop's timing figures
+VISIBLE_WINDOW_S = 60.0  # [s] the window of the visible share in the state
 
 
 @dataclass(frozen=True)
@@ -47,6 +48,7 @@ class LoopSnapshot:
     estop_by: str | None = None  # who latched the last e-stop (None: the system or nobody)
     estop_reset_by: str | None = None  # who reset it (None while latched or never reset)
     links: dict | None = None  # each robot's link figures ("fr", "gr"; see LinkMonitor)
+    visible_share: float = 1.0  # share of the last minute's ticks with the tool visible
 
 
 def spin_until(wake: float, clock: Callable[[], float]) -> None:
@@ -101,6 +103,9 @@ class ControlLoop:
         self.ticks = 0
         self._compute = np.zeros(COMPUTE_HISTORY)  # [s] ring of the latest ticks' compute
         self._compute_cpu = np.zeros(COMPUTE_HISTORY)  # [s] the same, thread CPU time
+        # Whether the tool was visible, over the last minute of ticks (a ring and its count).
+        self._visible = np.zeros(max(1, round(VISIBLE_WINDOW_S * rate_hz)), dtype=bool)
+        self._visible_count = 0
         self.camera.controller.select_tool(tool)
         self._tick()  # a first snapshot, before the thread runs
 
@@ -311,6 +316,10 @@ class ControlLoop:
         previous = self.snapshot
         seq_ack = latest.seq if latest is not None else (previous.seq_ack if previous else -1)
         tick = previous.tick + 1 if previous else 0
+        slot = self.ticks % self._visible.size
+        seen = bool(report.cell.visible)
+        self._visible_count += int(seen) - int(self._visible[slot])
+        self._visible[slot] = seen
         compute_cpu = time.thread_time() - began_cpu  # within the wall interval: never more
         compute = time.perf_counter() - began
         self.snapshot = LoopSnapshot(
@@ -328,6 +337,7 @@ class ControlLoop:
             estop_by=self.supervisor.estop_by,
             estop_reset_by=self.supervisor.estop_reset_by,
             links=self.links,
+            visible_share=self._visible_count / min(self.ticks + 1, self._visible.size),
         )
         self._compute[self.ticks % COMPUTE_HISTORY] = compute
         self._compute_cpu[self.ticks % COMPUTE_HISTORY] = compute_cpu

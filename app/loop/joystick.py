@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-AXES = ("x", "y", "z", "yaw", "zoom")
+AXES = ("x", "y", "z", "yaw", "pitch", "zoom")
 
 
 class JoystickError(ValueError):
@@ -22,6 +22,7 @@ class JoystickInput:
     yaw: float = 0.0  # GR tool, about world z
     zoom: float = 0.0  # zoom correction j: < 0 closer, > 0 farther
     deadman: bool = False  # enable button held
+    pitch: float = 0.0  # GR tool's axis tilted up (> 0) or down (after deadman: old callers)
 
     def __post_init__(self) -> None:
         for name in AXES:
@@ -33,9 +34,9 @@ class JoystickInput:
             if not -1.0 <= value <= 1.0:
                 raise JoystickError(f"axis {name} must be within [-1, 1], got {value!r}")
 
-    def gr_axes(self) -> tuple[float, float, float, float]:
-        """The GR jog axes (x, y, z, yaw)."""
-        return (self.x, self.y, self.z, self.yaw)
+    def gr_axes(self) -> tuple[float, float, float, float, float]:
+        """The GR jog axes (x, y, z, yaw, pitch)."""
+        return (self.x, self.y, self.z, self.yaw, self.pitch)
 
 
 NEUTRAL = JoystickInput()
