@@ -140,8 +140,9 @@ def test_estop_button_and_space_latch_the_estop(browser, live_server):
 def test_keyboard_fallback_moves_the_gr(browser, live_server):
     context, page, problems = _open_console(browser, live_server)
     try:
-        page.keyboard.down("Shift")
-        page.keyboard.up("Shift")
+        # The page streams input with the deadman released; once the service has it, Shift.
+        _wait(lambda: _state(live_server)["halt_reason"] == "deadman released",
+              what="the page's input at the service")
         page.keyboard.down("Shift")  # held: the deadman
         _wait(lambda: _state(live_server)["mode"] == "running")
         start = _state(live_server)["gr"]["tool_position"]
