@@ -13,8 +13,8 @@ import pytest
 
 from app.control import CameraControlParameters, CellController, simulated_drivers
 from app.control.tool_course import axes_toward
-from tests.conftest import CONTROL_PERIOD
 
+CONTROL_PERIOD = 0.01  # [s], the service's default 100 Hz
 FRAMES = {"tool": "tool", "wrist": "gr_link_5", "flange": "gr_flange"}
 
 

@@ -8,12 +8,12 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
+from polling import wait_until
 
 from app.drivers.rsi import RsiConnectionError
 from app.drivers.rsi_process import RsiDriverProcess, build_rsi_driver_process
 from app.drivers.rsi_robot import simulator_for_cell
 from app.kinematics import CellModel
-from tests.polling import wait_until
 
 
 @pytest.fixture

@@ -67,9 +67,12 @@ class Robots:
                 simulator.stop()
 
 
-def _serve(tmp_path, robots: Robots) -> ServerProcess:
-    """``serve`` on RSI for both robots, the controllers starting their sessions meanwhile."""
-    starters = [threading.Thread(target=robots.start, args=(robot,), daemon=True) for robot in ("fr", "gr")]
+def _serve(tmp_path, robots: Robots, poses: dict[str, list[float]] | None = None) -> ServerProcess:
+    """``serve`` on RSI for both robots, the controllers starting their sessions meanwhile
+    (at ``poses`` [deg]/[mm], A1..A6 then E1..E3; default: the cell's ready and home)."""
+    poses = poses or {}
+    starters = [threading.Thread(target=robots.start, args=(robot, poses.get(robot)), daemon=True)
+                for robot in ("fr", "gr")]
     for starter in starters:
         starter.start()
     server = start_server(
@@ -206,17 +209,7 @@ def test_a_killed_service_stops_rsi_and_a_restart_resumes_without_a_jump(tmp_pat
     poses = {robot: list(getattr(robots, robot).setpoint().values()) for robot in ("fr", "gr")}
 
     # The integrator restarts the service and the KRL programs (a new RSI_ON at that pose).
-    starters = [threading.Thread(target=robots.start, args=(robot, poses[robot]), daemon=True)
-                for robot in ("fr", "gr")]
-    for starter in starters:
-        starter.start()
-    server = start_server(
-        tmp_path / "data", LCP_FR_DRIVER="rsi", LCP_GR_DRIVER="rsi", LCP_RSI_HOST="127.0.0.1",
-        LCP_FR_RSI_PORT=str(robots.fr_port), LCP_GR_RSI_PORT=str(robots.gr_port),
-        LCP_RSI_CYCLE_MS="4",
-    )
-    for starter in starters:
-        starter.join(10.0)
+    server = _serve(tmp_path, robots, poses)
     client = ConsoleClient(server.ws, token=server.login())
     try:
         after = client.wait_for(lambda s: all(link["connected"] for link in s["links"].values()),
