@@ -6,6 +6,7 @@ guesser cannot lock the real admin out of their own browser."""
 from __future__ import annotations
 
 import itertools
+import time
 
 import httpx
 import pytest
@@ -47,7 +48,14 @@ def test_a_spoofed_forwarded_for_does_not_escape_the_limit(direct):
     # Only the back-offs that ran out meanwhile (1 s, 2 s, 4 s ...) let a guess through.
     assert codes.count(401) <= 8, f"rotating the header bought guesses: {codes}"
     assert set(codes) == {401, 429}
-    waits = [int(a.headers["retry-after"]) for a in answers if a.status_code == 429]
+    # The delay grows with each failure after a back-off ran out (however fast the guesses
+    # came: 40 answers may all fall within the first back-off of 1 s).
+    for _ in range(3):
+        waits = [int(a.headers["retry-after"]) for a in answers if a.status_code == 429]
+        if max(waits) >= 2:
+            break
+        time.sleep(max(waits) + 0.2)  # the back-off runs out: one more guess counts
+        answers = [_login(direct, forwarded_for=next(addresses)) for _ in range(3)]
     assert max(waits) >= 2, "the delay grows"
     for _ in range(20):  # into a back-off that lasts a while yet
         refused = _login(direct, forwarded_for=next(addresses))
