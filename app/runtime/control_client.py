@@ -25,6 +25,7 @@ import socket
 import subprocess
 import sys
 import threading
+import time
 from collections.abc import Callable, Sequence
 from multiprocessing.connection import Connection
 from typing import Any
@@ -298,9 +299,16 @@ class LoopProxy:
         self._process.notify("operator", operator)
 
     def select_tool(self, tool: str) -> None:
-        """Mount ``tool`` (refused while the robots move)."""
-        self._process.request("select_tool", tool)
+        """Mount ``tool`` (refused while the robots move); returns once a snapshot shows it
+        (or after half a second), so that a state read next sees the new tool."""
+        _, tick = self._process.request("select_tool", tool)
         self.tool = tool
+        deadline = time.monotonic() + 0.5
+        while time.monotonic() < deadline and self._process.alive:
+            snapshot = self.snapshot
+            if snapshot is not None and snapshot.tick > tick:
+                return
+            time.sleep(0.002)
 
     def estop(self, reason: str = "e-stop", by: str | None = None) -> None:
         """Latch an e-stop (``by``: who); returns once the loop has it (at once if the

@@ -136,7 +136,7 @@ def _requests(core: ControlCore) -> dict[str, Any]:
     return {
         "estop": loop.estop,
         "reset_estop": loop.reset_estop,
-        "select_tool": loop.select_tool,
+        "select_tool": then_tick(loop.select_tool),
         "timing": loop.timing,
         "reset_timing": loop.reset_timing,
         "keys": memory.keys,

@@ -111,7 +111,8 @@ def test_the_default_console_is_drivable_for_60_s_with_both_views_updating(
         # What the default page does today: it drives, teaches and keeps both views drawing.
         assert len(states) >= 0.9 * 50 * DRIVE_S  # the observer saw the whole drive
         assert travelled > 1.0, figures  # the GR moved, back and forth, all along
-        assert end["zoom"]["learned_offset"] < -0.02 and end["memory"]["units"] >= 1, figures
+        closest = min(s["zoom"]["learned_offset"] for s in states)  # taught closer, first 10 s
+        assert closest < -0.02 and end["memory"]["units"] >= 1, figures
         assert min(fps) > 1.0, figures  # both views kept drawing
         assert not problems, problems
         # The targets. Where this machine cannot meet them (software WebGL and the
