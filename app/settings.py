@@ -86,6 +86,13 @@ class Settings(BaseSettings):
     rsi_host: str = Field("0.0.0.0", description="address the RSI drivers bind (the robot LAN's)")
     fr_rsi_port: int = Field(49152, ge=1, le=65535, description="UDP port of the FR's RSI link")
     gr_rsi_port: int = Field(49153, ge=1, le=65535, description="UDP port of the GR's RSI link")
+    fr_rsi_robot_host: str | None = Field(
+        None, description="the FR controller's address: only it may start an RSI session "
+        "(unset: the first controller to send; set it on a shared robot LAN)",
+    )
+    gr_rsi_robot_host: str | None = Field(
+        None, description="the GR controller's address: only it may start an RSI session",
+    )
     rsi_sen_type: str = Field(
         "ImFree", pattern=r"^[A-Za-z0-9_]{1,32}$",
         description="SENTYPE of the controllers' RSI Ethernet config (the answers' Type)",

@@ -90,8 +90,10 @@ class LoginLimiter:
             backoff = self._device_backoff(name, device)
             trusted = backoff is not None
             if backoff is None:
-                backoff = self._touch(self._accounts, name, _Backoff)
-            wait = backoff.until - now
+                # Looked up, not made: a refused attempt must not add an entry (a flood of
+                # refused names would push the real accounts' back-offs out of the table).
+                backoff = self._accounts.get(name)
+            wait = backoff.until - now if backoff is not None else 0.0
             failures = None
             if not trusted:
                 failures = self._recent_failures(address, now)
@@ -99,6 +101,8 @@ class LoginLimiter:
                     wait = max(wait, failures[0] + self.address_window - now)
             if wait > 0:
                 return wait
+            if backoff is None or not trusted:
+                backoff = self._touch(self._accounts, name, _Backoff)
             self._count_failure(backoff, now)
             if failures is not None:
                 failures.append(now)

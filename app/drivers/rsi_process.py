@@ -25,6 +25,9 @@ from app.drivers.rsi_mapping import AxisMapping, robot_mapping
 from app.kinematics import CellModel
 
 _SEQ, _CONNECTED, _FAULT_VERSION, _HEADER = 0, 1, 2, 3  # shared layout: header, then positions
+#: [s] longest any call waits for the child: a wedged child then halts the loop (a fault)
+#: instead of hanging its tick; its answers are out of step after that, so it stays faulted.
+REQUEST_TIMEOUT_S = 1.0
 
 
 class _Publisher:
@@ -126,6 +129,7 @@ class RsiDriverProcess:
         self.address: tuple[str, int] = tuple(value)  # type: ignore[assignment]
         self._fault_version = -1.0
         self._fault: str | None = None
+        self._broken = False  # a request timed out: the pipe is out of step
 
     # -- RobotDriver ---------------------------------------------------------------------
     def read_positions(self) -> np.ndarray:
@@ -146,9 +150,14 @@ class RsiDriverProcess:
         """Why the loop must halt for this robot (fetched from the child when it changes)."""
         if not self._process.is_alive():
             return f"{self.label} RSI driver process exited"
+        if self._broken:
+            return f"{self.label} RSI driver process not answering"
         version = self._consistent()[_FAULT_VERSION]
         if version != self._fault_version:
-            fault = self._request("fault")
+            try:
+                fault = self._request("fault")
+            except TimeoutError:  # a wedged child: halt, and ask again next time
+                return f"{self.label} RSI driver process not answering"
             self._fault, self._fault_version = fault, version
         return self._fault
 
@@ -163,8 +172,12 @@ class RsiDriverProcess:
         return self._process.is_alive() and self._consistent()[_CONNECTED] == 1.0
 
     def clear_fault(self) -> bool:
-        """Clear a refused-command fault in the child (False while the link is down)."""
-        return bool(self._request("clear_fault"))
+        """Clear a refused-command fault in the child (False while the link is down, or the
+        child does not answer)."""
+        try:
+            return bool(self._request("clear_fault"))
+        except TimeoutError:
+            return False
 
     def link_status(self) -> dict:
         """The child driver's :meth:`RsiDriver.link_status`, plus its ``process`` id."""
@@ -222,13 +235,31 @@ class RsiDriverProcess:
             time.sleep(0)
 
     def _send(self, message: tuple) -> None:
-        with self._lock:
+        """Send a command; dropped if the pipe stays busy (a wedged child: its fault halts)."""
+        if not self._lock.acquire(timeout=REQUEST_TIMEOUT_S):
+            return
+        try:
             self._connection.send(message)
+        finally:
+            self._lock.release()
 
-    def _request(self, operation: str) -> Any:
-        with self._lock:
+    def _request(self, operation: str, timeout: float = REQUEST_TIMEOUT_S) -> Any:
+        """The child's answer to ``operation``; :class:`TimeoutError` if none comes in
+        ``timeout`` [s] (the control tick must never wait on a wedged child for long)."""
+        if self._broken:
+            raise TimeoutError(f"{self.label} RSI driver process not answering")
+        if not self._lock.acquire(timeout=timeout):
+            raise TimeoutError(f"{self.label} RSI driver process busy")
+        try:
             self._connection.send((operation, None))
+            if not self._connection.poll(timeout):
+                # The answer may still come: this pipe is out of step from now on, so the
+                # driver is done; the loop halts on the fault and the child is closed.
+                self._broken = True
+                raise TimeoutError(f"{self.label} RSI driver process not answering")
             return self._connection.recv()
+        finally:
+            self._lock.release()
 
 
 def build_rsi_driver_process(cell: CellModel, robot: str, host: str, port: int, *,

@@ -311,10 +311,11 @@ class LoopProxy:
             time.sleep(0.002)
 
     def estop(self, reason: str = "e-stop", by: str | None = None) -> None:
-        """Latch an e-stop (``by``: who); returns once the loop has it (at once if the
+        """Latch an e-stop (``by``: who). Sent at once, as a notification: it never waits
+        for a request in flight (a reload, an import), and the child's command reader
+        applies it in order; the snapshots then say ``estop`` (nothing to send if the
         control process is gone: nothing drives the robots then)."""
-        if self._process.alive:
-            self._process.request("estop", reason, by)
+        self._process.notify("estop", reason, by)
 
     def reset_estop(self, by: str | None = None) -> bool:
         """Release the e-stop latch (``by``: who); False if there was none."""

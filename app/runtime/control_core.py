@@ -8,6 +8,7 @@ runs it in a process of its own (:mod:`app.runtime.control_process`) or, with
 from __future__ import annotations
 
 import logging
+import time
 from dataclasses import dataclass
 
 from app.accounts.operator_names import is_operator_name
@@ -27,6 +28,7 @@ from app.store.memory_writer import MemoryWriter
 from app.store.repository import Repository
 
 log = logging.getLogger(__name__)
+SHUTDOWN_RAMP_S = 0.15  # [s] the halt ramp (0.1 s) and a tick or two, before the loop stops
 
 
 @dataclass
@@ -45,14 +47,19 @@ class ControlCore:
         self.loop.start()
 
     def stop(self) -> None:
-        """Halt, stop the loop, commit what is pending, stop the writer."""
+        """Halt (the robots ramp down), stop the loop, hold the robots, commit what is
+        pending, stop the writer, release the robots' links."""
         self.loop.estop("service stopping")
+        if self.loop.running:  # a few ticks for the halt ramp (0.1 s) before the loop stops
+            time.sleep(SHUTDOWN_RAMP_S)
         self.loop.stop()
+        controller = self.loop.camera.controller
+        controller.fr_driver.hold()
+        controller.gr_driver.hold()
         if self.loop.recorder is not None:
             self.loop.recorder.flush()
         self.writer.stop()
         self.links.stop()
-        controller = self.loop.camera.controller
         close_drivers(controller.fr_driver, controller.gr_driver)
 
 

@@ -177,6 +177,8 @@ def _notifications(core: ControlCore) -> dict[str, Any]:
         "input": loop.submit_input,
         "connected": loop.set_controller_connected,
         "operator": loop.set_operator,
+        # An e-stop is a notification: it never queues behind a request in flight.
+        "estop": lambda reason, by=None: loop.estop(reason, by=by),
     }
 
 

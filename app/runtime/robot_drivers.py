@@ -24,11 +24,14 @@ def make_drivers(settings: Settings, cell: CellModel, period: float) -> tuple[Ro
     """
     fr, gr = simulated_drivers(cell, period)
     drivers: dict[str, RobotDriver] = {"fr": fr, "gr": gr}
-    for robot, choice, port in (("fr", settings.fr_driver, settings.fr_rsi_port),
-                                ("gr", settings.gr_driver, settings.gr_rsi_port)):
+    for robot, choice, port, robot_host in (
+        ("fr", settings.fr_driver, settings.fr_rsi_port, settings.fr_rsi_robot_host),
+        ("gr", settings.gr_driver, settings.gr_rsi_port, settings.gr_rsi_robot_host),
+    ):
         if choice != "rsi":
             continue
-        options = dict(sen_type=settings.rsi_sen_type, cycle_s=settings.rsi_cycle_ms / 1000.0)
+        options = dict(sen_type=settings.rsi_sen_type, cycle_s=settings.rsi_cycle_ms / 1000.0,
+                       robot_host=robot_host)
         if settings.rsi_answer == "process":
             drivers[robot] = build_rsi_driver_process(
                 cell, robot, settings.rsi_host, port, cpu=None,

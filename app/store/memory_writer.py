@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from typing import Any
 
-from app.learning import MRAN
+from app.learning import MRAN, MRANError
 from app.learning.journaled_memory import JournaledMemory
 from app.store.commit_request import CommitRequest
 from app.store.repository import CorrectionRecord, MemoryConflictError, MemoryRecord, Repository, StoreError
@@ -81,8 +81,16 @@ class _KeyState:
 
 
 def _network(record: MemoryRecord | None) -> MRAN | None:
-    """A stored memory's network (None: nothing stored, or forgotten)."""
-    return MRAN.from_state(record.state) if record is not None and record.state else None
+    """A stored memory's network (None: nothing stored, forgotten, or unusable: a state that
+    cannot be decoded is logged and built on afresh, rather than block the key's commits)."""
+    if record is None or not record.state:
+        return None
+    try:
+        return MRAN.from_state(record.state)
+    except MRANError as error:
+        log.error("the stored memory of %r for %r (revision %d) is unusable; its next revision "
+                  "starts afresh: %s", record.operator, record.tool, record.revision, error)
+        return None
 
 
 class MemoryWriter:

@@ -142,8 +142,10 @@ def test_two_real_robots_track_learn_hold_and_survive_a_lost_link(tmp_path, robo
         client.set_input(deadman=True, zoom=-1.0)
         time.sleep(1.5)
         client.set_input(deadman=True)
-        taught = client.wait_for(lambda s: s["memory"]["revision"] > 0, timeout=10)
-        assert taught["zoom"]["learned_offset"] < -0.05
+        # Committed, and the offset taught (the first commits may come while it still grows).
+        taught = client.wait_for(lambda s: s["memory"]["revision"] > 0
+                                 and s["zoom"]["learned_offset"] < -0.05, timeout=10)
+        assert taught["memory"]["units"] >= 1
 
         # Deadman released, then an e-stop: the robots hold (the corrections stay constant).
         client.set_input(deadman=False)

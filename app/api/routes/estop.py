@@ -5,6 +5,8 @@ one whose console connection controls them) or an admin may reset it. The state 
 who latched the last e-stop and who reset it.
 """
 
+import time
+
 from fastapi import APIRouter, HTTPException, Request
 
 from app.api.deps import CurrentOperator, ServiceDep
@@ -12,6 +14,7 @@ from app.api.messages import EstopState
 from app.runtime.control_client import ControlProcess
 
 router = APIRouter(prefix="/api", tags=["estop"])
+ESTOP_CONFIRM_S = 0.25  # [s] longest the REST e-stop waits for a snapshot to show it
 
 
 @router.post("/estop", response_model=EstopState)
@@ -19,6 +22,14 @@ def create_estop(caller: CurrentOperator, service: ServiceDep) -> EstopState:
     """Latch an e-stop: both robots halt until it is reset. The wired e-stop stays primary."""
     reason = f"e-stop from the API by {caller.name}"
     service.loop.estop(reason, by=caller.name)
+    # Answer once a snapshot shows it (at most a quarter second: the answer never waits
+    # longer on the control core, and the latch is already on its way).
+    deadline = time.monotonic() + ESTOP_CONFIRM_S
+    while time.monotonic() < deadline:
+        snapshot = service.loop.snapshot
+        if snapshot is not None and snapshot.decision.mode == "estop":
+            break
+        time.sleep(0.002)
     return EstopState(mode="estop", halt_reason=reason, by=caller.name)
 
 
