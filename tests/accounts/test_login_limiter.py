@@ -134,3 +134,15 @@ def test_random_names_cannot_fill_the_memory(clock):
     for i in range(5000):
         limiter.attempt(f"name{i}", f"198.51.{i // 250}.{i % 250}")
     assert len(limiter._accounts) <= 100 and len(limiter._addresses) <= 100
+
+
+def test_refused_attempts_under_other_names_cannot_push_an_accounts_back_off_out(clock):
+    limiter = LoginLimiter(clock=clock, max_tracked=50, address_failures=20)
+    for _ in range(6):
+        _fail(limiter, "admin", address="198.51.100.1")  # admin is now in back-off
+    assert _fail(limiter, "admin", address="198.51.100.2") > 0
+    for i in range(20):  # a second address reaches its own cap ...
+        _fail(limiter, f"guess{i}", address="198.51.100.3")
+    for i in range(5000):  # ... and floods names it is refused for: no entry each
+        assert _fail(limiter, f"flood{i}", address="198.51.100.3") > 0
+    assert _fail(limiter, "admin", address="198.51.100.4") > 0, "admin's back-off was flushed"

@@ -154,3 +154,12 @@ def test_a_commit_the_database_refuses_is_kept_and_committed_later(cells: tuple[
     revision, stored, logged = _stored(a)
     assert revision == 9 and logged == list(range(1, 10))
     assert stored.to_state() == a.memory.network("admin", TOOL).to_state()
+
+
+def test_a_stored_state_that_cannot_be_decoded_is_built_on_afresh():
+    from app.store.memory_writer import _network
+    from app.store.repository import MemoryRecord
+
+    broken = MemoryRecord("admin", TOOL, 7, 1, {}, {"format": "not an M-RAN state"}, "import",
+                          datetime.now(UTC))
+    assert _network(broken) is None
