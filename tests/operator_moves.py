@@ -19,21 +19,24 @@ class Taught:
     committed_revision: int  # the revision the cell reported committed after it
 
 
-def arm(client: ConsoleClient) -> dict:
+def arm(client: ConsoleClient, timeout: float = 10.0) -> dict:
     """Release then hold the deadman until the state says running."""
     client.set_input(deadman=False)
-    client.wait_for(lambda s: s["halt_reason"] == "deadman released")
+    client.wait_for(lambda s: s["halt_reason"] == "deadman released", timeout=timeout)
+    time.sleep(0.1)  # releases sent after the halt began (the first such state may predate them)
     client.set_input(deadman=True)
-    return client.wait_for(lambda s: s["mode"] == "running")
+    return client.wait_for(lambda s: s["mode"] == "running", timeout=timeout)
 
 
-def drive_to(client: ConsoleClient, goal: np.ndarray, timeout: float = 30.0) -> dict:
-    """Steer the GR tool to ``goal`` [m] with the joystick, as an operator would (re-arming
-    after a halt: on a loaded machine input may arrive late, and the loop halts)."""
+def drive_to(client: ConsoleClient, goal: np.ndarray, timeout: float = 30.0, *,
+             rearm: bool = True) -> dict:
+    """Steer the GR tool to ``goal`` [m] with the joystick, as an operator would; with
+    ``rearm``, re-arming after a halt (on a loaded machine input may arrive late, and the
+    loop halts), else a halt fails the drive when its time is up."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         state = client.state
-        if state["mode"] == "halted":
+        if rearm and state["mode"] == "halted":
             arm(client)
             continue
         error = goal - np.array(state["gr"]["tool_position"])

@@ -17,8 +17,8 @@ from app.loop.control_loop import LoopSnapshot
 from app.service import Service
 
 LOS_CLEARANCE_SHOWN_M = 1.0  # [m] a line of sight that was not measured shows this far clear
-#: The links of a loop that has no link monitor (both robots simulated, in tests).
-SIMULATED = {"fr": {"driver": "sim", "connected": True}, "gr": {"driver": "sim", "connected": True}}
+#: The links before the link monitor's first reading reached a snapshot: not known yet.
+UNKNOWN_LINKS = {robot: {"driver": "unknown", "connected": False} for robot in ("fr", "gr")}
 
 
 def state_message(
@@ -73,7 +73,7 @@ def state_message(
         controller=controller,
         controller_name=controller_name,
         observers=observers,
-        links={name: LinkState(**figures) for name, figures in (snapshot.links or SIMULATED).items()},
+        links={name: LinkState(**figures) for name, figures in (snapshot.links or UNKNOWN_LINKS).items()},
         visibility=VisibilityState(
             visible=cell.visible, clearance_m=min(cell.los_clearance_m, LOS_CLEARANCE_SHOWN_M),
             blockers=list(cell.los_blockers), share_last_minute=snapshot.visible_share,

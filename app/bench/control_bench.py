@@ -55,6 +55,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="no quarter yaw at the points (the course before occlusion avoidance)")
 
 
+def wait_gap(gap_ms: float, wait: str) -> None:
+    """Wait ``gap_ms`` [ms] before a step as the live loop waits between ticks: ``"sleep"``
+    or ``"spin"`` (as LCP_CONTROL_WAIT); nothing for 0 (steps back to back)."""
+    if gap_ms > 0 and wait == "spin":
+        spin_until(time.perf_counter() + gap_ms / 1000.0, time.perf_counter)
+    elif gap_ms > 0:
+        time.sleep(gap_ms / 1000.0)
+
+
 def time_steps(steps: int, rate_hz: float, gap_ms: float = 0.0,
                wait: str = "sleep") -> tuple[list[int], list[int]]:
     """Wall times [ns] of ``steps`` control steps and of the bare kinematics after each.
@@ -77,10 +86,7 @@ def time_steps(steps: int, rate_hz: float, gap_ms: float = 0.0,
         if np.linalg.norm(course[leg] - tool) < 2e-3:
             leg = (leg + 1) % len(course)
         axes = axes_toward(tool, course[leg], speed=0.25, max_speed=0.25)
-        if gap_ms > 0 and wait == "spin":
-            spin_until(time.perf_counter() + gap_ms / 1000.0, time.perf_counter)
-        elif gap_ms > 0:
-            time.sleep(gap_ms / 1000.0)
+        wait_gap(gap_ms, wait)
         start = clock()
         controller.step(axes, 1.0)
         step_ns.append(clock() - start)
@@ -182,10 +188,7 @@ def time_compared_steps(steps: int, rate_hz: float, gap_ms: float = 0.0,
     for _ in range(steps):
         for name, controller in controllers.items():
             axes = axes_for(name, controller)
-            if gap_ms > 0 and wait == "spin":
-                spin_until(time.perf_counter() + gap_ms / 1000.0, time.perf_counter)
-            elif gap_ms > 0:
-                time.sleep(gap_ms / 1000.0)
+            wait_gap(gap_ms, wait)
             start = clock()
             controller.step(axes, 1.0)
             times[name].append(clock() - start)

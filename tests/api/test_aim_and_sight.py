@@ -6,22 +6,15 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from operator_moves import arm
 
 from app.bench.console_client import ConsoleClient
-
-
-def _arm(client: ConsoleClient) -> dict:
-    client.set_input(deadman=False)
-    client.wait_for(lambda s: s["halt_reason"] == "deadman released")
-    time.sleep(0.1)
-    client.set_input(deadman=True)
-    return client.wait_for(lambda s: s["mode"] == "running")
 
 
 def test_pitch_and_yaw_turn_the_tool_about_its_point_and_the_state_shows_sight_and_links(server):
     client = ConsoleClient(server.ws, token=server.login())
     try:
-        start = _arm(client)
+        start = arm(client)
         assert start["links"] == {"fr": {**start["links"]["fr"], "driver": "sim", "connected": True},
                                   "gr": {**start["links"]["gr"], "driver": "sim", "connected": True}}
         sight = start["visibility"]

@@ -7,36 +7,16 @@ import time
 
 import numpy as np
 import pytest
+from operator_moves import arm, drive_to
 
 from app.bench.console_client import ConsoleClient
 
 GOAL_B = np.array([2.02, -0.30, 0.80])  # location B of robots/cell.toml
 
 
-def _arm(client: ConsoleClient) -> dict:
-    """Release then hold the deadman until the state says running."""
-    client.set_input(deadman=False)
-    client.wait_for(lambda s: s["halt_reason"] == "deadman released")
-    client.set_input(deadman=True)
-    return client.wait_for(lambda s: s["mode"] == "running")
-
-
 def _drive_to(client: ConsoleClient, goal: np.ndarray, timeout: float = 20.0) -> dict:
-    """Steer the GR tool to ``goal`` with the joystick, like an operator would."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        state = client.state
-        error = goal - np.array(state["gr"]["tool_position"])
-        if np.linalg.norm(error) < 0.004:
-            client.set_input(deadman=True)
-            time.sleep(0.2)
-            return client.state
-        push = np.clip(error / 0.05, -1.0, 1.0)
-        client.set_input(deadman=True, x=float(push[0]), y=float(push[1]), z=float(push[2]))
-        time.sleep(0.02)
-    state = client.state
-    raise AssertionError(f"GR did not reach {goal}: at {state['gr']['tool_position']}, mode "
-                         f"{state['mode']} ({state['halt_reason']}), late ticks {state['late_ticks']}")
+    """Steer the GR tool to ``goal``; a halt on the way fails the test (no re-arming)."""
+    return drive_to(client, goal, timeout, rearm=False)
 
 
 def _wait_settled(client: ConsoleClient, tolerance: float = 0.003) -> dict:
@@ -49,7 +29,7 @@ def _wait_settled(client: ConsoleClient, tolerance: float = 0.003) -> dict:
 def test_teaching_a_zoom_offset_and_finding_it_again(server):
     client = ConsoleClient(server.ws, token=server.login())
     try:
-        _arm(client)
+        arm(client)
         _drive_to(client, GOAL_B)
         _wait_settled(client)
         client.set_input(deadman=True, zoom=-1.0)  # closer, at full deflection
@@ -74,7 +54,7 @@ def test_teaching_a_zoom_offset_and_finding_it_again(server):
 def test_stale_input_halts_and_stops_learning(server):
     client = ConsoleClient(server.ws, token=server.login())
     try:
-        _arm(client)
+        arm(client)
         client.set_input(deadman=True, zoom=-1.0)
         client.wait_for(lambda s: s["memory"]["revision"] > 0)
         client.streaming = False  # the operator's input stops arriving
@@ -95,7 +75,7 @@ def test_stale_input_halts_and_stops_learning(server):
 def test_releasing_the_deadman_halts_at_once(server):
     client = ConsoleClient(server.ws, token=server.login())
     try:
-        _arm(client)
+        arm(client)
         client.set_input(deadman=True, y=1.0)
         client.wait_for(lambda s: s["mode"] == "running")
         client.set_input(deadman=False, y=1.0)
@@ -115,7 +95,7 @@ def test_estop_latches_until_reset(server):
 
     client = ConsoleClient(server.ws, token=server.login())
     try:
-        _arm(client)
+        arm(client)
         client.send_raw(json.dumps({"type": "estop"}))
         stopped = client.wait_for(lambda s: s["mode"] == "estop")
         assert "e-stop" in stopped["halt_reason"]
@@ -128,7 +108,7 @@ def test_estop_latches_until_reset(server):
         assert httpx.post(server.http + "/api/estop/reset", headers=auth).status_code == 200
         after = client.wait_for(lambda s: s["mode"] != "estop")
         assert after["mode"] == "halted", "a reset does not restart motion by itself"
-        _arm(client)
+        arm(client)
         assert httpx.post(server.http + "/api/estop", headers=auth).json()["mode"] == "estop"
         client.wait_for(lambda s: s["mode"] == "estop")
     finally:
@@ -140,7 +120,7 @@ def test_connection_dropped_without_close_frame_halts(server):
 
     token = server.login()
     client = ConsoleClient(server.ws, token=token)
-    _arm(client)
+    arm(client)
     client.set_input(deadman=True, y=1.0)
     time.sleep(0.2)
     client.abort()
@@ -167,7 +147,7 @@ BAD_MESSAGES = {
 def test_bad_messages_are_refused_and_move_nothing(server):
     client = ConsoleClient(server.ws, token=server.login())
     try:
-        _arm(client)
+        arm(client)
         client.streaming = False
         client.set_input(deadman=True)
         for _ in range(5):
@@ -208,7 +188,7 @@ def test_second_connection_observes_and_cannot_move_the_robots(server):
     first = ConsoleClient(server.ws, token=server.login())
     second = ConsoleClient(server.ws, token=server.login())
     try:
-        _arm(first)
+        arm(first)
         assert first.state["controller"] is True
         observed = second.wait_for(lambda s: s["observers"] == 1)
         assert observed["controller"] is False

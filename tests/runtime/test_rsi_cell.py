@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import httpx
 import numpy as np
 import pytest
+from operator_moves import arm
 
 from app.bench.console_client import ConsoleClient
 from app.bench.server_process import ServerProcess, start_server
@@ -93,14 +94,6 @@ def robots() -> Iterator[Robots]:
     cell.stop()
 
 
-def _arm(client: ConsoleClient) -> dict:
-    client.set_input(deadman=False)
-    client.wait_for(lambda s: s["halt_reason"] == "deadman released", timeout=15)
-    time.sleep(0.1)  # releases sent after the halt began (the first such state may predate them)
-    client.set_input(deadman=True)
-    return client.wait_for(lambda s: s["mode"] == "running", timeout=15)
-
-
 def _values(correction: dict[str, float]) -> np.ndarray:
     return np.array(list(correction.values()))
 
@@ -125,7 +118,7 @@ def test_two_real_robots_track_learn_hold_and_survive_a_lost_link(tmp_path, robo
         assert robots.fr.refused_answers == robots.gr.refused_answers == 0
 
         # The camera tracks the jogged GR: the gantry (E axes) and the arm both move.
-        start = _arm(client)
+        start = arm(client, timeout=15)
         client.set_input(deadman=True, y=1.0)
         time.sleep(1.0)
         client.set_input(deadman=True)
@@ -160,7 +153,7 @@ def test_two_real_robots_track_learn_hold_and_survive_a_lost_link(tmp_path, robo
         # The FR's controller goes silent while the deadman is held: the loop halts, naming it.
         token = server.login()
         httpx.post(server.http + "/api/estop/reset", headers={"Authorization": f"Bearer {token}"})
-        _arm(client)
+        arm(client, timeout=15)
         stopped_at = robots.fr.setpoint()
         robots.fr.stop()
         lost = client.wait_for(lambda s: "FR robot link lost" in (s["halt_reason"] or ""), timeout=5)
@@ -177,7 +170,7 @@ def test_two_real_robots_track_learn_hold_and_survive_a_lost_link(tmp_path, robo
         held = client.state
         assert held["mode"] == "halted", "motion resumed without the deadman re-pressed"
         assert held["halt_reason"] == "release and press the deadman to resume"
-        _arm(client)
+        arm(client, timeout=15)
         client.set_input(deadman=True, x=-1.0)
         time.sleep(0.8)
         client.set_input(deadman=True)
@@ -193,7 +186,7 @@ def test_a_killed_service_stops_rsi_and_a_restart_resumes_without_a_jump(tmp_pat
     client = ConsoleClient(server.ws, token=server.login())
     try:
         client.wait_for(lambda s: all(link["connected"] for link in s["links"].values()), timeout=15)
-        _arm(client)
+        arm(client, timeout=15)
         client.set_input(deadman=True, x=-1.0)
         time.sleep(0.8)
         client.set_input(deadman=True)
