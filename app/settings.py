@@ -108,6 +108,10 @@ class Settings(BaseSettings):
         description="SCHED_FIFO priority of the RSI answering processes (0: normal; needs "
         "CAP_SYS_NICE; put it above LCP_CONTROL_REALTIME_PRIORITY)",
     )
+    rsi_link_timeout_ms: float = Field(
+        100.0, ge=20.0, le=1000.0,
+        description="a robot silent this long loses its RSI link: the loop halts [ms]",
+    )
     rsi_connect_timeout_s: float = Field(
         5.0, gt=0.0, le=60.0,
         description="how long the start waits for each robot's first RSI packet [s]",

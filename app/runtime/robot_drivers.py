@@ -31,7 +31,7 @@ def make_drivers(settings: Settings, cell: CellModel, period: float) -> tuple[Ro
         if choice != "rsi":
             continue
         options = dict(sen_type=settings.rsi_sen_type, cycle_s=settings.rsi_cycle_ms / 1000.0,
-                       robot_host=robot_host)
+                       robot_host=robot_host, link_timeout_s=settings.rsi_link_timeout_ms / 1000.0)
         if settings.rsi_answer == "process":
             drivers[robot] = build_rsi_driver_process(
                 cell, robot, settings.rsi_host, port, cpu=None,

@@ -56,6 +56,24 @@ def _pad(page, axes=(0, 0, 0, 0), buttons=()):
     page.evaluate("([a, b]) => window.__setPad(a, b)", [list(axes), list(buttons)])
 
 
+def _keep_driving(page, server, axes, done, timeout=15.0) -> dict:
+    """Hold LB with ``axes`` until ``done(state)``. After a safety halt (input that arrived
+    late while software rendering took the CPU: the robots rightly stop, see the 60 s drive
+    test for how often), release and press LB again, as an operator would."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        state = _state(server)
+        if done(state):
+            return state
+        if state["mode"] == "halted" and state["halt_reason"] != "deadman released":
+            _pad(page, axes=axes, buttons=[])
+            _wait(lambda: _state(server)["halt_reason"] == "deadman released", what="LB released")
+        _pad(page, axes=axes, buttons=[4])
+        time.sleep(0.05)
+    state = _state(server)
+    raise AssertionError(f"not done in {timeout} s: mode {state['mode']} ({state['halt_reason']})")
+
+
 def _wait_for_views(page) -> tuple:
     """Both 3D views connected and drawing; their frames (cell, camera)."""
     cell = page.frame_locator("#scene-frame")
@@ -103,10 +121,11 @@ def test_gamepad_drives_the_gr_teaches_the_zoom_and_the_deadman_stops_it(browser
         _wait(lambda: _state(live_server)["mode"] == "running",
               what=f"running after LB ({_state(live_server)['halt_reason']})")
         start = _state(live_server)["gr"]["tool_position"]
-        _pad(page, axes=(-1, 0, 0, 0), buttons=[4])  # left stick left: the tool moves to +y
-        _wait(lambda: _state(live_server)["gr"]["tool_position"][1] > start[1] + 0.05)
-        _pad(page, axes=(0, 0, -1, 0), buttons=[4])  # right stick left: closer
-        _wait(lambda: _state(live_server)["zoom"]["learned_offset"] < -0.05)
+        # Left stick left: the tool moves to +y.
+        _keep_driving(page, live_server, (-1, 0, 0, 0),
+                      lambda s: s["gr"]["tool_position"][1] > start[1] + 0.05)
+        # Right stick left: closer, and the memory learns it.
+        _keep_driving(page, live_server, (0, 0, -1, 0), lambda s: s["zoom"]["learned_offset"] < -0.05)
         page.locator("#notices", has_text="added a unit").wait_for(timeout=5000)
         _pad(page, axes=(-1, 0, 0, 0), buttons=[])  # stick still pushed, deadman released
         _wait(lambda: _state(live_server)["halt_reason"] == "deadman released")

@@ -80,6 +80,10 @@ def _serve(tmp_path, robots: Robots, poses: dict[str, list[float]] | None = None
         tmp_path / "data", LCP_FR_DRIVER="rsi", LCP_GR_DRIVER="rsi", LCP_RSI_HOST="127.0.0.1",
         LCP_FR_RSI_PORT=str(robots.fr_port), LCP_GR_RSI_PORT=str(robots.gr_port),
         LCP_RSI_CYCLE_MS="4",
+        # A link is lost after 1 s of silence here, not the default 100 ms: a stall of this
+        # shared test machine must not end the session mid-test (the 100 ms watch has a
+        # driver test of its own, tests/drivers/test_rsi_driver.py).
+        LCP_RSI_LINK_TIMEOUT_MS="1000",
     )
     for starter in starters:
         starter.join(10.0)
