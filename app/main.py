@@ -30,7 +30,7 @@ from app.api.routes import (
     tools,
 )
 from app.api.validation_errors import validation_error_answer
-from app.runtime.control_client import ControlProcessError
+from app.runtime.control_port import HTTP_STATUS, ControlError
 from app.scene import CellScene
 from app.service import Service
 from app.settings import Settings
@@ -75,9 +75,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(BodyLimitMiddleware, max_bytes=MAX_BODY_BYTES)
     app.add_exception_handler(RequestValidationError, validation_error_answer)
 
-    @app.exception_handler(ControlProcessError)
-    async def control_process_unavailable(_request: Request, error: ControlProcessError) -> JSONResponse:
-        return JSONResponse({"detail": str(error)}, status_code=503)
+    @app.exception_handler(ControlError)
+    async def control_error_answer(_request: Request, error: ControlError) -> JSONResponse:
+        return JSONResponse({"detail": error.message}, status_code=HTTP_STATUS[error.kind])
 
     for module in (health, login, operators, preferences, corrections):
         app.include_router(module.router)

@@ -6,14 +6,15 @@ import logging
 import secrets
 from dataclasses import dataclass, field
 from datetime import timedelta
-from typing import Any
 
 from app.accounts.login_limiter import LoginLimiter
 from app.accounts.passwords import hash_password
 from app.accounts.tokens import new_token
 from app.kinematics import CellModel, load_cell_description
-from app.runtime.control_client import ControlProcess
-from app.runtime.control_core import ControlCore, build_control_core
+from app.runtime.control_core import build_control_core
+from app.runtime.control_port import ControlPort
+from app.runtime.local_control import LocalControl
+from app.runtime.process_control import ProcessControl
 from app.settings import Settings
 from app.store.database import make_engine, upgrade
 from app.store.repository import Repository
@@ -26,32 +27,17 @@ LOGIN_LINK_LIFETIME = timedelta(hours=1)
 class Service:
     """The cell, the store and the control core of one running service.
 
-    ``loop``, ``memory`` and ``writer`` are the control core's faces: the objects
-    themselves when the core runs in this process (``LCP_CONTROL_PROCESS=false``), or
-    proxies of the same calls to the control process (the default).
+    ``control`` is the one boundary to the control core (:mod:`app.runtime.control_port`):
+    in a process of its own by default, in this process with ``LCP_CONTROL_PROCESS=false``.
+    The memories are read where they live, in ``repository``.
     """
 
     settings: Settings
     cell: CellModel
     repository: Repository
-    control: ControlCore | ControlProcess
+    control: ControlPort
     login_limiter: LoginLimiter = field(default_factory=LoginLimiter)
     login_link: str | None = None  # printed once when the first admin was created
-
-    @property
-    def loop(self) -> Any:
-        """The control loop (or its proxy)."""
-        return self.control.loop
-
-    @property
-    def memory(self) -> Any:
-        """The preference memories (or their proxy)."""
-        return self.control.memory
-
-    @property
-    def writer(self) -> Any:
-        """The memory writer (or its proxy)."""
-        return self.control.writer
 
     @classmethod
     def build(cls, settings: Settings) -> Service:
@@ -67,11 +53,11 @@ class Service:
         cell.description.tool(settings.default_tool)  # refuse an unknown tool at start
         repository.sync_tools((t.name, t.label) for t in cell.description.tools.values())
         login_link = _ensure_admin(settings, repository)
-        control: ControlCore | ControlProcess
+        control: ControlPort
         if settings.control_process:
-            control = ControlProcess(settings)
+            control = ProcessControl(settings)
         else:
-            control = build_control_core(settings, repository, cell)
+            control = LocalControl(build_control_core(settings, repository, cell))
         return cls(settings, cell, repository, control, login_link=login_link)
 
     def start(self) -> None:

@@ -194,7 +194,7 @@ class ErrorMessage(Message):
 class Health(Message):
     """``GET /api/health``."""
 
-    status: Literal["ok"]
+    status: Literal["ok", "unavailable"]  # unavailable: the control loop does not answer
     loop_running: bool
 
 

@@ -13,7 +13,7 @@ from app.api.messages import (
     VisibilityState,
     ZoomState,
 )
-from app.loop.control_loop import LoopSnapshot
+from app.runtime.control_port import CoreState
 from app.service import Service
 
 LOS_CLEARANCE_SHOWN_M = 1.0  # [m] a line of sight that was not measured shows this far clear
@@ -23,20 +23,21 @@ UNKNOWN_LINKS = {robot: {"driver": "unknown", "connected": False} for robot in (
 
 def state_message(
     service: Service,
-    snapshot: LoopSnapshot,
+    core_state: CoreState,
     *,
     controller: bool,
     controller_name: str | None,
     observers: int,
 ) -> StateMessage:
     """The ``state`` message for one connection (or the REST state)."""
+    snapshot, memory = core_state.snapshot, core_state.memory
     report = snapshot.report
     cell = report.cell
     nominal = service.settings.nominal_zoom_m
     age = None
     if snapshot.input_received_at is not None:
         age = (time.monotonic() - snapshot.input_received_at) * 1000.0
-    units = service.memory.n_units(snapshot.operator, snapshot.tool)
+    units = memory.units
     return StateMessage(
         tick=snapshot.tick,
         time=snapshot.time,
@@ -63,7 +64,7 @@ def state_message(
         ),
         clearance_m=cell.fr_clearance,
         memory=MemoryState(
-            units=units, revision=service.writer.committed_revision(snapshot.operator, snapshot.tool),
+            units=units, revision=memory.committed_revision,
             max_units=service.settings.max_memory_units,
             full=units >= service.settings.max_memory_units,
         ),

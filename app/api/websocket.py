@@ -47,6 +47,7 @@ from app.api.messages import (
 from app.api.state_view import state_message
 from app.loop.joystick import JoystickInput
 from app.loop.safety import InputSample
+from app.runtime.control_port import SetControllerConnected, SetOperator, SubmitInput
 from app.service import Service
 
 log = logging.getLogger(__name__)
@@ -101,7 +102,7 @@ async def joystick_socket(websocket: WebSocket) -> None:
             text = AckMessage(seq=seq, tick=tick).model_dump_json()
             loop.call_soon_threadsafe(connection.send_later, text)
 
-    service.loop.add_ack_listener(on_ack)
+    service.control.add_ack_listener(on_ack)
     writer = asyncio.create_task(_write(websocket, service, hub, connection))
     reader = asyncio.create_task(_read(websocket, service, hub, connection))
     guard = asyncio.create_task(_guard_session(service, connection, token, operator.name))
@@ -113,7 +114,7 @@ async def joystick_socket(websocket: WebSocket) -> None:
             with contextlib.suppress(Exception):
                 await websocket.close(code=1008, reason="the session has ended: log in again")
     finally:
-        service.loop.remove_ack_listener(on_ack)
+        service.control.remove_ack_listener(on_ack)
         for task in (reader, guard, writer):
             task.cancel()
         for task in (reader, guard, writer):
@@ -125,7 +126,7 @@ async def joystick_socket(websocket: WebSocket) -> None:
 def _leave(service: Service, hub: ConnectionHub, connection: Connection) -> None:
     """Forget ``connection``; the robots halt at once if it controlled them."""
     if hub.leave(connection):
-        service.loop.set_controller_connected(False)
+        service.control.send(SetControllerConnected(False))
 
 
 async def _guard_session(service: Service, connection: Connection, token: str,
@@ -157,9 +158,9 @@ async def _guard_session(service: Service, connection: Connection, token: str,
 
 def _hand_over(service: Service, connection: Connection) -> None:
     """The loop now serves ``connection``'s operator; its input starts afresh."""
-    service.loop.set_operator(connection.operator)
-    service.loop.set_controller_connected(False)  # forget the previous holder's input
-    service.loop.set_controller_connected(True)
+    service.control.send(SetOperator(connection.operator))
+    service.control.send(SetControllerConnected(False))  # forget the previous holder's input
+    service.control.send(SetControllerConnected(True))
 
 
 async def _read(websocket: WebSocket, service: Service, hub: ConnectionHub,
@@ -200,8 +201,8 @@ async def _apply(websocket: WebSocket, service: Service, hub: ConnectionHub,
                  connection: Connection, message) -> str | None:
     """Carry out a valid message; returns why it was refused, if it was."""
     if isinstance(message, EstopMessage):
-        service.loop.estop(f"e-stop from {connection.operator}'s console",  # anyone may stop
-                           by=connection.operator)
+        service.control.estop(f"e-stop from {connection.operator}'s console",  # anyone may stop
+                              by=connection.operator)
     elif connection.ended.is_set():
         return None  # the session is over: nothing but an e-stop is applied
     elif isinstance(message, TakeControlMessage):
@@ -217,7 +218,7 @@ async def _apply(websocket: WebSocket, service: Service, hub: ConnectionHub,
                 message="you control the robots").model_dump_json())
     elif isinstance(message, ReleaseControlMessage):
         if hub.release(connection):
-            service.loop.set_controller_connected(False)
+            service.control.send(SetControllerConnected(False))
             connection.send_later(ControlMessage(
                 controller=False, holder=None, message="you released control").model_dump_json())
     elif isinstance(message, InputMessage):
@@ -229,7 +230,7 @@ async def _apply(websocket: WebSocket, service: Service, hub: ConnectionHub,
             axes = message.axes
             joystick = JoystickInput(axes.x, axes.y, axes.z, axes.yaw, axes.zoom, message.deadman,
                                      pitch=axes.pitch)
-            service.loop.submit_input(InputSample(message.seq, joystick, time.monotonic()))
+            service.control.send(SubmitInput(InputSample(message.seq, joystick, time.monotonic())))
         else:
             await _tell_observer(websocket, connection, message)
     return None
@@ -257,9 +258,9 @@ async def _write(websocket: WebSocket, service: Service, hub: ConnectionHub,
         try:
             text = await asyncio.wait_for(connection.outbox.get(), timeout)
         except TimeoutError:
-            snapshot = service.loop.snapshot
-            if snapshot is not None:
-                message = state_message(service, snapshot, controller=connection.controller,
+            core_state = service.control.state()
+            if core_state is not None:
+                message = state_message(service, core_state, controller=connection.controller,
                                         controller_name=hub.controller_name,
                                         observers=hub.observers)
                 await websocket.send_text(message.model_dump_json())

@@ -25,8 +25,15 @@ from pathlib import Path
 import numpy as np
 
 from app.learning.mran import MRAN
+from app.learning.presets import preset_parameters
 from app.loop.joystick import JoystickInput
 from app.loop.safety import InputSample
+from app.runtime.control_port import (
+    ReadTiming,
+    ReloadMemory,
+    SetControllerConnected,
+    SubmitInput,
+)
 from app.scene import CellScene
 from app.scene.scene_admissions import ADMISSION_HEADER
 from app.scene.scene_viewer import SceneViewer
@@ -57,8 +64,13 @@ def teach_units(service: Service, count: int, seed: int = 0) -> None:
     centres = description.sample_work_points(count, rng)
     widths = np.repeat(rng.uniform(0.03, 0.08, size=(count, 1)), 3, axis=1)  # [m]
     weights = rng.uniform(-0.12, 0.12, size=count)  # [m]
-    network = MRAN.from_units(centres, widths, weights, **service.memory.params)
-    service.memory.load(service.loop.operator, service.loop.tool, network.to_state())
+    network = MRAN.from_units(centres, widths, weights,
+                              **preset_parameters(service.settings.mran_preset))
+    state = network.to_state()
+    key = (service.control.operator, service.control.tool)
+    service.repository.replace_memory(*key, state=state, units=network.n_units,
+                                      parameters=state["params"], preset="bench")
+    service.control.ask(ReloadMemory(*key), timeout=10.0)
 
 
 def _thread_cpu_seconds(native_id: int | None) -> float:
@@ -81,7 +93,7 @@ class _Operator:
     """Scripted joystick: a circle with the deadman held, zoom corrections every 3 s."""
 
     def __init__(self, service: Service) -> None:
-        self.loop = service.loop
+        self.control = service.control
         self.seq = 0
         self.halts = 0
         self.start = time.monotonic()
@@ -93,7 +105,7 @@ class _Operator:
         joystick = JoystickInput(x=0.3 * math.cos(phase), y=0.3 * math.sin(phase), zoom=zoom,
                                  deadman=deadman)
         self.seq += 1
-        self.loop.submit_input(InputSample(self.seq, joystick, time.monotonic()))
+        self.control.send(SubmitInput(InputSample(self.seq, joystick, time.monotonic())))
 
     def arm(self) -> None:
         """Release the deadman, then hold it: the loop re-arms after any halt this way."""
@@ -106,8 +118,8 @@ class _Operator:
         machine halts the loop, as it must), counting the halts."""
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            snapshot = self.loop.snapshot
-            if snapshot is not None and snapshot.decision.mode == "halted":
+            state = self.control.state()
+            if state is not None and state.snapshot.decision.mode == "halted":
                 self.halts += 1
                 self.arm()
             else:
@@ -127,7 +139,7 @@ def measure(seconds: float, rate: float, units: int, browser: bool) -> dict[str,
             teach_units(service, units)
             scene.start()
             operator = _Operator(service)
-            service.loop.set_controller_connected(True)
+            service.control.send(SetControllerConnected(True))
             if browser:
                 from playwright.sync_api import sync_playwright
 
@@ -152,7 +164,7 @@ def measure(seconds: float, rate: float, units: int, browser: bool) -> dict[str,
             figures["units"] = scene.field.total_units
             figures["field_redraws"] = scene.field.redraws
         finally:
-            service.loop.set_controller_connected(False)
+            service.control.send(SetControllerConnected(False))
             scene.stop()
             service.stop()
     return figures
@@ -164,15 +176,15 @@ def _measured(scene: CellScene, operator: _Operator, seconds: float) -> dict[str
     viser_id = _viser_thread_id(scene)
     viser_before, redraws_before = _thread_cpu_seconds(viser_id), scene.field.redraws
     robot_before = scene.fr.updates + scene.gr.updates
-    loop = scene.service.loop
-    before = loop.timing()
+    control = scene.service.control
+    before = control.ask(ReadTiming())
     scene.reset_stats()
     time.sleep(2.0 / scene.rate_hz)  # the reset takes effect at the thread's next step
     halts_before = operator.halts
     operator.run_for(seconds)
     stats = scene.stats()
     viser_cpu = _thread_cpu_seconds(viser_id) - viser_before
-    after = loop.timing()
+    after = control.ask(ReadTiming())
     return {
         "rate_hz": stats.rate_hz,
         "cpu_share": stats.cpu_share,
@@ -181,7 +193,7 @@ def _measured(scene: CellScene, operator: _Operator, seconds: float) -> dict[str
         "robot_redraws": scene.fr.updates + scene.gr.updates - robot_before,
         "field_redraws_measured": scene.field.redraws - redraws_before,
         "errors": stats.errors,
-        "mode": scene.service.loop.snapshot.decision.mode,
+        "mode": control.state().snapshot.decision.mode,
         "halts": operator.halts - halts_before,
         "loop_late_ratio": (after["late_ticks"] - before["late_ticks"])
         / max(after["ticks"] - before["ticks"], 1),

@@ -73,9 +73,18 @@ def _visibility_fields(visibility: Visibility | None) -> dict:
             "los_blockers": visibility.blockers, "los_nearest": visibility.nearest}  # fmt: skip
 
 
-def simulated_drivers(cell: CellModel, dt: float) -> tuple[SimulatedServo, SimulatedServo]:
-    """Simulated FR and GR servos starting at the cell's ready and home poses."""
+def simulated_drivers(cell: CellModel, dt: float,
+                      start: tuple[np.ndarray, np.ndarray] | None = None,
+                      ) -> tuple[SimulatedServo, SimulatedServo]:
+    """Simulated FR and GR servos, at rest at ``start`` (the FR's and the GR's joint
+    positions) or else at the cell's ready and home poses."""
     q = cell.neutral()
+    if start is not None:
+        for robot, q_robot in zip((cell.fr, cell.gr), start, strict=True):
+            q_robot = np.asarray(q_robot, dtype=float)
+            if q_robot.shape != (robot.dof,) or not np.all(np.isfinite(q_robot)):
+                raise ValueError(f"a start pose of {robot.dof} finite joint positions is needed")
+            q[robot.q_slice] = np.clip(q_robot, robot.lower, robot.upper)
     return tuple(  # type: ignore[return-value]
         SimulatedServo(r.lower, r.upper, r.velocity_limit, dt, q[r.q_slice])
         for r in (cell.fr, cell.gr)

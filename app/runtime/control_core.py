@@ -1,19 +1,24 @@
 """The control core: the control loop, the preference memories and their writer.
 
 It is what must keep time, and what owns the memories that the loop trains. The service
-runs it in a process of its own (:mod:`app.runtime.control_process`) or, with
-``LCP_CONTROL_PROCESS=false``, in a thread of the web server's process.
+runs it in a process of its own (:mod:`app.runtime.process_control`) or, with
+``LCP_CONTROL_PROCESS=false``, in threads of the web server's process
+(:mod:`app.runtime.local_control`); either way it is driven by the typed commands of
+:mod:`app.runtime.control_port`, carried out here by :meth:`ControlCore.apply`.
 """
 
 from __future__ import annotations
 
 import logging
 import time
+from concurrent.futures import Future
 from dataclasses import dataclass
+
+import numpy as np
 
 from app.accounts.operator_names import is_operator_name
 from app.control import CameraControlParameters, CellController
-from app.kinematics import CellModel
+from app.kinematics import CellModel, KinematicsError
 from app.learning import MRANError
 from app.learning.journaled_memory import JournaledMemory
 from app.learning.presets import preset_parameters
@@ -22,10 +27,25 @@ from app.loop.correction_recorder import CorrectionRecorder
 from app.loop.learning_camera import LearningCamera, ZoomParameters
 from app.loop.link_monitor import LinkMonitor
 from app.loop.safety import SafetySupervisor
+from app.runtime.control_port import (
+    Command,
+    ControlError,
+    LatchEStop,
+    MemoryFacts,
+    ReadTiming,
+    ReloadMemory,
+    ResetEStop,
+    ResetTiming,
+    SelectTool,
+    SetControllerConnected,
+    SetOperator,
+    StopCore,
+    SubmitInput,
+)
 from app.runtime.robot_drivers import close_drivers, make_drivers
 from app.settings import Settings
 from app.store.memory_writer import MemoryWriter
-from app.store.repository import Repository
+from app.store.repository import Repository, StoreError
 
 log = logging.getLogger(__name__)
 SHUTDOWN_RAMP_S = 0.15  # [s] the halt ramp (0.1 s) and a tick or two, before the loop stops
@@ -62,9 +82,77 @@ class ControlCore:
         self.links.stop()
         close_drivers(controller.fr_driver, controller.gr_driver)
 
+    def apply(self, command: Command) -> object:
+        """Carry out one command of the boundary; returns its answer (a Future of it
+        for a reload, which waits for the database). Raises ControlError."""
+        loop = self.loop
+        try:
+            match command:
+                case SubmitInput(sample):
+                    loop.submit_input(sample)
+                case SetControllerConnected(connected):
+                    loop.set_controller_connected(connected)
+                case SetOperator(operator):
+                    loop.set_operator(operator)
+                case LatchEStop(reason, by):
+                    loop.estop(reason, by=by)
+                case ResetEStop(by):
+                    return loop.reset_estop(by)
+                case SelectTool(tool):
+                    loop.select_tool(tool)
+                case ReloadMemory(operator, tool):
+                    return self.writer.request_reload(operator, tool)
+                case ReadTiming():
+                    return loop.timing()
+                case ResetTiming():
+                    loop.reset_timing()
+                case StopCore():
+                    pass
+                case _:
+                    raise ControlError("invalid", f"not a command: {type(command).__name__}")
+        except Exception as error:
+            raise as_control_error(error) from None
+        return None
 
-def build_control_core(settings: Settings, repository: Repository, cell: CellModel) -> ControlCore:
+    def memory_facts(self, operator: str, tool: str) -> MemoryFacts:
+        """The unit count and revisions of one key's memory."""
+        return MemoryFacts(self.memory.n_units(operator, tool), self.memory.revision(operator, tool),
+                           self.writer.committed_revision(operator, tool))
+
+
+def as_control_error(error: BaseException) -> ControlError:
+    """The boundary's error for an exception raised in the core."""
+    if isinstance(error, ControlError):
+        return error
+    if isinstance(error, KinematicsError):  # an unknown tool
+        return ControlError("not_found", str(error))
+    if isinstance(error, MRANError | ValueError | TypeError):
+        return ControlError("invalid", str(error))
+    if isinstance(error, RuntimeError):  # refused in this state (the robots move)
+        return ControlError("refused", str(error))
+    if isinstance(error, StoreError | TimeoutError):
+        return ControlError("unavailable", str(error))
+    log.exception("the control core failed", exc_info=error)
+    return ControlError("unavailable", f"the control core failed: {type(error).__name__}: {error}")
+
+
+def resolved(answer: object, timeout: float) -> object:
+    """``answer``, or the value of the Future it is (raising the boundary's error)."""
+    if not isinstance(answer, Future):
+        return answer
+    try:
+        return answer.result(timeout)
+    except Exception as error:
+        raise as_control_error(error) from None
+
+
+def build_control_core(settings: Settings, repository: Repository, cell: CellModel,
+                       resume: tuple[np.ndarray, np.ndarray] | None = None) -> ControlCore:
     """Load the stored memories, connect the robots and make the loop (not started).
+
+    ``resume``: the FR's and the GR's joint positions where a previous core stopped; the
+    simulated robots start there (held), not at their start poses, so that a restarted
+    core makes no jump (real robots report where they are themselves).
 
     The database must be migrated already; the loop starts on the first operator's
     memories (``admin`` if there is none yet) with the default tool mounted. Whenever an
@@ -85,7 +173,7 @@ def build_control_core(settings: Settings, repository: Repository, cell: CellMod
         writer.loaded(record.operator, record.tool, record.revision)
 
     period = 1.0 / settings.control_rate_hz  # [s]
-    fr, gr = make_drivers(settings, cell, period)
+    fr, gr = make_drivers(settings, cell, period, resume)
     controller = CellController(
         cell, fr, gr, period, CameraControlParameters(target_point=settings.target_point)
     )

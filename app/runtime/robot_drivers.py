@@ -5,6 +5,8 @@ from __future__ import annotations
 import logging
 import threading
 
+import numpy as np
+
 from app.control import RobotDriver, simulated_drivers
 from app.drivers.rsi import RsiConnectionError, RsiDriver, build_rsi_driver
 from app.drivers.rsi_process import RsiDriverProcess, build_rsi_driver_process
@@ -14,15 +16,17 @@ from app.settings import Settings
 log = logging.getLogger(__name__)
 
 
-def make_drivers(settings: Settings, cell: CellModel, period: float) -> tuple[RobotDriver, RobotDriver]:
+def make_drivers(settings: Settings, cell: CellModel, period: float,
+                 resume: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[RobotDriver, RobotDriver]:
     """The FR's and the GR's drivers; each real one is answering its robot already.
 
-    ``period`` [s] is the control loop's. A real robot is waited for at most
+    ``period`` [s] is the control loop's; ``resume``: where the simulated FR and GR start
+    (their start poses if None). A real robot is waited for at most
     ``rsi_connect_timeout_s`` (both at once); one that has not sent its first packet by
     then is logged with what to check, and its driver's fault keeps the loop halted
     until it does.
     """
-    fr, gr = simulated_drivers(cell, period)
+    fr, gr = simulated_drivers(cell, period, resume)
     drivers: dict[str, RobotDriver] = {"fr": fr, "gr": gr}
     for robot, choice, port, robot_host in (
         ("fr", settings.fr_driver, settings.fr_rsi_port, settings.fr_rsi_robot_host),

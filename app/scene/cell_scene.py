@@ -2,11 +2,11 @@
 
 :class:`CellScene` runs a :class:`viser.ViserServer` on loopback (the service relays its
 page and websocket, :mod:`app.api.scene_relay`) and its own thread at 20-30 Hz. That
-thread only *reads* ``service.loop.snapshot`` (an immutable object replaced every tick)
-and copies memory networks (``PreferenceMemory.network``): it never calls into the
-control loop. Per update it redraws the robots that moved, the camera's view cone and
+thread only *reads* the control port's state (an immutable object replaced every tick)
+and the committed memories in the database (:class:`~app.scene.stored_memories.StoredMemories`):
+it never calls into the control core. Per update it redraws the robots that moved, the camera's view cone and
 zoom axis, the tool trail and the viewports that look through the camera; the learned
-field and the units are redrawn only when the memory's revision of the shown
+field and the units are redrawn only when the committed revision of the shown
 (operator, tool) changes, and at most every ``field_interval`` seconds while the
 operator teaches.
 
@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import viser
 
+from app.learning.presets import preset_parameters
 from app.scene.camera_view import CameraView, look_through, release_view
 from app.scene.colour_scale import colour_limit
 from app.scene.field_grid import FieldGrid
@@ -37,14 +38,15 @@ from app.scene.scene_controls import CameraFollowers, ClientControls
 from app.scene.scene_thread import RateThread, ThreadStats
 from app.scene.scene_viewer import SceneViewer
 from app.scene.static_scene import add_static_scene, set_overview_camera
+from app.scene.stored_memories import StoredMemories
 from app.scene.tool_trail import ToolTrail
 
 if TYPE_CHECKING:
     from app.loop.control_loop import LoopSnapshot
+    from app.runtime.control_port import CoreState
     from app.service import Service
 
 log = logging.getLogger(__name__)
-OPERATORS_REFRESH_S = 1.0  # [s] between looks at the memory's operators
 REFUSED_CLOSE_CODE = 1008  # a websocket that did not come through the relay
 
 
@@ -102,7 +104,9 @@ class CellScene:
         self._arrivals: queue.SimpleQueue[tuple[viser.ClientHandle, SceneViewer] | int] = (
             queue.SimpleQueue())
         self._last_tick = -1
-        self._operators_at = -float("inf")
+        self.memories = StoredMemories(
+            service.repository, {**preset_parameters(service.settings.mran_preset),
+                                 **service.settings.mran_params})
         self._followed: set[int] = set()
 
     # -- life cycle ------------------------------------------------------------------------
@@ -231,16 +235,17 @@ class CellScene:
                 self.followers.add_client(client, True, toggle=False)
                 continue
             controls = ClientControls(client, self.tools, viewer, colour_limit(np.zeros(0)))
-            controls.offer_operators(self.service.memory.keys())
+            controls.offer_operators(self.memories.keys())
             self.controls[client.client_id] = controls
             self.followers.add_client(client, False)
             self.field.add_client(client)
 
     # -- one update ------------------------------------------------------------------------
     def _step(self) -> None:
-        snapshot = self.service.loop.snapshot
-        if snapshot is None or self.server is None:
+        state = self.service.control.state()
+        if state is None or self.server is None:
             return
+        snapshot = state.snapshot
         now = time.monotonic()
         self._admit_clients()
         trail = any(c.shows()[2] for c in self.controls.values())
@@ -250,12 +255,11 @@ class CellScene:
                 self._last_tick = snapshot.tick
             self.trail.set_visible(trail)
             self.trail.draw()
-        if now - self._operators_at >= OPERATORS_REFRESH_S:
-            keys = self.service.memory.keys()
+        if self.memories.refresh(now):
+            keys = self.memories.keys()
             for controls in self.controls.values():
                 controls.offer_operators(keys)
-            self._operators_at = now
-        self._update_fields(snapshot, now)
+        self._update_fields(state, now)
         self._update_followers()
 
     def _draw_motion(self, snapshot: LoopSnapshot, now: float) -> None:
@@ -271,15 +275,16 @@ class CellScene:
         )
         self.trail.add(now, cell.tool_position)
 
-    def _update_fields(self, snapshot: LoopSnapshot, now: float) -> None:
-        memory = self.service.memory
-        revisions: dict[tuple[str, str], int] = {}
+    def _update_fields(self, state: CoreState, now: float) -> None:
+        snapshot, memories = state.snapshot, self.memories
+        live = (snapshot.operator, snapshot.tool)
         for client_id, controls in list(self.controls.items()):
-            key = controls.selected_key(snapshot.operator, snapshot.tool)
-            if key not in revisions:
-                revisions[key] = memory.revision(*key)
-            picture = self.field.update(client_id, key, revisions[key],
-                                        lambda key=key: memory.network(*key), now)
+            key = controls.selected_key(*live)
+            # The live key's committed revision comes with each state; the others' with
+            # the last look at the database.
+            revision = state.memory.committed_revision if key == live else memories.revision(key)
+            picture = self.field.update(client_id, key, revision,
+                                        lambda key=key: memories.network(key), now)
             if picture is not None:
                 controls.describe_field(picture.title, picture.legend)
 

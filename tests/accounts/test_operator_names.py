@@ -74,6 +74,6 @@ def test_a_bad_stored_name_does_not_stop_the_service(tmp_path, monkeypatch):
     engine.dispose()
     with TestClient(create_app(Settings(data_dir=tmp_path))) as client:
         assert client.get("/api/health").json()["loop_running"] is True
-        assert client.app.state.service.loop.operator == "zed"
+        assert client.app.state.service.control.operator == "zed"
     monkeypatch.setenv("LCP_DATA_DIR", str(tmp_path))
     assert main(["operators", "remove", ""]) == 0, "the bad row can be removed"

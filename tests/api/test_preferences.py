@@ -9,6 +9,7 @@ import pytest
 from auth_helpers import ADMIN_PASSWORD, TOOL, bearer, login, memory_document, network_with_units
 from fastapi.testclient import TestClient
 
+from app.learning import MRAN
 from app.main import create_app
 from app.settings import Settings
 
@@ -41,10 +42,9 @@ def test_import_then_export_round_trips_into_a_fresh_database(client, tmp_path):
         login(other)
         other.post("/api/operators", json={"name": "bob", "password": "bobs-password"})
         assert other.put(f"/api/preferences/bob/{TOOL}", json=exported).status_code == 200
-        memory = other.app.state.service.memory
+        stored = MRAN.from_state(other.get(f"/api/preferences/bob/{TOOL}").json()["network"])
         grid = _grid()
-        np.testing.assert_array_equal(memory.network("bob", TOOL).predict_many(grid),
-                                      net.predict_many(grid))
+        np.testing.assert_array_equal(stored.predict_many(grid), net.predict_many(grid))
 
 
 def test_a_memory_of_1000_units_round_trips(client):
@@ -54,7 +54,7 @@ def test_a_memory_of_1000_units_round_trips(client):
     assert client.put(f"/api/preferences/admin/{TOOL}", json=document).status_code == 200
     exported = client.get(f"/api/preferences/admin/{TOOL}").json()
     assert exported["units"] == 1000
-    again = client.app.state.service.memory.network("admin", TOOL)
+    again = MRAN.from_state(exported["network"])
     grid = _grid()
     np.testing.assert_array_equal(again.predict_many(grid), net.predict_many(grid))
 
@@ -63,8 +63,11 @@ def test_the_running_loop_uses_an_imported_memory(client):
     service = client.app.state.service
     net = network_with_units(30)
     client.put(f"/api/preferences/admin/{TOOL}", json=memory_document("admin", TOOL, net))
-    p = service.loop.snapshot.report.position
-    assert service.memory.calc("admin", TOOL, p) == pytest.approx(net.predict_one(p))
+    state = service.control.state()  # the import answers once the loop uses it
+    assert state.memory.units == 30
+    report = state.snapshot.report
+    assert report.learned_offset == pytest.approx(net.predict_one(report.position))
+    assert client.get("/api/state").json()["memory"]["units"] == 30
 
 
 def test_operators_see_and_change_only_their_own_memories(client):
@@ -151,7 +154,8 @@ def test_forgetting_a_memory_returns_the_nominal_zoom(client):
     client.put(f"/api/preferences/admin/{TOOL}", json=memory_document("admin", TOOL, net))
     assert client.delete(f"/api/preferences/admin/{TOOL}").status_code == 204
     assert client.get(f"/api/preferences/admin/{TOOL}").status_code == 404
-    assert client.app.state.service.memory.calc("admin", TOOL, [2.0, 0.0, 1.0]) == 0.0
+    state = client.app.state.service.control.state()
+    assert state.memory.units == 0 and state.snapshot.report.learned_offset == 0.0
 
 
 def test_corrections_are_paged_and_private(client):
@@ -201,5 +205,5 @@ def test_an_import_at_one_cell_is_never_hidden_by_another_cells_newer_revision(t
         assert answer.status_code == 200 and answer.json()["revision"] == 3
         exported = b.get(f"/api/preferences/admin/{TOOL}").json()
         assert exported["revision"] == 3 and exported["units"] == 6, "what A reported is stored"
-        assert a.app.state.service.memory.n_units("admin", TOOL) == 6
-        assert a.app.state.service.writer.committed_revision("admin", TOOL) == 3
+        live = a.app.state.service.control.state().memory
+        assert live.units == 6 and live.committed_revision == 3

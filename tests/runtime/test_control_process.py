@@ -1,7 +1,9 @@
-"""The control core in its own process, seen through the service's proxies."""
+"""The control core in its own process, behind the control port: typed commands in,
+states out, typed errors, and a web side that a hung or dead core cannot stall."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import threading
@@ -13,13 +15,26 @@ import httpx
 import numpy as np
 import pytest
 from polling import wait_until
+from websockets.sync.client import connect
 
 from app.bench.server_process import start_server
-from app.kinematics import KinematicsError
-from app.learning import MRANError
+from app.learning import MRAN
+from app.learning.presets import preset_parameters
 from app.loop.joystick import JoystickInput
 from app.loop.safety import InputSample
-from app.runtime.control_client import ControlProcess, ControlProcessError
+from app.runtime.control_port import (
+    NOT_RESPONDING,
+    ControlError,
+    CoreState,
+    ReadTiming,
+    ReloadMemory,
+    ResetEStop,
+    SelectTool,
+    SetControllerConnected,
+    SetOperator,
+    SubmitInput,
+)
+from app.runtime.process_control import ESTOP_CONFIRM_S, ProcessControl
 from app.service import Service
 from app.settings import Settings
 
@@ -30,88 +45,142 @@ TOOL = "laser_vibrometer"
 def service(tmp_path: Path) -> Iterator[Service]:
     """A started service with the control core in its own process."""
     running = Service.build(Settings(data_dir=tmp_path, admin_password="control-process-tests"))
-    assert isinstance(running.control, ControlProcess)
+    assert isinstance(running.control, ProcessControl)
     running.start()
     yield running
     running.stop()
 
 
+def _state(service: Service) -> CoreState:
+    return service.control.state()
+
+
 def _send(service: Service, seq: int, **axes: float | bool) -> None:
-    service.loop.submit_input(InputSample(seq, JoystickInput(**axes), time.monotonic()))
+    service.control.send(SubmitInput(InputSample(seq, JoystickInput(**axes), time.monotonic())))
 
 
-def test_snapshots_arrive_and_the_loop_runs_in_another_process(service: Service) -> None:
-    first = service.loop.snapshot.tick
-    wait_until(lambda: service.loop.snapshot.tick >= first + 20)
-    assert service.loop.running and service.control.pid != os.getpid()
-    timing = service.loop.timing()
+def test_states_arrive_and_the_loop_runs_in_another_process(service: Service) -> None:
+    first = _state(service).snapshot.tick
+    wait_until(lambda: _state(service).snapshot.tick >= first + 20)
+    assert service.control.running and service.control.pid != os.getpid()
+    timing = service.control.ask(ReadTiming())
     assert timing["ticks"] > 0 and timing["rate_hz"] == 100.0
 
 
 def test_input_moves_the_gantry_robot_and_is_acknowledged(service: Service) -> None:
     acks: list[int] = []
-    service.loop.add_ack_listener(lambda seq, tick: acks.append(seq))
-    service.loop.set_controller_connected(True)
-    start = service.loop.snapshot.report.cell.tool_position.copy()
+    service.control.add_ack_listener(lambda seq, tick: acks.append(seq))
+    service.control.send(SetControllerConnected(True))
+    start = _state(service).snapshot.report.cell.tool_position.copy()
     seq = 0
     _send(service, seq, deadman=False)  # a fresh loop needs a release first
-    wait_until(lambda: service.loop.snapshot.decision.halt_reason == "deadman released")
+    wait_until(lambda: _state(service).snapshot.decision.halt_reason == "deadman released")
     end = time.monotonic() + 1.0
     while time.monotonic() < end:  # 50 Hz, as a console sends
         seq += 1
         _send(service, seq, x=1.0, deadman=True)
         time.sleep(0.02)
-    assert service.loop.snapshot.decision.mode == "running"
-    moved = service.loop.snapshot.report.cell.tool_position - start
+    assert _state(service).snapshot.decision.mode == "running"
+    moved = _state(service).snapshot.report.cell.tool_position - start
     assert moved[0] > 0.05 and abs(moved[1]) < 0.02
     assert acks and acks[-1] >= seq - 2 and acks == sorted(acks)
     _send(service, seq + 1, deadman=False)
-    wait_until(lambda: service.loop.snapshot.decision.mode == "halted")
+    wait_until(lambda: _state(service).snapshot.decision.mode == "halted")
 
 
-def test_errors_in_the_child_come_back_as_their_own_types(service: Service) -> None:
-    with pytest.raises(KinematicsError, match="unknown tool"):
-        service.loop.select_tool("no_such_tool")
-    with pytest.raises(MRANError):
-        service.memory.load("admin", TOOL, {"format": "not a network"})
-    service.loop.select_tool("gripper")
-    assert service.loop.tool == "gripper"
-    wait_until(lambda: service.loop.snapshot.tool == "gripper")
+def test_errors_in_the_child_come_back_as_typed_errors(service: Service) -> None:
+    with pytest.raises(ControlError, match="unknown tool") as unknown:
+        service.control.ask(SelectTool("no_such_tool"))
+    assert unknown.value.kind == "not_found"
+    with pytest.raises(ControlError) as unknown_operator:
+        service.control.ask(ReloadMemory("nobody", TOOL), timeout=5.0)
+    assert unknown_operator.value.kind in ("not_found", "invalid", "unavailable")
+    service.control.ask(SelectTool("gripper"))
+    assert service.control.tool == "gripper"
+    assert _state(service).snapshot.tool == "gripper"  # answered once a state shows it
 
 
-def test_a_memory_change_shows_in_the_next_snapshots(service: Service) -> None:
-    from app.learning import MRAN
+def test_a_tool_change_while_the_robots_move_is_refused(service: Service) -> None:
+    service.control.send(SetControllerConnected(True))
+    _send(service, 0, deadman=False)
+    wait_until(lambda: _state(service).snapshot.decision.halt_reason == "deadman released")
+    seq = 1
+    _send(service, seq, x=0.5, deadman=True)
+    wait_until(lambda: _state(service).snapshot.decision.mode == "running")
+    with pytest.raises(ControlError, match="moving") as refused:
+        service.control.ask(SelectTool("gripper"))
+    assert refused.value.kind == "refused"
+    assert _state(service).snapshot.tool == TOOL
 
+
+def test_a_stored_memory_shows_in_the_next_states(service: Service) -> None:
     net = MRAN.from_units(np.array([[2.0, 0.0, 1.0]]), np.full((1, 3), 0.3), np.array([0.2]),
-                          **service.memory.params)
-    service.memory.load("admin", TOOL, net.to_state(), revision=7)
-    assert service.memory.n_units("admin", TOOL) == 1  # never the older snapshot's 0
-    assert service.memory.calc("admin", TOOL, [2.0, 0.0, 1.0]) == pytest.approx(0.2)
-    service.writer.set_committed("admin", TOOL, 7)
-    assert service.writer.committed_revision("admin", TOOL) == 7
-    assert service.memory.forget("admin", TOOL) == 8
-    assert service.memory.n_units("admin", TOOL) == 0
+                          **preset_parameters(service.settings.mran_preset))
+    state = net.to_state()
+    record = service.repository.replace_memory("admin", TOOL, state=state, units=1,
+                                               parameters=state["params"], preset="test")
+    assert service.control.ask(ReloadMemory("admin", TOOL), timeout=5.0) == record.revision
+    facts = _state(service).memory  # never an older state's
+    assert facts.units == 1 and facts.committed_revision == record.revision
+    forgotten = service.repository.forget_memory("admin", TOOL)
+    service.control.ask(ReloadMemory("admin", TOOL), timeout=5.0)
+    facts = _state(service).memory
+    assert facts.units == 0 and facts.committed_revision == forgotten.revision
 
 
 def test_the_estop_latches_in_the_child(service: Service) -> None:
-    service.loop.estop("test e-stop")
-    wait_until(lambda: service.loop.snapshot.decision.mode == "estop")
-    assert service.loop.snapshot.decision.halt_reason == "test e-stop"
-    assert service.loop.reset_estop() is True
-    wait_until(lambda: service.loop.snapshot.decision.mode == "halted")
-    assert service.loop.reset_estop() is False
+    service.control.estop("test e-stop")
+    assert _state(service).snapshot.decision.mode == "estop"  # at once, on this side
+    wait_until(lambda: service.control._state.snapshot.decision.mode == "estop")  # the child's
+    time.sleep(2 * ESTOP_CONFIRM_S)
+    assert service.control.alive, "a child that confirmed the e-stop is not killed"
+    assert _state(service).snapshot.decision.halt_reason == "test e-stop"
+    assert service.control.reset_estop() is False
+    wait_until(lambda: _state(service).snapshot.decision.mode == "halted")
+    assert service.control.ask(ResetEStop()) is False, "no latch left"
 
 
 def test_a_dead_control_process_reads_as_an_estop(service: Service) -> None:
     os.kill(service.control.pid, signal.SIGKILL)
-    wait_until(lambda: not service.loop.running, timeout=5.0)
-    decision = service.loop.snapshot.decision
+    wait_until(lambda: not service.control.running, timeout=5.0)
+    decision = _state(service).snapshot.decision
     assert decision.mode == "estop" and "control process stopped" in decision.halt_reason
-    with pytest.raises(ControlProcessError):
-        service.loop.timing()
+    with pytest.raises(ControlError) as gone:
+        service.control.ask(ReadTiming())
+    assert gone.value.kind == "unavailable"
     _send(service, 1, deadman=True)  # dropped, never raises into the caller
-    service.loop.estop("pressed after the crash")  # nothing to stop: no error either
-    assert service.loop.snapshot.decision.mode == "estop"
+    service.control.estop("pressed after the crash")  # nothing to stop: no error either
+    assert _state(service).snapshot.decision.mode == "estop"
+
+
+def test_a_stopped_core_reads_as_halted_and_an_estop_kills_it(service: Service) -> None:
+    before = _state(service).snapshot
+    child = service.control.pid
+    os.kill(child, signal.SIGSTOP)
+    try:
+        wait_until(lambda: _state(service).snapshot.decision.halt_reason == NOT_RESPONDING,
+                   timeout=0.5)
+        assert _state(service).snapshot.decision.mode == "halted"
+        assert not service.control.running
+        with pytest.raises(ControlError, match="not responding"):
+            service.control.ask(ReadTiming())
+        for seq in range(1, 2 * 500):  # a backlog of input never blocks the sender
+            _send(service, seq, deadman=True)
+        service.control.estop("e-stop while the core hangs", by="admin")
+        decision = _state(service).snapshot.decision
+        assert decision.mode == "estop" and decision.halt_reason == "e-stop while the core hangs"
+        wait_until(lambda: not _alive(child), timeout=5.0)  # killed: it never confirmed
+        wait_until(lambda: not service.control.alive)  # and its end seen here
+    finally:
+        if _alive(child):
+            os.kill(child, signal.SIGCONT)
+    assert "did not confirm the e-stop" in _state(service).snapshot.decision.halt_reason
+    assert service.control.reset_estop(by="admin") is True  # a new core, from where it stood
+    after = _state(service).snapshot
+    assert service.control.running and service.control.pid != child
+    np.testing.assert_allclose(after.report.cell.gr_q, before.report.cell.gr_q, atol=1e-9)
+    np.testing.assert_allclose(after.report.cell.fr_q, before.report.cell.fr_q, atol=1e-6)
+    assert after.decision.mode == "halted"
 
 
 def _children(pid: int) -> list[int]:
@@ -135,14 +204,19 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
+def _control_children(pid: int) -> list[int]:
+    """The server's control process (its RSI driver processes would be its children)."""
+    return [child for child in _children(pid)
+            if "spawn_main" in (Path("/proc") / str(child) / "cmdline").read_text()]
+
+
 @pytest.mark.slow
 def test_the_child_halts_and_exits_when_the_server_is_killed(tmp_path: Path) -> None:
     server = start_server(tmp_path / "data")
     try:
-        children = _children(server.process.pid)
+        children = _control_children(server.process.pid)
         assert len(children) == 1
         child = children[0]
-        assert "app.runtime.control_process" in (Path("/proc") / str(child) / "cmdline").read_text()
         server.kill()
         wait_until(lambda: not _alive(child), timeout=15.0)
     finally:
@@ -156,8 +230,9 @@ def test_the_api_says_when_the_control_process_is_gone(tmp_path: Path) -> None:
     try:
         auth = {"Authorization": f"Bearer {server.login()}"}
         assert httpx.get(f"{server.http}/api/health").json()["loop_running"] is True
-        os.kill(_children(server.process.pid)[0], signal.SIGKILL)
+        os.kill(_control_children(server.process.pid)[0], signal.SIGKILL)
         wait_until(lambda: httpx.get(f"{server.http}/api/health").json()["loop_running"] is False)
+        assert httpx.get(f"{server.http}/api/health").status_code == 503
         state = httpx.get(f"{server.http}/api/state", headers=auth).json()
         assert state["mode"] == "estop" and "control process stopped" in state["halt_reason"]
         answer = httpx.put(f"{server.http}/api/session", json={"tool": "gripper"}, headers=auth)
@@ -171,30 +246,102 @@ def test_the_api_says_when_the_control_process_is_gone(tmp_path: Path) -> None:
         server.stop()
 
 
+def _next_state(socket, timeout: float = 2.0) -> dict:
+    """The next ``state`` message of a console websocket."""
+    end = time.monotonic() + timeout
+    while True:
+        message = json.loads(socket.recv(timeout=max(0.01, end - time.monotonic())))
+        if message["type"] == "state":
+            return message
+
+
+def _fresh_state(socket, timeout: float = 5.0) -> dict:
+    """A state sent after this call: the queued ones (in the client, and in the socket's
+    buffers behind it) are read past, until a state that had to be waited for."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        began = time.monotonic()
+        message = json.loads(socket.recv(timeout=max(0.01, end - began)))
+        if message["type"] == "state" and time.monotonic() - began > 0.005:
+            return message
+    raise TimeoutError("no fresh state")
+
+
+@pytest.mark.slow
+def test_a_hung_core_stalls_nothing_on_the_web_side(tmp_path: Path) -> None:
+    """SIGSTOP the control process: the state says halted within half a second, an e-stop
+    from a websocket is answered at once (long before the core is killed for not
+    confirming it), and REST and a second websocket keep answering throughout."""
+    server = start_server(tmp_path / "data")
+    child = _control_children(server.process.pid)[0]
+    token = server.login()
+    auth = {"Authorization": f"Bearer {token}"}
+    try:
+        with connect(server.ws, additional_headers=auth, open_timeout=10) as console, \
+                connect(server.ws, additional_headers=auth, open_timeout=10) as observer:
+            console.send(json.dumps({"type": "take_control"}))
+            before = _next_state(console)
+            os.kill(child, signal.SIGSTOP)
+            stopped_at = time.monotonic()
+            wait_until(lambda: _fresh_state(observer)["halt_reason"] == NOT_RESPONDING, timeout=0.5)
+            rest = httpx.get(f"{server.http}/api/state", headers=auth, timeout=2.0).json()
+            assert rest["mode"] == "halted" and rest["halt_reason"] == NOT_RESPONDING
+            health = httpx.get(f"{server.http}/api/health", timeout=2.0)
+            assert health.status_code == 503 and health.json()["loop_running"] is False
+            assert time.monotonic() - stopped_at < ESTOP_CONFIRM_S * 5  # nothing waited on it
+
+            _fresh_state(console)
+            console.send(json.dumps({"type": "estop"}))
+            sent = time.monotonic()
+            while (state := _next_state(console))["mode"] != "estop":
+                pass
+            answered = time.monotonic() - sent
+            assert _alive(child) and answered < ESTOP_CONFIRM_S, (
+                "the e-stop was answered while the core still hung, before its kill")
+            assert "e-stop from admin's console" in state["halt_reason"]
+            posted = httpx.post(f"{server.http}/api/estop", headers=auth, timeout=2.0)
+            assert posted.status_code == 200 and posted.json()["mode"] == "estop"
+            assert _fresh_state(observer)["mode"] == "estop"  # the second socket keeps answering
+            wait_until(lambda: not _alive(child), timeout=5.0)
+            wait_until(lambda: "did not confirm the e-stop" in _fresh_state(observer)["halt_reason"])
+
+            reset = httpx.post(f"{server.http}/api/estop/reset", headers=auth, timeout=30.0)
+            assert reset.status_code == 200 and "restarted" in reset.json()["halt_reason"]
+            after = _fresh_state(observer)
+            assert after["mode"] == "halted", after["halt_reason"]
+            np.testing.assert_allclose(after["gr"]["q"], before["gr"]["q"], atol=1e-6)
+            np.testing.assert_allclose(after["fr"]["q"], before["fr"]["q"], atol=1e-3)
+            assert httpx.get(f"{server.http}/api/health").status_code == 200
+    finally:
+        if _alive(child):
+            os.kill(child, signal.SIGCONT)
+        server.stop()
+
+
 def test_a_restarted_control_process_keeps_the_session_and_needs_a_new_deadman_press(
         service: Service) -> None:
-    service.loop.set_operator("admin")
-    service.loop.select_tool("gripper")
-    service.loop.set_controller_connected(True)
+    service.control.send(SetOperator("admin"))
+    service.control.ask(SelectTool("gripper"))
+    service.control.send(SetControllerConnected(True))
     first = service.control.pid
     os.kill(first, signal.SIGKILL)
-    wait_until(lambda: not service.loop.running, timeout=5.0)
-    service.control.restart()
-    assert service.loop.running and service.control.pid != first
-    assert service.loop.tool == "gripper"
-    wait_until(lambda: service.loop.snapshot.tool == "gripper")
+    wait_until(lambda: not service.control.running, timeout=5.0)
+    assert service.control.reset_estop() is True
+    assert service.control.running and service.control.pid != first
+    assert service.control.tool == "gripper"
+    wait_until(lambda: _state(service).snapshot.tool == "gripper")
     modes = set()
     for seq in range(1, 16):  # held through the crash, fresh at 50 Hz: not enough to move
         _send(service, seq, deadman=True)
         time.sleep(0.02)
-        modes.add(service.loop.snapshot.decision.mode)
+        modes.add(_state(service).snapshot.decision.mode)
     assert modes == {"halted"}
-    assert "deadman" in service.loop.snapshot.decision.halt_reason
+    assert "deadman" in _state(service).snapshot.decision.halt_reason
     _send(service, 16, deadman=False)
     time.sleep(0.02)
     _send(service, 17, deadman=True)
-    wait_until(lambda: service.loop.snapshot.decision.mode == "running")
-    with pytest.raises(ControlProcessError, match="running"):
+    wait_until(lambda: _state(service).snapshot.decision.mode == "running")
+    with pytest.raises(ControlError, match="running"):
         service.control.restart()
 
 
@@ -244,9 +391,9 @@ def test_a_pinned_control_process_has_its_cpu_and_the_web_server_keeps_off_it(
         server_cpus = [_cpus_allowed(os.getpid(), t) for t in _thread_ids(os.getpid())]
         if len(ours) > 1:  # with one CPU only, the web server shares it (and says so)
             assert all(cpus == ours - {cpu} for cpus in server_cpus)
-        first = running.loop.snapshot.tick
-        wait_until(lambda: running.loop.snapshot.tick >= first + 100)  # it keeps time
-        assert running.loop.timing()["rate_hz"] == 250.0
+        first = running.control.state().snapshot.tick
+        wait_until(lambda: running.control.state().snapshot.tick >= first + 100)  # it keeps time
+        assert running.control.ask(ReadTiming())["rate_hz"] == 250.0
         cpu_before, began = _process_cpu_seconds(child), time.monotonic()
         time.sleep(1.0)
         busy = (_process_cpu_seconds(child) - cpu_before) / (time.monotonic() - began)
@@ -262,6 +409,6 @@ def test_a_cpu_the_machine_does_not_have_stops_the_start_with_the_reason(tmp_pat
     missing = (os.cpu_count() or 1) + 64
     failing = Service.build(Settings(data_dir=tmp_path, admin_password="control-process-tests",
                                      control_cpu=missing))
-    with pytest.raises(ControlProcessError, match=f"cannot pin to CPUs \\[{missing}\\]"):
+    with pytest.raises(ControlError, match=f"cannot pin to CPUs \\[{missing}\\]"):
         failing.start()
-    assert os.sched_getaffinity(0) == ours and not failing.loop.running
+    assert os.sched_getaffinity(0) == ours and not failing.control.running

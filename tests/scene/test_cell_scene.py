@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from polling import wait_until
 from scene_helpers import ViserTestClient, admitted_client, client_message
+from stored_memory import live_key, store_memory
 
 from app.kinematics.configuration import CellConfiguration
 from app.learning.mran import MRAN
@@ -25,7 +26,8 @@ from app.service import Service
 def publish(service: Service, *, fr_q: np.ndarray | None = None, gr_q: np.ndarray | None = None,
             tool: str | None = None) -> None:
     """Replace the loop's snapshot by the next tick with these joints (as the loop does)."""
-    snapshot = service.loop.snapshot
+    loop = service.control.core.loop
+    snapshot = loop.snapshot
     cell = snapshot.report.cell
     cell = dataclasses.replace(
         cell,
@@ -33,7 +35,7 @@ def publish(service: Service, *, fr_q: np.ndarray | None = None, gr_q: np.ndarra
         gr_q=cell.gr_q if gr_q is None else gr_q,
     )
     report = dataclasses.replace(snapshot.report, cell=cell)
-    service.loop.snapshot = dataclasses.replace(
+    loop.snapshot = dataclasses.replace(
         snapshot, tick=snapshot.tick + 1, report=report, tool=tool or snapshot.tool
     )
 
@@ -64,7 +66,7 @@ def test_scene_serves_viser_on_a_loopback_port(scene: CellScene) -> None:
 
 
 def test_robots_follow_changing_snapshots(service: Service, scene: CellScene) -> None:
-    cell = service.loop.snapshot.report.cell
+    cell = service.control.state().snapshot.report.cell
     fr_q = cell.fr_q + np.deg2rad([10.0, -5.0, 5.0, 0.0, 10.0, 0.0])
     gr_q = cell.gr_q + np.array([0.1, -0.05, 0.05, 0.0, 0.0, 0.0, 0.0, 0.1, 0.0])
     publish(service, fr_q=fr_q, gr_q=gr_q)
@@ -97,20 +99,22 @@ def overview(scene: CellScene):
 
 def test_field_redraws_only_when_the_revision_changes(service: Service, scene: CellScene,
                                                       overview: int) -> None:
-    snapshot = service.loop.snapshot
-    key = (snapshot.operator, snapshot.tool)
+    snapshot = service.control.state().snapshot
+    key = live_key(service)
     steps_pass(scene)
     wait_until(lambda: scene.field.key == key
-               and scene.field.revision == service.memory.revision(*key))
+               and scene.field.revision == service.control.state().memory.committed_revision)
     drawn = scene.field.redraws
     steps_pass(scene, 10)
     assert scene.field.redraws == drawn  # ten updates, no new revision: no redraw
 
-    service.memory.train(*key, snapshot.report.cell.tool_position, 0.05)  # grows a unit
-    wait_until(lambda: scene.field.revision == service.memory.revision(*key))
+    tool = snapshot.report.cell.tool_position
+    revision = store_memory(service, key, MRAN.from_units(  # a 5 cm offset at the tool
+        np.array([tool]), np.full((1, 3), 0.1), np.array([0.05])))
+    wait_until(lambda: scene.field.revision == revision)
     assert scene.field.redraws == drawn + 1
-    assert scene.field.total_units == service.memory.network(*key).n_units >= 1
-    assert scene.field.shown_points > 0  # a 5 cm offset shows around the tool
+    assert scene.field.total_units == 1
+    assert scene.field.shown_points > 0  # the offset shows around the tool
 
 
 def _load_units(service: Service, key: tuple[str, str], count: int, seed: int) -> None:
@@ -118,19 +122,19 @@ def _load_units(service: Service, key: tuple[str, str], count: int, seed: int) -
     centres = service.cell.description.sample_work_points(count, rng)
     widths = np.full((count, 3), 0.05)
     weights = rng.uniform(-0.1, 0.1, count)
-    service.memory.load(*key, MRAN.from_units(centres, widths, weights).to_state())
+    store_memory(service, key, MRAN.from_units(centres, widths, weights))
 
 
 @pytest.mark.parametrize("count", [7, MAX_UNITS_DRAWN + 50])
 def test_units_are_drawn_with_their_count_capped(service: Service, scene: CellScene,
                                                  overview: int, count: int) -> None:
-    key = (service.loop.snapshot.operator, "gripper")
+    key = (live_key(service)[0], "gripper")
     _load_units(service, key, count, seed=count)
     controls = scene.controls[overview]
     controls.tool.value = "gripper"
     try:
         wait_until(lambda: scene.field.key == key
-                   and scene.field.revision == service.memory.revision(*key))
+                   and scene.field.revision == service.repository.memory(*key).revision)
         assert scene.field.total_units == count
         assert scene.field.shown_units == min(count, MAX_UNITS_DRAWN)
     finally:
@@ -139,7 +143,7 @@ def test_units_are_drawn_with_their_count_capped(service: Service, scene: CellSc
 
 def test_an_admin_may_choose_another_operators_field(service: Service, scene: CellScene,
                                                      overview: int) -> None:
-    key = ("someone_else", service.loop.snapshot.tool)
+    key = ("someone_else", live_key(service)[1])
     _load_units(service, key, 3, seed=1)
     controls = scene.controls[overview]
     wait_until(lambda: "someone_else" in controls.operator.options)
@@ -151,12 +155,12 @@ def test_an_admin_may_choose_another_operators_field(service: Service, scene: Ce
         assert "someone_else" in controls.title.content  # the browser's own legend says whose
     finally:
         controls.operator.value = LIVE
-    live = (service.loop.snapshot.operator, key[1])
+    live = (live_key(service)[0], key[1])
     wait_until(lambda: scene.field.picture_of(overview).key == live)
 
 
 def test_an_operator_is_offered_only_their_own_field(service: Service, scene: CellScene) -> None:
-    _load_units(service, ("someone_else", service.loop.snapshot.tool), 3, seed=2)
+    _load_units(service, ("someone_else", live_key(service)[1]), 3, seed=2)
     client, client_id = admitted_client(scene, SceneViewer("ada", False, "cell"))
     try:
         steps_pass(scene, 3)
@@ -167,7 +171,7 @@ def test_an_operator_is_offered_only_their_own_field(service: Service, scene: Ce
 
 def test_each_browser_chooses_its_own_field(service: Service, scene: CellScene,
                                             overview: int) -> None:
-    key = ("someone_else", service.loop.snapshot.tool)
+    key = ("someone_else", live_key(service)[1])
     _load_units(service, key, 4, seed=3)
     other, other_id = admitted_client(scene, SceneViewer("admin", True, "cell"))
     controls = scene.controls[other_id]
@@ -177,7 +181,7 @@ def test_each_browser_chooses_its_own_field(service: Service, scene: CellScene,
         wait_until(lambda: scene.field.picture_of(other_id) is not None
                    and scene.field.picture_of(other_id).key == key)
         steps_pass(scene, 3)
-        live = (service.loop.snapshot.operator, service.loop.snapshot.tool)
+        live = live_key(service)
         assert scene.field.picture_of(overview).key == live  # the first browser kept its own
         assert scene.controls[overview].operator.value == LIVE
     finally:
@@ -192,13 +196,13 @@ def _gui_update(handle, value: object) -> bytes:
 @pytest.mark.parametrize("value", ["bob", "", "x" * 20_000_000])
 def test_a_field_the_viewer_may_not_choose_is_never_drawn(service: Service, scene: CellScene,
                                                            value: str) -> None:
-    _load_units(service, ("bob", service.loop.snapshot.tool), 3, seed=4)
+    _load_units(service, ("bob", live_key(service)[1]), 3, seed=4)
     client, client_id = admitted_client(scene, SceneViewer("ada", False, "cell"))
     try:
         controls = scene.controls[client_id]
         client.send(_gui_update(controls.operator, value))
         steps_pass(scene, 5)
-        live = (service.loop.snapshot.operator, service.loop.snapshot.tool)
+        live = live_key(service)
         assert scene.field.picture_of(client_id).key == live
         assert controls.operator.value == LIVE  # put back, for this browser only
         assert scene.stats().errors == 0

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from polling import wait_until
 from scene_helpers import RelayServer
+from stored_memory import live_key, store_memory
 
 from app.learning.mran import MRAN
 from app.scene import CellScene
@@ -34,8 +35,7 @@ def taught(service: Service) -> None:
     rng = np.random.default_rng(6)
     centres = service.cell.description.sample_work_points(200, rng)
     network = MRAN.from_units(centres, np.full((200, 3), 0.05), rng.uniform(-0.1, 0.1, 200))
-    snapshot = service.loop.snapshot
-    service.memory.load(snapshot.operator, snapshot.tool, network.to_state())
+    store_memory(service, live_key(service), network)
 
 
 @pytest.fixture

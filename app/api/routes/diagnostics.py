@@ -4,6 +4,7 @@ from fastapi import APIRouter
 
 from app.api.deps import ServiceDep
 from app.api.messages import LoopTiming
+from app.runtime.control_port import ReadTiming, ResetTiming
 
 router = APIRouter(prefix="/api/diagnostics", tags=["diagnostics"])
 
@@ -11,11 +12,11 @@ router = APIRouter(prefix="/api/diagnostics", tags=["diagnostics"])
 @router.get("/loop", response_model=LoopTiming)
 def read_loop_timing(service: ServiceDep) -> LoopTiming:
     """How long the latest control ticks took and how many were late."""
-    return LoopTiming(**service.loop.timing())
+    return LoopTiming(**service.control.ask(ReadTiming()))
 
 
 @router.post("/loop/reset", response_model=LoopTiming)
 def reset_loop_timing(service: ServiceDep) -> LoopTiming:
     """Start the timing figures afresh (before a measurement)."""
-    service.loop.reset_timing()
-    return LoopTiming(**service.loop.timing())
+    service.control.ask(ResetTiming())
+    return LoopTiming(**service.control.ask(ReadTiming()))

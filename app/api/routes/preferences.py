@@ -22,10 +22,12 @@ from app.api.deps import CurrentOperator, ServiceDep
 from app.api.messages import MemoryDocument, PreferenceSummary
 from app.learning import MRAN, MRANError
 from app.learning.preference_memory import GLOBAL_EKF_MAX_UNITS, unit_bound
+from app.runtime.control_port import ReloadMemory
 from app.store.repository import OperatorRecord, StoreError
 
 router = APIRouter(prefix="/api/preferences", tags=["preferences"])
 log = logging.getLogger(__name__)
+RELOAD_TIMEOUT_S = 5.0  # [s] for the loop to load a stored memory (it reads the database)
 
 
 def _check_access(service, caller: OperatorRecord, operator: str, tool: str) -> None:
@@ -59,7 +61,7 @@ def _use_now(service, operator: str, tool: str) -> None:
     (its process is restarting, the database just went away), it loads it later, when the
     writer tries again or the operator next takes control."""
     try:
-        service.writer.reload(operator, tool)
+        service.control.ask(ReloadMemory(operator, tool), timeout=RELOAD_TIMEOUT_S)
     except Exception as error:
         log.warning("the memory of %s for %s is stored; the loop will load it later: %s",
                     operator, tool, error)

@@ -12,9 +12,9 @@ router = APIRouter(prefix="/api", tags=["state"])
 @router.get("/state", response_model=StateMessage)
 def read_state(service: ServiceDep, request: Request) -> StateMessage:
     """The controller's latest state."""
-    snapshot = service.loop.snapshot
-    if snapshot is None:
+    core_state = service.control.state()
+    if core_state is None:
         raise HTTPException(503, "the control loop has not ticked yet")
     hub = request.app.state.hub
-    return state_message(service, snapshot, controller=False,
+    return state_message(service, core_state, controller=False,
                          controller_name=hub.controller_name, observers=hub.observers)

@@ -1,0 +1,239 @@
+"""The control core's process: what runs in the child that
+:class:`app.runtime.process_control.ProcessControl` starts.
+
+The control loop must keep a 4 ms period at 250 Hz. In the web server's process it shares
+one GIL with the event loop, the JSON and pydantic work of every message, the 3D scene
+and the database writer, and a tick waits whenever one of them holds it. Here the child
+runs only the loop, the memories it trains and their writer, and talks to the service
+over two one-way pipes of :mod:`multiprocessing`:
+
+- ``commands`` (service to child): the boundary's notices as they are, and questions
+  wrapped in :class:`Asked` with an id;
+- ``events`` (child to service): :class:`Ready` (or :class:`Failed`) once, then
+  :class:`InputApplied` from the loop thread as soon as a tick has applied an input,
+  :class:`CoreState` from a publisher thread (every tick that acknowledges input, and at
+  least every :data:`PUBLISH_INTERVAL`), and :class:`Answered` / :class:`Refused` for
+  each question (a reload, which waits for the database, is answered from the writer's
+  thread when done, so that input keeps flowing meanwhile).
+
+When the service's process ends, even killed, the command pipe reaches its end of file:
+the child halts the robots, commits what is pending and exits. SIGINT is ignored (a
+Ctrl-C reaches the whole process group, and the service stops the child itself); SIGTERM
+stops it the same careful way.
+"""
+
+from __future__ import annotations
+
+import logging
+import signal
+import sys
+import threading
+import time
+from concurrent.futures import Future
+from dataclasses import dataclass
+from multiprocessing.connection import Connection
+
+import numpy as np
+
+from app.kinematics import CellModel, load_cell_description
+from app.loop.control_loop import LoopSnapshot
+from app.runtime.control_core import ControlCore, as_control_error, build_control_core
+from app.runtime.control_port import ControlError, CoreState, Question, StopCore
+from app.runtime.cpu_affinity import pin_process
+from app.settings import Settings
+from app.store.database import make_engine
+from app.store.repository import Repository
+
+log = logging.getLogger(__name__)
+PUBLISH_INTERVAL = 0.008  # [s] longest time between two published snapshots (125 Hz)
+SWITCH_INTERVAL = 0.0002  # [s] longest a thread keeps the GIL while another waits
+
+
+@dataclass(frozen=True)
+class Asked:
+    """A question of the service, with the id its answer carries."""
+
+    id: int
+    question: Question
+
+
+@dataclass(frozen=True)
+class Ready:
+    """The core is built and its loop runs: its first state."""
+
+    state: CoreState
+
+
+@dataclass(frozen=True)
+class Failed:
+    """The core could not be built (the service reports it and does not start)."""
+
+    message: str
+
+
+@dataclass(frozen=True)
+class InputApplied:
+    """A tick has applied input ``seq``."""
+
+    seq: int
+    tick: int
+
+
+@dataclass(frozen=True)
+class Answered:
+    """The answer to question ``id``; states of ticks after ``tick`` show its effect."""
+
+    id: int
+    value: object
+    tick: int
+
+
+@dataclass(frozen=True)
+class Refused:
+    """Question ``id`` failed."""
+
+    id: int
+    error: ControlError
+
+
+class EventSender:
+    """The child's end of the events pipe, shared by its threads."""
+
+    def __init__(self, events: Connection) -> None:
+        self._events = events
+        self._lock = threading.Lock()
+
+    def send(self, message: object) -> bool:
+        """Send one message; False once the service is gone."""
+        try:
+            with self._lock:
+                self._events.send(message)
+        except (OSError, ValueError):
+            return False
+        return True
+
+
+class SnapshotPublisher:
+    """Sends the loop's states to the service from a thread of its own.
+
+    The loop only sets an event after each tick; pickling and sending happen here,
+    while the loop sleeps to its next deadline.
+    """
+
+    def __init__(self, core: ControlCore, sender: EventSender) -> None:
+        self.core = core
+        self.sender = sender
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="snapshot-publisher", daemon=True)
+
+    def wake(self, _snapshot: LoopSnapshot) -> None:
+        """Called by the loop thread after each tick: returns at once."""
+        self._wake.set()
+
+    def acknowledge(self, seq: int, tick: int) -> None:
+        """Called by the loop thread when input ``seq`` is applied: a few bytes, sent at
+        once, so that the console's round trip does not wait for a snapshot."""
+        self.sender.send(InputApplied(seq, tick))
+
+    def start(self) -> None:
+        """Start publishing."""
+        self._thread.start()
+
+    def stop(self) -> None:
+        """Publish the last state and stop."""
+        self._stop.set()
+        self._wake.set()
+        self._thread.join(timeout=2.0)
+
+    def _run(self) -> None:
+        last_tick, last_seq, last_sent = -1, None, 0.0
+        while True:
+            self._wake.wait(0.1)
+            self._wake.clear()
+            snapshot = self.core.loop.snapshot
+            stopping = self._stop.is_set()
+            if snapshot is not None and snapshot.tick != last_tick:
+                now = time.monotonic()
+                if stopping or snapshot.seq_ack != last_seq or now - last_sent >= PUBLISH_INTERVAL:
+                    state = CoreState(snapshot, self.core.memory_facts(snapshot.operator, snapshot.tool))
+                    if not self.sender.send(state):
+                        return
+                    last_tick, last_seq, last_sent = snapshot.tick, snapshot.seq_ack, now
+            if stopping:
+                return
+
+
+def run(settings: Settings, resume: tuple[np.ndarray, np.ndarray] | None,
+        commands: Connection, events: Connection) -> None:
+    """The child's entry point: build the core, run it, carry out the service's commands
+    until it stops the child or goes away."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _raise_exit)
+    # The publisher, the command reader and the writer share this process's GIL with the
+    # loop: a short switch interval hands it back to the loop soon after its sleep ends.
+    sys.setswitchinterval(SWITCH_INTERVAL)
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s control: %(message)s")
+    sender = EventSender(events)
+    try:
+        if settings.control_cpu is not None:  # before any thread starts: they inherit it
+            pin_process({settings.control_cpu})
+            log.info("pinned to CPU %d", settings.control_cpu)
+        repository = Repository(make_engine(settings.resolved_database_url))
+        cell = CellModel(load_cell_description(settings.cell_file))
+        core = build_control_core(settings, repository, cell, resume)
+    except Exception as error:  # the service reports it and does not start
+        sender.send(Failed(f"{type(error).__name__}: {error}"))
+        return
+    snapshot = core.loop.snapshot
+    sender.send(Ready(CoreState(snapshot, core.memory_facts(snapshot.operator, snapshot.tool))))
+    publisher = SnapshotPublisher(core, sender)
+    core.loop.add_tick_listener(publisher.wake)
+    core.loop.add_ack_listener(publisher.acknowledge)
+    core.start()
+    publisher.start()
+    try:
+        _carry_out(core, commands, sender)
+    finally:
+        core.stop()
+        publisher.stop()
+        events.close()
+
+
+def _raise_exit(_signum: int, _frame: object) -> None:
+    raise SystemExit(0)
+
+
+def _carry_out(core: ControlCore, commands: Connection, sender: EventSender) -> None:
+    """Carry out the service's commands until :class:`StopCore` or the end of the pipe."""
+    while True:
+        try:
+            message = commands.recv()
+        except (EOFError, OSError):
+            log.warning("the service's process is gone: halting and committing")
+            return
+        if not isinstance(message, Asked):
+            try:
+                core.apply(message)
+            except Exception:  # a bad notice must not stop the loop's process
+                log.exception("notice %r failed", message)
+            continue
+        try:
+            value = core.apply(message.question)
+        except ControlError as error:
+            answer: object = Refused(message.id, error)
+        else:
+            if isinstance(value, Future):  # answered when done, from the thread that ends it
+                value.add_done_callback(
+                    lambda done, asked=message: sender.send(_answer_of(core, asked, done)))
+                continue
+            answer = Answered(message.id, value, core.loop.snapshot.tick)
+        if not sender.send(answer) or isinstance(message.question, StopCore):
+            return
+
+
+def _answer_of(core: ControlCore, asked: Asked, done: Future) -> Answered | Refused:
+    error = done.exception()
+    if error is not None:
+        return Refused(asked.id, as_control_error(error))
+    return Answered(asked.id, done.result(), core.loop.snapshot.tick)
