@@ -1,4 +1,8 @@
-"""Dependencies of the routes: the running service and the logged-in operator."""
+"""Dependencies of the routes: the running service and the logged-in operator.
+
+The session check itself is :mod:`app.api.authentication` (shared with ``/ws`` and the
+scene relay); its names are re-exported here.
+"""
 
 from __future__ import annotations
 
@@ -6,10 +10,22 @@ from typing import Annotated
 
 from fastapi import Depends, HTTPException, Request
 
+from app.api.authentication import (
+    SESSION_COOKIE,
+    CurrentSession,
+    OperatorSession,
+    authenticate,
+    current_session,
+    token_from,
+)
 from app.service import Service
 from app.store.repository import OperatorRecord
 
-SESSION_COOKIE = "lcp_session"
+__all__ = [
+    "SESSION_COOKIE", "AdminOperator", "CurrentOperator", "CurrentSession", "OperatorSession",
+    "ServiceDep", "admin_operator", "authenticate", "current_operator", "current_session",
+    "get_service", "token_from",
+]
 
 
 def get_service(request: Request) -> Service:
@@ -20,22 +36,9 @@ def get_service(request: Request) -> Service:
 ServiceDep = Annotated[Service, Depends(get_service)]
 
 
-def token_from(headers, cookies) -> str | None:
-    """The session token of a request: ``Authorization: Bearer`` first, then the cookie."""
-    authorization = headers.get("authorization", "")
-    scheme, _, value = authorization.partition(" ")
-    if scheme.lower() == "bearer" and value.strip():
-        return value.strip()
-    return cookies.get(SESSION_COOKIE) or None
-
-
-def current_operator(request: Request, service: ServiceDep) -> OperatorRecord:
+async def current_operator(session: CurrentSession) -> OperatorRecord:
     """The operator of the request's session; 401 without a valid one."""
-    token = token_from(request.headers, request.cookies)
-    operator = service.repository.session_operator(token) if token else None
-    if operator is None:
-        raise HTTPException(401, "log in first", headers={"WWW-Authenticate": "Bearer"})
-    return operator
+    return session.operator
 
 
 CurrentOperator = Annotated[OperatorRecord, Depends(current_operator)]

@@ -37,11 +37,12 @@ import gzip
 import logging
 import re
 from dataclasses import dataclass
+from functools import partial
 from typing import Annotated
 
 import httpx
 import websockets
-from fastapi import APIRouter, Depends, HTTPException, WebSocket, WebSocketException
+from fastapi import APIRouter, Depends, HTTPException, WebSocket
 from starlette.concurrency import run_in_threadpool
 from starlette.requests import HTTPConnection, Request
 from starlette.responses import Response
@@ -49,6 +50,7 @@ from starlette.websockets import WebSocketDisconnect, WebSocketState
 from websockets.asyncio.client import ClientConnection
 from websockets.asyncio.client import connect as ws_connect
 
+from app.api.authentication import authenticate, service_of, session_holds, token_from
 from app.api.scene_tickets import SceneTickets
 from app.scene.scene_admissions import ADMISSION_HEADER
 from app.scene.scene_viewer import SceneViewer
@@ -85,54 +87,33 @@ def scene_tickets(connection: HTTPConnection) -> SceneTickets:
     return state.scene_tickets
 
 
-def _origin_allowed(connection: HTTPConnection, allowed: list[str]) -> bool:
-    """No Origin (not a browser), the service's own, or one on the allow-list."""
-    origin = connection.headers.get("origin")
-    if origin is None:
-        return True
-    host = connection.headers.get("host", "")
-    return origin in {f"http://{host}", f"https://{host}"} or origin in allowed
-
-
 async def scene_access(connection: HTTPConnection) -> SceneAccess:
     """Who may see the scene: every request and websocket of the relay depends on this.
 
     A logged-in operator (session cookie or bearer token, or a ticket of a live session
     in the path), and for a websocket an allowed ``Origin`` too: 401 for a page, a 1008
-    close for a websocket.
+    close for a websocket. The check is the service's one,
+    :func:`app.api.authentication.authenticate`; only where the token comes from (a
+    ticket) is the relay's. A ticket whose session is refused is revoked.
     """
-    from app.api.deps import token_from
-
-    service = getattr(connection.app.state, "service", None)
     ticket = connection.path_params.get("ticket")
     if ticket is not None:
-        token = scene_tickets(connection).session_token(ticket)
+        tickets = scene_tickets(connection)
+        token = tickets.session_token(ticket)
+        on_refused = partial(tickets.revoke, ticket)
     else:
         token = token_from(connection.headers, connection.cookies)
-    is_websocket = connection.scope["type"] == "websocket"
-    if is_websocket and service is not None and not _origin_allowed(
-        connection, service.settings.allowed_origins
-    ):
-        raise WebSocketException(code=1008, reason="origin not allowed")
-    operator = None
-    if service is not None and token:
-        operator = await run_in_threadpool(service.repository.session_operator, token)
-    if operator is None:
-        if ticket is not None:
-            scene_tickets(connection).revoke(ticket)
-        if is_websocket:
-            raise WebSocketException(code=1008, reason="log in first")
-        raise HTTPException(status_code=401, detail="log in first")
-    return SceneAccess(operator.name, operator.role == "admin", token)
+        on_refused = None
+    session = await run_in_threadpool(authenticate, connection, token, on_refused)
+    return SceneAccess(session.operator.name, session.operator.role == "admin", session.token)
 
 
 async def session_alive(connection: HTTPConnection, access: SceneAccess) -> bool:
     """Whether ``access``'s session still holds (the check :func:`scene_access` makes)."""
-    service = getattr(connection.app.state, "service", None)
+    service = service_of(connection)
     if access.session_token is None or service is None:
         return True
-    operator = await run_in_threadpool(service.repository.session_operator, access.session_token)
-    return operator is not None and operator.name == access.operator
+    return await run_in_threadpool(session_holds, service, access.session_token, access.operator)
 
 
 SceneAccessDep = Annotated[SceneAccess, Depends(scene_access)]

@@ -3,7 +3,9 @@
 The handshake needs a session (cookie or ``Authorization: Bearer``) and, when the client
 sends an ``Origin`` (browsers do), one on the allow-list: the service's own origin and
 ``LCP_ALLOWED_ORIGINS``. CORS does not cover websockets, so this check is the only guard
-against another site's page driving the robots with the operator's cookie.
+against another site's page driving the robots with the operator's cookie. Both are the
+route's dependency :func:`app.api.authentication.current_session` (the Origin first; a
+refusal closes the handshake with 1008), the same check as the REST routes'.
 
 Each connection runs two tasks: a reader that validates every message and hands good
 input to the control loop, and a writer that sends the state at ``state_rate_hz`` and,
@@ -32,8 +34,8 @@ from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from pydantic import TypeAdapter, ValidationError
 
 from app.accounts.tokens import token_digest
+from app.api.authentication import CurrentSession, session_holds
 from app.api.connections import Connection, ConnectionHub
-from app.api.deps import token_from
 from app.api.messages import (
     AckMessage,
     ClientMessage,
@@ -67,29 +69,12 @@ def describe(error: ValidationError) -> str:
     return "; ".join(parts)
 
 
-def origin_allowed(websocket: WebSocket, allowed: list[str]) -> bool:
-    """No Origin (not a browser), the service's own origin, or one on the allow-list."""
-    origin = websocket.headers.get("origin")
-    if origin is None:
-        return True
-    host = websocket.headers.get("host", "")
-    own = {f"http://{host}", f"https://{host}"}
-    return origin in own or origin in allowed
-
-
 @router.websocket("/ws")
-async def joystick_socket(websocket: WebSocket) -> None:
-    """The console's live connection."""
+async def joystick_socket(websocket: WebSocket, session: CurrentSession) -> None:
+    """The console's live connection (``session``: allowed Origin and a valid session)."""
     service: Service = websocket.app.state.service
     hub: ConnectionHub = websocket.app.state.hub
-    if not origin_allowed(websocket, service.settings.allowed_origins):
-        await websocket.close(code=1008, reason="origin not allowed")
-        return
-    token = token_from(websocket.headers, websocket.cookies)
-    operator = service.repository.session_operator(token) if token else None
-    if operator is None:
-        await websocket.close(code=1008, reason="log in first")
-        return
+    token, operator = session.token, session.operator
     await websocket.accept()
     connection = hub.join(operator.name, operator.role, token_digest(token))
     if connection.controller:
@@ -139,17 +124,17 @@ async def _guard_session(service: Service, connection: Connection, token: str,
             await asyncio.wait_for(connection.ended.wait(), SESSION_CHECK_INTERVAL)
             return
         try:
-            current = await asyncio.to_thread(service.repository.session_operator, token)
+            holds = await asyncio.to_thread(session_holds, service, token, operator)
         except Exception:  # the database is unreachable: it cannot vouch for the session
             failures += 1
             log.warning("could not check %s's session (%d in a row)", operator, failures,
                         exc_info=failures == 1)
             if failures < SESSION_CHECK_FAILURES:
                 continue
-            current = None
+            holds = False
         else:
             failures = 0
-        if current is None or current.name != operator:
+        if not holds:
             log.info("%s's session has ended: closing their console connection", operator)
             connection.ended.set()
             return

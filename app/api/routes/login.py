@@ -12,7 +12,8 @@ from starlette.concurrency import run_in_threadpool
 
 from app.accounts.passwords import verify_password
 from app.accounts.tokens import new_token, token_digest
-from app.api.deps import SESSION_COOKIE, CurrentOperator, ServiceDep, token_from
+from app.api.authentication import find_session, token_from
+from app.api.deps import SESSION_COOKIE, CurrentOperator, CurrentSession, ServiceDep
 from app.api.messages import LoginAnswer, LoginRequest, LoginStatus, OperatorInfo
 
 router = APIRouter(prefix="/api", tags=["login"])
@@ -37,10 +38,10 @@ def _open_session(service, name: str) -> str:
 @router.get("/login", response_model=LoginStatus)
 def read_login(request: Request, service: ServiceDep) -> LoginStatus:
     """Whether this request has a valid session (never 401: the console asks it first)."""
-    token = token_from(request.headers, request.cookies)
-    operator = service.repository.session_operator(token) if token else None
-    if operator is None:
+    session = find_session(service, token_from(request.headers, request.cookies))
+    if session is None:
         return LoginStatus(logged_in=False)
+    operator = session.operator
     return LoginStatus(logged_in=True, operator=OperatorInfo(name=operator.name, role=operator.role))
 
 
@@ -79,13 +80,11 @@ def create_login(body: LoginRequest, request: Request, response: Response,
 
 
 @router.post("/logout", status_code=204)
-async def delete_login(request: Request, service: ServiceDep, _operator: CurrentOperator) -> Response:
+async def delete_login(request: Request, service: ServiceDep, session: CurrentSession) -> Response:
     """End this session (its token stops working), close its console connections (the
     robots halt if one of them was in control) and clear the cookie."""
-    token = token_from(request.headers, request.cookies)
-    if token:
-        await run_in_threadpool(service.repository.end_session, token)
-        request.app.state.hub.end_session(token_digest(token))
+    await run_in_threadpool(service.repository.end_session, session.token)
+    request.app.state.hub.end_session(token_digest(session.token))
     response = Response(status_code=204)
     response.delete_cookie(SESSION_COOKIE, path="/")
     return response
