@@ -16,8 +16,8 @@ answer echoes verbatim::
       <IPOC>123456789</IPOC></Sen>
 
 Everything from the network is refused with :class:`RsiPacketError` unless it is exactly
-what we expect: the root element, an integer IPOC, every axis present, finite numbers of a
-sane size, a datagram within :data:`MAX_DATAGRAM_BYTES`. XML is parsed with ``defusedxml``
+what we expect: the root element, an integer IPOC, a ``Delay`` count, every axis present,
+finite numbers of a sane size, a datagram within :data:`MAX_DATAGRAM_BYTES`. XML is parsed with ``defusedxml``
 (no entity expansion, no external references).
 """
 
@@ -55,7 +55,7 @@ class RobotPacket:
     """
 
     ipoc: str  # the IPOC text exactly as received, to echo
-    delay: int  # the controller's late-answer count (0 without a Delay element)
+    delay: int  # the controller's late-answer count (Delay D; a packet without it is refused)
     actual: dict[str, float]
     setpoint: dict[str, float]
 
@@ -132,13 +132,14 @@ def parse_robot_packet(datagram: bytes, external_axes: Sequence[str] = ()) -> Ro
         actual.update(external_actual)
         setpoint.update(external_setpoint)
     delay_element = root.find("Delay")
-    delay = 0
-    if delay_element is not None:
-        text = (delay_element.get("D") or "").strip()
-        if not _DELAY_TEXT.fullmatch(text):
-            raise RsiPacketError("Delay D is not a non-negative integer")
-        delay = int(text)
-    return RobotPacket(ipoc=ipoc, delay=delay, actual=actual, setpoint=setpoint)
+    if delay_element is None:
+        # Every controller packet carries it (DEF_Delay of the Ethernet config). Without it
+        # a packet cannot say whether it is a fresh RSI_ON, so it must never start a session.
+        raise RsiPacketError("Delay is missing")
+    text = (delay_element.get("D") or "").strip()
+    if not _DELAY_TEXT.fullmatch(text):
+        raise RsiPacketError("Delay D is not a non-negative integer")
+    return RobotPacket(ipoc=ipoc, delay=int(text), actual=actual, setpoint=setpoint)
 
 
 def _attributes(values: dict[str, float]) -> str:

@@ -200,6 +200,55 @@ def test_packets_of_an_old_session_are_not_answered(fr: RsiDriver) -> None:
     assert fr.link_status()["ignored_old_session"] == 1 and not fr.connected
 
 
+def _without_delay(ipoc: int, pose: dict[str, float]) -> bytes:
+    """A ``<Rob>`` packet as a controller sends it, but without its ``<Delay>`` element."""
+    datagram = build_robot_packet(ipoc, pose, pose, 0)
+    assert b'<Delay D="0"/>' in datagram
+    return datagram.replace(b'<Delay D="0"/>', b"")
+
+
+def test_a_packet_without_delay_never_starts_a_session(fr: RsiDriver) -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as controller:
+        controller.bind(("127.0.0.1", 0))
+        controller.settimeout(0.3)
+        pose = dict.fromkeys(ARM_AXES, 1.0)
+        for ipoc in (100, 104, 108):
+            controller.sendto(_without_delay(ipoc, pose), fr.address)
+            with pytest.raises(TimeoutError):
+                controller.recv(4096)  # not answered: it could be an old session's
+    status = fr.link_status()
+    assert not fr.connected and status["sessions"] == 0 and status["answers"] == 0
+    assert status["dropped_malformed"] == 3 and status["last_drop_reason"] == "Delay is missing"
+    assert "FR robot not connected" in (fr.fault or "")
+
+
+def test_a_packet_without_delay_in_a_session_is_dropped_and_keeps_the_start_pose(fr: RsiDriver) -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as controller:
+        controller.bind(("127.0.0.1", 0))
+        controller.settimeout(2.0)
+        pose = dict.fromkeys(ARM_AXES, 1.0)
+        controller.sendto(build_robot_packet(100, pose, pose, 0), fr.address)
+        assert parse_sensor_answer(controller.recv(4096)).ipoc == "100"  # the session is up
+        fr.command_positions(fr.read_positions() + np.radians([2.0, 0, 0, 0, 0, 0]))
+        controller.sendto(build_robot_packet(104, pose, pose, 0), fr.address)
+        moving = parse_sensor_answer(controller.recv(4096)).corrections["A1"]
+        assert moving > 0.0  # the correction ramps toward the command
+        elsewhere = dict.fromkeys(ARM_AXES, 30.0)
+        controller.settimeout(0.3)
+        controller.sendto(_without_delay(108, elsewhere), fr.address)
+        with pytest.raises(TimeoutError):
+            controller.recv(4096)  # dropped: the robot holds its last correction (HOLDON)
+        controller.settimeout(2.0)
+        controller.sendto(build_robot_packet(112, pose, pose, 1), fr.address)
+        answer = parse_sensor_answer(controller.recv(4096))
+    status = fr.link_status()
+    assert answer.ipoc == "112" and answer.corrections["A1"] >= moving  # the same session goes on
+    assert status["sessions"] == 1 and status["dropped_malformed"] == 1
+    assert fr.start_pose() == pytest.approx([1.0] * 6)  # not the packet without Delay's pose
+    assert fr.read_positions() == pytest.approx(np.radians([1.0] * 6))
+    assert fr.fault is None and fr.connected
+
+
 def test_no_packet_means_a_clear_error_and_a_fault(fr: RsiDriver) -> None:
     with pytest.raises(RsiConnectionError, match=f"port {fr.address[1]}"):
         fr.wait_connected(0.2)

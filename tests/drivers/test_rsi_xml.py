@@ -83,6 +83,8 @@ def _valid() -> bytes:
         (_valid().replace(b'A2="-90.250000"', b'A2="ninety"', 1), "not a number"),
         (_valid().replace(b' A6="349.000000"', b"", 1), "AIPos A6 is missing"),
         (_valid().replace(b"<ASPos", b"<XSPos"), "ASPos"),
+        (_valid().replace(b'<Delay D="0"/>', b""), "Delay is missing"),
+        (_valid().replace(b'<Delay D="0"/>', b"<Delay/>"), "Delay D"),
         (_valid().replace(b'<Delay D="0"/>', b'<Delay D="x"/>'), "Delay"),
         (_valid().replace(b'<Delay D="0"/>', b'<Delay D="\xc2\xb2"/>'), "Delay"),  # a superscript 2
         (_valid() + b" " * MAX_DATAGRAM_BYTES, "exceeds"),
