@@ -108,6 +108,11 @@ class Settings(BaseSettings):
         description="SCHED_FIFO priority of the RSI answering processes (0: normal; needs "
         "CAP_SYS_NICE; put it above LCP_CONTROL_REALTIME_PRIORITY)",
     )
+    rsi_cpu: int | None = Field(
+        None, ge=0,
+        description="pin the RSI answering processes to this CPU (unset: every CPU but "
+        "control_cpu's, so that they never queue behind the loop; docs/rsi.md)",
+    )
     rsi_link_timeout_ms: float = Field(
         100.0, ge=20.0, le=1000.0,
         description="a robot silent this long loses its RSI link: the loop halts [ms]",
@@ -182,6 +187,14 @@ class Settings(BaseSettings):
     def _rsi_ports_differ(self) -> Settings:
         if self.fr_driver == self.gr_driver == "rsi" and self.fr_rsi_port == self.gr_rsi_port:
             raise ValueError("fr_rsi_port and gr_rsi_port must differ: each robot has its own link")
+        if self.rsi_cpu is not None and self.rsi_answer != "process":
+            raise ValueError("rsi_cpu pins the RSI answering processes: it needs rsi_answer=process")
+        if (self.rsi_cpu is not None and self.rsi_cpu == self.control_cpu
+                and self.control_wait == "spin"):
+            raise ValueError(
+                "rsi_cpu is control_cpu, where the loop spins (control_wait=spin): the RSI "
+                "answers would wait for its turns; choose another CPU or control_wait=sleep"
+            )
         if self.rsi_realtime_priority > 0 and self.rsi_answer != "process":
             raise ValueError(
                 "rsi_realtime_priority needs rsi_answer=process: a real-time thread that shares "

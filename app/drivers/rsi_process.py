@@ -6,6 +6,11 @@ optionally pinned to a CPU). Commands, hold and queries go to the child over a p
 by the child's main thread; the measured positions, the link flag and a fault counter come
 back through shared memory, written by the answering thread after each answer, so that
 ``read_positions`` and ``fault`` cost the loop no round trip.
+
+CPUs: a child inherits the affinity of the thread that starts it, so a driver started by a
+control process pinned to its CPU (``LCP_CONTROL_CPU``) would answer from that very CPU.
+``cpus`` sets the child's CPUs before any of its threads starts (they inherit them); which
+ones the service chooses is :func:`app.runtime.robot_drivers.rsi_cpus` (docs/rsi.md).
 """
 
 from __future__ import annotations
@@ -28,6 +33,10 @@ _SEQ, _CONNECTED, _FAULT_VERSION, _HEADER = 0, 1, 2, 3  # shared layout: header,
 #: [s] longest any call waits for the child: a wedged child then halts the loop (a fault)
 #: instead of hanging its tick; its answers are out of step after that, so it stays faulted.
 REQUEST_TIMEOUT_S = 1.0
+
+
+class RsiAffinityError(OSError):
+    """The driver process could not be moved to the CPUs asked for."""
 
 
 class _Publisher:
@@ -59,11 +68,14 @@ class _Publisher:
             self.lock.release()
 
 
-def _serve(arguments: dict, cpu: int | None, shared: Any, connection: Connection) -> None:
+def _serve(arguments: dict, cpus: set[int] | None, shared: Any, connection: Connection) -> None:
     """The child process: run the driver, serve the parent's requests until told to close."""
-    if cpu is not None:
-        with contextlib.suppress(OSError, AttributeError):
-            os.sched_setaffinity(0, {cpu})
+    if cpus is not None:
+        try:  # this process has one thread yet: the answering thread inherits the CPUs
+            os.sched_setaffinity(0, cpus)
+        except (OSError, AttributeError) as error:
+            connection.send(("affinity", f"cannot run on CPUs {sorted(cpus)} ({error})"))
+            return
     try:
         driver = RsiDriver(**arguments)
     except (OSError, ValueError) as error:
@@ -84,7 +96,8 @@ def _serve(arguments: dict, cpu: int | None, shared: Any, connection: Connection
                 elif operation == "hold":
                     driver.hold()
                 elif operation == "status":
-                    connection.send({**driver.link_status(), "process": os.getpid()})
+                    connection.send({**driver.link_status(), "process": os.getpid(),
+                                     "cpus": sorted(os.sched_getaffinity(0))})
                 elif operation == "fault":
                     connection.send(driver.fault)
                 elif operation == "clear_fault":
@@ -101,11 +114,17 @@ def _serve(arguments: dict, cpu: int | None, shared: Any, connection: Connection
 
 
 class RsiDriverProcess:
-    """An :class:`RsiDriver` answering from its own process (same arguments, plus ``cpu``)."""
+    """An :class:`RsiDriver` answering from its own process (same arguments, plus ``cpus``:
+    the CPUs the process runs on; None: those of the thread that creates it).
+
+    Raises:
+        RsiAffinityError: the process cannot run on ``cpus``.
+        OSError: the driver cannot bind its port.
+    """
 
     def __init__(self, robot: str, host: str, port: int, mapping: AxisMapping, lower: np.ndarray,
                  upper: np.ndarray, velocity_limit: np.ndarray, initial_positions: np.ndarray, *,
-                 cpu: int | None = None, **options: Any) -> None:
+                 cpus: set[int] | None = None, **options: Any) -> None:
         self.robot = robot
         self.label = robot.upper()
         self.mapping = mapping
@@ -115,7 +134,7 @@ class RsiDriverProcess:
         self._connection, child = context.Pipe()
         arguments = dict(robot=robot, host=host, port=port, mapping=mapping, lower=lower, upper=upper,
                          velocity_limit=velocity_limit, initial_positions=initial_positions, **options)
-        self._process = context.Process(target=_serve, args=(arguments, cpu, self._shared, child),
+        self._process = context.Process(target=_serve, args=(arguments, cpus, self._shared, child),
                                         name=f"rsi-{robot}", daemon=True)
         self._process.start()
         self._lock = threading.Lock()  # one request at a time over the pipe
@@ -123,13 +142,19 @@ class RsiDriverProcess:
             self._process.terminate()
             raise RsiConnectionError(f"{self.label} RSI driver process did not start")
         kind, value = self._connection.recv()
-        if kind == "error":
+        if kind in ("error", "affinity"):
             self._process.join()
-            raise OSError(f"{self.label} RSI driver: {value}")
+            error = RsiAffinityError if kind == "affinity" else OSError
+            raise error(f"{self.label} RSI driver: {value}")
         self.address: tuple[str, int] = tuple(value)  # type: ignore[assignment]
         self._fault_version = -1.0
         self._fault: str | None = None
         self._broken = False  # a request timed out: the pipe is out of step
+
+    @property
+    def pid(self) -> int:
+        """The process id of the answering child."""
+        return int(self._process.pid or 0)
 
     # -- RobotDriver ---------------------------------------------------------------------
     def read_positions(self) -> np.ndarray:
@@ -180,7 +205,8 @@ class RsiDriverProcess:
             return False
 
     def link_status(self) -> dict:
-        """The child driver's :meth:`RsiDriver.link_status`, plus its ``process`` id."""
+        """The child driver's :meth:`RsiDriver.link_status`, plus its ``process`` id and the
+        ``cpus`` it runs on."""
         if not self._process.is_alive():
             return {"driver": "rsi", "robot": self.robot, "connected": False, "fault": self.fault}
         return self._request("status")
@@ -263,11 +289,12 @@ class RsiDriverProcess:
 
 
 def build_rsi_driver_process(cell: CellModel, robot: str, host: str, port: int, *,
-                             sen_type: str = "ImFree", cycle_s: float = 0.004, cpu: int | None = None,
-                             **options: Any) -> RsiDriverProcess:
-    """The RSI driver of ``robot`` ("fr" or "gr") answering from its own process (started)."""
+                             sen_type: str = "ImFree", cycle_s: float = 0.004,
+                             cpus: set[int] | None = None, **options: Any) -> RsiDriverProcess:
+    """The RSI driver of ``robot`` ("fr" or "gr") answering from its own process (started),
+    on ``cpus`` (None: those of the calling thread)."""
     index = cell.fr if robot == "fr" else cell.gr
     return RsiDriverProcess(
         robot, host, port, robot_mapping(cell, robot), index.lower, index.upper, index.velocity_limit,
-        cell.neutral()[index.q_slice], cpu=cpu, sen_type=sen_type, cycle_s=cycle_s, **options,
+        cell.neutral()[index.q_slice], cpus=cpus, sen_type=sen_type, cycle_s=cycle_s, **options,
     )

@@ -3,15 +3,51 @@
 from __future__ import annotations
 
 import logging
+import os
 import threading
 
 from app.control import RobotDriver, simulated_drivers
 from app.drivers.rsi import RsiConnectionError, RsiDriver, build_rsi_driver
-from app.drivers.rsi_process import RsiDriverProcess, build_rsi_driver_process
+from app.drivers.rsi_process import RsiAffinityError, RsiDriverProcess, build_rsi_driver_process
 from app.kinematics import CellModel
 from app.settings import Settings
 
 log = logging.getLogger(__name__)
+
+
+def rsi_cpus(settings: Settings) -> set[int] | None:
+    """The CPUs of the RSI answering processes (None: those of the control process).
+
+    ``rsi_cpu`` set: that CPU alone. Else, with ``control_cpu`` set: every CPU but the
+    loop's, where they only meet the web server, never the loop's step (whose own CPU they
+    would otherwise inherit); the kernel keeps the ones this machine's cpuset allows. A
+    machine with one CPU shares it. Neither set: unpinned, like the control process.
+    """
+    if settings.rsi_cpu is not None:
+        return {settings.rsi_cpu}
+    if settings.control_cpu is None:
+        return None
+    others = set(range(os.cpu_count() or 1)) - {settings.control_cpu}
+    return others or None
+
+
+def _driver_process(settings: Settings, cell: CellModel, robot: str, port: int,
+                    **options: object) -> RsiDriverProcess:
+    """``robot``'s driver process on :func:`rsi_cpus`; if the machine refuses the default
+    CPUs, next to the loop with a warning (an ``rsi_cpu`` refused is an error)."""
+    cpus = rsi_cpus(settings)
+    try:
+        driver = build_rsi_driver_process(cell, robot, settings.rsi_host, port, cpus=cpus,
+                                          **options)  # type: ignore[arg-type]
+    except RsiAffinityError as error:
+        if settings.rsi_cpu is not None:
+            raise
+        log.warning("%s; it shares the control process's CPUs", error)
+        cpus = None
+        driver = build_rsi_driver_process(cell, robot, settings.rsi_host, port, cpus=None,
+                                          **options)  # type: ignore[arg-type]
+    log.info("%s: RSI answers on CPUs %s", robot.upper(), "any" if cpus is None else sorted(cpus))
+    return driver
 
 
 def make_drivers(settings: Settings, cell: CellModel, period: float) -> tuple[RobotDriver, RobotDriver]:
@@ -33,9 +69,9 @@ def make_drivers(settings: Settings, cell: CellModel, period: float) -> tuple[Ro
         options = dict(sen_type=settings.rsi_sen_type, cycle_s=settings.rsi_cycle_ms / 1000.0,
                        robot_host=robot_host, link_timeout_s=settings.rsi_link_timeout_ms / 1000.0)
         if settings.rsi_answer == "process":
-            drivers[robot] = build_rsi_driver_process(
-                cell, robot, settings.rsi_host, port, cpu=None,
-                realtime_priority=settings.rsi_realtime_priority, **options,
+            drivers[robot] = _driver_process(
+                settings, cell, robot, port, realtime_priority=settings.rsi_realtime_priority,
+                **options,
             )
         else:
             drivers[robot] = build_rsi_driver(cell, robot, settings.rsi_host, port, **options).start()

@@ -230,6 +230,7 @@ def test_a_packet_without_delay_in_a_session_is_dropped_and_keeps_the_start_pose
         controller.sendto(build_robot_packet(100, pose, pose, 0), fr.address)
         assert parse_sensor_answer(controller.recv(4096)).ipoc == "100"  # the session is up
         fr.command_positions(fr.read_positions() + np.radians([2.0, 0, 0, 0, 0, 0]))
+        time.sleep(CYCLE_S)  # a controller's next packet comes a cycle later (the step scales with it)
         controller.sendto(build_robot_packet(104, pose, pose, 0), fr.address)
         moving = parse_sensor_answer(controller.recv(4096)).corrections["A1"]
         assert moving > 0.0  # the correction ramps toward the command
@@ -239,6 +240,7 @@ def test_a_packet_without_delay_in_a_session_is_dropped_and_keeps_the_start_pose
         with pytest.raises(TimeoutError):
             controller.recv(4096)  # dropped: the robot holds its last correction (HOLDON)
         controller.settimeout(2.0)
+        time.sleep(CYCLE_S)
         controller.sendto(build_robot_packet(112, pose, pose, 1), fr.address)
         answer = parse_sensor_answer(controller.recv(4096))
     status = fr.link_status()

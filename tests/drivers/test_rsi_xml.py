@@ -34,9 +34,9 @@ def test_robot_packet_round_trip_with_external_axes_and_a_large_ipoc() -> None:
 
 def test_ipoc_text_is_kept_verbatim_and_echoed_verbatim() -> None:
     datagram = (b'<Rob Type="KUKA"><AIPos A1="0" A2="0" A3="0" A4="0" A5="0" A6="0"/>'
-                b'<ASPos A1="0" A2="0" A3="0" A4="0" A5="0" A6="0"/>'
+                b'<ASPos A1="0" A2="0" A3="0" A4="0" A5="0" A6="0"/><Delay D="0"/>'
                 b"<IPOC> 000184467440737095516 </IPOC></Rob>")
-    with pytest.raises(RsiPacketError):  # 21 digits: beyond what a controller counts
+    with pytest.raises(RsiPacketError, match="IPOC"):  # 21 digits: beyond what a controller counts
         parse_robot_packet(datagram)
     packet = parse_robot_packet(datagram.replace(b"000184467440737095516", b"00184467440737095516"))
     assert packet.ipoc == "00184467440737095516"  # leading zeros kept: echoed as received
