@@ -20,8 +20,8 @@ import select
 import socket
 import threading
 import time
-from collections import deque
-from dataclasses import dataclass
+from collections import OrderedDict, deque
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -47,6 +47,32 @@ class CycleRecord:
     on_time: bool  # an answer with this cycle's IPOC came back before the next cycle
     correction: tuple[float, ...]  # applied correction [deg]/[mm], axis order of ``axes``
     setpoint: tuple[float, ...]  # ASPos/ESPos sent in this cycle [deg]/[mm]
+
+
+@dataclass
+class LinkWindow:
+    """What the simulated controller saw of one link since :meth:`RsiRobotSimulator.start_window`.
+
+    ``answer_ns`` holds, for each packet answered at all, the time from its send to the
+    arrival of its first answer [ns], late answers included (an answer that arrives after
+    the next cycle's packet was sent is still timed against its own packet's send).
+    """
+
+    cycles: int = 0  # packets sent
+    late: int = 0  # cycles without an answer in time, missed cycles included (the Delay count)
+    missed: int = 0  # cycles the simulator itself was too starved to send
+    max_consecutive_late: int = 0
+    answer_ns: list[int] = field(default_factory=list)
+    _run: int = 0
+
+    def count(self, on_time: bool, cycles: int = 1) -> None:
+        """Count ``cycles`` cycles answered in time or not."""
+        if on_time:
+            self._run = 0
+            return
+        self.late += cycles
+        self._run += cycles
+        self.max_consecutive_late = max(self.max_consecutive_late, self._run)
 
 
 class RsiRobotSimulator:
@@ -110,6 +136,8 @@ class RsiRobotSimulator:
         self.missed_cycles = 0  # cycles this process was too starved to send (counted late)
         self.stop_reason: str | None = None
         self.round_trip_ns: deque[int] = deque(maxlen=history)  # send to on-time answer
+        self.window: LinkWindow | None = None
+        self._unanswered: OrderedDict[str, int] = OrderedDict()  # IPOC text -> send time [ns]
         self._correction = np.zeros(len(self.axes))
         self._setpoint = self.start_pose.copy()
 
@@ -136,6 +164,11 @@ class RsiRobotSimulator:
     def send_raw(self, datagram: bytes) -> None:
         """Send ``datagram`` from the simulator's address to the driver (tests of bad input)."""
         self._socket.sendto(datagram, self.driver_address)
+
+    def start_window(self) -> LinkWindow:
+        """Count the link's figures afresh from now on (in :attr:`window`)."""
+        self.window = LinkWindow()
+        return self.window
 
     # -- state ---------------------------------------------------------------------------
     def setpoint(self) -> dict[str, float]:
@@ -172,9 +205,16 @@ class RsiRobotSimulator:
                     return
                 raise
             sent_ns = time.perf_counter_ns()
+            self._unanswered[str(ipoc)] = sent_ns
+            while len(self._unanswered) > 64:  # an answer older than 64 cycles is not timed
+                self._unanswered.popitem(last=False)
+            window = self.window
             next_cycle += self.cycle_s
             answer = self._await_answer(str(ipoc), next_cycle, sent_ns)
             self.cycles += 1
+            if window is not None:
+                window.cycles += 1
+                window.count(answer is not None)
             if answer is None:
                 self.late_answers += 1
                 consecutive_late += 1
@@ -204,6 +244,9 @@ class RsiRobotSimulator:
                 missed = int(behind / self.cycle_s)
                 self.late_answers += missed
                 self.missed_cycles += missed
+                if window is not None:
+                    window.missed += missed
+                    window.count(False, missed)
                 consecutive_late += missed
                 self.max_consecutive_late = max(self.max_consecutive_late, consecutive_late)
                 k += missed
@@ -238,11 +281,16 @@ class RsiRobotSimulator:
             if sen.sen_type != self.sen_type:
                 self.refused_answers += 1
                 continue
+            arrived_ns = time.perf_counter_ns()
+            packet_sent_ns = self._unanswered.pop(sen.ipoc, None)
+            window = self.window
+            if packet_sent_ns is not None and window is not None:
+                window.answer_ns.append(arrived_ns - packet_sent_ns)
             if sen.ipoc != ipoc:
                 self.stale_answers += 1
                 continue
             if answer is None:
-                self.round_trip_ns.append(time.perf_counter_ns() - sent_ns)
+                self.round_trip_ns.append(arrived_ns - sent_ns)
             answer = np.array([sen.corrections[a] for a in self.axes], dtype=float)
 
     def _halt(self, reason: str) -> None:
