@@ -385,8 +385,9 @@ def _run_service(args: argparse.Namespace) -> int:
                 parent.send("stop")
                 robot_side = parent.recv()
                 state = operator.state
-                modes = [s.get("mode") for s in operator.states[first:]]
-                halts = sum(1 for a, b in itertools.pairwise(modes) if a != "halted" and b == "halted")
+                window_states = operator.states[max(first - 1, 0):]  # a halt at its start too
+                halt_reasons = [b.get("halt_reason") for a, b in itertools.pairwise(window_states)
+                                if a.get("mode") != "halted" and b.get("mode") == "halted"]
             finally:
                 operator.close()
         finally:
@@ -409,7 +410,8 @@ def _run_service(args: argparse.Namespace) -> int:
         "link_timeout_ms": args.link_timeout_ms,
         "mode_at_end": state["mode"],
         "halt_reason": state["halt_reason"],
-        "halts": halts,
+        "halts": len(halt_reasons),
+        "halt_reasons": sorted({str(reason) for reason in halt_reasons}),  # why the loop halted
         "links": links,
     }
     if args.json:
