@@ -36,6 +36,8 @@ from app.scene.scene_admissions import ADMISSION_HEADER, SceneAdmissions
 from app.scene.scene_controls import CameraFollowers, ClientControls
 from app.scene.scene_thread import RateThread, ThreadStats
 from app.scene.scene_viewer import SceneViewer
+from app.scene.sight_blockers import SightBlockers
+from app.scene.sight_line import SightLine
 from app.scene.static_scene import add_static_scene, set_overview_camera
 from app.scene.tool_trail import ToolTrail
 
@@ -127,6 +129,7 @@ class CellScene:
         self.tool_body = ToolBody(server)
         self.camera = CameraView(server)
         self.trail = ToolTrail(server)
+        self.sight = SightLine(SightBlockers(self.gr, description.structure_urdf, description.structure_base))
         self.tools = tuple(description.tools)
         grid = FieldGrid(description.work_volume_min, description.work_volume_max)
         self.field = FieldLayer(grid, self.field_interval)
@@ -224,6 +227,7 @@ class CellScene:
             if isinstance(arrival, int):
                 self.followers.remove_client(arrival)
                 self.field.remove_client(arrival)
+                self.sight.remove_client(arrival)
                 self.controls.pop(arrival, None)
                 continue
             client, viewer = arrival
@@ -235,6 +239,7 @@ class CellScene:
             self.controls[client.client_id] = controls
             self.followers.add_client(client, False)
             self.field.add_client(client)
+            self.sight.add_client(client)
 
     # -- one update ------------------------------------------------------------------------
     def _step(self) -> None:
@@ -270,6 +275,7 @@ class CellScene:
             snapshot.report.learned_offset, cell.target_position,
         )
         self.trail.add(now, cell.tool_position)
+        self.sight.follow(cell)
 
     def _update_fields(self, snapshot: LoopSnapshot, now: float) -> None:
         memory = self.service.memory
@@ -292,6 +298,7 @@ class CellScene:
             overview = client_id not in following
             self.field.show(client_id, points=points and overview, units=units and overview,
                             box=overview)
+            self.sight.sync(client_id, controls.shows_sight() and overview)
         for client_id in self._followed - following:
             if client_id in clients:
                 release_view(clients[client_id])

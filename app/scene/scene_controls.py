@@ -49,6 +49,10 @@ class ClientControls:
             self.points = gui.add_checkbox("Field points", True)
             self.units = gui.add_checkbox("M-RAN units", True)
             self.trail = gui.add_checkbox("Tool trail", True)
+            self.sight = gui.add_checkbox(
+                "Line of sight", True,
+                hint="camera to tool point: green when clear, red when blocked, the blockers in red",
+            )
         with gui.add_folder("Learned field"):
             self.title = gui.add_markdown(NO_FIELD_TITLE)
             self.legend = gui.add_html(legend_html(legend_limit))
@@ -84,6 +88,10 @@ class ClientControls:
     def shows(self) -> tuple[bool, bool, bool]:
         """(field points, units, trail) this viewer wants drawn."""
         return bool(self.points.value), bool(self.units.value), bool(self.trail.value)
+
+    def shows_sight(self) -> bool:
+        """Whether this viewer wants the line of sight and its blockers drawn."""
+        return bool(self.sight.value)
 
     def describe_field(self, title: str, legend: str) -> None:
         """Show the drawn field's title and colour legend (sent only on a change)."""
