@@ -2,9 +2,10 @@
 
 Every control tick measures the line of sight (:mod:`app.kinematics.line_of_sight`): a
 capsule of radius 1 cm from 2 cm in front of the camera to the tool point, and the GR and
-structure bodies it touches. The scene draws that segment as a line as thick as the
-capsule, green while nothing touches it (clearance > 0) and red when something does, and
-draws each blocking body's collision shape in translucent red over it
+structure bodies it touches. The scene draws that capsule's segment as a translucent
+cylinder as thick as the capsule (the camera's optical axis, drawn inside it, mostly runs
+along it), green while nothing touches it (clearance > 0) and red when something does,
+and draws each blocking body's collision shape in translucent red over it
 (:class:`~app.scene.sight_blockers.SightBlockers`); a body that no longer blocks loses its
 highlight. Whether the tool is inside the camera's field of view is what the view cone
 shows, not the line.
@@ -18,6 +19,7 @@ while the cell stands still.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -35,6 +37,7 @@ if TYPE_CHECKING:
 CLEAR_RGB = (40, 170, 60)
 BLOCKED_RGB = (220, 30, 30)
 BLOCKER_OPACITY = 0.55
+LINE_OPACITY = 0.75  # the camera's optical axis (the zoom axis) shows inside the line
 MOVE_TOLERANCE_M = 0.001  # [m] an end that moved less than this is not redrawn
 POSE_TOLERANCE = 1e-5  # [m] and rotation-matrix entries: a blocker that moved less stays
 ROOT = "/line_of_sight"
@@ -54,7 +57,7 @@ class _ClientSight:
     """What one browser was last sent."""
 
     scene: viser.SceneApi
-    line: viser.LineSegmentsHandle | None = None
+    line: viser.CylinderHandle | None = None
     segment: np.ndarray | None = None
     blocked: bool | None = None
     visible: bool = False
@@ -116,22 +119,22 @@ class SightLine:
         if not shown or self.segment is None:
             self._hide(nodes)
             return
-        colour = _segment_colours(BLOCKED_RGB if self.blocked else CLEAR_RGB)
+        colour = BLOCKED_RGB if self.blocked else CLEAR_RGB
         if nodes.line is None:
-            nodes.line = nodes.scene.add_line_segments(
-                f"{ROOT}/line", self.segment[None], colour, thickness=2.0 * self.radius,
+            nodes.line = nodes.scene.add_cylinder(
+                f"{ROOT}/line", radius=self.radius, height=1.0, color=colour, radial_segments=12,
+                opacity=LINE_OPACITY, cast_shadow=False, receive_shadow=False,
             )
+            nodes.segment = None
             self.sends += 1
-        else:
-            if nodes.segment is not self.segment:
-                nodes.line.points = self.segment[None]
-                self.sends += 1
-            if nodes.blocked != self.blocked:
-                nodes.line.colors = colour
-                self.sends += 1
-            if not nodes.visible:
-                nodes.line.visible = True
-                self.sends += 1
+        if nodes.segment is not self.segment:
+            self._place(nodes.line, self.segment)
+        if nodes.blocked is not None and nodes.blocked != self.blocked:
+            nodes.line.color = colour
+            self.sends += 1
+        if not nodes.visible:
+            nodes.line.visible = True
+            self.sends += 1
         nodes.segment, nodes.blocked, nodes.visible = self.segment, self.blocked, True
         for name in [n for n in nodes.blockers if n not in self.blockers]:
             nodes.blockers.pop(name)[0].remove()
@@ -153,6 +156,16 @@ class SightLine:
                 nodes.blockers[name] = (drawn[0], pose)
                 self.sends += 1
 
+    def _place(self, line: viser.CylinderHandle, segment: np.ndarray) -> None:
+        """Stretch the cylinder (its axis is its local z) from ``segment[0]`` to ``[1]``."""
+        axis = segment[1] - segment[0]
+        length = float(np.linalg.norm(axis))
+        direction = axis / length if length > 1e-9 else np.array([0.0, 0.0, 1.0])
+        line.wxyz = _wxyz_from_z(direction)
+        line.position = 0.5 * (segment[0] + segment[1])
+        line.height = max(length, 1e-6)
+        self.sends += 3
+
     def _hide(self, nodes: _ClientSight) -> None:
         if nodes.line is not None and nodes.visible:
             nodes.line.visible = False
@@ -164,18 +177,22 @@ class SightLine:
         nodes.blockers.clear()
 
     # -- for tests and figures -------------------------------------------------------------
-    def drawn_in(self, client_id: int) -> tuple[viser.LineSegmentsHandle | None, dict[str, viser.MeshHandle]]:
-        """The line (None before the first draw) and the blocker highlights shown in a
-        browser (by link name); the line's ``visible`` tells whether it is shown."""
+    def drawn_in(self, client_id: int) -> tuple[viser.CylinderHandle | None, dict[str, viser.MeshHandle]]:
+        """The line (a cylinder; None before the first draw) and the blocker highlights
+        shown in a browser (by link name); the line's ``visible`` tells whether it is shown."""
         nodes = self._clients.get(client_id)
         if nodes is None:
             return None, {}
         return nodes.line, {name: handle for name, (handle, _) in nodes.blockers.items()}
 
 
-def _segment_colours(rgb: tuple[int, int, int]) -> np.ndarray:
-    """Both ends of the one segment in ``rgb``, as viser's line segments take colours."""
-    return np.tile(np.array(rgb, dtype=np.uint8), (1, 2, 1))
+def _wxyz_from_z(direction: np.ndarray) -> np.ndarray:
+    """The quaternion (w, x, y, z) of the shortest rotation taking +z onto ``direction``."""
+    v = np.cross((0.0, 0.0, 1.0), direction)
+    s = float(np.linalg.norm(v))
+    if s < 1e-12:
+        return np.array([1.0, 0.0, 0.0, 0.0] if direction[2] > 0.0 else [0.0, 1.0, 0.0, 0.0])
+    return tf.SO3.exp(v / s * math.atan2(s, float(direction[2]))).wxyz
 
 
 def _same_pose(a: np.ndarray, b: np.ndarray) -> bool:

@@ -23,6 +23,7 @@ import pinocchio as pin
 import pytest
 from polling import wait_until
 from scene_helpers import RelayServer, admitted_client
+from viser import transforms as tf
 
 from app.control import CellController, CellStep
 from app.control.camera_parameters import CameraControlParameters
@@ -102,9 +103,15 @@ def line_colour(scene: CellScene, client_id: int) -> tuple[int, ...] | None:
     line, _ = scene.sight.drawn_in(client_id)
     if line is None or not line.visible:
         return None
-    colours = np.asarray(line.colors).reshape(-1, 3)
-    assert (colours == colours[0]).all()  # one colour along the line
-    return tuple(int(c) for c in colours[0])
+    return tuple(int(c) for c in line.color)
+
+
+def line_ends(scene: CellScene, client_id: int) -> np.ndarray:
+    """The ends of the drawn line [m, world]: its cylinder's axis (local z) at ± height/2."""
+    line, _ = scene.sight.drawn_in(client_id)
+    axis = tf.SO3(np.asarray(line.wxyz)).as_matrix()[:, 2]
+    centre, half = np.asarray(line.position), 0.5 * line.height
+    return np.stack([centre - half * axis, centre + half * axis])
 
 
 def blockers_drawn(scene: CellScene, client_id: int) -> set[str]:
@@ -125,8 +132,8 @@ def test_a_blocked_line_is_red_its_blockers_highlighted_and_restored_when_clear(
     publish(service, blocked)
     wait_until(lambda: line_colour(scene, overview) == BLOCKED_RGB
                and blockers_drawn(scene, overview) == set(blocked.los_blockers))
-    line, highlights = scene.sight.drawn_in(overview)
-    np.testing.assert_allclose(np.asarray(line.points)[0], expected_segment(cell, blocked), atol=1e-5)
+    _, highlights = scene.sight.drawn_in(overview)
+    np.testing.assert_allclose(line_ends(scene, overview), expected_segment(cell, blocked), atol=1e-5)
     configuration = world(cell, blocked)
     pin.updateFramePlacements(cell.model, configuration.data)  # every link, not only the tracked
     for name, handle in highlights.items():  # each over its body, as the GR stands
@@ -139,14 +146,12 @@ def test_a_blocked_line_is_red_its_blockers_highlighted_and_restored_when_clear(
 
     publish(service, clear)
     wait_until(lambda: line_colour(scene, overview) == CLEAR_RGB)
-    line, highlights = scene.sight.drawn_in(overview)
+    _, highlights = scene.sight.drawn_in(overview)
     assert highlights == {}  # the blockers are back to their own colours
-    np.testing.assert_allclose(np.asarray(line.points)[0], expected_segment(cell, clear), atol=1e-5)
+    np.testing.assert_allclose(line_ends(scene, overview), expected_segment(cell, clear), atol=1e-5)
 
 
 def _wxyz(rotation: np.ndarray) -> tuple[float, ...]:
-    from viser import transforms as tf
-
     return tuple(tf.SO3.from_matrix(rotation).wxyz)
 
 
@@ -228,8 +233,8 @@ CHROMIUM_ARGS = [
 ]
 CANVAS_OPAQUE = "() => [...document.querySelectorAll('canvas')].some(c => c.style.opacity === '1')"
 # Where the screenshot looks from and at [m, world]: beside the GR, the red line across it.
-SHOT_POSITION = (3.4, -1.6, 2.2)
-SHOT_LOOK_AT = (1.3, 0.2, 1.1)
+SHOT_POSITION = (-1.4, -0.9, 2.1)
+SHOT_LOOK_AT = (0.8, -0.1, 1.0)
 
 
 def red_pixels(png: bytes) -> int:
@@ -252,7 +257,7 @@ def test_the_red_line_shows_in_the_browser(relay: RelayServer, service: Service,
     with sync_playwright() as playwright, tempfile.TemporaryDirectory() as profile:
         context = playwright.chromium.launch_persistent_context(
             profile, executable_path=str(chromium), args=CHROMIUM_ARGS, headless=True,
-            viewport={"width": 960, "height": 600},
+            viewport={"width": 1280, "height": 720},
         )
         try:
             before = set(scene.server.get_clients())
