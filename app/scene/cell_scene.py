@@ -37,6 +37,8 @@ from app.scene.scene_admissions import ADMISSION_HEADER, SceneAdmissions
 from app.scene.scene_controls import CameraFollowers, ClientControls
 from app.scene.scene_thread import RateThread, ThreadStats
 from app.scene.scene_viewer import SceneViewer
+from app.scene.sight_blockers import SightBlockers
+from app.scene.sight_line import SightLine
 from app.scene.static_scene import add_static_scene, set_overview_camera
 from app.scene.stored_memories import StoredMemories
 from app.scene.tool_trail import ToolTrail
@@ -131,6 +133,7 @@ class CellScene:
         self.tool_body = ToolBody(server)
         self.camera = CameraView(server)
         self.trail = ToolTrail(server)
+        self.sight = SightLine(SightBlockers(self.gr, description.structure_urdf, description.structure_base))
         self.tools = tuple(description.tools)
         grid = FieldGrid(description.work_volume_min, description.work_volume_max)
         self.field = FieldLayer(grid, self.field_interval)
@@ -228,6 +231,7 @@ class CellScene:
             if isinstance(arrival, int):
                 self.followers.remove_client(arrival)
                 self.field.remove_client(arrival)
+                self.sight.remove_client(arrival)
                 self.controls.pop(arrival, None)
                 continue
             client, viewer = arrival
@@ -239,6 +243,7 @@ class CellScene:
             self.controls[client.client_id] = controls
             self.followers.add_client(client, False)
             self.field.add_client(client)
+            self.sight.add_client(client)
 
     # -- one update ------------------------------------------------------------------------
     def _step(self) -> None:
@@ -274,6 +279,7 @@ class CellScene:
             snapshot.report.learned_offset, cell.target_position,
         )
         self.trail.add(now, cell.tool_position)
+        self.sight.follow(cell)
 
     def _update_fields(self, state: CoreState, now: float) -> None:
         snapshot, memories = state.snapshot, self.memories
@@ -297,6 +303,7 @@ class CellScene:
             overview = client_id not in following
             self.field.show(client_id, points=points and overview, units=units and overview,
                             box=overview)
+            self.sight.sync(client_id, controls.shows_sight() and overview)
         for client_id in self._followed - following:
             if client_id in clients:
                 release_view(clients[client_id])
