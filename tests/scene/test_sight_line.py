@@ -72,10 +72,11 @@ def clear(cell: CellModel) -> CellStep:
 
 def publish(service: Service, step: CellStep) -> None:
     """Replace the loop's snapshot by the next tick, whose control step is ``step``."""
-    snapshot = service.loop.snapshot
+    loop = service.control.core.loop
+    snapshot = loop.snapshot
     report = dataclasses.replace(snapshot.report, cell=step)
-    service.loop.snapshot = dataclasses.replace(snapshot, tick=snapshot.tick + 1, report=report,
-                                                tool=TOOL)
+    loop.snapshot = dataclasses.replace(snapshot, tick=snapshot.tick + 1, report=report,
+                                tool=TOOL)
 
 
 def steps_pass(scene: CellScene, count: int = 3) -> None:
