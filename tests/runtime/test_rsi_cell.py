@@ -14,6 +14,7 @@ import httpx
 import numpy as np
 import pytest
 from operator_moves import arm
+from polling import wait_until
 
 from app.bench.console_client import ConsoleClient
 from app.bench.server_process import ServerProcess, start_server
@@ -206,6 +207,9 @@ def test_a_killed_service_stops_rsi_and_a_restart_resumes_without_a_jump(tmp_pat
         assert simulator.stopped.wait(10.0), "the controller kept RSI on without answers"
         assert "RSI stopped" in (simulator.stop_reason or "")
     poses = {robot: list(getattr(robots, robot).setpoint().values()) for robot in ("fr", "gr")}
+    # The killed service's control process halts, commits and closes its drivers on its
+    # own: a restart before its ports are free would start the new sessions against it.
+    wait_until(lambda: not _bound(robots.fr_port) and not _bound(robots.gr_port), timeout=20.0)
 
     # The integrator restarts the service and the KRL programs (a new RSI_ON at that pose).
     server = _serve(tmp_path, robots, poses)
