@@ -62,11 +62,6 @@ class SafetySupervisor:
         self._needs_rearm = True
         self._releases_at_halt = 0  # re-armed once more releases than this were seen
 
-    @property
-    def estop_latched(self) -> bool:
-        """Whether an e-stop is latched."""
-        return self._estop_reason is not None
-
     def estop(self, reason: str = "e-stop", by: str | None = None) -> None:
         """Latch an e-stop; the first reason (and who gave it: ``by``) is kept."""
         if self._estop_reason is None:

@@ -191,24 +191,10 @@ class CellScene:
         """Start the thread's figures afresh."""
         self._thread.reset_stats()
 
-    @property
-    def thread_native_id(self) -> int | None:
-        """OS id of the scene thread (for /proc figures)."""
-        return self._thread.native_id
-
     # -- clients ---------------------------------------------------------------------------
     def admit(self, viewer: SceneViewer) -> str:
         """A one-time key for the ``X-Scene-Admission`` header of one websocket to viser."""
         return self.admissions.admit(viewer)
-
-    def viewer_of(self, client_id: int) -> SceneViewer | None:
-        """Who an overview client is (None for a camera view or an unknown id)."""
-        controls = self.controls.get(client_id)
-        return None if controls is None else controls.viewer
-
-    def follow_camera(self, client: viser.ClientHandle, follow: bool = True) -> None:
-        """Make ``client``'s viewport look through the FR camera (or stop)."""
-        self.followers.set(client.client_id, follow)
 
     def _on_connect(self, client: viser.ClientHandle) -> None:
         viewer = self._viewers.pop(client.client_id, None)

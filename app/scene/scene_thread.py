@@ -46,7 +46,6 @@ class RateThread:
         self.step = step
         self.period = 1.0 / rate_hz  # [s]
         self.name = name
-        self.native_id: int | None = None  # OS thread id, once running
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._lock = threading.Lock()
@@ -88,7 +87,6 @@ class RateThread:
             self._reset_requested = True
 
     def _run(self) -> None:
-        self.native_id = threading.get_native_id()
         self._reset_cpu = time.thread_time()
         clock = time.perf_counter
         deadline = clock()

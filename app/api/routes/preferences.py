@@ -95,8 +95,6 @@ def update_preference(operator: str, tool: str, document: MemoryDocument, caller
                       service: ServiceDep) -> PreferenceSummary:
     """Import a memory: validated and atomic; replaces the memory of ``operator`` for ``tool``."""
     _check_access(service, caller, operator, tool)
-    if caller.role != "admin" and operator != caller.name:
-        raise HTTPException(403, "only an admin may import another operator's memory")
     if (document.operator, document.tool) != (operator, tool):
         raise HTTPException(422, f"the document is for {document.operator}/{document.tool}, "
                                  f"not {operator}/{tool}")
