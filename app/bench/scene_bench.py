@@ -13,12 +13,14 @@ thread, which encodes and sends the messages, is reported beside it from
 from __future__ import annotations
 
 import argparse
+import asyncio
 import contextlib
 import json
 import math
 import os
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -73,8 +75,17 @@ def _thread_cpu_seconds(native_id: int | None) -> float:
 
 
 def _viser_thread_id(scene: CellScene) -> int | None:
-    thread = getattr(getattr(scene.server, "_websock_server", None), "_server_thread", None)
-    return getattr(thread, "native_id", None)
+    """OS id of the thread that runs viser's event loop (None if it does not answer)."""
+    if scene.server is None:
+        return None
+
+    async def native_id() -> int:
+        return threading.get_native_id()
+
+    try:
+        return asyncio.run_coroutine_threadsafe(native_id(), scene.server.get_event_loop()).result(5.0)
+    except Exception:
+        return None
 
 
 class _Operator:

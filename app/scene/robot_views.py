@@ -1,10 +1,10 @@
 """The robots and the process structure in the viser scene, from their URDFs.
 
 Each robot is a yourdfpy model drawn with :class:`viser.extras.ViserUrdf` under a
-frame at its base placement. ``ViserUrdf.update_cfg`` costs a few milliseconds per robot
-(it sets every link's frame), so a robot is redrawn only when its joints moved, and then through
-:class:`~app.scene.joint_frames.JointFrames`, which sets only the moved joints' frames
-and also gives link poses (the FR camera frame, the GR tool mount).
+frame at its base placement. ``ViserUrdf.update_cfg`` sets every link's frame (its cost:
+docs/performance.md, ``bench scene``), so a robot is redrawn only when its joints moved,
+and then through :class:`~app.scene.joint_frames.JointFrames`, which sets only the
+actuated joints' frames and also gives link poses (the FR camera frame, the GR tool mount).
 """
 
 from __future__ import annotations
@@ -52,7 +52,7 @@ class RobotView:
         # Once through update_cfg: it places every frame, fixed joints and joint origins
         # included; afterwards only the moving part of the moved joints changes.
         self._view.update_cfg(np.zeros(len(self.urdf.actuated_joint_names)))
-        self._frames = joint_frames_for(self._view, self.urdf)  # None: keep update_cfg
+        self._frames = joint_frames_for(server, self.root, self.urdf)  # None: keep update_cfg
         self.joint_names: tuple[str, ...] = tuple(self.urdf.actuated_joint_names)
         self.q: np.ndarray | None = None  # joints last drawn
         self.updates = 0  # how many times the robot was redrawn
