@@ -16,8 +16,7 @@ predict_one are timed call by call (p50, p99 in µs) at random positions, and
 the state size is ``len(json.dumps(net.to_state()))``. The global mode stops
 at ``--global-max-units`` (default 100): at K = 1000 its covariance alone is
 (1 + 7K)² × 8 B ≈ 392 MB per network, with a temporary of the same size at
-every step (measured once with ``--global-max-units 1000``: learn_one p50
-150 ms, p99 200 ms; predict_one 14 µs; state 585 MB of JSON, 26 s to write).
+every step (a run with ``--global-max-units 1000``: docs/performance.md).
 """
 
 from __future__ import annotations

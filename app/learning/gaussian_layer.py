@@ -11,8 +11,8 @@ and the gradient of unit k's output with respect to its parameters
 
 The parameters are held unit-per-column in one (2N+1, K) array, rows
 [α, μ_1..μ_N, σ_1..σ_N], with caches of 1/σ and −1/σ²: a response is then a
-few vectorised passes over contiguous rows of K numbers, the fastest layout
-measured for K from 10 to 1000 (one unit's θ_k is a column). The caches are
+few vectorised passes over contiguous rows of K numbers (one unit's θ_k is a
+column). The caches are
 always recomputed with the same floating-point operations, so a network
 rebuilt from its saved state predicts bit for bit the same.
 Centres and widths are in input units (metres for the memory), weights in

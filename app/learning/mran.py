@@ -30,11 +30,10 @@ turns it off, and so do we by default).
 
 Scaled shape variances (``width_scaled=True``, the default): the paper's P0·I
 and Q·I treat a centre or a width in metres like a weight. With Table 1's
-Q = 0.4 m² and widths of a few centimetres that is badly scaled. Measured here
-(Algorithm 1 teaching −0.5 m at one point): with ±10 µm of position noise the
-unit's width collapses to the floor in one dimension and teaching never ends;
-with ±0.1 mm it ends but the widths shrink to 1-8 mm, so the place is lost
-5 mm away. We multiply the initial variance and Q of unit
+Q = 0.4 m² and widths of a few centimetres that is badly scaled: under a little
+position noise a unit's width collapses and the taught place is lost a few millimetres
+away (docs/performance.md, "Scaled shape variances"). We multiply the initial variance
+and Q of unit
 k's centre and width parameters in dimension j by σ_kj², which is the paper's
 EKF on the rescaled parameters (α, μ/σ, σ/σ) and identical to it when the
 widths are 1. ``width_scaled=False`` gives the literal P0·I and Q·I.
@@ -74,17 +73,20 @@ class MRAN:
         e_rms_min: e_rms,min of (9) [output units].
         q: Q of (16), random-walk variance added at each step.
         kappa: κ of (12), new width = κ · distance to the nearest unit.
-        ekf: "local" (default) or "global". Chosen from
-            ``learning-camera bench mran``: "local" passes the paper's memory
-            experiment exactly as "global" does and beats the k-NN on both
-            benchmarks (its error within 1.3× of "global" on Hermite, 1.03× on
-            Mackey-Glass); one step costs the nearest-unit search plus a
-            constant (~35 µs at K = 1000, where "global" needs a 392 MB
-            covariance and ~1.4 ms already at K = 100); a unit's covariance is
-            49 numbers (state ≈ 0.75 MB at K = 1000); and teaching one place
-            never raises the uncertainty of the units elsewhere.
-        window: M of (9). 10 samples are 40-100 ms of joystick at 100-250 Hz,
-            so a one-tick blip cannot grow a unit alone.
+        ekf: "local" (default) or "global". "global" keeps one covariance over
+            all 1 + 7K parameters ((1 + 7K)² numbers, 392 MB at K = 1000) and a
+            step is O(K²); "local" keeps a unit's own 7 × 7 block (49 numbers),
+            a step costs the nearest-unit search plus a constant, and teaching
+            one place never raises the uncertainty of the units elsewhere. Both
+            pass the paper's memory experiment; their accuracy against the k-NN
+            and their speed (``learning-camera bench mran``) are in
+            docs/performance.md.
+        window: M of (9), in training samples. The memory trains at most once
+            per policy tick (Algorithm 1, :mod:`app.loop.learning_camera`: every
+            ``train_every``-th control tick, 10 Hz by default), so 10 samples
+            are at least 10 policy ticks (1 s at the default rates), and a
+            single correction cannot grow a unit by itself unless
+            |e| > √M · e_rms,min.
         first_width: width of the first unit (no nearest unit); None means κ·ε,
             the narrowest width the growth rule gives any later unit.
         r: R of (15), measurement-noise variance; 1 as in the original M-RAN

@@ -9,8 +9,11 @@ as the plain active camera control (the paper's 0-state experiment, Table 2).
 Algorithm 1 (:mod:`app.loop.learning_camera`) calls it so::
 
     zoomDist = nominal + memory.calc(operator, tool, p)        # every control tick
-    err = j * maxChange                                          # every policy tick, j ∈ [-1, 1]
+    # on a policy tick only (every train_every-th control tick, 10 Hz by default):
+    err = j * maxChange                                          # j ∈ [-1, 1]
     if |err| > errThreshold: memory.train(operator, tool, p, err)  # section 3.3
+
+so the memory learns at most once per policy tick, never once per control tick.
 
 ``train(p, err)`` learns toward the current output plus err, i.e. the target
 y = f(p) + err, whose prior error e_n of (8) is exactly err.
@@ -41,8 +44,8 @@ from app.learning.mran import MRAN
 
 Key = tuple[str, str]
 log = logging.getLogger(__name__)
-#: Most units of a network with the global EKF: its (1+7K)² covariance is 4 MB and a
-#: step ~1.4 ms at K = 100 (``learning-camera bench mran``), 392 MB at K = 1000.
+#: Most units of a network with the global EKF: its (1+7K)² covariance is 3.9 MB at
+#: K = 100 and 392 MB at K = 1000, and a step is O(K²) (its time: docs/performance.md).
 GLOBAL_EKF_MAX_UNITS = 100
 
 
