@@ -6,8 +6,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-
-from app.bench.console_client import ConsoleClient
+from console_socket import ConsoleSocket
 
 
 @dataclass(frozen=True)
@@ -19,7 +18,7 @@ class Taught:
     committed_revision: int  # the revision the cell reported committed after it
 
 
-def arm(client: ConsoleClient, timeout: float = 10.0) -> dict:
+def arm(client: ConsoleSocket, timeout: float = 10.0) -> dict:
     """Release then hold the deadman until the state says running."""
     client.set_input(deadman=False)
     client.wait_for(lambda s: s["halt_reason"] == "deadman released", timeout=timeout)
@@ -28,7 +27,7 @@ def arm(client: ConsoleClient, timeout: float = 10.0) -> dict:
     return client.wait_for(lambda s: s["mode"] == "running", timeout=timeout)
 
 
-def drive_to(client: ConsoleClient, goal: np.ndarray, timeout: float = 30.0, *,
+def drive_to(client: ConsoleSocket, goal: np.ndarray, timeout: float = 30.0, *,
              rearm: bool = True) -> dict:
     """Steer the GR tool to ``goal`` [m] with the joystick, as an operator would; with
     ``rearm``, re-arming after a halt (on a loaded machine input may arrive late, and the
@@ -52,7 +51,7 @@ def drive_to(client: ConsoleClient, goal: np.ndarray, timeout: float = 30.0, *,
                          f"{state['mode']} ({state['halt_reason']}), late ticks {state['late_ticks']}")
 
 
-def wait_committed(client: ConsoleClient, quiet: float = 0.8, timeout: float = 15.0) -> dict:
+def wait_committed(client: ConsoleSocket, quiet: float = 0.8, timeout: float = 15.0) -> dict:
     """The state once the committed revision has not changed for ``quiet`` [s]."""
     deadline = time.monotonic() + timeout
     last, since = client.state["memory"]["revision"], time.monotonic()
@@ -66,7 +65,7 @@ def wait_committed(client: ConsoleClient, quiet: float = 0.8, timeout: float = 1
     raise AssertionError(f"the committed revision kept changing for {timeout} s")
 
 
-def teach(client: ConsoleClient, place: np.ndarray, zoom: float, seconds: float) -> Taught:
+def teach(client: ConsoleSocket, place: np.ndarray, zoom: float, seconds: float) -> Taught:
     """Drive to ``place``, push the zoom axis to ``zoom`` for ``seconds``, let go, and wait
     until the correction is committed."""
     drive_to(client, place)

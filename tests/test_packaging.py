@@ -28,9 +28,9 @@ from pathlib import Path
 import httpx
 import pytest
 from alembic.script import ScriptDirectory
+from served_app import free_port
 
 from app import __version__
-from app.bench.server_process import free_port
 
 REPOSITORY = Path(__file__).resolve().parents[1]
 #: The repository's top-level folder → where the wheel carries it.

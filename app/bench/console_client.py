@@ -1,7 +1,5 @@
-"""A scripted operator: streams joystick input over the websocket at 50 Hz, reads the state.
-
-Used by the service benchmark and the end-to-end tests.
-"""
+"""A scripted operator for ``bench service``: streams joystick input over the websocket at
+50 Hz, keeps the states and when each input's ack arrived (the round trip)."""
 
 from __future__ import annotations
 
@@ -23,26 +21,20 @@ class ConsoleClient:
         url: str,
         *,
         token: str | None = None,
-        origin: str | None = None,
         send_rate_hz: float = 50.0,
         stream: bool = True,
     ) -> None:
         headers = {"Authorization": f"Bearer {token}"} if token else {}
         self.ws: ClientConnection = connect(
-            url, open_timeout=10, max_size=2**22, additional_headers=headers,
-            origin=origin,  # type: ignore[arg-type]
-        )
+            url, open_timeout=10, max_size=2**22, additional_headers=headers)
         self.axes = dict(NEUTRAL_AXES)
         self.deadman = False
         self.seq = 0
         self.streaming = stream
         self.period = 1.0 / send_rate_hz
         self.states: list[dict] = []
-        self.errors: list[dict] = []
-        self.controls: list[dict] = []
         self.acks: list[tuple[int, float]] = []  # (seq, received at)
         self.sent_at: dict[int, float] = {}
-        self.closed: tuple[int, str] | None = None
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._reader = threading.Thread(target=self._read, daemon=True)
@@ -57,14 +49,6 @@ class ConsoleClient:
             if deadman is not None:
                 self.deadman = deadman
             self.axes = {**NEUTRAL_AXES, **axes}
-
-    def take_control(self) -> None:
-        """Ask for control of the robots."""
-        self.ws.send(json.dumps({"type": "take_control"}))
-
-    def send_raw(self, text: str) -> None:
-        """Send one message as it is (for refusal tests)."""
-        self.ws.send(text)
 
     def send_input_now(self) -> int:
         """Send the current input once, now; returns its seq."""
@@ -93,17 +77,10 @@ class ConsoleClient:
                 kind = message.get("type")
                 if kind == "state":
                     self.states.append(message)
-                elif kind == "error":
-                    self.errors.append(message)
-                elif kind == "control":
-                    self.controls.append(message)
                 elif kind == "ack":
                     self.acks.append((message["seq"], time.perf_counter()))
         except Exception:
-            pass
-        finally:
-            close = self.ws.close_code
-            self.closed = (close, self.ws.close_reason or "") if close is not None else (0, "")
+            pass  # closed: the bench reads what arrived
 
     @property
     def state(self) -> dict:
@@ -124,23 +101,7 @@ class ConsoleClient:
             time.sleep(0.01)
         raise AssertionError(f"no state matched within {timeout} s; last: {self.states[-1:]}")
 
-    def wait_error(self, timeout: float = 5.0) -> dict:
-        """The next error message."""
-        start = len(self.errors)
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if len(self.errors) > start:
-                return self.errors[start]
-            time.sleep(0.01)
-        raise AssertionError("no error message arrived")
-
     def close(self) -> None:
         """Stop streaming and close with a close frame."""
         self._stop.set()
         self.ws.close()
-
-    def abort(self) -> None:
-        """Drop the TCP connection without a close frame."""
-        self._stop.set()
-        self.streaming = False
-        self.ws.socket.close()

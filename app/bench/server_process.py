@@ -1,4 +1,5 @@
-"""Start and stop ``learning-camera serve`` as a separate process on a free loopback port."""
+"""Start and stop ``learning-camera serve`` as a separate process on a free loopback port
+(for ``bench service``)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from pathlib import Path
 
 import httpx
 
-#: The first admin's password for servers started here (benchmarks and tests).
+#: The first admin's password for servers started here.
 ADMIN_PASSWORD = "bench-admin-password"
 
 
@@ -56,11 +57,6 @@ class ServerProcess:
         except subprocess.TimeoutExpired:
             self.process.kill()
             self.process.wait()
-
-    def kill(self) -> None:
-        """SIGKILL at once (a crash)."""
-        self.process.kill()
-        self.process.wait()
 
 
 def start_server(data_dir: Path, *, port: int | None = None, timeout: float = 60.0,

@@ -5,8 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 import pytest
-
-from app.bench.server_process import ServerProcess, start_server
+from served_app import ServerProcess, start_server
 
 
 @pytest.fixture

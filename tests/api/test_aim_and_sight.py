@@ -6,13 +6,12 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from console_socket import ConsoleSocket
 from operator_moves import arm
-
-from app.bench.console_client import ConsoleClient
 
 
 def test_pitch_and_yaw_turn_the_tool_about_its_point_and_the_state_shows_sight_and_links(server):
-    client = ConsoleClient(server.ws, token=server.login())
+    client = ConsoleSocket(server.ws, token=server.login())
     try:
         start = arm(client)
         assert start["links"] == {"fr": {**start["links"]["fr"], "driver": "sim", "connected": True},

@@ -9,9 +9,8 @@ from collections.abc import Iterator
 
 import httpx
 import pytest
-
-from app.bench.console_client import ConsoleClient
-from app.bench.server_process import ServerProcess, start_server
+from console_socket import ConsoleSocket
+from served_app import ServerProcess, start_server
 
 
 @pytest.fixture(scope="module")
@@ -36,8 +35,8 @@ def _reset(server: ServerProcess, name: str) -> httpx.Response:
 
 
 def test_only_the_operator_in_control_or_an_admin_resets_the_estop(cell):
-    bob = ConsoleClient(cell.ws, token=cell.login("bob", "bobs-password"))
-    carol = ConsoleClient(cell.ws, token=cell.login("carol", "carols-password"))
+    bob = ConsoleSocket(cell.ws, token=cell.login("bob", "bobs-password"))
+    carol = ConsoleSocket(cell.ws, token=cell.login("carol", "carols-password"))
     try:
         assert bob.wait_for(lambda s: s["controller"])["controller_name"] == "bob"
         carol.wait_for(lambda s: not s["controller"])
@@ -76,7 +75,7 @@ def _input(seq: int, deadman: bool = True, **axes: float) -> str:
 
 
 def test_input_with_an_old_seq_is_refused_and_moves_nothing(cell):
-    client = ConsoleClient(cell.ws, token=cell.login(), stream=False)
+    client = ConsoleSocket(cell.ws, token=cell.login(), stream=False)
     try:
         client.wait_for(lambda s: s["controller"])
         seq = 1000
@@ -99,7 +98,7 @@ def test_input_with_an_old_seq_is_refused_and_moves_nothing(cell):
         assert last["gr"]["q"] == pytest.approx(before, abs=1e-9), "a replayed input moved the GR"
         assert client.errors and "not newer" in client.errors[0]["message"]
         assert len(client.errors) == 80
-        assert all(ack_seq > 1000 and ack_seq != 7 for ack_seq, _ in client.acks)
+        assert all(ack_seq > 1000 and ack_seq != 7 for ack_seq in client.acks)
         assert client.closed is None
     finally:
         client.close()

@@ -10,8 +10,7 @@ import time
 
 import httpx
 import pytest
-
-from app.bench.server_process import ADMIN_PASSWORD, start_server
+from served_app import ADMIN_PASSWORD, start_server
 
 WRONG = "not-the-password"
 

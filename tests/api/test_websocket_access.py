@@ -6,10 +6,9 @@ import time
 
 import httpx
 import pytest
+from console_socket import ConsoleSocket
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
-
-from app.bench.console_client import ConsoleClient
 
 
 def test_websocket_without_a_session_is_refused(server):
@@ -32,7 +31,7 @@ def test_websocket_from_a_foreign_origin_is_refused(server):
 
 
 def test_websocket_from_the_services_own_origin_is_accepted(server):
-    client = ConsoleClient(server.ws, token=server.login(), origin=server.http)
+    client = ConsoleSocket(server.ws, token=server.login(), origin=server.http)
     try:
         assert client.state["type"] == "state"
     finally:
@@ -48,8 +47,8 @@ def _add_operator(server, name: str, password: str) -> None:
 
 def test_second_operator_observes_then_takes_control_openly(server):
     _add_operator(server, "bob", "bobs-password")
-    first = ConsoleClient(server.ws, token=server.login())
-    second = ConsoleClient(server.ws, token=server.login("bob", "bobs-password"))
+    first = ConsoleSocket(server.ws, token=server.login())
+    second = ConsoleSocket(server.ws, token=server.login("bob", "bobs-password"))
     try:
         assert first.wait_for(lambda s: s["controller"])["controller_name"] == "admin"
         watching = second.wait_for(lambda s: s["observers"] == 1)
@@ -74,7 +73,7 @@ def test_second_operator_sees_only_their_own_memories(server):
     _add_operator(server, "bob", "bobs-password")
     admin = {"Authorization": f"Bearer {server.login()}"}
     bob = {"Authorization": f"Bearer {server.login('bob', 'bobs-password')}"}
-    client = ConsoleClient(server.ws, token=server.login())
+    client = ConsoleSocket(server.ws, token=server.login())
     try:
         client.set_input(deadman=False)
         client.wait_for(lambda s: s["halt_reason"] == "deadman released")

@@ -7,19 +7,18 @@ import time
 
 import numpy as np
 import pytest
+from console_socket import ConsoleSocket
 from operator_moves import arm, drive_to
-
-from app.bench.console_client import ConsoleClient
 
 GOAL_B = np.array([2.02, -0.30, 0.80])  # location B of robots/cell.toml
 
 
-def _drive_to(client: ConsoleClient, goal: np.ndarray, timeout: float = 20.0) -> dict:
+def _drive_to(client: ConsoleSocket, goal: np.ndarray, timeout: float = 20.0) -> dict:
     """Steer the GR tool to ``goal``; a halt on the way fails the test (no re-arming)."""
     return drive_to(client, goal, timeout, rearm=False)
 
 
-def _wait_settled(client: ConsoleClient, tolerance: float = 0.003) -> dict:
+def _wait_settled(client: ConsoleSocket, tolerance: float = 0.003) -> dict:
     return client.wait_for(
         lambda s: abs(s["zoom"]["actual"] - s["zoom"]["commanded"]) < tolerance, timeout=15
     )
@@ -27,7 +26,7 @@ def _wait_settled(client: ConsoleClient, tolerance: float = 0.003) -> dict:
 
 @pytest.mark.slow
 def test_teaching_a_zoom_offset_and_finding_it_again(server):
-    client = ConsoleClient(server.ws, token=server.login())
+    client = ConsoleSocket(server.ws, token=server.login())
     try:
         arm(client)
         _drive_to(client, GOAL_B)
@@ -52,7 +51,7 @@ def test_teaching_a_zoom_offset_and_finding_it_again(server):
 
 
 def test_stale_input_halts_and_stops_learning(server):
-    client = ConsoleClient(server.ws, token=server.login())
+    client = ConsoleSocket(server.ws, token=server.login())
     try:
         arm(client)
         client.set_input(deadman=True, zoom=-1.0)
@@ -73,7 +72,7 @@ def test_stale_input_halts_and_stops_learning(server):
 
 
 def test_releasing_the_deadman_halts_at_once(server):
-    client = ConsoleClient(server.ws, token=server.login())
+    client = ConsoleSocket(server.ws, token=server.login())
     try:
         arm(client)
         client.set_input(deadman=True, y=1.0)
@@ -93,7 +92,7 @@ def test_releasing_the_deadman_halts_at_once(server):
 def test_estop_latches_until_reset(server):
     import httpx
 
-    client = ConsoleClient(server.ws, token=server.login())
+    client = ConsoleSocket(server.ws, token=server.login())
     try:
         arm(client)
         client.send_raw(json.dumps({"type": "estop"}))
@@ -119,7 +118,7 @@ def test_connection_dropped_without_close_frame_halts(server):
     import httpx
 
     token = server.login()
-    client = ConsoleClient(server.ws, token=token)
+    client = ConsoleSocket(server.ws, token=token)
     arm(client)
     client.set_input(deadman=True, y=1.0)
     time.sleep(0.2)
@@ -145,7 +144,7 @@ BAD_MESSAGES = {
 
 
 def test_bad_messages_are_refused_and_move_nothing(server):
-    client = ConsoleClient(server.ws, token=server.login())
+    client = ConsoleSocket(server.ws, token=server.login())
     try:
         arm(client)
         client.streaming = False
@@ -171,7 +170,7 @@ def test_bad_messages_are_refused_and_move_nothing(server):
 
 
 def test_repeated_bad_messages_close_with_policy_violation(server):
-    client = ConsoleClient(server.ws, token=server.login(), stream=False)
+    client = ConsoleSocket(server.ws, token=server.login(), stream=False)
     for _ in range(12):
         try:
             client.send_raw("garbage")
@@ -185,8 +184,8 @@ def test_repeated_bad_messages_close_with_policy_violation(server):
 
 
 def test_second_connection_observes_and_cannot_move_the_robots(server):
-    first = ConsoleClient(server.ws, token=server.login())
-    second = ConsoleClient(server.ws, token=server.login())
+    first = ConsoleSocket(server.ws, token=server.login())
+    second = ConsoleSocket(server.ws, token=server.login())
     try:
         arm(first)
         assert first.state["controller"] is True

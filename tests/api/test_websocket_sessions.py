@@ -9,9 +9,9 @@ from collections.abc import Iterator
 
 import httpx
 import pytest
+from console_socket import ConsoleSocket
+from served_app import ServerProcess, start_server
 
-from app.bench.console_client import ConsoleClient
-from app.bench.server_process import ServerProcess, start_server
 from app.store.database import make_engine
 from app.store.repository import Repository
 
@@ -30,9 +30,9 @@ def _auth(token: str) -> dict[str, str]:
     return {"Authorization": f"Bearer {token}"}
 
 
-def _jogging(server: ServerProcess, token: str) -> ConsoleClient:
+def _jogging(server: ServerProcess, token: str) -> ConsoleSocket:
     """A console of ``token``'s operator in control, moving the GR along y."""
-    client = ConsoleClient(server.ws, token=token)
+    client = ConsoleSocket(server.ws, token=token)
     client.wait_for(lambda s: s["controller"])
     client.set_input(deadman=False)
     client.wait_for(lambda s: s["halt_reason"] == "deadman released")
@@ -41,7 +41,7 @@ def _jogging(server: ServerProcess, token: str) -> ConsoleClient:
     return client
 
 
-def _closed_within(client: ConsoleClient, since: float, limit: float) -> float:
+def _closed_within(client: ConsoleSocket, since: float, limit: float) -> float:
     """Seconds from ``since`` until the server closed ``client`` (fails after ``limit`` + 2 s)."""
     deadline = since + limit + 2.0
     while client.closed is None and time.monotonic() < deadline:
@@ -120,7 +120,7 @@ def test_removing_the_operator_closes_their_console(shared_server, monkeypatch):
 def test_logout_of_an_observer_leaves_the_controller_driving(shared_server):
     driver = _jogging(shared_server, shared_server.login())
     observer_token = shared_server.login()
-    observer = ConsoleClient(shared_server.ws, token=observer_token)
+    observer = ConsoleSocket(shared_server.ws, token=observer_token)
     try:
         observer.wait_for(lambda s: not s["controller"])
         assert httpx.post(shared_server.http + "/api/logout",

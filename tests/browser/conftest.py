@@ -6,8 +6,7 @@ from collections.abc import Iterator
 
 import pytest
 from browser_setup import CHROMIUM_ARGS, chromium_or_skip
-
-from app.bench.server_process import ServerProcess, start_server
+from served_app import ServerProcess, start_server
 
 
 @pytest.fixture(scope="module")

@@ -7,8 +7,7 @@ import time
 import httpx
 import pytest
 from browser_setup import EMULATED_GAMEPAD
-
-from app.bench.server_process import ADMIN_PASSWORD
+from served_app import ADMIN_PASSWORD
 
 pytestmark = pytest.mark.browser
 

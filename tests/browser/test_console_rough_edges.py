@@ -8,6 +8,7 @@ import re
 import time
 
 import pytest
+from served_app import ADMIN_PASSWORD
 from test_console import _open_console
 
 pytestmark = pytest.mark.browser
@@ -28,7 +29,7 @@ def test_a_1008_close_goes_back_to_the_login_form_with_the_reason(browser, live_
         page.route_web_socket(re.compile(r".*/ws$"), through)
         page.goto(live_server.http + "/")
         page.get_by_label("Operator").fill("admin")
-        page.get_by_label("Password").fill("bench-admin-password")
+        page.get_by_label("Password").fill(ADMIN_PASSWORD)
         page.get_by_role("button", name="Log in").click()
         page.locator("#st-connection", has_text="connected").wait_for(timeout=15000)
         routes[-1].close(code=1008, reason="session ended")
@@ -55,7 +56,7 @@ def test_a_bad_frame_does_not_kill_the_page(browser, live_server):
     try:
         page.goto(live_server.http + "/")
         page.get_by_label("Operator").fill("admin")
-        page.get_by_label("Password").fill("bench-admin-password")
+        page.get_by_label("Password").fill(ADMIN_PASSWORD)
         page.get_by_role("button", name="Log in").click()
         page.locator("#st-connection", has_text="connected").wait_for(timeout=15000)
         route, _ = routes[-1]
@@ -81,7 +82,7 @@ def test_a_failed_rest_estop_and_a_failed_fetch_show_an_error(browser, live_serv
     try:
         page.goto(live_server.http + "/")
         page.get_by_label("Operator").fill("admin")
-        page.get_by_label("Password").fill("bench-admin-password")
+        page.get_by_label("Password").fill(ADMIN_PASSWORD)
         page.get_by_role("button", name="Log in").click()
         page.locator("#error", has_text="cannot read the tools").wait_for(timeout=10000)
         page.get_by_role("button", name="E-stop", exact=True).click()  # no websocket: REST
@@ -115,7 +116,7 @@ def test_the_touch_pad_works_with_touch_events(browser, live_server):
     try:
         page.goto(live_server.http + "/?views=off")
         page.get_by_label("Operator").fill("admin")
-        page.get_by_label("Password").fill("bench-admin-password")
+        page.get_by_label("Password").fill(ADMIN_PASSWORD)
         page.get_by_role("button", name="Log in").click()
         page.locator("#st-connection", has_text="connected").wait_for(timeout=15000)
         box = page.locator("#touch-deadman").bounding_box()

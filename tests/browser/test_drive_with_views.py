@@ -25,9 +25,8 @@ import time
 
 import pytest
 from browser_setup import SCREENSHOTS
+from console_socket import ConsoleSocket
 from test_console import _open_console, _pad, _state, _wait, _wait_for_views
-
-from app.bench.console_client import ConsoleClient
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
@@ -48,7 +47,7 @@ def test_the_default_console_is_drivable_for_60_s_with_both_views_updating(
     token = live_server.login()
     _state(live_server)
     context, page, problems = _open_console(browser, live_server)  # the page takes control
-    observer = ConsoleClient(live_server.ws, token=token, stream=False)  # then an observer
+    observer = ConsoleSocket(live_server.ws, token=token, stream=False)  # then an observer
     try:
         cell, camera = _wait_for_views(page)
         page.wait_for_timeout(SETTLE_MS)  # the views' first seconds: scene, shaders, field

@@ -13,8 +13,8 @@ import httpx
 import numpy as np
 import pytest
 from polling import wait_until
+from served_app import start_server
 
-from app.bench.server_process import start_server
 from app.kinematics import KinematicsError
 from app.learning import MRANError
 from app.loop.joystick import JoystickInput

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 import httpx
 import numpy as np
 import pytest
+from console_socket import ConsoleSocket
 from operator_moves import arm
+from served_app import ServerProcess, start_server
 
-from app.bench.console_client import ConsoleClient
-from app.bench.server_process import ServerProcess, start_server
 from app.drivers.rsi_robot import RsiRobotSimulator, simulator_for_cell
 
 CYCLE_S = 0.004  # the robots' RSI cycle (#IPO_FAST)
@@ -111,7 +111,7 @@ def _held(simulator: RsiRobotSimulator, seconds: float = 0.5) -> float:
 
 def test_two_real_robots_track_learn_hold_and_survive_a_lost_link(tmp_path, robots):
     server = _serve(tmp_path, robots)
-    client = ConsoleClient(server.ws, token=server.login())
+    client = ConsoleSocket(server.ws, token=server.login())
     try:
         state = client.wait_for(lambda s: all(link["connected"] for link in s["links"].values()),
                                 timeout=15)
@@ -187,7 +187,7 @@ def test_two_real_robots_track_learn_hold_and_survive_a_lost_link(tmp_path, robo
 
 def test_a_killed_service_stops_rsi_and_a_restart_resumes_without_a_jump(tmp_path, robots):
     server = _serve(tmp_path, robots)
-    client = ConsoleClient(server.ws, token=server.login())
+    client = ConsoleSocket(server.ws, token=server.login())
     try:
         client.wait_for(lambda s: all(link["connected"] for link in s["links"].values()), timeout=15)
         arm(client, timeout=15)
@@ -209,7 +209,7 @@ def test_a_killed_service_stops_rsi_and_a_restart_resumes_without_a_jump(tmp_pat
 
     # The integrator restarts the service and the KRL programs (a new RSI_ON at that pose).
     server = _serve(tmp_path, robots, poses)
-    client = ConsoleClient(server.ws, token=server.login())
+    client = ConsoleSocket(server.ws, token=server.login())
     try:
         after = client.wait_for(lambda s: all(link["connected"] for link in s["links"].values()),
                                 timeout=15)

@@ -15,10 +15,10 @@ from pathlib import Path
 import httpx
 import numpy as np
 import pytest
+from console_socket import ConsoleSocket
 from operator_moves import Taught, arm, teach, wait_committed
+from served_app import ServerProcess, start_server
 
-from app.bench.console_client import ConsoleClient
-from app.bench.server_process import ServerProcess, start_server
 from app.learning import MRAN
 
 TOOL = "laser_vibrometer"
@@ -39,13 +39,13 @@ def _restart(server: ServerProcess, data: Path, url: str) -> ServerProcess:
     return start_server(data, LCP_DATABASE_URL=url)
 
 
-def _console(server: ServerProcess) -> ConsoleClient:
-    client = ConsoleClient(server.ws, token=server.login())
+def _console(server: ServerProcess) -> ConsoleSocket:
+    client = ConsoleSocket(server.ws, token=server.login())
     arm(client)
     return client
 
 
-def _switch_tool(server: ServerProcess, client: ConsoleClient, tool: str) -> None:
+def _switch_tool(server: ServerProcess, client: ConsoleSocket, tool: str) -> None:
     """Let go of the deadman (a tool change needs a halt) and mount ``tool``."""
     client.set_input(deadman=False)
     client.wait_for(lambda s: s["mode"] == "halted")
@@ -126,7 +126,7 @@ def test_taking_control_or_switching_tools_loads_the_latest_memory(
         gripper = teach(at_a, P1, zoom=1.0, seconds=0.6)
         at_a.close()
 
-        at_b = ConsoleClient(b.ws, token=b.login())  # takes control: loads admin's memories
+        at_b = ConsoleSocket(b.ws, token=b.login())  # takes control: loads admin's memories
         try:
             loaded = at_b.wait_for(lambda s: s["memory"]["units"] > 0, timeout=5.0)
             assert loaded["tool"] == TOOL and loaded["memory"]["revision"] == taught.committed_revision

@@ -11,9 +11,9 @@ import httpx
 import pytest
 from polling import wait_until
 from scene_helpers import ViserTestClient
+from served_app import ServerProcess, start_server
 
 from app.api.scene_relay import MAX_BROWSER_MESSAGE_BYTES
-from app.bench.server_process import ServerProcess, start_server
 
 
 @pytest.fixture(scope="module")

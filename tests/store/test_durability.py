@@ -7,14 +7,13 @@ import time
 
 import httpx
 import pytest
-
-from app.bench.console_client import ConsoleClient
-from app.bench.server_process import start_server
+from console_socket import ConsoleSocket
+from served_app import start_server
 
 TOOL = "laser_vibrometer"
 
 
-def _teach(client: ConsoleClient, seconds: float) -> None:
+def _teach(client: ConsoleSocket, seconds: float) -> None:
     client.set_input(deadman=False)
     client.wait_for(lambda s: s["halt_reason"] == "deadman released")
     client.set_input(deadman=True, zoom=-1.0)
@@ -26,7 +25,7 @@ def _teach(client: ConsoleClient, seconds: float) -> None:
 def test_a_committed_correction_survives_sigkill(tmp_path):
     data = tmp_path / "data"
     server = start_server(data)
-    client = ConsoleClient(server.ws, token=server.login())
+    client = ConsoleSocket(server.ws, token=server.login())
     _teach(client, 1.0)
     committed = client.wait_for(lambda s: s["memory"]["revision"] > 0 and s["memory"]["units"] > 0,
                                 timeout=2.0)
@@ -58,7 +57,7 @@ def test_a_committed_correction_survives_sigkill(tmp_path):
 def test_kill_during_a_stream_of_corrections_loses_nothing_reported(tmp_path):
     data = tmp_path / "data"
     server = start_server(data)
-    client = ConsoleClient(server.ws, token=server.login())
+    client = ConsoleSocket(server.ws, token=server.login())
     client.set_input(deadman=False)
     client.wait_for(lambda s: s["halt_reason"] == "deadman released")
     reported = 0

@@ -1,0 +1,133 @@
+"""Test helper: a console's websocket, streaming joystick input at 50 Hz and keeping what
+the server sends (states, errors, control notices, acks)."""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from collections.abc import Callable
+
+from websockets.sync.client import ClientConnection, connect
+
+NEUTRAL_AXES = {"x": 0.0, "y": 0.0, "z": 0.0, "yaw": 0.0, "zoom": 0.0}
+SEND_PERIOD_S = 0.02  # [s] between two input messages while streaming (50 Hz, as the console)
+
+
+class ConsoleSocket:
+    """One websocket to the service with a sender thread and a reader thread.
+
+    Parameters:
+        url: the service's ``/ws``.
+        token: a session token (sent as ``Authorization: Bearer``), or None.
+        origin: the ``Origin`` header, or None for none.
+        stream: whether to stream input from the start (``streaming`` turns it on and off).
+    """
+
+    def __init__(self, url: str, *, token: str | None = None, origin: str | None = None,
+                 stream: bool = True) -> None:
+        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        self.ws: ClientConnection = connect(url, open_timeout=10, max_size=2**22,
+                                            additional_headers=headers,
+                                            origin=origin)  # type: ignore[arg-type]
+        self.streaming = stream
+        self.states: list[dict] = []
+        self.errors: list[dict] = []
+        self.controls: list[dict] = []
+        self.acks: list[int] = []  # the seq of every ack, in order
+        self.closed: tuple[int, str] | None = None  # (close code, reason) once closed
+        self._axes = dict(NEUTRAL_AXES)
+        self._deadman = False
+        self._seq = 0
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        threading.Thread(target=self._read, daemon=True).start()
+        threading.Thread(target=self._stream, daemon=True).start()
+
+    def set_input(self, *, deadman: bool | None = None, **axes: float) -> None:
+        """What is streamed from now on: the axes given (the others neutral), the deadman."""
+        with self._lock:
+            if deadman is not None:
+                self._deadman = deadman
+            self._axes = {**NEUTRAL_AXES, **axes}
+
+    def take_control(self) -> None:
+        """Ask for control of the robots."""
+        self.ws.send(json.dumps({"type": "take_control"}))
+
+    def send_raw(self, text: str) -> None:
+        """Send one message as it is (to test refusals)."""
+        self.ws.send(text)
+
+    def send_input_now(self) -> int:
+        """Send the current input once, now; returns its seq."""
+        with self._lock:
+            seq, self._seq = self._seq, self._seq + 1
+            message = {"type": "input", "seq": seq, "axes": self._axes, "deadman": self._deadman}
+        self.ws.send(json.dumps(message))
+        return seq
+
+    def _stream(self) -> None:
+        while not self._stop.is_set():
+            if self.streaming:
+                try:
+                    self.send_input_now()
+                except Exception:  # closed: the reader records how
+                    return
+            self._stop.wait(SEND_PERIOD_S)
+
+    def _read(self) -> None:
+        kept = {"state": self.states, "error": self.errors, "control": self.controls}
+        try:
+            for text in self.ws:
+                message = json.loads(text)
+                kind = message.get("type")
+                if kind == "ack":
+                    self.acks.append(message["seq"])
+                elif kind in kept:
+                    kept[kind].append(message)
+        except Exception:
+            pass
+        finally:
+            code = self.ws.close_code
+            self.closed = (code, self.ws.close_reason or "") if code is not None else (0, "")
+
+    @property
+    def state(self) -> dict:
+        """The latest state message (waits up to 5 s for a first one)."""
+        deadline = time.monotonic() + 5.0
+        while not self.states and time.monotonic() < deadline:
+            time.sleep(0.01)
+        return self.states[-1]
+
+    def wait_for(self, predicate: Callable[[dict], bool], timeout: float = 10.0) -> dict:
+        """The first state from now on for which ``predicate`` holds; fails after ``timeout`` [s]."""
+        start = len(self.states)
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            for state in self.states[start:]:
+                if predicate(state):
+                    return state
+            time.sleep(0.01)
+        raise AssertionError(f"no state matched within {timeout} s; last: {self.states[-1:]}")
+
+    def wait_error(self, timeout: float = 5.0) -> dict:
+        """The next error message; fails after ``timeout`` [s]."""
+        start = len(self.errors)
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if len(self.errors) > start:
+                return self.errors[start]
+            time.sleep(0.01)
+        raise AssertionError("no error message arrived")
+
+    def close(self) -> None:
+        """Stop streaming and close with a close frame."""
+        self._stop.set()
+        self.ws.close()
+
+    def abort(self) -> None:
+        """Drop the TCP connection without a close frame (a pulled cable)."""
+        self._stop.set()
+        self.streaming = False
+        self.ws.socket.close()
