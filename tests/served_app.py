@@ -45,9 +45,10 @@ class ServerProcess:
         """URL of the console websocket."""
         return f"ws://127.0.0.1:{self.port}/ws"
 
-    def login(self, name: str = "admin", password: str = ADMIN_PASSWORD) -> str:
-        """A session token of ``name`` (by default the admin)."""
-        answer = httpx.post(f"{self.http}/api/login", json={"name": name, "password": password})
+    def login(self, name: str = "admin", password: str | None = None) -> str:
+        """A session token of ``name`` (None: the admin's password, :data:`ADMIN_PASSWORD`)."""
+        answer = httpx.post(f"{self.http}/api/login",
+                            json={"name": name, "password": password or ADMIN_PASSWORD})
         answer.raise_for_status()
         return answer.json()["token"]
 
