@@ -15,9 +15,9 @@ import httpx
 import numpy as np
 import pytest
 from polling import wait_until
+from served_app import start_server
 from websockets.sync.client import connect
 
-from app.bench.server_process import start_server
 from app.learning import MRAN
 from app.learning.presets import preset_parameters
 from app.loop.joystick import JoystickInput
