@@ -16,8 +16,8 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from app.settings import Settings
 
-# Small matrices everywhere: BLAS threads only add latency (and after one large threaded
-# operation, every later small numpy call was measured up to 40% slower on 2 cores).
+# Small matrices everywhere: BLAS threads only add latency, and slow every later small
+# numpy call after one large threaded operation (docs/performance.md, "BLAS threads").
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 #: ``bench`` targets: name -> (module, one-line description). Each module has

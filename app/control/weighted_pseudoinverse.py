@@ -6,8 +6,9 @@ singular value of the weighted Jacobian falls below ``threshold``:
 this is the exact weighted Moore-Penrose pseudoinverse of the paper's equation (2).
 
 It runs several times per control tick on systems of 1 to 6 rows, where numpy.linalg's
-per-call cost (about 10 µs) is several times the arithmetic: up to 2 rows it uses closed
-forms, above that LAPACK's Cholesky directly (scipy.linalg.lapack, about 1 µs a call).
+per-call overhead is several times the arithmetic: up to 2 rows it uses closed forms,
+above that LAPACK's Cholesky directly (scipy.linalg.lapack); the per-call costs are in
+docs/performance.md, "Small linear systems".
 """
 
 from __future__ import annotations

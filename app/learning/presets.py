@@ -7,16 +7,14 @@
   - ``epsilon`` 0.4 → 0.1 m: Table 1's 0.4 m novelty distance is wider than the spacing
     of the places an operator works at on a process structure. A correction between
     about 5 cm and 0.4 m from a taught place can neither grow a unit (7) nor move the
-    narrow unit there (φ ≈ 0 at the sample), so the memory ignores the operator: in the
-    study (5 operators × 10 sessions, three seeds) 144–253 corrections per learner were
-    pushed for 12 s without effect and abandoned; with ``product``, none.
+    narrow unit there (φ ≈ 0 at the sample), so the memory would ignore the operator.
   - ``kappa`` 0.1 → 0.4 and ``first_width`` 0.2 m (κ·ε = 0.04 m before): a taught
     preference carries over a useful neighbourhood (the unit's width is 0.4 × the
-    distance to the nearest taught place, 0.2 m for the first), so coming back 2 cm off
-    a taught place retrieves it within 3 % (0.04 m units lose a third at 2.5 cm), while
-    places 0.5 m apart still do not mix (teaching A moves B and C by 0.2 %). The
-    study's interventions per operator fall from ≈ 8 to 0–0.4 per session by session 10
-    (Table 1: to 5.4–6.2).
+    distance to the nearest taught place, 0.2 m for the first), so coming back a little
+    off a taught place still retrieves it, while places 0.5 m apart do not mix.
+
+  What the study measured with each preset is in docs/experiments.md, section 3
+  ("Product defaults from this evidence").
 """
 
 from __future__ import annotations

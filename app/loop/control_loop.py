@@ -55,7 +55,8 @@ def spin_until(wake: float, clock: Callable[[], float]) -> None:
     """Busy-wait until ``clock() >= wake`` [s], yielding the CPU (and the GIL) on every turn.
 
     A core that idles between ticks loses its caches and branch history (on a VM the
-    idle vCPU exits to the host): the next step then runs 2-3x slower than back to back.
+    idle vCPU exits to the host): the next step then runs slower than back to back
+    (docs/performance.md, "Sleeping or spinning").
     Spinning keeps the core busy; ``sched_yield`` lets any other runnable thread of the
     same core run in the meantime, so the cost is only that the core never idles.
     """

@@ -26,9 +26,9 @@ stored memory and moves the live network onto it the same way.
 Moves onto a newer network are prepared here (read, decode, replay) and swapped in by
 ``run_between_ticks`` (the loop's :meth:`~app.loop.control_loop.ControlLoop.call`, a dict
 assignment between two ticks), so that the control thread never waits for the database.
-The decode does share the process's GIL with the loop: a reload of a 1000-unit memory
-raised the loop's compute p99 from about 1 to 3 ms (2 shared cores); a reload that finds
-the revision unchanged reads one integer and decodes nothing.
+The decode does share the process's GIL with the loop, so a reload of a large memory
+shows in the loop's compute p99 (docs/performance.md, "Memory reloads"); a reload that
+finds the revision unchanged reads one integer and decodes nothing.
 """
 
 from __future__ import annotations
