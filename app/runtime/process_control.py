@@ -7,8 +7,9 @@ commands in order, and a reader that takes its states, acknowledgements and answ
 No caller ever waits on the pipe itself, so a child that hangs (stopped, swapping,
 spinning) cannot stall the web server:
 
-- notices and questions are queued for the sender (a backlog of input is shed, oldest
-  first; nothing else is);
+- a command is written at once when the pipe has room and nothing waits before it, and
+  queued for the sender thread otherwise (a backlog of input is shed, oldest first;
+  nothing else is);
 - the state says ``halted`` / :data:`NOT_RESPONDING` once the newest one is older than
   three control periods plus 50 ms, and questions then fail at once (503);
 - an e-stop is latched here first (the state says ``estop`` at once), then sent; a child
@@ -24,6 +25,7 @@ import dataclasses
 import itertools
 import logging
 import multiprocessing
+import select
 import threading
 import time
 from collections import deque
@@ -32,6 +34,7 @@ from concurrent.futures import Future
 from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
+from multiprocessing.reduction import ForkingPickler
 
 import numpy as np
 
@@ -63,6 +66,7 @@ STOP_TIMEOUT_S = 10.0  # [s] for the child to halt, commit and exit
 ESTOP_CONFIRM_S = 0.2  # [s] a child that has not shown an e-stop by then is killed
 SHOWN_WITHIN_S = 0.5  # [s] longest a change waits for a state that shows it
 MAX_WAITING = 500  # commands queued for a child that does not read them (input is shed)
+DIRECT_WRITE_BYTES = 4000  # [B] a command this small is written at once (under a page)
 _SHOWN_IN_STATE = (SelectTool, ReloadMemory, ResetEStop)  # answered once a state shows them
 
 
@@ -76,16 +80,39 @@ class _Latch:
     confirmed: bool = False  # a state of the child has shown an e-stop since
 
 
-class _Outbox:
-    """The commands waiting for the sender thread, in order."""
+class _CommandSender:
+    """Writes the commands to the child, in order, without ever blocking the caller.
 
-    def __init__(self) -> None:
+    A command goes straight into the pipe when nothing waits before it and the pipe has
+    room for it (the usual case: no thread hop, no added latency); otherwise it is queued
+    for the sender thread (:meth:`run`), which may block on a child that does not read.
+    A backlog sheds its oldest input, nothing else.
+    """
+
+    def __init__(self, commands: Connection) -> None:
+        self._commands = commands
         self._items: deque[object] = deque()
         self._ready = threading.Condition()
+        self._writing = threading.Lock()  # held while a command is taken and written
+        self._poll = select.poll()
+        self._poll.register(commands.fileno(), select.POLLOUT)
         self._closed = False
 
-    def put(self, item: object) -> None:
-        """Queue ``item``; never blocks. A backlog sheds its oldest input."""
+    def deliver(self, item: object) -> None:
+        """Send or queue ``item``; never blocks."""
+        if not self._items and self._writing.acquire(blocking=False):
+            try:
+                if not self._items and not self._closed:
+                    data = ForkingPickler.dumps(item)
+                    # A pipe that polls writable has a free page: one write this small
+                    # goes in whole, at once.
+                    if len(data) <= DIRECT_WRITE_BYTES and self._poll.poll(0):
+                        self._commands.send_bytes(data)
+                        return
+            except (OSError, ValueError):
+                return  # the child is gone: the reader thread reports it
+            finally:
+                self._writing.release()
         with self._ready:
             if self._closed:
                 return
@@ -96,15 +123,26 @@ class _Outbox:
                     self._items.remove(oldest_input)
             self._ready.notify()
 
-    def take(self) -> object | None:
-        """The next command; None once closed."""
-        with self._ready:
-            while not self._items and not self._closed:
-                self._ready.wait()
-            return self._items.popleft() if self._items else None
+    def run(self) -> None:
+        """The sender thread: write what is queued until closed or the pipe breaks."""
+        while True:
+            with self._ready:
+                while not self._items and not self._closed:
+                    self._ready.wait()
+                if self._closed:
+                    return
+            with self._writing:  # taken and written under one lock: order is kept
+                with self._ready:
+                    item = self._items.popleft() if self._items else None
+                if item is None:
+                    continue
+                try:
+                    self._commands.send(item)
+                except (OSError, ValueError):
+                    return
 
     def close(self) -> None:
-        """Stop: nothing more is taken or sent."""
+        """Stop: nothing more is sent."""
         with self._ready:
             self._closed = True
             self._items.clear()
@@ -122,7 +160,7 @@ class ProcessControl:
         self._process: multiprocessing.process.BaseProcess | None = None
         self._commands: Connection | None = None
         self._events: Connection | None = None
-        self._outbox = _Outbox()
+        self._sender: _CommandSender | None = None
         self._threads: list[threading.Thread] = []
         self._pending: dict[int, Future] = {}
         self._pending_lock = threading.Lock()
@@ -229,11 +267,10 @@ class ProcessControl:
         self._tool = message.state.snapshot.tool
         self._killed_because = None
         self.exit_reason = None
-        self._outbox = _Outbox()
+        self._sender = _CommandSender(commands_in)
         self._alive = True
         self._threads = [
-            threading.Thread(target=self._send_commands, args=(self._outbox, commands_in),
-                             name="control-commands", daemon=True),
+            threading.Thread(target=self._sender.run, name="control-commands", daemon=True),
             threading.Thread(target=self._read_events, args=(events_in,), name="control-events",
                              daemon=True),
         ]
@@ -260,7 +297,8 @@ class ProcessControl:
             log.error("the control process did not stop; killing it")
             process.kill()
             process.join(2.0)
-        self._outbox.close()
+        if self._sender is not None:
+            self._sender.close()
         for thread in self._threads:
             thread.join(2.0)
         for end in (self._commands, self._events):
@@ -295,8 +333,9 @@ class ProcessControl:
             self._operator = notice.operator
         elif isinstance(notice, SetControllerConnected):
             self._connected = notice.connected
-        if self._alive:
-            self._outbox.put(notice)
+        sender = self._sender
+        if self._alive and sender is not None:
+            sender.deliver(notice)
 
     def ask(self, question: Question, timeout: float = 2.0) -> object:
         """The child's answer; fails at once (503) if it is gone or not answering."""
@@ -308,7 +347,7 @@ class ProcessControl:
         asked = Asked(next(self._ids), question)
         with self._pending_lock:
             self._pending[asked.id] = answer
-        self._outbox.put(asked)
+        self._sender.deliver(asked)
         try:
             value, tick = answer.result(timeout)
         except FutureTimeout:
@@ -376,13 +415,6 @@ class ProcessControl:
         if latch is not None and state.snapshot.decision.mode == "estop":
             latch.confirmed = True
 
-    def _send_commands(self, outbox: _Outbox, commands: Connection) -> None:
-        while (command := outbox.take()) is not None:
-            try:
-                commands.send(command)
-            except (OSError, ValueError):
-                return
-
     def _read_events(self, events: Connection) -> None:
         while True:
             try:
@@ -412,7 +444,8 @@ class ProcessControl:
         self.exit_reason = self._killed_because or "the control process stopped" + (
             f" (exit code {exitcode})" if exitcode not in (None, 0) else "")
         self._alive = False
-        self._outbox.close()
+        if self._sender is not None:
+            self._sender.close()
         with self._pending_lock:
             pending, self._pending = self._pending, {}
         for answer in pending.values():
