@@ -10,7 +10,7 @@ revision it produced, until the writer reports it committed (:meth:`drop_journal
 
 The replay uses ``learn_error(p, err)``, Algorithm 1's ``Train``: a correction is "this
 much closer (or farther) than the memory gave here", so it applies to the newer network
-as it did to the older one. The expensive part of a move (decoding the stored state,
+as it did to the older one; a viewpoint correction ("this much farther round") likewise. The expensive part of a move (decoding the stored state,
 replaying what the writer knows) happens in the caller's thread; :meth:`install` only
 replays the few corrections trained since and swaps the network in under the lock, so the
 control thread never waits for a decode.
@@ -26,14 +26,23 @@ import numpy as np
 
 from app.learning.mran import MRAN
 from app.learning.preference_memory import Key, PreferenceMemory
+from app.learning.preference_networks import PreferenceNetworks, as_networks
 
 
 class JournalEntry(NamedTuple):
-    """One training of a key: the revision it made, the position [m] and the error [m]."""
+    """One training of a key: the revision it made, the position [m], the zoom error [m]
+    and the viewpoint errors [rad] (None: that output was not trained)."""
 
     revision: int
     position: tuple[float, float, float]
-    error: float
+    error: float | None
+    azimuth: float | None = None
+    elevation: float | None = None
+
+    def replay(self, net: PreferenceNetworks) -> None:
+        """Train ``net`` as this entry trained the live networks."""
+        net.learn_error(self.position, self.error, azimuth=self.azimuth,
+                        elevation=self.elevation)
 
 
 class JournaledMemory(PreferenceMemory):
@@ -46,14 +55,17 @@ class JournaledMemory(PreferenceMemory):
         self._journal_lock = threading.RLock()  # train, install: one at a time per memory
         self._journal: dict[Key, list[JournalEntry]] = {}
 
-    def train(self, operator: str, tool: str, p: Sequence[float], err: float) -> None:
-        """Learn toward calc(p) + err [m], and journal it with the revision it made."""
+    def train(self, operator: str, tool: str, p: Sequence[float], err: float | None, *,
+              azimuth: float | None = None, elevation: float | None = None) -> None:
+        """As :meth:`PreferenceMemory.train`, and journal it with the revision it made."""
         key = self._key(operator, tool)
         with self._journal_lock:
-            super().train(operator, tool, p, err)
+            super().train(operator, tool, p, err, azimuth=azimuth, elevation=elevation)
             revision = self.revision(operator, tool)
             position = tuple(float(v) for v in np.asarray(p, dtype=float).reshape(-1))
-            self._journal.setdefault(key, []).append(JournalEntry(revision, position, float(err)))
+            number = (lambda v: None if v is None else float(v))
+            self._journal.setdefault(key, []).append(JournalEntry(
+                revision, position, number(err), number(azimuth), number(elevation)))
 
     def journal_after(self, operator: str, tool: str, revision: int) -> list[JournalEntry]:
         """The key's journaled trainings that made a revision after ``revision``, oldest first."""
@@ -71,12 +83,14 @@ class JournaledMemory(PreferenceMemory):
             else:
                 self._journal.pop(key, None)
 
-    def new_network(self) -> MRAN:
-        """An empty network with this memory's parameters (what a first training starts from)."""
-        return self._empty.clone()
+    def new_network(self) -> PreferenceNetworks:
+        """Empty networks with this memory's parameters (what a first training starts from)."""
+        return PreferenceNetworks(self._empty.clone())
 
-    def install(self, operator: str, tool: str, net: MRAN | None, replayed_through: int) -> int:
-        """Make ``net`` the key's network; returns the key's new revision.
+    def install(self, operator: str, tool: str, net: PreferenceNetworks | MRAN | None,
+                replayed_through: int) -> int:
+        """Make ``net`` the key's networks (a bare zoom network: no viewpoint); returns the
+        key's new revision.
 
         ``net`` holds this memory's journal up to ``replayed_through`` (a revision of the
         key); the entries after it, trained since ``net`` was made, are replayed onto it
@@ -84,6 +98,7 @@ class JournaledMemory(PreferenceMemory):
         grows by one, as for any change.
         """
         key = self._key(operator, tool)
+        net = None if net is None else as_networks(net)
         if net is not None and net.n_inputs != self.n_inputs:
             raise ValueError(f"the network takes {net.n_inputs} inputs, this memory {self.n_inputs}")
         with self._journal_lock:
@@ -93,7 +108,7 @@ class JournaledMemory(PreferenceMemory):
             if net is not None:  # a stored network never grows past this table's bound
                 net.max_units = self.unit_bound(net)
             for entry in later:
-                net.learn_error(entry.position, entry.error)
+                entry.replay(net)
             with self._lock:
                 if net is None:
                     self._nets.pop(key, None)

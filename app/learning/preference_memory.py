@@ -21,8 +21,14 @@ Threads: the control thread calls :meth:`calc` at the control rate (100-250 Hz) 
 step or for copying one network, never while a state is serialised. :meth:`snapshot` and
 :meth:`network` return independent copies, safe to use from any thread.
 
+Viewpoint: each key holds, besides its zoom network, the networks of the two viewpoint
+angles (:class:`~app.learning.preference_networks.PreferenceNetworks`), learned the same way
+(:meth:`calc_viewpoint`, :meth:`train` with ``azimuth``/``elevation``). A key whose operator
+never corrected the viewpoint has none, and its offsets are exactly 0. One training of a
+policy tick (zoom, azimuth and elevation together) is one revision.
+
 Size: with ``max_units`` set (the service's ``LCP_MAX_MEMORY_UNITS``), no network of the
-table grows past it, nor past :data:`GLOBAL_EKF_MAX_UNITS` with the global EKF (its
+table (zoom or angle) grows past it, nor past :data:`GLOBAL_EKF_MAX_UNITS` with the global EKF (its
 covariance grows with K²): a sample that would add a unit to a full network takes an
 EKF step on the existing units instead (:class:`MRAN`'s ``max_units``), and the first
 time a network is full a warning is logged. A loaded state keeps the units it has even
@@ -38,6 +44,7 @@ from typing import Any
 
 from app.learning.errors import MRANError
 from app.learning.mran import MRAN
+from app.learning.preference_networks import PreferenceNetworks
 
 Key = tuple[str, str]
 log = logging.getLogger(__name__)
@@ -92,7 +99,7 @@ class PreferenceMemory:
         self._empty.max_units = self.unit_bound(self._empty)
         self.params["max_units"] = self._empty.max_units
         self._lock = threading.Lock()
-        self._nets: dict[Key, MRAN] = {}
+        self._nets: dict[Key, PreferenceNetworks] = {}
         self._revisions: dict[Key, int] = {}
         self._full: set[Key] = set()  # keys whose network was reported full
 
@@ -111,11 +118,23 @@ class PreferenceMemory:
         """The learned zoom offset at position p [m]; exactly 0 for an unknown key."""
         key = self._key(operator, tool)
         with self._lock:
-            net = self._nets.get(key, self._empty)
-            return net.predict_one(p)
+            nets = self._nets.get(key)
+            return (self._empty if nets is None else nets.zoom).predict_one(p)
 
-    def train(self, operator: str, tool: str, p: Sequence[float], err: float) -> None:
-        """Learn toward calc(p) + err [m]; creates the key's network on first use.
+    def calc_viewpoint(self, operator: str, tool: str, p: Sequence[float]) -> tuple[float, float]:
+        """The learned (azimuth, elevation) offsets [rad] at p [m]; exactly 0 without a network."""
+        key = self._key(operator, tool)
+        with self._lock:
+            nets = self._nets.get(key)
+            if nets is None:
+                return PreferenceNetworks(self._empty).predict_viewpoint(p)
+            return nets.predict_viewpoint(p)
+
+    def train(self, operator: str, tool: str, p: Sequence[float], err: float | None, *,
+              azimuth: float | None = None, elevation: float | None = None) -> None:
+        """Learn toward calc(p) + err [m] and the viewpoint offsets toward
+        calc_viewpoint(p) + (azimuth, elevation) [rad], each only if not None; creates the
+        key's networks on first use. One call is one revision.
 
         Bad input raises :class:`MRANError` and changes nothing (no network is
         created, no revision counted).
@@ -125,12 +144,12 @@ class PreferenceMemory:
             net = self._nets.get(key)
             fresh = net is None
             if fresh:
-                net = self._empty.clone()
-            net.learn_error(p, err)  # validates before it changes anything
+                net = PreferenceNetworks(self._empty.clone())
+            net.learn_error(p, err, azimuth=azimuth, elevation=elevation)  # validates first
             if fresh:
                 self._nets[key] = net
             self._revisions[key] = self._revisions.get(key, 0) + 1
-            full = net.max_units is not None and net.n_units >= net.max_units
+            full = net.is_full()
         if full and key not in self._full:
             self._full.add(key)
             log.warning("the memory of %s for %s is full (%d units): it no longer grows; "
@@ -141,7 +160,7 @@ class PreferenceMemory:
         key = self._key(operator, tool)
         with self._lock:
             net = self._nets.get(key)
-            return net is not None and net.max_units is not None and net.n_units >= net.max_units
+            return net is not None and net.is_full()
 
     def revision(self, operator: str, tool: str) -> int:
         """How many times the key's network has changed (0 for an unknown key)."""
@@ -155,33 +174,43 @@ class PreferenceMemory:
             return list(self._nets)
 
     def network(self, operator: str, tool: str) -> MRAN:
-        """An independent copy of the key's network (an empty one for an unknown key)."""
+        """An independent copy of the key's zoom network (an empty one for an unknown key)."""
         key = self._key(operator, tool)
         with self._lock:
-            return self._nets.get(key, self._empty).copy()
+            nets = self._nets.get(key)
+            return (self._empty if nets is None else nets.zoom).copy()
+
+    def networks(self, operator: str, tool: str) -> PreferenceNetworks:
+        """An independent copy of all the key's networks (empty ones for an unknown key)."""
+        key = self._key(operator, tool)
+        with self._lock:
+            nets = self._nets.get(key)
+            return PreferenceNetworks(self._empty.copy()) if nets is None else nets.copy()
 
     def snapshot(self, operator: str, tool: str) -> dict[str, Any]:
-        """``{"operator", "tool", "revision", "state"}``: the key's to_state at a revision.
+        """``{"operator", "tool", "revision", "state"}``: the key's state at a revision
+        (version 1 without viewpoint networks, version 2 with them).
 
         Safe from any thread: the lock is held only to copy the network; the
         state is serialised outside it.
         """
         key = self._key(operator, tool)
         with self._lock:
-            net = self._nets.get(key, self._empty).copy()
+            nets = self._nets.get(key)
+            net = PreferenceNetworks(self._empty.copy()) if nets is None else nets.copy()
             revision = self._revisions.get(key, 0)
         return {"operator": operator, "tool": tool, "revision": revision, "state": net.to_state()}
 
     def load(
         self, operator: str, tool: str, state: Mapping[str, Any], *, revision: int | None = None
     ) -> None:
-        """Replace the key's network by a saved state (validated first).
+        """Replace the key's networks by a saved state, version 1 or 2 (validated first).
 
         The revision becomes ``revision`` (a stored memory's, at start-up) or, when None,
         grows by one; it never goes back.
         """
         key = self._key(operator, tool)
-        net = MRAN.from_state(dict(state))
+        net = PreferenceNetworks.from_state(state)
         if net.n_inputs != self.n_inputs:
             raise MRANError(
                 f"state has n_inputs={net.n_inputs}, this memory takes {self.n_inputs}"
@@ -194,7 +223,7 @@ class PreferenceMemory:
             self._revisions[key] = current + 1 if revision is None else max(current, revision)
 
     def forget(self, operator: str, tool: str) -> int:
-        """Drop the key's network (the offset is 0 again); returns the new revision."""
+        """Drop the key's networks (the offsets are 0 again); returns the new revision."""
         key = self._key(operator, tool)
         with self._lock:
             self._nets.pop(key, None)
@@ -203,7 +232,7 @@ class PreferenceMemory:
             return self._revisions[key]
 
     def n_units(self, operator: str, tool: str) -> int:
-        """Units of the key's network (0 for an unknown key), without copying it."""
+        """Units of the key's networks together (0 for an unknown key), without copying them."""
         key = self._key(operator, tool)
         with self._lock:
             net = self._nets.get(key)

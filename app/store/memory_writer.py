@@ -44,8 +44,9 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from typing import Any
 
-from app.learning import MRAN, MRANError
+from app.learning import MRANError
 from app.learning.journaled_memory import JournaledMemory
+from app.learning.preference_networks import PreferenceNetworks
 from app.store.commit_request import CommitRequest
 from app.store.repository import CorrectionRecord, MemoryConflictError, MemoryRecord, Repository, StoreError
 
@@ -72,7 +73,7 @@ class _KeyState:
     """What the writer knows of one key."""
 
     revision: int = 0  # the stored revision the live network is based on (0: none)
-    base: MRAN | None = None  # that revision's network (None: no network), if known
+    base: PreferenceNetworks | None = None  # that revision's networks (None: none), if known
     base_known: bool = False
     included: int = 0  # the live memory's revision up to which the base holds its journal
     live_behind: bool = False  # the live network could not be moved onto the base yet
@@ -80,13 +81,13 @@ class _KeyState:
     pending: list[CorrectionRecord] = field(default_factory=list)  # not committed yet
 
 
-def _network(record: MemoryRecord | None) -> MRAN | None:
+def _network(record: MemoryRecord | None) -> PreferenceNetworks | None:
     """A stored memory's network (None: nothing stored, forgotten, or unusable: a state that
     cannot be decoded is logged and built on afresh, rather than block the key's commits)."""
     if record is None or not record.state:
         return None
     try:
-        return MRAN.from_state(record.state)
+        return PreferenceNetworks.from_state(record.state)
     except MRANError as error:
         log.error("the stored memory of %r for %r (revision %d) is unusable; its next revision "
                   "starts afresh: %s", record.operator, record.tool, record.revision, error)
@@ -225,7 +226,7 @@ class MemoryWriter:
                           for i, c in enumerate(corrections, start=1)]
                 network = base.to_state()
                 self.repository.save_memory(
-                    MemoryRecord(operator, tool, revision, base.n_units, network["params"], network,
+                    MemoryRecord(operator, tool, revision, base.n_units, base.zoom.params(), network,
                                  self.preset, datetime.now(UTC)),
                     logged, expected_revision=stored)
             except MemoryConflictError:
@@ -296,7 +297,7 @@ class MemoryWriter:
         through = state.included
         for entry in self.memory.journal_after(*key, state.included):
             net = net or self.memory.new_network()
-            net.learn_error(entry.position, entry.error)
+            entry.replay(net)
             through = entry.revision
         self.run_between_ticks(lambda: self.memory.install(*key, net, through))
         state.live_behind = False
