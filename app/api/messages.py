@@ -36,6 +36,10 @@ class Axes(Message):
     yaw: Axis = 0.0  # GR tool about world z
     pitch: Axis = 0.0  # GR tool's axis tilted up (> 0) or down; optional (older clients: 0)
     zoom: Axis = 0.0  # zoom correction j (< 0 closer, > 0 farther)
+    # Viewpoint corrections, optional (older clients: 0): > 0 turns the camera about the
+    # tool point counter-clockwise seen from above (azimuth), or raises it (elevation).
+    view_azimuth: Axis = 0.0
+    view_elevation: Axis = 0.0
 
 
 class InputMessage(Message):
@@ -80,6 +84,17 @@ class ZoomState(Message):
     commanded: Finite  # zoomDist given to the camera controller
     desired: Finite  # desiredDist with the operator's correction
     actual: Finite  # measured camera-to-target distance
+
+
+class ViewpointState(Message):
+    """The camera's viewpoint: offsets [deg] of its direction around the tool point from the
+    nominal view, each ``[azimuth, elevation]``."""
+
+    learned: list[Finite]  # the memory's output at the tool position
+    commanded: list[Finite]  # given to the camera controller (within the limits)
+    desired: list[Finite]  # with the operator's correction
+    applied: list[Finite]  # how far the camera has turned from the nominal view
+    limits: list[Finite]  # ± the largest commanded offsets
 
 
 class RobotState(Message):
@@ -151,6 +166,7 @@ class StateMessage(Message):
     estop_by: str | None  # operator who latched the last e-stop (None: the system, or none yet)
     estop_reset_by: str | None  # operator who reset it (None while latched, or never reset)
     zoom: ZoomState
+    viewpoint: ViewpointState
     pointing_error_deg: Finite
     gr: GantryRobotState
     fr: FloorRobotState
@@ -295,16 +311,22 @@ class PreferenceSummary(Message):
 
 
 class MemoryDocument(Message):
-    """An exported memory: the network state with its parameters, operator, tool, revision."""
+    """An exported memory: the network state with its parameters, operator, tool, revision.
+
+    Version 1: ``network`` is the zoom network's M-RAN state. Version 2: it may also be the
+    state with the viewpoint networks (``{"format": "preference-networks", "version": 2,
+    "zoom", "viewpoint"}``, :mod:`app.learning.preference_networks`). A memory without
+    viewpoint networks is exported as version 1, as before.
+    """
 
     format: Literal["learning-camera/memory"] = MEMORY_FORMAT
-    version: Literal[1] = 1
+    version: Literal[1, 2] = 1
     operator: OperatorName
     tool: Name
     revision: int = Field(ge=0, le=2**63 - 1)
     units: int = Field(ge=0, le=2**63 - 1)
-    parameters: dict[str, Any]
-    network: dict[str, Any]  # MRAN.to_state(): validated by MRAN.from_state on import
+    parameters: dict[str, Any]  # the zoom network's hyper-parameters
+    network: dict[str, Any]  # PreferenceNetworks.to_state(): validated by its from_state
     exported_at: datetime | None = None
 
 

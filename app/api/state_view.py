@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 
 from app.api.messages import (
@@ -10,12 +11,15 @@ from app.api.messages import (
     LinkState,
     MemoryState,
     StateMessage,
+    ViewpointState,
     VisibilityState,
     ZoomState,
 )
 from app.loop.control_loop import LoopSnapshot
+from app.loop.learning_camera import TickReport, ViewpointParameters
 from app.service import Service
 
+VIEW_LIMITS = ViewpointParameters()  # the service's LearningCamera takes the defaults
 LOS_CLEARANCE_SHOWN_M = 1.0  # [m] a line of sight that was not measured shows this far clear
 #: The links before the link monitor's first reading reached a snapshot: not known yet.
 UNKNOWN_LINKS = {robot: {"driver": "unknown", "connected": False} for robot in ("fr", "gr")}
@@ -54,6 +58,7 @@ def state_message(
             desired=report.desired,
             actual=cell.zoom_distance,
         ),
+        viewpoint=_viewpoint(report),
         pointing_error_deg=cell.pointing_error_deg,
         gr=GantryRobotState(q=cell.gr_q.tolist(), tool_position=cell.tool_position.tolist()),
         fr=FloorRobotState(
@@ -78,4 +83,18 @@ def state_message(
             visible=cell.visible, clearance_m=min(cell.los_clearance_m, LOS_CLEARANCE_SHOWN_M),
             blockers=list(cell.los_blockers), share_last_minute=snapshot.visible_share,
         ),
+    )
+
+
+def _degrees(pair: tuple[float, float]) -> list[float]:
+    return [math.degrees(pair[0]), math.degrees(pair[1])]
+
+
+def _viewpoint(report: TickReport) -> ViewpointState:
+    """The viewpoint offsets of a tick [deg]; the limits are the service's (the defaults)."""
+    limits = VIEW_LIMITS
+    return ViewpointState(
+        learned=_degrees(report.view_learned), commanded=_degrees(report.view_commanded),
+        desired=_degrees(report.view_desired), applied=_degrees(report.cell.viewpoint_offset),
+        limits=_degrees((limits.max_azimuth, limits.max_elevation)),
     )

@@ -228,7 +228,8 @@ async def _apply(websocket: WebSocket, service: Service, hub: ConnectionHub,
         if connection.controller:
             axes = message.axes
             joystick = JoystickInput(axes.x, axes.y, axes.z, axes.yaw, axes.zoom, message.deadman,
-                                     pitch=axes.pitch)
+                                     pitch=axes.pitch, view_azimuth=axes.view_azimuth,
+                                     view_elevation=axes.view_elevation)
             service.loop.submit_input(InputSample(message.seq, joystick, time.monotonic()))
         else:
             await _tell_observer(websocket, connection, message)
@@ -239,7 +240,8 @@ async def _tell_observer(websocket: WebSocket, connection: Connection, message) 
     """An observer's input is valid but not applied: say so when it tries to move,
     at most once a second (consoles send heartbeats while observing; those are fine)."""
     wants_motion = message.deadman or any(
-        getattr(message.axes, name) != 0.0 for name in ("x", "y", "z", "yaw", "pitch", "zoom")
+        getattr(message.axes, name) != 0.0
+        for name in ("x", "y", "z", "yaw", "pitch", "zoom", "view_azimuth", "view_elevation")
     )
     now = time.monotonic()
     if wants_motion and now - connection.last_notice >= OBSERVER_NOTICE_INTERVAL:

@@ -48,6 +48,17 @@ class CameraControlParameters:
       out reaches the margin in about 0.5 s, time for the 0.25 m/s camera to move 0.12 m.
     - ``sight_repulsion_speed`` 0.2 m/s at the margin, a little under the camera's cap.
     - ``sight_avoidance`` False switches the level off (the experiments compare both).
+
+    The viewpoint task (:mod:`app.control.viewpoint_task`), the lowest priority:
+
+    - ``viewpoint_gain`` 3 /s: the applied offset follows the commanded one with a time
+      constant of 0.33 s (a step settles within 5 % in 1 s), so at the operator's fastest
+      correction (0.2 rad/s, ``ViewpointParameters``) the camera lags 0.07 rad (4°)
+      behind, and stops within 0.07 rad once released. Slower than pointing (4 /s), which
+      it must never disturb.
+    - ``viewpoint_speed`` 0.2 m/s: the fastest tangential camera speed it asks for, under the
+      0.25 m/s cap so that pointing and the zoom keep a share; a learned 60° turn at 1 m
+      (1 m of arc) then takes about 5 s.
     """
 
     pointing_gain: float = 4.0  # k_p of equation (2) [1/s]
@@ -72,6 +83,8 @@ class CameraControlParameters:
     sight_influence: float = 0.15  # [m] the line-of-sight repulsion starts here
     sight_repulsion_speed: float = 0.2  # [m/s] escape speed asked for at the margin
     sight_approach_speed: float = 0.1  # [m/s] fastest approach allowed at sight_activation
+    viewpoint_gain: float = 3.0  # [1/s] the applied viewpoint offset's rate per radian short
+    viewpoint_speed: float = 0.2  # [m/s] fastest tangential camera speed the viewpoint asks
 
     def __post_init__(self) -> None:
         if not (
@@ -85,7 +98,8 @@ class CameraControlParameters:
             raise ControlError(
                 "line-of-sight distances must nest: influence > activation > margin > 0"
             )
-        for name in ("pointing_gain", "zoom_gain", "camera_speed_cap", "max_increment"):
+        for name in ("pointing_gain", "zoom_gain", "camera_speed_cap", "max_increment",
+                     "viewpoint_gain", "viewpoint_speed"):
             if not getattr(self, name) > 0.0:
                 raise ControlError(f"{name} must be positive")
         if self.target_point not in ("tool", "wrist", "flange"):

@@ -22,12 +22,16 @@ pointing (and under level (b) if that is active), above the zoom:
 
 Its part stays in the primary command, so the speed limits cut the zoom first.
 
+The viewpoint task (:mod:`app.control.viewpoint_task`), when the controller gives it an
+offset error, adds its F_v to F_d + F_rep: the lowest priority, under every level above.
+Without it (``viewpoint_error`` None) nothing of it is computed.
+
 The function is pure: same inputs, same output, nothing stored.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -37,6 +41,7 @@ from app.control.proximity_points import ProximityRow
 from app.control.repulsion import RepulsionLevel
 from app.control.sight_level import SightAvoidanceLevel
 from app.control.sight_rows import SightRow
+from app.control.viewpoint_task import ViewpointTask
 from app.control.weighted_pseudoinverse import damped_weighted_pinv
 from app.control.zoom_task import ZoomTask
 from app.kinematics.configuration import CellConfiguration
@@ -58,6 +63,7 @@ class CameraTasks:
     damping_threshold: float
     max_damping: float
     sight: SightAvoidanceLevel | None = None  # occlusion avoidance, None when switched off
+    viewpoint: ViewpointTask | None = None  # the operator's viewpoint, lowest priority
 
 
 @dataclass(frozen=True)
@@ -69,6 +75,7 @@ class CameraSolution:
     sight: LineOfSight
     active_constraints: int
     active_sight_constraints: int = 0  # line-of-sight inequalities stacked this tick
+    viewpoint_rates: np.ndarray | None = None  # (dα/dt, dβ/dt) [rad/s] asked, None: no task
 
 
 def solve_camera(
@@ -81,11 +88,13 @@ def solve_camera(
     rows: list[ProximityRow],
     w_inv: np.ndarray,
     sight_rows: list[SightRow] | tuple[()] = (),
+    viewpoint_error: np.ndarray | None = None,
 ) -> CameraSolution:
     """One camera control step: the FR joint velocity for this tick.
 
     ``w_inv`` is the diagonal of W⁻¹; a zero takes that joint out of the solve.
     ``sight_rows`` are the line of sight's near bodies (used when ``tasks.sight`` is set).
+    ``viewpoint_error`` (Δaz − α, Δel − β) [rad] adds the viewpoint task (None: not added).
     """
     sight = tasks.pointing.line_of_sight(configuration, target)
     sigma = tasks.pointing.compute_error(sight)
@@ -105,6 +114,10 @@ def solve_camera(
         rate_per_gain = float(gradient @ project(w_inv * gradient))  # g of ZoomTask
         secondary = secondary / max(rate_per_gain, _MIN_ZOOM_RATE)
     secondary = secondary + tasks.repulsion.compute_velocity(rows, dof)
+    rates = None
+    if viewpoint_error is not None and tasks.viewpoint is not None:
+        demand = tasks.viewpoint.demand(sight, camera_jacobian, viewpoint_error, project, w_inv)
+        secondary, rates = secondary + demand.velocity, demand.rates
     avoid = tasks.sight is not None and len(sight_rows) > 0
     if avoid:
         secondary = secondary + tasks.sight.compute_velocity(sight_rows, dof)
@@ -114,14 +127,14 @@ def solve_camera(
     j_d, rate_d = tasks.constraint.violated(rows, primary + null_space)
     if j_d.shape[0] == 0:
         if not avoid:
-            return CameraSolution(primary, null_space, sight, 0)
+            return _with_rates(CameraSolution(primary, null_space, sight, 0), rates)
         null_t = np.eye(dof) - pinv @ j_t
         clear = _clear_sight(tasks, sight_rows, primary, null_t, w_inv, secondary, sight, 0)
         # Level (b) keeps its priority: if clearing the sight now breaks a distance
         # constraint, stack that constraint on top and clear the sight under both.
         j_d, rate_d = tasks.constraint.violated(rows, clear.primary + clear.secondary)
         if j_d.shape[0] == 0:
-            return clear
+            return _with_rates(clear, rates)
     pinv_d = damped_weighted_pinv(j_d, w_inv, tasks.damping_threshold, tasks.max_damping)
     first = pinv_d @ rate_d
     null_d = np.eye(dof) - pinv_d @ j_d
@@ -132,9 +145,10 @@ def solve_camera(
     second = first + pinv_t @ (sigma_rate - j_t @ first)
     null_dt = null_d - pinv_t @ j_t_projected
     if avoid:
-        return _clear_sight(tasks, sight_rows, second, null_dt, w_inv, secondary, sight,
-                            j_d.shape[0])  # fmt: skip
-    return CameraSolution(second, null_dt @ (w_inv * secondary), sight, j_d.shape[0])
+        return _with_rates(_clear_sight(tasks, sight_rows, second, null_dt, w_inv, secondary,
+                                        sight, j_d.shape[0]), rates)  # fmt: skip
+    solution = CameraSolution(second, null_dt @ (w_inv * secondary), sight, j_d.shape[0])
+    return _with_rates(solution, rates)
 
 
 def _clear_sight(
@@ -158,3 +172,8 @@ def _clear_sight(
     third = primary + pinv_s @ (rate_s - j_s @ primary)
     null_s = null - pinv_s @ j_s_projected
     return CameraSolution(third, null_s @ (w_inv * secondary), sight, active, j_s.shape[0])
+
+
+def _with_rates(solution: CameraSolution, rates: np.ndarray | None) -> CameraSolution:
+    """``solution`` with the viewpoint rates asked this tick (itself when there are none)."""
+    return solution if rates is None else replace(solution, viewpoint_rates=rates)

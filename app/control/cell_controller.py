@@ -59,6 +59,9 @@ class CellStep:
     los_clearance_m: float = math.inf  # [m] line of sight to the nearest body (capped), ≤ 0 blocked
     los_blockers: tuple[str, ...] = ()  # bodies the line of sight touches, nearest first
     los_nearest: SightContact | None = None  # the nearest body: witness points and normal
+    # The viewpoint offset (α, β) [rad] from the nominal view applied after this tick
+    # (app.control.viewpoint_task); (0, 0) when none is.
+    viewpoint_offset: tuple[float, float] = (0.0, 0.0)
 
 
 def _visibility_fields(visibility: Visibility | None) -> dict:
@@ -146,12 +149,15 @@ class CellController:
         move_gr: bool = True,
         move_fr: bool = True,
         configuration: CellConfiguration | None = None,
+        viewpoint: tuple[float, float] | None = None,
     ) -> CellStep:
         """One tick: jog the GR by ``gr_axes`` (x, y, z, yaw[, pitch] in [−1, 1]), keep the
         camera on the target at ``zoom_distance`` [m].
 
         ``configuration`` is this tick's state if the caller already read it with
         :meth:`read_state` (Algorithm 1 reads the tool position first); None reads now.
+        ``viewpoint`` is the camera's commanded offset (Δaz, Δel) [rad] from the nominal
+        view around the target point (None: none, :mod:`app.control.viewpoint_task`).
 
         A robot not allowed to move halts smoothly: its joint velocities ramp down to zero
         within ``halt_time`` (a controlled stop, as MoveIt Servo halts), the ramp still
@@ -195,7 +201,7 @@ class CellController:
                 near_sight = sight_rows(configuration, cell, visibility, gr_velocity,
                                         tool_velocity, self.camera.parameters.sight_influence)
             camera: CameraCommand = self.camera.command(
-                configuration, zoom_distance, target_velocity, fr_rows, dt, near_sight
+                configuration, zoom_distance, target_velocity, fr_rows, dt, near_sight, viewpoint
             )
             fr_velocity, sight = camera.velocity, camera.solution.sight
             active, fr_scale = camera.solution.active_constraints, camera.monitor_scale
@@ -227,6 +233,7 @@ class CellController:
             active_constraints=active,
             fr_monitor_scale=fr_scale,
             gr_monitor_scale=gr_scale,
+            viewpoint_offset=self.camera.viewpoint_offset,
             **_visibility_fields(visibility),
         )
         self._fr_velocity, self._gr_velocity = fr_velocity, gr_velocity

@@ -10,7 +10,8 @@ revision it produced, until the writer reports it committed (:meth:`drop_journal
 
 The replay uses ``learn_error(p, err)``, Algorithm 1's ``Train``: a correction is "this
 much closer (or farther) than the memory gave here", so it applies to the newer network
-as it did to the older one; a viewpoint correction ("this much farther round") likewise. The expensive part of a move (decoding the stored state,
+as it did to the older one; a viewpoint correction ("this much farther round") likewise.
+The expensive part of a move (decoding the stored state,
 replaying what the writer knows) happens in the caller's thread; :meth:`install` only
 replays the few corrections trained since and swaps the network in under the lock, so the
 control thread never waits for a decode.
@@ -45,6 +46,10 @@ class JournalEntry(NamedTuple):
                         elevation=self.elevation)
 
 
+def _number(value: float | None) -> float | None:
+    return None if value is None else float(value)
+
+
 class JournaledMemory(PreferenceMemory):
     """A :class:`PreferenceMemory` whose trainings are journaled until committed."""
 
@@ -63,9 +68,8 @@ class JournaledMemory(PreferenceMemory):
             super().train(operator, tool, p, err, azimuth=azimuth, elevation=elevation)
             revision = self.revision(operator, tool)
             position = tuple(float(v) for v in np.asarray(p, dtype=float).reshape(-1))
-            number = (lambda v: None if v is None else float(v))
             self._journal.setdefault(key, []).append(JournalEntry(
-                revision, position, number(err), number(azimuth), number(elevation)))
+                revision, position, _number(err), _number(azimuth), _number(elevation)))
 
     def journal_after(self, operator: str, tool: str, revision: int) -> list[JournalEntry]:
         """The key's journaled trainings that made a revision after ``revision``, oldest first."""

@@ -38,7 +38,7 @@ from typing import Any
 
 from app.learning.errors import MRANError
 from app.learning.input_checks import as_finite_number, as_input
-from app.learning.mran import MRAN
+from app.learning.mran import MRAN, Units
 from app.learning.state_fields import require_keys, require_mapping
 
 DOCUMENT_FORMAT = "preference-networks"
@@ -100,7 +100,7 @@ class PreferenceNetworks:
         return any(n.max_units is not None and n.n_units >= n.max_units
                    for n in self.all_networks())
 
-    def units(self):  # noqa: ANN201 - the zoom network's Units, for drawing
+    def units(self) -> Units:
         """The zoom network's units (what the scene draws as the memory)."""
         return self.zoom.units()
 

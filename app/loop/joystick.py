@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-AXES = ("x", "y", "z", "yaw", "pitch", "zoom")
+AXES = ("x", "y", "z", "yaw", "pitch", "zoom", "view_azimuth", "view_elevation")
 
 
 class JoystickError(ValueError):
@@ -23,6 +23,10 @@ class JoystickInput:
     zoom: float = 0.0  # zoom correction j: < 0 closer, > 0 farther
     deadman: bool = False  # enable button held
     pitch: float = 0.0  # GR tool's axis tilted up (> 0) or down (after deadman: old callers)
+    # Viewpoint corrections (app.loop.learning_camera): > 0 turns the camera about the tool
+    # point counter-clockwise seen from above (azimuth), or raises it (elevation).
+    view_azimuth: float = 0.0
+    view_elevation: float = 0.0
 
     def __post_init__(self) -> None:
         for name in AXES:

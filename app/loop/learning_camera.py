@@ -13,6 +13,21 @@ Per tick::
 ``zoomDist`` and ``desiredDist`` are held within the zoom limits, so the memory is never
 taught a distance the camera may not take. The GR jogs from the other joystick axes.
 
+The viewpoint (the paper's future work, section 6.1): the same lines for each of the two
+viewpoint angles, the azimuth and the elevation offsets [rad] of the camera's direction
+around the target point from the nominal view (:mod:`app.control.viewpoint_task`), with
+their own joystick axes and networks (:class:`~app.learning.preference_networks.PreferenceNetworks`)::
+
+    viewAngle = clamp(policy_angle.Calc(p))           # every control tick
+    desiredAngle = clamp(viewAngle + j_angle·maxChange_angle)
+    err = desiredAngle − viewAngle                     # every policy tick
+    if |err| > errThreshold_angle: policy_angle.Train(p, err)
+    CameraCtrl(p, zoomDist, viewAngles)
+
+One policy tick that trains the zoom and an angle is one training of the memory (one
+revision). With an empty memory and no viewpoint input both angles are exactly 0 and the
+camera controller does not add the viewpoint task: the camera moves exactly as before.
+
 Two rates. The camera control and ``policy.Calc`` run every control tick (100–250 Hz),
 so the zoom follows the memory as the tool moves. The correction branch (lines 4–9)
 runs every ``train_every``-th tick, the *policy tick* (10 Hz by default). The reason is
@@ -29,6 +44,7 @@ simulated time, with the same code.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,6 +75,41 @@ class ZoomParameters:
 
 
 @dataclass(frozen=True)
+class ViewpointParameters:
+    """Algorithm 1's parameters for the viewpoint angles [rad], the zoom's counterparts.
+
+    - ``max_azimuth`` 60° and ``max_elevation`` 30°: the commanded offsets from the nominal
+      view are held within ±these. Measured in the cell with the tool at rest at its start
+      point (the nominal view 24° above the tool): a commanded (57°, 29°) turns the camera
+      by (38°, 17°) before level (a)'s repulsion holds it 0.22 m from the GR, so a wider
+      range would only let the memory ask for what the collision levels refuse; ±30° of
+      elevation keeps the camera between about −6° and 54° above the tool, neither below
+      the work nor looking down past its own wrist.
+    - ``max_change`` 0.02 rad per policy tick, 0.2 rad/s (11.5°/s) at the 10 Hz policy rate:
+      at the 1 m nominal zoom a camera speed of 0.2 m/s, the zoom's own 0.2 m/s, that the
+      0.25 m/s camera can follow. Above Table 1's e_min = 0.008 (read in radians), as the
+      zoom's 20 mm is above its 8 mm, so a full-deflection correction grows a unit.
+    - ``err_threshold`` 0.002 rad: a tenth of ``max_change``, the zoom's dead band |j| ≤ 0.1.
+    """
+
+    max_azimuth: float = math.radians(60.0)
+    max_elevation: float = math.radians(30.0)
+    max_change: float = 0.02  # [rad] desiredAngle − viewAngle at full deflection
+    err_threshold: float = 0.002  # [rad] |j| ≤ 0.1 is not learned (the zoom's dead band)
+
+    def __post_init__(self) -> None:
+        if not (0.0 < self.max_azimuth <= math.pi and 0.0 < self.max_elevation < math.pi / 2):
+            raise ValueError("viewpoint limits must be within (0, π] azimuth, (0, π/2) elevation")
+        if not self.max_change > 0.0 or self.err_threshold < 0.0:
+            raise ValueError("max_change must be > 0 and err_threshold >= 0")
+
+    def clamp(self, azimuth: float, elevation: float) -> tuple[float, float]:
+        """The offsets [rad] held within the limits."""
+        return (min(max(azimuth, -self.max_azimuth), self.max_azimuth),
+                min(max(elevation, -self.max_elevation), self.max_elevation))
+
+
+@dataclass(frozen=True)
 class TickReport:
     """What one tick of Algorithm 1 did."""
 
@@ -70,6 +121,12 @@ class TickReport:
     trained: bool  # whether policy.Train ran this tick
     error: float  # err [m] (0 between policy ticks)
     policy_tick: bool  # whether this was a policy tick
+    # The viewpoint [rad] (azimuth, elevation) offsets from the nominal view:
+    view_learned: tuple[float, float] = (0.0, 0.0)  # policy.Calc(p) before training
+    view_commanded: tuple[float, float] = (0.0, 0.0)  # what the camera controller was given
+    view_desired: tuple[float, float] = (0.0, 0.0)
+    view_error: tuple[float, float] = (0.0, 0.0)  # err of each angle (0 between policy ticks)
+    view_trained: tuple[bool, bool] = (False, False)  # whether each angle was trained
 
 
 class LearningCamera:
@@ -80,10 +137,12 @@ class LearningCamera:
         controller: CellController,
         memory: PreferenceMemory,
         zoom: ZoomParameters | None = None,
+        viewpoint: ViewpointParameters | None = None,
     ) -> None:
         self.controller = controller
         self.memory = memory
         self.zoom = zoom or ZoomParameters()
+        self.viewpoint = viewpoint or ViewpointParameters()
         self.ticks = 0
 
     def tick(
@@ -109,10 +168,24 @@ class LearningCamera:
             desired = min(max(wanted, zoom.minimum), zoom.maximum)
             error = desired - zoom_dist
             trained = learn and abs(error) > zoom.err_threshold
-        if trained:
-            self.memory.train(operator, tool, p, error)
+        view = self.viewpoint
+        learned = self.memory.calc_viewpoint(operator, tool, p)
+        commanded = view.clamp(*learned)
+        view_desired, view_error, view_trained = commanded, (0.0, 0.0), (False, False)
+        if policy_tick:
+            view_desired = view.clamp(commanded[0] + joystick.view_azimuth * view.max_change,
+                                      commanded[1] + joystick.view_elevation * view.max_change)
+            view_error = (view_desired[0] - commanded[0], view_desired[1] - commanded[1])
+            view_trained = (learn and abs(view_error[0]) > view.err_threshold,
+                            learn and abs(view_error[1]) > view.err_threshold)
+        if trained or view_trained[0] or view_trained[1]:
+            self.memory.train(operator, tool, p, error if trained else None,
+                              azimuth=view_error[0] if view_trained[0] else None,
+                              elevation=view_error[1] if view_trained[1] else None)
         step = self.controller.step(
             np.asarray(joystick.gr_axes()), zoom_dist, move_gr=move, move_fr=move,
             configuration=configuration,
+            viewpoint=None if commanded == (0.0, 0.0) else commanded,
         )
-        return TickReport(step, p, offset, zoom_dist, desired, trained, error, policy_tick)
+        return TickReport(step, p, offset, zoom_dist, desired, trained, error, policy_tick,
+                          learned, commanded, view_desired, view_error, view_trained)

@@ -7,6 +7,9 @@ anything changes, then stored in one transaction as the memory's next revision (
 compare-and-swap: another cell's write in between is never overwritten unseen), and only
 then replaces the memory in use: a bad document changes nothing and the answer says what
 is wrong. A forget is a next revision too, with no network, so that revisions only grow.
+
+Documents of version 1 (the zoom network alone, as exported before the viewpoint) import
+as zoom-only memories; a memory with viewpoint networks exports as version 2.
 """
 
 from __future__ import annotations
@@ -20,8 +23,9 @@ from fastapi import APIRouter, HTTPException, Response
 
 from app.api.deps import CurrentOperator, ServiceDep
 from app.api.messages import MemoryDocument, PreferenceSummary
-from app.learning import MRAN, MRANError
+from app.learning import MRANError
 from app.learning.preference_memory import GLOBAL_EKF_MAX_UNITS, unit_bound
+from app.learning.preference_networks import DOCUMENT_FORMAT, PreferenceNetworks
 from app.store.repository import OperatorRecord, StoreError
 
 router = APIRouter(prefix="/api/preferences", tags=["preferences"])
@@ -85,7 +89,8 @@ def read_preference(operator: str, tool: str, caller: CurrentOperator,
     record = service.repository.memory(operator, tool)
     if record is None or record.units == 0:
         raise HTTPException(404, f"{operator} has no memory for {tool}")
-    return MemoryDocument(operator=operator, tool=tool, revision=record.revision,
+    version = 2 if record.state.get("format") == DOCUMENT_FORMAT else 1
+    return MemoryDocument(version=version, operator=operator, tool=tool, revision=record.revision,
                           units=record.units, parameters=record.parameters, network=record.state,
                           exported_at=datetime.now(UTC))
 
@@ -103,22 +108,26 @@ def update_preference(operator: str, tool: str, document: MemoryDocument, caller
     bad = _first_non_finite(document.network) or _first_non_finite(document.parameters, "parameters")
     if bad:
         raise HTTPException(422, f"{bad} is not a finite number")
+    if document.version == 1 and document.network.get("format") == DOCUMENT_FORMAT:
+        raise HTTPException(422, "a version 1 document holds the zoom network's state only; "
+                                 "viewpoint networks need version 2")
     try:
-        network = MRAN.from_state(document.network)
+        network = PreferenceNetworks.from_state(document.network)
     except MRANError as error:
         raise HTTPException(422, f"invalid network: {error}") from None
     if network.n_inputs != 3:
         raise HTTPException(422, f"the network takes {network.n_inputs} inputs; memories take 3")
-    most = unit_bound(network, service.settings.max_memory_units)
-    if most is not None and network.n_units > most:
-        raise HTTPException(422, f"the network has {network.n_units} units; a memory holds at "
-                                 f"most {most} (LCP_MAX_MEMORY_UNITS; {GLOBAL_EKF_MAX_UNITS} with the "
-                                 "global EKF)")
-    network.max_units = most  # as the memory will hold it: it never grows past the cap
+    for net in network.all_networks():
+        most = unit_bound(net, service.settings.max_memory_units)
+        if most is not None and net.n_units > most:
+            raise HTTPException(422, f"a network has {net.n_units} units; a memory holds at "
+                                     f"most {most} (LCP_MAX_MEMORY_UNITS; {GLOBAL_EKF_MAX_UNITS} "
+                                     "with the global EKF)")
+        net.max_units = most  # as the memory will hold it: it never grows past the cap
     state = network.to_state()
     try:  # the next revision, whatever another cell wrote meanwhile (compare-and-swap)
         record = service.repository.replace_memory(operator, tool, state=state, units=network.n_units,
-                                                   parameters=state["params"], preset="import")
+                                                   parameters=network.zoom.params(), preset="import")
     except StoreError as error:
         raise HTTPException(409, str(error)) from None
     _use_now(service, operator, tool)
