@@ -7,7 +7,10 @@ const $ = (id) => document.getElementById(id);
 
 const state = {
   ws: null, seq: 0, sent: new Map(), rtt: null, last: null, keys: new Set(),
-  touch: { axes: { x: 0, y: 0, z: 0, yaw: 0, pitch: 0, zoom: 0 }, deadman: false, estop: false },
+  touch: {
+    axes: { x: 0, y: 0, z: 0, yaw: 0, pitch: 0, zoom: 0, view_azimuth: 0, view_elevation: 0 },
+    deadman: false, estop: false,
+  },
   estopHeld: false, units: null, corrections: [], lastRevision: null, lastChange: -1e9,
   sender: null, reconnect: null, backoff: 500, ended: false, badFrames: 0, plotting: false,
   shown: {}, announced: null, plotsDrawnAt: 0, plotsDirty: false, ticket: null,
@@ -240,6 +243,11 @@ function onState(s) {
   show("st-learned", `${s.zoom.commanded.toFixed(3)} m (${s.zoom.learned_offset >= 0 ? "+" : ""}`
     + `${s.zoom.learned_offset.toFixed(3)})`);
   show("st-units", String(s.memory.units));
+  if (s.viewpoint) {
+    const [az, el] = s.viewpoint.commanded, [laz, lel] = s.viewpoint.learned;
+    show("st-view", `${az.toFixed(1)}° / ${el.toFixed(1)}° (learned ${laz.toFixed(1)}° / `
+      + `${lel.toFixed(1)}°)`);
+  }
   if (s.visibility) {
     const sight = s.visibility.visible ? "yes" : `no (${s.visibility.blockers.join(", ") || "out of view"})`;
     show("st-visible", `${sight} · ${(100 * s.visibility.share_last_minute).toFixed(1)} % last min`);
@@ -387,7 +395,8 @@ $("tool-select").addEventListener("change", async (event) => {
 
 // -- keyboard and touch ------------------------------------------------------------------
 const KEYS = new Set(["KeyW", "KeyA", "KeyS", "KeyD", "KeyQ", "KeyE", "KeyJ", "KeyL", "KeyI", "KeyK",
-  "ArrowLeft", "ArrowRight", "ShiftLeft", "ShiftRight", "Space"]);
+  "KeyU", "KeyO", "ArrowLeft", "ArrowRight", "ArrowUp", "ArrowDown", "ShiftLeft", "ShiftRight",
+  "Space"]);
 window.addEventListener("keydown", (event) => {
   if (event.target instanceof HTMLInputElement || event.target instanceof HTMLSelectElement) return;
   if (!KEYS.has(event.code)) return;

@@ -1,5 +1,6 @@
 // Operator input: the Gamepad API (standard mapping), a keyboard fallback and touch.
-// Each source yields {axes: {x, y, z, yaw, pitch, zoom} in [-1, 1], deadman, estop}.
+// Each source yields {axes: {x, y, z, yaw, pitch, zoom, view_azimuth, view_elevation} in
+// [-1, 1], deadman, estop}.
 
 export const DEAD_ZONE = 0.1; // radial on the left stick, per axis elsewhere
 
@@ -24,7 +25,9 @@ const pressed = (b) => !!b && (b.pressed || b.value > 0.5);
  * (RT − LT) or right stick vertical = GR z, right stick horizontal = zoom correction j,
  * LB (button 4) held = deadman, B (button 1) = e-stop. RB (button 5) held turns the right
  * stick into the tool's aim: horizontal = yaw (right turns clockwise from above), vertical =
- * pitch (up tilts the tool up); z then comes from the triggers only, and no zoom.
+ * pitch (up tilts the tool up); z then comes from the triggers only, and no zoom. The D-pad
+ * (buttons 12-15) corrects the viewpoint: right/left turn the camera to its right/left round
+ * the tool (view_azimuth ±1), up/down raise/lower it (view_elevation ±1).
  */
 export function readGamepad(pad) {
   const a = pad.axes, b = pad.buttons;
@@ -37,14 +40,17 @@ export function readGamepad(pad) {
     axes: {
       x: clamp(-ly), y: clamp(-lx), z: clamp(z),
       yaw: aim ? clamp(-rx) : 0, pitch: aim ? clamp(-ry) : 0, zoom: aim ? 0 : clamp(rx),
+      view_azimuth: (pressed(b[15]) ? 1 : 0) - (pressed(b[14]) ? 1 : 0),
+      view_elevation: (pressed(b[12]) ? 1 : 0) - (pressed(b[13]) ? 1 : 0),
     },
     deadman: pressed(b[4]),
     estop: pressed(b[1]),
   };
 }
 
-/** Keyboard: W/S x, A/D y, E/Q z, J/L yaw, I/K pitch, arrows left/right zoom, Shift deadman,
- * Space e-stop. */
+/** Keyboard: W/S x, A/D y, E/Q z, J/L yaw, I/K pitch, arrows left/right zoom, U/O viewpoint
+ * azimuth (O: the camera to its right round the tool), arrows up/down viewpoint elevation,
+ * Shift deadman, Space e-stop. */
 export function readKeyboard(keys) {
   const k = (code) => (keys.has(code) ? 1 : 0);
   return {
@@ -55,6 +61,8 @@ export function readKeyboard(keys) {
       yaw: k("KeyJ") - k("KeyL"),
       pitch: k("KeyI") - k("KeyK"),
       zoom: k("ArrowRight") - k("ArrowLeft"),
+      view_azimuth: k("KeyO") - k("KeyU"),
+      view_elevation: k("ArrowUp") - k("ArrowDown"),
     },
     deadman: keys.has("ShiftLeft") || keys.has("ShiftRight"),
     estop: keys.has("Space"),
@@ -70,11 +78,15 @@ export function firstGamepad() {
 
 /** Combine sources: the largest deflection per axis wins; any deadman or e-stop counts. */
 export function combine(...sources) {
-  const out = { axes: { x: 0, y: 0, z: 0, yaw: 0, pitch: 0, zoom: 0 }, deadman: false, estop: false };
+  const out = {
+    axes: { x: 0, y: 0, z: 0, yaw: 0, pitch: 0, zoom: 0, view_azimuth: 0, view_elevation: 0 },
+    deadman: false, estop: false,
+  };
   for (const s of sources) {
     if (!s) continue;
     for (const name of Object.keys(out.axes)) {
-      if (Math.abs(s.axes[name]) > Math.abs(out.axes[name])) out.axes[name] = s.axes[name];
+      const value = s.axes[name] || 0; // a source without the viewpoint axes counts as 0
+      if (Math.abs(value) > Math.abs(out.axes[name])) out.axes[name] = value;
     }
     out.deadman ||= s.deadman;
     out.estop ||= s.estop;
