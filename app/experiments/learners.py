@@ -37,7 +37,12 @@ class Memory(Protocol):
         """The zoom offset at p [m]."""
         ...
 
-    def train(self, operator: str, tool: str, p: Sequence[float], err: float) -> None:
+    def calc_viewpoint(self, operator: str, tool: str, p: Sequence[float]) -> tuple[float, float]:
+        """The learned viewpoint offsets [rad] at p [m]."""
+        ...
+
+    def train(self, operator: str, tool: str, p: Sequence[float], err: float | None, *,
+              azimuth: float | None = None, elevation: float | None = None) -> None:
         """Move the offset at p toward calc(p) + err [m]."""
         ...
 
@@ -63,9 +68,14 @@ class SharedMemory:
         """The shared network's offset at p [m], whoever asks."""
         return self.memory.calc(*SHARED_KEY, p)
 
-    def train(self, operator: str, tool: str, p: Sequence[float], err: float) -> None:
-        """Train the shared network."""
-        self.memory.train(*SHARED_KEY, p, err)
+    def calc_viewpoint(self, operator: str, tool: str, p: Sequence[float]) -> tuple[float, float]:
+        """The shared networks' viewpoint offsets at p [rad], whoever asks."""
+        return self.memory.calc_viewpoint(*SHARED_KEY, p)
+
+    def train(self, operator: str, tool: str, p: Sequence[float], err: float | None, *,
+              azimuth: float | None = None, elevation: float | None = None) -> None:
+        """Train the shared networks."""
+        self.memory.train(*SHARED_KEY, p, err, azimuth=azimuth, elevation=elevation)
 
     def start_visit(self) -> None:
         """Nothing to do."""
@@ -77,30 +87,42 @@ class KNNMemory:
     def __init__(self, n_neighbors: int = 5, window: int = 1_000_000) -> None:
         self.n_neighbors = n_neighbors
         self.window = window  # samples kept per entry: all of them, as a table memory would
-        self._models: dict[tuple[str, str], Any] = {}
-        self._cache: tuple[tuple[str, str, tuple[float, ...]], float] | None = None
+        self._models: dict[tuple[str, str, str], Any] = {}  # (operator, tool, output)
+        self._cache: dict[str, tuple[tuple[str, str, tuple[float, ...]], float]] = {}
+
+    def _calc(self, operator: str, tool: str, p: Sequence[float], output: str) -> float:
+        key = (operator, tool, tuple(float(v) for v in p))
+        cached = self._cache.get(output)
+        if cached is not None and cached[0] == key:  # the GR is still: same answer
+            return cached[1]
+        model = self._models.get((operator, tool, output))
+        value = 0.0 if model is None else float(model.predict_one(dict(enumerate(key[2]))))
+        self._cache[output] = (key, value)
+        return value
 
     def calc(self, operator: str, tool: str, p: Sequence[float]) -> float:
         """The mean of the k nearest stored targets; 0 before the entry's first sample."""
-        key = (operator, tool, tuple(float(v) for v in p))
-        if self._cache is not None and self._cache[0] == key:  # the GR is still: same answer
-            return self._cache[1]
-        model = self._models.get((operator, tool))
-        value = 0.0 if model is None else float(model.predict_one(dict(enumerate(key[2]))))
-        self._cache = (key, value)
-        return value
+        return self._calc(operator, tool, p, "zoom")
 
-    def train(self, operator: str, tool: str, p: Sequence[float], err: float) -> None:
-        """Store the sample (p, calc(p) + err)."""
-        target = self.calc(operator, tool, p) + err
-        model = self._models.get((operator, tool))
-        if model is None:
-            engine = neighbors.LazySearch(window_size=self.window)
-            model = self._models[(operator, tool)] = neighbors.KNNRegressor(
-                n_neighbors=self.n_neighbors, engine=engine
-            )
-        model.learn_one(dict(enumerate(float(v) for v in p)), target)
-        self._cache = None
+    def calc_viewpoint(self, operator: str, tool: str, p: Sequence[float]) -> tuple[float, float]:
+        """The viewpoint offsets [rad]: the same k-NN, one per angle."""
+        return self._calc(operator, tool, p, "azimuth"), self._calc(operator, tool, p, "elevation")
+
+    def train(self, operator: str, tool: str, p: Sequence[float], err: float | None, *,
+              azimuth: float | None = None, elevation: float | None = None) -> None:
+        """Store the sample (p, calc(p) + err) of each output given."""
+        for output, error in (("zoom", err), ("azimuth", azimuth), ("elevation", elevation)):
+            if error is None:
+                continue
+            target = self._calc(operator, tool, p, output) + error
+            model = self._models.get((operator, tool, output))
+            if model is None:
+                engine = neighbors.LazySearch(window_size=self.window)
+                model = self._models[(operator, tool, output)] = neighbors.KNNRegressor(
+                    n_neighbors=self.n_neighbors, engine=engine
+                )
+            model.learn_one(dict(enumerate(float(v) for v in p)), target)
+            self._cache.pop(output, None)
 
     def start_visit(self) -> None:
         """Nothing to do."""
@@ -111,18 +133,25 @@ class NoLearning:
 
     def __init__(self) -> None:
         self.offset = 0.0  # [m] the operator's adjustment at the current place
+        self.view = (0.0, 0.0)  # [rad] and of the viewpoint
 
     def calc(self, operator: str, tool: str, p: Sequence[float]) -> float:
         """The current adjustment, wherever the GR is."""
         return self.offset
 
-    def train(self, operator: str, tool: str, p: Sequence[float], err: float) -> None:
-        """The joystick moves the zoom directly."""
-        self.offset += err
+    def calc_viewpoint(self, operator: str, tool: str, p: Sequence[float]) -> tuple[float, float]:
+        """The current viewpoint adjustment [rad], wherever the GR is."""
+        return self.view
+
+    def train(self, operator: str, tool: str, p: Sequence[float], err: float | None, *,
+              azimuth: float | None = None, elevation: float | None = None) -> None:
+        """The joystick moves the zoom and the viewpoint directly."""
+        self.offset += err or 0.0
+        self.view = (self.view[0] + (azimuth or 0.0), self.view[1] + (elevation or 0.0))
 
     def start_visit(self) -> None:
-        """The GR moved on: back to the nominal zoom."""
-        self.offset = 0.0
+        """The GR moved on: back to the nominal zoom and view."""
+        self.offset, self.view = 0.0, (0.0, 0.0)
 
 
 def learner_factories(presets: Sequence[str]) -> dict[str, Callable[[], Memory]]:

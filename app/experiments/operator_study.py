@@ -5,7 +5,9 @@ per tool, do S sessions of visits to points of interest on the structure with 3 
 (:mod:`app.experiments.visits`). Every learner (:mod:`app.experiments.learners`) sees
 the same seeded operators, visits and noise; per session the study counts joystick
 interventions (correction episodes), the time spent correcting and the zoom error on
-arrival, averaged over the operators. Each visit runs the real Algorithm 1
+arrival, averaged over the operators. With ``--viewpoint`` the operators also want a
+viewpoint per place and correct each angle as they correct the zoom; interventions then
+count zoom and viewpoint episodes together (the viewpoint's also apart). Each visit runs the real Algorithm 1
 (:class:`~app.loop.learning_camera.LearningCamera`) tick by tick through the arrival and
 correction phase over a lag model of the camera distance
 (:mod:`app.experiments.zoom_plant`), not the whole two-robot controller: see
@@ -27,11 +29,12 @@ import numpy as np
 from app.experiments.learners import learner_factories
 from app.experiments.progress import progress_bar
 from app.experiments.results import results_folder, rounded, write_json
-from app.experiments.simulated_operator import SimulatedOperator, make_operators
+from app.experiments.simulated_operator import SimulatedOperator, make_operators, with_viewpoints
 from app.experiments.study import SessionFigures, run_visits, session_figures
 from app.experiments.visits import Visit, points_of_interest, schedule
 from app.kinematics import load_cell_description
 from app.learning.presets import PRESETS
+from app.loop.learning_camera import ViewpointParameters
 
 
 @dataclass(frozen=True)
@@ -44,6 +47,7 @@ class StudyConfig:
     points: int = 18  # points of interest on the structure
     seed: int = 0
     presets: tuple[str, ...] = ("paper", "product")
+    viewpoint: bool = False  # the operators also want a viewpoint per place
 
 
 def make_world(config: StudyConfig) -> tuple[list[SimulatedOperator], list[Visit]]:
@@ -54,7 +58,13 @@ def make_world(config: StudyConfig) -> tuple[list[SimulatedOperator], list[Visit
     rng = np.random.default_rng(config.seed)
     operators = make_operators(config.operators, tools, low, high, rng)
     pois = points_of_interest(config.points, tools, low, high, rng)
-    return operators, schedule(pois, config.operators, config.sessions, config.visits, rng)
+    visits = schedule(pois, config.operators, config.sessions, config.visits, rng)
+    if config.viewpoint:  # from a seed of their own: the zoom world stays the same
+        limits = ViewpointParameters()
+        operators = with_viewpoints(operators, tools, low, high,
+                                    np.random.default_rng([config.seed, 2]),
+                                    (limits.max_azimuth, limits.max_elevation))
+    return operators, visits
 
 
 def run_study(
@@ -84,6 +94,10 @@ def summary(curves: dict[str, list[SessionFigures]]) -> list[dict[str, Any]]:
             "arrival_error_m_first": rounded(first.arrival_error),
             "arrival_error_m_last": rounded(last.arrival_error),
             "gave_up_total": sum(f.gave_up for f in figures),
+            "view_interventions_first": rounded(first.view_interventions, 2),
+            "view_interventions_last": rounded(last.view_interventions, 2),
+            "view_arrival_error_deg_first": rounded(first.view_arrival_error_deg, 2),
+            "view_arrival_error_deg_last": rounded(last.view_arrival_error_deg, 2),
         })  # fmt: skip
     return rows
 
@@ -100,6 +114,8 @@ def write_files(config: StudyConfig, curves: dict[str, list[SessionFigures]], fo
     from app.experiments.figures import plot_learning_curves
 
     stem = f"operators_n{config.operators}_s{config.sessions}_seed{config.seed}"
+    if config.viewpoint:
+        stem += "_viewpoint"
     figure = plot_learning_curves(curves, folder / f"{stem}_learning_curves.png")
     data = write_json(folder / f"{stem}.json", {
         "config": asdict(config), "table": summary(curves), "sessions": session_rows(curves),
@@ -120,6 +136,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--presets", default=",".join(defaults.presets),
         help=f"M-RAN presets to compare, comma separated ({', '.join(sorted(PRESETS))})",
     )  # fmt: skip
+    parser.add_argument("--viewpoint", action="store_true",
+                        help="the operators also want a viewpoint per place (zoom and viewpoint "
+                        "interventions counted together)")
 
 
 def _config(args: argparse.Namespace) -> StudyConfig:
@@ -130,7 +149,8 @@ def _config(args: argparse.Namespace) -> StudyConfig:
     for name in ("operators", "sessions", "visits", "points"):
         if getattr(args, name) < 1:
             raise SystemExit(f"--{name} must be >= 1")
-    return StudyConfig(args.operators, args.sessions, args.visits, args.points, args.seed, presets)
+    return StudyConfig(args.operators, args.sessions, args.visits, args.points, args.seed, presets,
+                       args.viewpoint)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -18,6 +18,15 @@ few millimetres off the structure); ``tests/experiments/test_zoom_plant.py`` che
 same Algorithm 1 code runs over it. The GR does not move: :meth:`ZoomPlant.place_tool`
 puts the tool at a visit's point, as if the operator had just driven it there.
 
+The viewpoint (the operator study's ``--viewpoint``): the applied offset (α, β) [rad] follows
+the commanded one as the viewpoint task asks it to (:mod:`app.control.viewpoint_task`),
+
+    α̇ = k_v (Δaz − α), β̇ = k_v (Δel − β),  the tangential speed d·‖(α̇, β̇)‖ ≤ v_v,
+
+with k_v = 3 /s and v_v = 0.2 m/s (``CameraControlParameters``): the full controller at rest
+follows the command so (``tests/control/test_viewpoint_task.py`` measures it within 0.5°
+away from obstacles), where no collision level takes over.
+
 The measured tool position of a still robot is not bit-constant (encoder and kinematic
 noise): the plant adds ``position_noise`` (std per axis, default 0.05 mm), drawn anew
 every ``noise_every`` ticks (default 10, the policy tick: the memory is trained only
@@ -35,6 +44,8 @@ from app.control.cell_controller import CellStep
 
 ZOOM_GAIN = 6.0  # [1/s] k₀ of CameraControlParameters.zoom_gain
 CAMERA_SPEED_CAP = 0.25  # [m/s] CameraControlParameters.camera_speed_cap
+VIEWPOINT_GAIN = 3.0  # [1/s] CameraControlParameters.viewpoint_gain
+VIEWPOINT_SPEED = 0.2  # [m/s] CameraControlParameters.viewpoint_speed
 VIEW_DIRECTION = np.array([1.0, 0.0, 0.0])  # the camera looks along +x, toward the structure
 
 
@@ -67,6 +78,7 @@ class ZoomPlant:
         self.zoom_gain = zoom_gain
         self.speed_cap = speed_cap
         self.distance = float(distance)  # [m] camera to tool
+        self.viewpoint = np.zeros(2)  # [rad] the applied viewpoint offset (α, β)
         self.position_noise = position_noise
         self.noise_every = noise_every
         self.rng = rng or np.random.default_rng(0)
@@ -99,14 +111,23 @@ class ZoomPlant:
         move_gr: bool = True,
         move_fr: bool = True,
         configuration: object = None,
+        viewpoint: tuple[float, float] | None = None,
     ) -> CellStep:
-        """One tick toward ``zoom_distance`` [m]; the GR axes (and the state already read,
-        ``configuration``) are ignored: the GR is still."""
+        """One tick toward ``zoom_distance`` [m] and ``viewpoint`` [rad]; the GR axes (and
+        the state already read, ``configuration``) are ignored: the GR is still."""
         measured = self.distance
         rate = 0.0
         if move_fr:
             rate = min(max(self.zoom_gain * (zoom_distance - measured), -self.speed_cap), self.speed_cap)
         self.distance = measured + rate * self.dt
+        applied = (float(self.viewpoint[0]), float(self.viewpoint[1]))
+        if move_fr and (viewpoint is not None or self.viewpoint.any()):
+            wanted = np.zeros(2) if viewpoint is None else np.asarray(viewpoint, dtype=float)
+            rates = VIEWPOINT_GAIN * (wanted - self.viewpoint)
+            speed = measured * float(np.linalg.norm(rates))
+            if speed > VIEWPOINT_SPEED:
+                rates *= VIEWPOINT_SPEED / speed
+            self.viewpoint = self.viewpoint + rates * self.dt
         tool = self._measured
         self._ticks += 1
         if self.position_noise and self._ticks % self.noise_every == 0:
@@ -118,4 +139,5 @@ class ZoomPlant:
             pointing_error_deg=0.0, zoom_distance=measured, fr_clearance=np.inf,
             gr_clearance=np.inf, fr_velocity=self._zeros6, gr_velocity=self._zeros9,
             active_constraints=0, fr_monitor_scale=1.0, gr_monitor_scale=1.0,
+            viewpoint_offset=applied,
         )  # fmt: skip
