@@ -339,8 +339,10 @@ class CorrectionItem(Message):
     tool: str
     position: list[float]  # [m]
     joystick: float
-    error: float  # [m]
+    error: float  # [m] (0: only the viewpoint was trained)
     memory_revision: int
+    azimuth_error: float | None = None  # [rad] the viewpoint's err, null: not trained
+    elevation_error: float | None = None  # [rad]
 
 
 class CorrectionPage(Message):

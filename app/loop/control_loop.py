@@ -310,7 +310,8 @@ class ControlLoop:
             decision.joystick, operator, tool, move=decision.move, learn=decision.move
         )
         if self.recorder is not None:
-            revision = self.camera.memory.revision(operator, tool) if report.trained else 0
+            trained = report.trained or any(report.view_trained)  # zoom or viewpoint
+            revision = self.camera.memory.revision(operator, tool) if trained else 0
             self.recorder.record(report, operator, tool, decision.joystick.zoom, revision, now,
                                  halted=not decision.move)
         previous = self.snapshot

@@ -1,6 +1,8 @@
 """Collects the operator's corrections in the control thread and hands finished ones on.
 
-A correction episode is a run of policy ticks that trained. It is finished when the zoom
+A correction episode is a run of policy ticks that trained (the zoom, the viewpoint, or
+both: one record per policy tick, with the viewpoint's errors where it was trained).
+It is finished when the zoom
 axis is back in its dead band (a policy tick that did not train), when the robots halt,
 or when the key (operator, tool) changes; a long episode is also handed on every
 ``flush_interval`` so that nothing waits longer than that to be committed. Handing on is
@@ -42,13 +44,18 @@ class CorrectionRecorder:
         if pending is not None and (pending.operator, pending.tool) != (operator, tool):
             self.flush()
             pending = None
-        if report.trained:
+        view_trained = getattr(report, "view_trained", (False, False))  # a zoom-only report
+        if report.trained or any(view_trained):
             if pending is None:
                 pending = self._pending = CommitRequest(operator, tool)
                 self._opened_at = now
             x, y, z = (float(v) for v in report.position)
+            view_error = getattr(report, "view_error", (0.0, 0.0))
+            azimuth, elevation = (e if t else None
+                                  for e, t in zip(view_error, view_trained, strict=True))
             pending.corrections.append(CorrectionRecord(
-                datetime.now(UTC), operator, tool, (x, y, z), joystick_zoom, report.error, revision))
+                datetime.now(UTC), operator, tool, (x, y, z), joystick_zoom,
+                report.error if report.trained else 0.0, revision, azimuth, elevation))
             if now - self._opened_at >= self.flush_interval:
                 self.flush()
         elif pending is not None and (report.policy_tick or halted):

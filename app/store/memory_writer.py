@@ -220,7 +220,8 @@ class MemoryWriter:
                 if base is None:
                     base = self.memory.new_network()
                 for c in corrections:
-                    base.learn_error(c.position, c.error)
+                    base.learn_error(c.position, c.zoom_error, azimuth=c.azimuth_error,
+                                     elevation=c.elevation_error)
                 revision = stored + len(corrections)
                 logged = [dataclasses.replace(c, memory_revision=stored + i)
                           for i, c in enumerate(corrections, start=1)]

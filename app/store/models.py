@@ -100,5 +100,8 @@ class Correction(Base):
     y: Mapped[float] = mapped_column(Float)
     z: Mapped[float] = mapped_column(Float)
     joystick: Mapped[float] = mapped_column(Float)  # j in [−1, 1]
-    error: Mapped[float] = mapped_column(Float)  # err [m]
+    error: Mapped[float] = mapped_column(Float)  # err [m] (0: the zoom was not trained)
+    # the viewpoint angles' err [rad], null where not trained (since 0004)
+    azimuth_error: Mapped[float | None] = mapped_column(Float, nullable=True)
+    elevation_error: Mapped[float | None] = mapped_column(Float, nullable=True)
     memory_revision: Mapped[int] = mapped_column(Integer)  # the memory's revision after it

@@ -74,8 +74,17 @@ class CorrectionRecord:
     tool: str
     position: tuple[float, float, float]  # [m]
     joystick: float
-    error: float  # [m]
+    error: float  # [m] (0: the zoom was not trained, only the viewpoint)
     memory_revision: int
+    azimuth_error: float | None = None  # [rad] the viewpoint's, None: not trained
+    elevation_error: float | None = None  # [rad]
+
+    @property
+    def zoom_error(self) -> float | None:
+        """The zoom's err [m] to replay, None when this correction trained the viewpoint only."""
+        if self.error == 0.0 and (self.azimuth_error is not None or self.elevation_error is not None):
+            return None
+        return self.error
 
 
 def _now() -> datetime:
@@ -277,7 +286,8 @@ class Repository:
                 session.add(Correction(
                     time=c.time, operator_id=c_operator, tool_id=c_tool, x=c.position[0],
                     y=c.position[1], z=c.position[2], joystick=c.joystick, error=c.error,
-                    memory_revision=c.memory_revision))
+                    memory_revision=c.memory_revision, azimuth_error=c.azimuth_error,
+                    elevation_error=c.elevation_error))
             session.commit()
 
     def replace_memory(self, operator: str, tool: str, *, state: dict[str, Any], units: int,
@@ -348,7 +358,8 @@ class Repository:
             rows = session.execute(query.order_by(Correction.id.desc()).offset(offset).limit(limit))
             page = [
                 {"id": c.id, "time": c.time, "operator": o, "tool": t, "position": [c.x, c.y, c.z],
-                 "joystick": c.joystick, "error": c.error, "memory_revision": c.memory_revision}
+                 "joystick": c.joystick, "error": c.error, "memory_revision": c.memory_revision,
+                 "azimuth_error": c.azimuth_error, "elevation_error": c.elevation_error}
                 for c, o, t in rows
             ]
             return session.scalar(count) or 0, page
