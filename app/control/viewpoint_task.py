@@ -121,7 +121,7 @@ class ViewpointTask:
         norm = float(np.linalg.norm(speeds))
         if norm > self.max_speed:
             speeds *= self.max_speed / norm
-        projected = np.stack([project(w_inv * row) for row in a], axis=1)  # P W⁻¹ Aᵀ (n×3)
+        projected = project(w_inv[:, None] * a.T)  # P W⁻¹ Aᵀ (n×3), P is linear
         gram = a @ projected
         values, vectors = np.linalg.eigh(gram)
         y = vectors @ ((vectors.T @ speeds) / np.maximum(values, _MIN_EIGENVALUE))
