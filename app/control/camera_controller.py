@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -10,6 +11,7 @@ from app.control.camera_parameters import CameraControlParameters
 from app.control.camera_solver import CameraSolution, CameraTasks, solve_camera
 from app.control.clearance_monitor import ClearanceMonitor
 from app.control.distance_constraint import DistanceConstraintLevel
+from app.control.errors import ControlError
 from app.control.joint_limit_weighting import JointLimitWeighting
 from app.control.pointing_task import PointingTask
 from app.control.proximity_points import ProximityRow
@@ -89,6 +91,8 @@ class CameraController:
     def _viewpoint_error(self, viewpoint: tuple[float, float] | None) -> np.ndarray | None:
         """(Δaz − α, Δel − β) [rad], or None when the task is not to be added."""
         commanded = (0.0, 0.0) if viewpoint is None else viewpoint
+        if len(commanded) != 2 or not all(math.isfinite(v) for v in commanded):
+            raise ControlError(f"the viewpoint must be two finite angles [rad], got {viewpoint!r}")
         offset = self._viewpoint_offset
         if commanded[0] == 0.0 and commanded[1] == 0.0:
             if not offset.any():

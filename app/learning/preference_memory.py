@@ -43,6 +43,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from app.learning.errors import MRANError
+from app.learning.input_checks import as_input
 from app.learning.mran import MRAN
 from app.learning.preference_networks import PreferenceNetworks
 
@@ -126,8 +127,10 @@ class PreferenceMemory:
         key = self._key(operator, tool)
         with self._lock:
             nets = self._nets.get(key)
-            if nets is None:
-                return PreferenceNetworks(self._empty).predict_viewpoint(p)
+        if nets is None:
+            as_input(p, self.n_inputs)  # bad input is refused as the zoom's is
+            return 0.0, 0.0
+        with self._lock:
             return nets.predict_viewpoint(p)
 
     def train(self, operator: str, tool: str, p: Sequence[float], err: float | None, *,

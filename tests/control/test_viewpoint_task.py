@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from app.control import CellController, simulated_drivers
+from app.control.errors import ControlError
 from app.control.tool_course import axes_toward
 from app.control.viewpoint_task import direction_angles
 
@@ -85,3 +86,13 @@ def test_without_a_viewpoint_the_controller_is_todays_bit_for_bit(cell):
     without.camera.tasks = replace(without.camera.tasks, viewpoint=None)  # the task absent
     a, b = _trajectory(with_code, True), _trajectory(without, False)
     assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("bad", [(math.nan, 0.0), (0.0, math.inf), (0.1,)])
+def test_a_non_finite_viewpoint_is_refused_before_anything_moves(controller, bad):
+    _settled(controller, None, 50)
+    before = controller.read_state().robot_q(controller.cell.fr).copy()
+    with pytest.raises(ControlError):
+        controller.step(np.zeros(5), ZOOM, viewpoint=bad)
+    assert np.array_equal(controller.read_state().robot_q(controller.cell.fr), before)
+    assert controller.camera.viewpoint_offset == (0.0, 0.0)
