@@ -26,8 +26,9 @@ integral of the azimuth and elevation rates that this task itself contributes (t
 its F_v gives in the null space of pointing, times the share of the null-space command
 that reaches the joints after the speed limits and the monitor). What the levels above
 do meanwhile (a repulsion that holds the camera back, a joint at its bound) moves the
-nominal view, not (α, β): the offset never winds up past what the task achieved. The nominal view is then the measured direction turned
-back by (α, β), and the task drives (α, β) toward the commanded offsets:
+nominal view, not (α, β): the offset never winds up past what the task achieved. The
+nominal view is then the measured direction turned back by (α, β), and the task drives
+(α, β) toward the commanded offsets:
 
     dα/dt = k (Δaz − α),   dβ/dt = k (Δel − β),   dr/dt = 0 from this task,
 
