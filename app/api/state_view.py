@@ -15,12 +15,8 @@ from app.api.messages import (
     VisibilityState,
     ZoomState,
 )
-<<<<<<< HEAD
-from app.runtime.control_port import CoreState
-=======
-from app.loop.control_loop import LoopSnapshot
 from app.loop.learning_camera import TickReport, ViewpointParameters
->>>>>>> view14
+from app.runtime.control_port import CoreState
 from app.service import Service
 
 VIEW_LIMITS = ViewpointParameters()  # the service's LearningCamera takes the defaults
@@ -75,7 +71,7 @@ def state_message(
         memory=MemoryState(
             units=units, revision=memory.committed_revision,
             max_units=service.settings.max_memory_units,
-            full=units >= service.settings.max_memory_units,
+            full=memory.full,
         ),
         input_age_ms=age,
         late_ticks=snapshot.late_ticks,

@@ -113,9 +113,10 @@ Command = Notice | Question
 class MemoryFacts(NamedTuple):
     """What the web side shows of the live key's memory, sent with each snapshot."""
 
-    units: int
+    units: int  # of the zoom and viewpoint networks together
     revision: int  # grows with every change in the core
     committed_revision: int  # the latest one in the database
+    full: bool = False  # a network has reached its unit bound (it grows no more)
 
 
 @dataclass(frozen=True)

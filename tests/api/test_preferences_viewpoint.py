@@ -60,16 +60,17 @@ def _document(nets: PreferenceNetworks) -> dict:
 
 def test_a_version_2_memory_round_trips_into_the_live_memory_and_a_fresh_database(client, tmp_path):
     service = client.app.state.service
-    here = service.loop.snapshot.report.position.tolist()  # the tool at rest
+    here = service.control.state().snapshot.report.position.tolist()  # the tool at rest
     nets = _networks()
     for _ in range(6):
         nets.learn_error(here, None, azimuth=-0.02, elevation=0.02)
     answer = client.put(f"/api/preferences/admin/{TOOL}", json=_document(nets))
     assert answer.status_code == 200 and answer.json()["units"] == nets.n_units
-    assert service.memory.calc("admin", TOOL, PLACES[0]) == nets.predict_one(PLACES[0])
+    report = service.control.state().snapshot.report  # the import answers once the loop uses it
+    assert report.learned_offset == nets.predict_one(report.position)
     expected = nets.predict_viewpoint(here)
     assert expected[0] < -0.03 and expected[1] > 0.03
-    used = wait_until(lambda: service.loop.snapshot.report.view_learned == expected, 5.0)
+    used = wait_until(lambda: service.control.state().snapshot.report.view_learned == expected, 5.0)
     assert used, "the running loop uses the imported viewpoint"
     exported = client.get(f"/api/preferences/admin/{TOOL}").json()
     assert exported["version"] == 2 and exported["network"]["version"] == 2
@@ -90,8 +91,9 @@ def test_an_old_version_1_export_still_imports_and_exports_as_version_1(client):
     assert old["version"] == 1 and old["network"]["format"] == "mran"
     assert client.put(f"/api/preferences/admin/{TOOL}", json=old).status_code == 200
     service = client.app.state.service
-    assert service.memory.calc("admin", TOOL, PLACES[0]) == net.predict_one(PLACES[0])
-    assert service.loop.snapshot.report.view_learned == (0.0, 0.0)
+    report = service.control.state().snapshot.report
+    assert report.learned_offset == net.predict_one(report.position)
+    assert report.view_learned == (0.0, 0.0)
     exported = client.get(f"/api/preferences/admin/{TOOL}").json()
     assert exported["version"] == 1 and MRAN.from_state(exported["network"]).n_units == 20
 

@@ -6,12 +6,11 @@ import json
 import time
 
 import pytest
+from console_socket import ConsoleSocket
 from operator_moves import arm
 
-from app.bench.console_client import ConsoleClient
 
-
-def _hold(client: ConsoleClient, done, timeout: float = 30.0, **axes: float) -> dict:
+def _hold(client: ConsoleSocket, done, timeout: float = 30.0, **axes: float) -> dict:
     """Hold ``axes`` until ``done(state)``; re-arms after a halt (a loaded machine may
     deliver input late, and the loop halts: that is the safety, not the viewpoint)."""
     deadline = time.monotonic() + timeout
@@ -28,7 +27,7 @@ def _hold(client: ConsoleClient, done, timeout: float = 30.0, **axes: float) -> 
 
 
 def test_viewpoint_axes_teach_the_viewpoint_and_the_state_shows_it(server):
-    client = ConsoleClient(server.ws, token=server.login())
+    client = ConsoleSocket(server.ws, token=server.login())
     try:
         arm(client)
         first = client.wait_for(lambda s: s["mode"] == "running", timeout=10)
@@ -49,7 +48,7 @@ def test_viewpoint_axes_teach_the_viewpoint_and_the_state_shows_it(server):
 
 
 def test_an_input_without_the_viewpoint_axes_is_accepted_and_a_bad_one_refused(server):
-    client = ConsoleClient(server.ws, token=server.login())
+    client = ConsoleSocket(server.ws, token=server.login())
     try:
         arm(client)
         client.streaming = False

@@ -25,11 +25,8 @@ from app.api.deps import CurrentOperator, ServiceDep
 from app.api.messages import MemoryDocument, PreferenceSummary
 from app.learning import MRANError
 from app.learning.preference_memory import GLOBAL_EKF_MAX_UNITS, unit_bound
-<<<<<<< HEAD
-from app.runtime.control_port import ReloadMemory
-=======
 from app.learning.preference_networks import DOCUMENT_FORMAT, PreferenceNetworks
->>>>>>> view14
+from app.runtime.control_port import ReloadMemory
 from app.store.repository import OperatorRecord, StoreError
 
 router = APIRouter(prefix="/api/preferences", tags=["preferences"])
