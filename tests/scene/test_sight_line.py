@@ -194,12 +194,11 @@ def test_a_viewport_looking_through_the_camera_shows_no_line(
         service: Service, scene: CellScene, overview: int, blocked: CellStep) -> None:
     publish(service, blocked)
     wait_until(lambda: line_colour(scene, overview) == BLOCKED_RGB)
-    client = scene.server.get_clients()[overview]
-    scene.follow_camera(client, True)
+    scene.followers.set(overview, True)  # what the browser's "look through" toggle does
     try:
         wait_until(lambda: line_colour(scene, overview) is None and not blockers_drawn(scene, overview))
     finally:
-        scene.follow_camera(client, False)
+        scene.followers.set(overview, False)
     wait_until(lambda: line_colour(scene, overview) == BLOCKED_RGB
                and blockers_drawn(scene, overview) == set(blocked.los_blockers))
 
