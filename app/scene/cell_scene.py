@@ -6,8 +6,8 @@ thread only *reads* the control port's state (an immutable object replaced every
 and the committed memories in the database (:class:`~app.scene.stored_memories.StoredMemories`):
 it never calls into the control core. Per update it redraws the robots that moved, the camera's view cone and
 zoom axis, the tool trail and the viewports that look through the camera; the learned
-field and the units are redrawn only when the committed revision of the shown
-(operator, tool) changes, and at most every ``field_interval`` seconds while the
+zoom field, the units and the learned viewpoint field are redrawn only when the committed
+revision of the shown (operator, tool) changes, and at most every ``field_interval`` seconds while the
 operator teaches.
 
 Each browser has its own GUI and field (``client.gui``, ``client.scene``): the relay
@@ -18,6 +18,7 @@ a websocket to viser's port without one is closed before viser reads a message o
 
 from __future__ import annotations
 
+import functools
 import ipaddress
 import logging
 import queue
@@ -42,6 +43,8 @@ from app.scene.sight_line import SightLine
 from app.scene.static_scene import add_static_scene, set_overview_camera
 from app.scene.stored_memories import StoredMemories
 from app.scene.tool_trail import ToolTrail
+from app.scene.viewpoint_field import nominal_camera
+from app.scene.viewpoint_layer import ViewpointLayer
 
 if TYPE_CHECKING:
     from app.loop.control_loop import LoopSnapshot
@@ -137,6 +140,7 @@ class CellScene:
         self.tools = tuple(description.tools)
         grid = FieldGrid(description.work_volume_min, description.work_volume_max)
         self.field = FieldLayer(grid, self.field_interval)
+        self.viewpoint = ViewpointLayer(grid, self.field_interval)
         server.on_client_connect(self._on_connect)
         server.on_client_disconnect(lambda client: self._arrivals.put(client.client_id))
         self._step()  # a first picture before any browser connects
@@ -218,6 +222,7 @@ class CellScene:
                 self.followers.remove_client(arrival)
                 self.field.remove_client(arrival)
                 self.sight.remove_client(arrival)
+                self.viewpoint.remove_client(arrival)
                 self.controls.pop(arrival, None)
                 continue
             client, viewer = arrival
@@ -230,6 +235,7 @@ class CellScene:
             self.followers.add_client(client, False)
             self.field.add_client(client)
             self.sight.add_client(client)
+            self.viewpoint.add_client(client)
 
     # -- one update ------------------------------------------------------------------------
     def _step(self) -> None:
@@ -270,15 +276,22 @@ class CellScene:
     def _update_fields(self, state: CoreState, now: float) -> None:
         snapshot, memories = state.snapshot, self.memories
         live = (snapshot.operator, snapshot.tool)
+        cell = snapshot.report.cell
+        reference = functools.partial(nominal_camera, cell.camera_position,
+                                      cell.target_position, cell.viewpoint_offset)
         for client_id, controls in list(self.controls.items()):
             key = controls.selected_key(*live)
             # The live key's committed revision comes with each state; the others' with
             # the last look at the database.
             revision = state.memory.committed_revision if key == live else memories.revision(key)
+            networks = functools.cache(lambda key=key: memories.networks(key))  # read once
             picture = self.field.update(client_id, key, revision,
-                                        lambda key=key: memories.network(key), now)
+                                        lambda n=networks: n().zoom, now)
             if picture is not None:
                 controls.describe_field(picture.title, picture.legend)
+            view = self.viewpoint.update(client_id, key, revision, networks, reference, now)
+            if view is not None:
+                controls.describe_viewpoint(view.legend)
 
     def _update_followers(self) -> None:
         """Viewports that look through the camera follow it and hide the field overlay."""
@@ -290,6 +303,7 @@ class CellScene:
             self.field.show(client_id, points=points and overview, units=units and overview,
                             box=overview)
             self.sight.sync(client_id, controls.shows_sight() and overview)
+            self.viewpoint.show(client_id, controls.shows_viewpoint() and overview)
         for client_id in self._followed - following:
             if client_id in clients:
                 release_view(clients[client_id])

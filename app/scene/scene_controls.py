@@ -53,9 +53,14 @@ class ClientControls:
                 "Line of sight", True,
                 hint="camera to tool point: green when clear, red when blocked, the blockers in red",
             )
+            self.viewpoint = gui.add_checkbox(
+                "Viewpoint field", True,
+                hint="arrows toward where the camera would look from, by the learned viewpoint",
+            )
         with gui.add_folder("Learned field"):
             self.title = gui.add_markdown(NO_FIELD_TITLE)
             self.legend = gui.add_html(legend_html(legend_limit))
+            self.viewpoint_legend = gui.add_html("")
 
     @property
     def operator_choices(self) -> tuple[str, ...]:
@@ -92,6 +97,15 @@ class ClientControls:
     def shows_sight(self) -> bool:
         """Whether this viewer wants the line of sight and its blockers drawn."""
         return bool(self.sight.value)
+
+    def shows_viewpoint(self) -> bool:
+        """Whether this viewer wants the learned viewpoint field drawn."""
+        return bool(self.viewpoint.value)
+
+    def describe_viewpoint(self, legend: str) -> None:
+        """Show the drawn viewpoint field's legend line (sent only on a change)."""
+        if self.viewpoint_legend.content != legend:
+            self.viewpoint_legend.content = legend
 
     def describe_field(self, title: str, legend: str) -> None:
         """Show the drawn field's title and colour legend (sent only on a change)."""

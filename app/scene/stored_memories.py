@@ -3,7 +3,10 @@
 The scene never asks the control core for a network. It draws committed revisions: the
 live key's committed revision comes with every state of the core, the other keys' are
 looked up every :data:`REFRESH_S`, and a network is read (and decoded) only when the
-revision the scene wants to draw has changed.
+revision the scene wants to draw has changed. A stored state of either version (1: the bare
+zoom network, 2: with the viewpoint networks) is decoded as
+:class:`~app.learning.preference_networks.PreferenceNetworks`: the zoom field draws its zoom
+network, the viewpoint field its two angle networks.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ import time
 from typing import Any
 
 from app.learning import MRAN, MRANError
+from app.learning.preference_networks import PreferenceNetworks
 from app.store.repository import Repository
 
 log = logging.getLogger(__name__)
@@ -54,16 +58,22 @@ class StoredMemories:
         return self._revisions.get(key, 0)
 
     def network(self, key: Key) -> MRAN:
-        """The key's stored network (an empty one if it has none or it cannot be read)."""
+        """The key's stored zoom network (an empty one if it has none or it cannot be read)."""
+        return self.networks(key).zoom
+
+    def networks(self, key: Key) -> PreferenceNetworks:
+        """The key's stored networks, a version 1 or 2 state (an empty zoom network alone if
+        it has none or it cannot be read)."""
+        empty = PreferenceNetworks(self._empty.copy())
         try:
             record = self.repository.memory(*key)
         except Exception as error:
             log.warning("could not read the memory of %s for %s: %s", *key, error)
-            return self._empty.copy()
+            return empty
         if record is None or not record.state:
-            return self._empty.copy()
+            return empty
         try:
-            return MRAN.from_state(record.state)
+            return PreferenceNetworks.from_state(record.state)
         except MRANError as error:
             log.error("the stored memory of %s for %s is unusable: %s", *key, error)
-            return self._empty.copy()
+            return empty

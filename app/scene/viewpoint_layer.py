@@ -1,0 +1,165 @@
+"""The learned viewpoint field in the viser scene, per browser: one batch of arrows.
+
+For the (operator, tool) a browser shows (``ClientControls``, as for the zoom field), an
+arrow starts at each point of the field grid (on every :data:`X_STRIDE`-th grid plane
+along x, where the grid is several times denser than along y and z, so that arrows about
+as long as the spacing do not run into one another) where the viewpoint networks turn the
+view by 1° or more and points, :data:`ARROW_LENGTH_M` long, toward where the camera would sit seen from
+there (:mod:`app.scene.viewpoint_field` defines the direction and its reference, the
+nominal camera position at the tick the picture was computed); its colour reads the turn.
+All arrows are one ``add_arrows`` node of the browser's own scene (``client.scene``).
+
+A picture is computed once per (operator, tool, revision) and shared by the browsers that
+show it; a browser is redrawn only when the revision it shows changes (and at most every
+``interval_s``), not when the camera moves. A browser can switch the arrows off, and a
+viewport that looks through the camera hides them, as the operator's monitor shows none.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+
+from app.learning.preference_networks import PreferenceNetworks
+from app.scene.field_grid import FieldGrid
+from app.scene.viewpoint_field import (
+    ViewpointSample,
+    magnitude_colours,
+    offset_limit,
+    sample_viewpoint,
+    viewpoint_legend_html,
+)
+
+ARROW_LENGTH_M = 0.07  # [m] about the grid spacing along y and z
+SHAFT_RADIUS_M = 0.0025  # [m]
+HEAD_RADIUS_M = 0.007  # [m]
+HEAD_LENGTH_M = 0.02  # [m]
+X_STRIDE = 4  # every fourth grid plane along x: 5.3 cm apart on the cell's 20 planes over 25 cm
+PICTURES_KEPT = 8  # computed pictures kept for other browsers that show the same one
+NODE = "/viewpoint_field/arrows"
+
+ViewKey = tuple[str, str]  # (operator, tool)
+
+
+def arrow_points(grid: FieldGrid, x_stride: int = X_STRIDE) -> np.ndarray:
+    """The grid points that may carry an arrow (M, 3) [m]: every ``x_stride``-th plane
+    along x, all along y and z."""
+    return grid.points.reshape(*grid.shape, 3)[::x_stride].reshape(-1, 3)
+
+
+@dataclass(frozen=True)
+class ViewpointPicture:
+    """One computed viewpoint field: its arrows, colours, and the legend line."""
+
+    key: ViewKey
+    revision: int
+    sample: ViewpointSample
+    arrows: np.ndarray  # (M, 2, 3) [m] from each point along its learned direction
+    colours: np.ndarray  # (M, 3) uint8
+    legend: str  # html
+
+    @classmethod
+    def compute(cls, grid: FieldGrid, networks: PreferenceNetworks, key: ViewKey,
+                revision: int, reference_camera: np.ndarray) -> ViewpointPicture:
+        """Evaluate the key's viewpoint networks (a copy at ``revision``) on ``grid``."""
+        sample = sample_viewpoint(arrow_points(grid), networks, reference_camera)
+        count = sample.points.shape[0]
+        limit = offset_limit(sample.peak)
+        arrows = np.stack([sample.points, sample.points + ARROW_LENGTH_M * sample.directions],
+                          axis=1)
+        legend = viewpoint_legend_html(limit if count else None)
+        if count:
+            legend += (f'<div style="font-size:0.8em;padding:0 0.5em">{count} points, '
+                       f"largest turn {math.degrees(sample.peak):.1f}°</div>")
+        return cls(key, revision, sample, arrows, magnitude_colours(sample.offsets, limit), legend)
+
+
+class _ClientArrows:
+    """One browser's arrows node (None while there is nothing to draw)."""
+
+    def __init__(self, client: viser.ClientHandle) -> None:
+        self.scene = client.scene
+        self.arrows: viser.ArrowsHandle | None = None
+        self.shown = True
+        self.picture: ViewpointPicture | None = None
+        self.drawn_at = -float("inf")  # [s] monotonic
+
+    def draw(self, picture: ViewpointPicture) -> None:
+        if picture.arrows.shape[0]:
+            self.arrows = self.scene.add_arrows(
+                NODE, picture.arrows.astype(np.float32), picture.colours,
+                shaft_radius=SHAFT_RADIUS_M, head_radius=HEAD_RADIUS_M,
+                head_length=HEAD_LENGTH_M, visible=self.shown,
+            )
+        elif self.arrows is not None:
+            self.arrows.remove()
+            self.arrows = None
+        self.picture = picture
+
+    def show(self, shown: bool) -> None:
+        self.shown = shown
+        if self.arrows is not None:
+            self.arrows.visible = shown  # sends only on a change
+
+
+class ViewpointLayer:
+    """Each browser's arrows of the learned viewpoint. Call from one thread only."""
+
+    def __init__(self, grid: FieldGrid, interval_s: float = 0.5) -> None:
+        self.grid = grid
+        self.points = arrow_points(grid)  # (M, 3) [m] where arrows may start
+        self.interval_s = interval_s  # [s] least time between two redraws for one browser
+        self.redraws = 0  # pictures computed (for tests)
+        self._pictures: OrderedDict[tuple[ViewKey, int], ViewpointPicture] = OrderedDict()
+        self._clients: dict[int, _ClientArrows] = {}
+
+    def add_client(self, client: viser.ClientHandle) -> None:
+        """Give a new browser its own arrows (drawn at its first :meth:`update`)."""
+        self._clients[client.client_id] = _ClientArrows(client)
+
+    def remove_client(self, client_id: int) -> None:
+        """Forget a browser that left (its nodes went with it)."""
+        self._clients.pop(client_id, None)
+
+    def show(self, client_id: int, shown: bool) -> None:
+        """Show or hide one browser's arrows."""
+        nodes = self._clients.get(client_id)
+        if nodes is not None:
+            nodes.show(shown)
+
+    def drawn_in(self, client_id: int) -> tuple[viser.ArrowsHandle | None, ViewpointPicture | None]:
+        """A browser's arrows node (None: none drawn) and the picture it shows."""
+        nodes = self._clients.get(client_id)
+        return (None, None) if nodes is None else (nodes.arrows, nodes.picture)
+
+    def update(self, client_id: int, key: ViewKey, revision: int,
+               networks: Callable[[], PreferenceNetworks],
+               reference_camera: Callable[[], np.ndarray], now: float) -> ViewpointPicture | None:
+        """Draw ``key`` at ``revision`` for one browser, unless it shows that already or
+        was redrawn less than ``interval_s`` ago. ``networks()`` gives the key's copy and
+        ``reference_camera()`` the nominal camera position [m, world]; both are called only
+        when no other browser's picture of it can be reused. Returns the browser's picture."""
+        nodes = self._clients.get(client_id)
+        if nodes is None:
+            return None
+        current = nodes.picture
+        if current is not None and (current.key, current.revision) == (key, revision):
+            return current
+        if now - nodes.drawn_at < self.interval_s:
+            return current
+        picture = self._pictures.get((key, revision))
+        if picture is None:
+            picture = ViewpointPicture.compute(self.grid, networks(), key, revision,
+                                               reference_camera())
+            self._pictures[(key, revision)] = picture
+            while len(self._pictures) > PICTURES_KEPT:
+                self._pictures.popitem(last=False)
+            self.redraws += 1
+        nodes.draw(picture)
+        nodes.drawn_at = now
+        return picture
