@@ -10,6 +10,7 @@ from collections.abc import Iterator
 import httpx
 import pytest
 from console_socket import ConsoleSocket
+from operator_moves import arm
 from served_app import ServerProcess, start_server
 
 from app.store.database import make_engine
@@ -34,8 +35,7 @@ def _jogging(server: ServerProcess, token: str) -> ConsoleSocket:
     """A console of ``token``'s operator in control, moving the GR along y."""
     client = ConsoleSocket(server.ws, token=token)
     client.wait_for(lambda s: s["controller"])
-    client.set_input(deadman=False)
-    client.wait_for(lambda s: s["halt_reason"] == "deadman released")
+    arm(client)
     client.set_input(deadman=True, y=1.0)
     client.wait_for(lambda s: s["mode"] == "running")
     return client
