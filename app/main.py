@@ -30,7 +30,7 @@ from app.api.routes import (
     tools,
 )
 from app.api.validation_errors import validation_error_answer
-from app.runtime.control_port import HTTP_STATUS, ControlError
+from app.runtime.control_port import HTTP_STATUS, CoreError
 from app.scene import CellScene
 from app.service import Service
 from app.settings import Settings
@@ -75,8 +75,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(BodyLimitMiddleware, max_bytes=MAX_BODY_BYTES)
     app.add_exception_handler(RequestValidationError, validation_error_answer)
 
-    @app.exception_handler(ControlError)
-    async def control_error_answer(_request: Request, error: ControlError) -> JSONResponse:
+    @app.exception_handler(CoreError)
+    async def control_error_answer(_request: Request, error: CoreError) -> JSONResponse:
         return JSONResponse({"detail": error.message}, status_code=HTTP_STATUS[error.kind])
 
     for module in (health, login, operators, preferences, corrections):

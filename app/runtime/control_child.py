@@ -38,7 +38,7 @@ import numpy as np
 from app.kinematics import CellModel, load_cell_description
 from app.loop.control_loop import LoopSnapshot
 from app.runtime.control_core import ControlCore, as_control_error, build_control_core
-from app.runtime.control_port import ControlError, CoreState, Question, StopCore
+from app.runtime.control_port import CoreError, CoreState, Question, StopCore
 from app.runtime.cpu_affinity import pin_process
 from app.settings import Settings
 from app.store.database import make_engine
@@ -93,7 +93,7 @@ class Refused:
     """Question ``id`` failed."""
 
     id: int
-    error: ControlError
+    error: CoreError
 
 
 class EventSender:
@@ -220,7 +220,7 @@ def _carry_out(core: ControlCore, commands: Connection, sender: EventSender) -> 
             continue
         try:
             value = core.apply(message.question)
-        except ControlError as error:
+        except CoreError as error:
             answer: object = Refused(message.id, error)
         else:
             if isinstance(value, Future):  # answered when done, from the thread that ends it

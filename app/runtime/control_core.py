@@ -29,7 +29,7 @@ from app.loop.link_monitor import LinkMonitor
 from app.loop.safety import SafetySupervisor
 from app.runtime.control_port import (
     Command,
-    ControlError,
+    CoreError,
     LatchEStop,
     MemoryFacts,
     ReadTiming,
@@ -84,7 +84,7 @@ class ControlCore:
 
     def apply(self, command: Command) -> object:
         """Carry out one command of the boundary; returns its answer (a Future of it
-        for a reload, which waits for the database). Raises ControlError."""
+        for a reload, which waits for the database). Raises CoreError."""
         loop = self.loop
         try:
             match command:
@@ -109,7 +109,7 @@ class ControlCore:
                 case StopCore():
                     pass
                 case _:
-                    raise ControlError("invalid", f"not a command: {type(command).__name__}")
+                    raise CoreError("invalid", f"not a command: {type(command).__name__}")
         except Exception as error:
             raise as_control_error(error) from None
         return None
@@ -121,20 +121,20 @@ class ControlCore:
                            self.memory.is_full(operator, tool))
 
 
-def as_control_error(error: BaseException) -> ControlError:
+def as_control_error(error: BaseException) -> CoreError:
     """The boundary's error for an exception raised in the core."""
-    if isinstance(error, ControlError):
+    if isinstance(error, CoreError):
         return error
     if isinstance(error, KinematicsError):  # an unknown tool
-        return ControlError("not_found", str(error))
+        return CoreError("not_found", str(error))
     if isinstance(error, MRANError | ValueError | TypeError):
-        return ControlError("invalid", str(error))
+        return CoreError("invalid", str(error))
     if isinstance(error, RuntimeError):  # refused in this state (the robots move)
-        return ControlError("refused", str(error))
+        return CoreError("refused", str(error))
     if isinstance(error, StoreError | TimeoutError):
-        return ControlError("unavailable", str(error))
+        return CoreError("unavailable", str(error))
     log.exception("the control core failed", exc_info=error)
-    return ControlError("unavailable", f"the control core failed: {type(error).__name__}: {error}")
+    return CoreError("unavailable", f"the control core failed: {type(error).__name__}: {error}")
 
 
 def resolved(answer: object, timeout: float) -> object:

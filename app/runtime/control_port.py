@@ -2,7 +2,7 @@
 
 Everything the web server (routes, the websocket, the scene) may do with the control
 core goes through a :class:`ControlPort`: typed commands go in, typed states come back,
-and failures come back as a :class:`ControlError` of a known kind. Two implementations
+and failures come back as a :class:`CoreError` of a known kind. Two implementations
 exist: :class:`app.runtime.process_control.ProcessControl` (the core in a child process:
 the service's default) and :class:`app.runtime.local_control.LocalControl` (the core in
 this process: for tests and the ``LCP_CONTROL_PROCESS=false`` comparison). No route
@@ -12,7 +12,7 @@ Commands are of two sorts:
 
 - **notices** (:data:`Notice`): sent without waiting, in order, never blocking the caller
   (input, the controller's presence, the operator, the e-stop);
-- **questions** (:data:`Question`): answered by the core (a value, or a ControlError);
+- **questions** (:data:`Question`): answered by the core (a value, or a CoreError);
   asking blocks the calling thread for at most a timeout, so async code asks from a
   worker thread (FastAPI runs the sync routes so).
 
@@ -132,7 +132,7 @@ ErrorKind = Literal["refused", "not_found", "invalid", "unavailable"]
 HTTP_STATUS: dict[str, int] = {"refused": 409, "not_found": 404, "invalid": 422, "unavailable": 503}
 
 
-class ControlError(Exception):
+class CoreError(Exception):
     """A command the core refused, could not carry out, or never got."""
 
     def __init__(self, kind: ErrorKind, message: str) -> None:
@@ -141,7 +141,7 @@ class ControlError(Exception):
         self.message = message
 
     def __reduce__(self) -> tuple:  # pickled across the boundary with its kind
-        return (ControlError, (self.kind, self.message))
+        return (CoreError, (self.kind, self.message))
 
 
 class ControlPort(Protocol):
@@ -168,7 +168,7 @@ class ControlPort(Protocol):
         ...
 
     def start(self) -> None:
-        """Start the core and wait until its loop ticks (ControlError if it cannot)."""
+        """Start the core and wait until its loop ticks (CoreError if it cannot)."""
         ...
 
     def stop(self) -> None:
@@ -185,7 +185,7 @@ class ControlPort(Protocol):
         ...
 
     def ask(self, question: Question, timeout: float = 2.0) -> object:
-        """The core's answer to ``question``; raises ControlError. Blocks at most
+        """The core's answer to ``question``; raises CoreError. Blocks at most
         ``timeout`` seconds: call it from a worker thread, never from async code."""
         ...
 

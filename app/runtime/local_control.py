@@ -15,7 +15,7 @@ from collections.abc import Callable
 
 from app.runtime.control_core import ControlCore, resolved
 from app.runtime.control_port import (
-    ControlError,
+    CoreError,
     CoreState,
     LatchEStop,
     Notice,
@@ -77,7 +77,7 @@ class LocalControl:
         """Carry out a notice (a failure is logged by the core, never raised)."""
         if isinstance(notice, SetControllerConnected):
             self._connected = notice.connected
-        with contextlib.suppress(ControlError):
+        with contextlib.suppress(CoreError):
             self.core.apply(notice)
 
     def ask(self, question: Question, timeout: float = 2.0) -> object:

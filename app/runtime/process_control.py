@@ -44,7 +44,7 @@ from app.runtime import control_child
 from app.runtime.control_child import Answered, Asked, Failed, InputApplied, Ready, Refused
 from app.runtime.control_port import (
     NOT_RESPONDING,
-    ControlError,
+    CoreError,
     CoreState,
     LatchEStop,
     Notice,
@@ -261,7 +261,7 @@ class ProcessControl:
             process.join(2.0)
             why = (message.message if isinstance(message, Failed)
                    else f"it did not start within {timeout:.0f} s")
-            raise ControlError("unavailable", f"the control process could not start: {why}")
+            raise CoreError("unavailable", f"the control process could not start: {why}")
         self._accept(message.state)
         self._operator = message.state.snapshot.operator
         self._tool = message.state.snapshot.tool
@@ -287,7 +287,7 @@ class ProcessControl:
         if self.running:
             try:
                 self.ask(StopCore(), timeout=STOP_TIMEOUT_S)
-            except ControlError:
+            except CoreError:
                 log.warning("the control process did not answer the stop request")
         elif self._alive:
             log.error("the control process does not answer; killing it")
@@ -311,7 +311,7 @@ class ProcessControl:
         robots' last positions. The operator, the tool and the controller's presence
         carry over; motion still needs the deadman released and pressed again."""
         if self._alive:
-            raise ControlError("refused", "the control process is running; nothing to restart")
+            raise CoreError("refused", "the control process is running; nothing to restart")
         operator, tool, connected = self._operator, self._tool, self._connected
         resume = None
         if self._state is not None:
@@ -340,9 +340,9 @@ class ProcessControl:
     def ask(self, question: Question, timeout: float = 2.0) -> object:
         """The child's answer; fails at once (503) if it is gone or not answering."""
         if not self._alive:
-            raise ControlError("unavailable", self.exit_reason or "the control process is not running")
+            raise CoreError("unavailable", self.exit_reason or "the control process is not running")
         if self._stale():
-            raise ControlError("unavailable", NOT_RESPONDING)
+            raise CoreError("unavailable", NOT_RESPONDING)
         answer: Future = Future()
         asked = Asked(next(self._ids), question)
         with self._pending_lock:
@@ -351,7 +351,7 @@ class ProcessControl:
         try:
             value, tick = answer.result(timeout)
         except FutureTimeout:
-            raise ControlError("unavailable", f"the control process did not answer "
+            raise CoreError("unavailable", f"the control process did not answer "
                                               f"{type(question).__name__} within {timeout:g} s") from None
         finally:
             with self._pending_lock:
@@ -385,7 +385,9 @@ class ProcessControl:
             self.restart()
             return True
         latch = self._latch
-        self.ask(ResetEStop(by))
+        self.ask(ResetEStop(by))  # answered after the latch, in order: the child had it
+        if latch is not None:
+            latch.confirmed = True
         if self._latch is latch:
             self._latch = None
         return False
@@ -401,7 +403,9 @@ class ProcessControl:
 
     # -- the threads ----------------------------------------------------------------------
     def _confirm_or_kill(self, latch: _Latch) -> None:
-        if latch.confirmed or not self._alive or self._process is None:
+        # Only the latch still in force: a reset or a newer e-stop (with its own watch)
+        # replaced this one.
+        if latch.confirmed or self._latch is not latch or not self._alive or self._process is None:
             return
         self._killed_because = (f"control process killed: it did not confirm the e-stop "
                                 f"within {ESTOP_CONFIRM_S * 1000:.0f} ms")
@@ -449,7 +453,7 @@ class ProcessControl:
         with self._pending_lock:
             pending, self._pending = self._pending, {}
         for answer in pending.values():
-            answer.set_exception(ControlError("unavailable", self.exit_reason))
+            answer.set_exception(CoreError("unavailable", self.exit_reason))
 
     # -- CPUs -----------------------------------------------------------------------------
     def _keep_off_control_cpu(self) -> None:

@@ -24,7 +24,7 @@ from app.loop.joystick import JoystickInput
 from app.loop.safety import InputSample
 from app.runtime.control_port import (
     NOT_RESPONDING,
-    ControlError,
+    CoreError,
     CoreState,
     ReadTiming,
     ReloadMemory,
@@ -89,10 +89,10 @@ def test_input_moves_the_gantry_robot_and_is_acknowledged(service: Service) -> N
 
 
 def test_errors_in_the_child_come_back_as_typed_errors(service: Service) -> None:
-    with pytest.raises(ControlError, match="unknown tool") as unknown:
+    with pytest.raises(CoreError, match="unknown tool") as unknown:
         service.control.ask(SelectTool("no_such_tool"))
     assert unknown.value.kind == "not_found"
-    with pytest.raises(ControlError) as unknown_operator:
+    with pytest.raises(CoreError) as unknown_operator:
         service.control.ask(ReloadMemory("nobody", TOOL), timeout=5.0)
     assert unknown_operator.value.kind in ("not_found", "invalid", "unavailable")
     service.control.ask(SelectTool("gripper"))
@@ -107,7 +107,7 @@ def test_a_tool_change_while_the_robots_move_is_refused(service: Service) -> Non
     seq = 1
     _send(service, seq, x=0.5, deadman=True)
     wait_until(lambda: _state(service).snapshot.decision.mode == "running")
-    with pytest.raises(ControlError, match="moving") as refused:
+    with pytest.raises(CoreError, match="moving") as refused:
         service.control.ask(SelectTool("gripper"))
     assert refused.value.kind == "refused"
     assert _state(service).snapshot.tool == TOOL
@@ -140,12 +140,24 @@ def test_the_estop_latches_in_the_child(service: Service) -> None:
     assert service.control.ask(ResetEStop()) is False, "no latch left"
 
 
+def test_an_estop_reset_at_once_does_not_kill_the_child(service: Service) -> None:
+    """An e-stop released before any state showed it (within one tick) was still carried
+    out by the child, in order: its watch must not take the silence for a hang."""
+    pid = service.control.pid
+    for _ in range(5):
+        service.control.estop("pressed and released")
+        service.control.reset_estop()
+    time.sleep(2 * ESTOP_CONFIRM_S)
+    assert service.control.alive and service.control.pid == pid
+    assert _state(service).snapshot.decision.mode == "halted"
+
+
 def test_a_dead_control_process_reads_as_an_estop(service: Service) -> None:
     os.kill(service.control.pid, signal.SIGKILL)
     wait_until(lambda: not service.control.running, timeout=5.0)
     decision = _state(service).snapshot.decision
     assert decision.mode == "estop" and "control process stopped" in decision.halt_reason
-    with pytest.raises(ControlError) as gone:
+    with pytest.raises(CoreError) as gone:
         service.control.ask(ReadTiming())
     assert gone.value.kind == "unavailable"
     _send(service, 1, deadman=True)  # dropped, never raises into the caller
@@ -162,7 +174,7 @@ def test_a_stopped_core_reads_as_halted_and_an_estop_kills_it(service: Service) 
                    timeout=0.5)
         assert _state(service).snapshot.decision.mode == "halted"
         assert not service.control.running
-        with pytest.raises(ControlError, match="not responding"):
+        with pytest.raises(CoreError, match="not responding"):
             service.control.ask(ReadTiming())
         for seq in range(1, 2 * 500):  # a backlog of input never blocks the sender
             _send(service, seq, deadman=True)
@@ -341,7 +353,7 @@ def test_a_restarted_control_process_keeps_the_session_and_needs_a_new_deadman_p
     time.sleep(0.02)
     _send(service, 17, deadman=True)
     wait_until(lambda: _state(service).snapshot.decision.mode == "running")
-    with pytest.raises(ControlError, match="running"):
+    with pytest.raises(CoreError, match="running"):
         service.control.restart()
 
 
@@ -409,6 +421,6 @@ def test_a_cpu_the_machine_does_not_have_stops_the_start_with_the_reason(tmp_pat
     missing = (os.cpu_count() or 1) + 64
     failing = Service.build(Settings(data_dir=tmp_path, admin_password="control-process-tests",
                                      control_cpu=missing))
-    with pytest.raises(ControlError, match=f"cannot pin to CPUs \\[{missing}\\]"):
+    with pytest.raises(CoreError, match=f"cannot pin to CPUs \\[{missing}\\]"):
         failing.start()
     assert os.sched_getaffinity(0) == ours and not failing.control.running
