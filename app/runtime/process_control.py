@@ -427,7 +427,10 @@ class ProcessControl:
                 break
             if isinstance(message, InputApplied):
                 for listener in list(self._ack_listeners):
-                    listener(message.seq, message.tick)
+                    try:
+                        listener(message.seq, message.tick)
+                    except Exception:  # a listener's fault must not stop the states
+                        log.exception("an ack listener failed")
             elif isinstance(message, CoreState):
                 self._accept(message)
             elif isinstance(message, Answered | Refused):
