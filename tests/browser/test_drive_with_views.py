@@ -12,7 +12,10 @@ What is measured, and where:
   (``window.lcpSceneFrames()``), read at the start and at the end of the drive.
 
 The figures are printed and written to ``drive-figures.json`` in the test's temporary
-folder; ``uptime``'s load is in them, as the machine's load shifts them.
+folder; ``uptime``'s load is in them, as the machine's load shifts them, and so is the CPU
+each process of the test took during the drive (``cpu_share``: CPU seconds per second of
+driving, from ``/proc``, for Chromium's GPU process, each renderer, the server and its
+children, and the rest).
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ import json
 import math
 import os
 import time
+from pathlib import Path
 
 import pytest
 from browser_setup import SCREENSHOTS
@@ -34,6 +38,66 @@ DRIVE_S = 60.0  # [s] as the issue asks
 MAX_INPUT_AGE_P99_MS = 50.0
 MIN_VIEW_FPS = 10.0
 SETTLE_MS = 5000  # [ms] after both views drew their first frame, before the deadman
+
+
+def _descendants(root: int) -> list[int]:
+    """The process ids under ``root`` (its children, theirs, ...), from /proc."""
+    children: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    found, todo = [], [root]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            found.append(child)
+            todo.append(child)
+    return found
+
+
+def _has_worker(pid: int) -> bool:
+    """Whether the process runs a dedicated worker thread: viser's page talks to its
+    websocket from one, so this is the renderer of the 3D views (the console has none)."""
+    for comm in Path(f"/proc/{pid}/task").glob("*/comm"):
+        try:
+            if comm.read_text().startswith("DedicatedWorker"):
+                return True
+        except OSError:
+            continue
+    return False
+
+
+def _cpu_seconds(server_pid: int) -> dict[str, float]:
+    """CPU seconds (user + system) so far of this test's processes, by role: Chromium's
+    ``gpu``, the ``views renderer`` and each other ``renderer <pid>`` (the console's, a
+    spare), the ``server`` and its ``server children`` (the
+    control process), ``other`` (Chromium's browser and utility processes, Playwright's
+    driver), and ``pytest`` (the observer's websocket)."""
+    tick = os.sysconf("SC_CLK_TCK")
+    server_tree = {server_pid, *_descendants(server_pid)}
+    seconds: dict[str, float] = {}
+    for pid in [os.getpid(), *_descendants(os.getpid())]:
+        try:
+            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+            command = Path(f"/proc/{pid}/cmdline").read_bytes()  # Chromium's: one string
+        except OSError:
+            continue
+        if pid == os.getpid():
+            role = "pytest"
+        elif pid == server_pid:
+            role = "server"
+        elif pid in server_tree:
+            role = "server children"
+        elif b"--type=gpu-process" in command:
+            role = "gpu"
+        elif b"--type=renderer" in command and b"--top-chrome-webui" not in command:
+            role = "views renderer" if _has_worker(pid) else f"renderer {pid}"
+        else:
+            role = "other"
+        seconds[role] = seconds.get(role, 0.0) + (int(fields[11]) + int(fields[12])) / tick
+    return seconds
 
 
 def _percentile(values: list[float], share: float) -> float:
@@ -59,6 +123,7 @@ def test_the_default_console_is_drivable_for_60_s_with_both_views_updating(
         start = _state(live_server)
         observer.states.clear()
         frames_before = [frame.evaluate("window.lcpSceneFrames()") for frame in (cell, camera)]
+        cpu_before = _cpu_seconds(live_server.process.pid)
         began = time.monotonic()
         while (elapsed := time.monotonic() - began) < DRIVE_S:
             # Back and forth along y (2 s each way) and up and down, the zoom pulled
@@ -72,6 +137,7 @@ def test_the_default_console_is_drivable_for_60_s_with_both_views_updating(
             _pad(page, axes=(y, 0, zoom, -z), buttons=[4])
             time.sleep(0.25)
         drove_s = time.monotonic() - began
+        cpu_after = _cpu_seconds(live_server.process.pid)
         frames_after = [frame.evaluate("window.lcpSceneFrames()") for frame in (cell, camera)]
         states = list(observer.states)
         end = _state(live_server)
@@ -103,6 +169,8 @@ def test_the_default_console_is_drivable_for_60_s_with_both_views_updating(
             "gr_travelled_m": round(travelled, 3), "gr_end_to_end_m": round(moved, 3),
             "learned_offset_m": end["zoom"]["learned_offset"], "units": end["memory"]["units"],
             "load_average": os.getloadavg(),
+            "cpu_share": {role: round((cpu_after[role] - cpu_before.get(role, 0.0)) / drove_s, 2)
+                          for role in sorted(cpu_after)},
         }
         print("drive figures:", json.dumps(figures))
         (tmp_path / "drive-figures.json").write_text(json.dumps(figures, indent=2))
