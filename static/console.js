@@ -12,8 +12,8 @@ const state = {
     deadman: false, estop: false,
   },
   estopHeld: false, units: null, corrections: [], lastRevision: null, lastChange: -1e9,
-  sender: null, reconnect: null, backoff: 500, ended: false, badFrames: 0, plotting: false,
-  shown: {}, announced: null, plotsDrawnAt: 0, plotsDirty: false, ticket: null,
+  sender: null, reconnect: null, backoff: 500, ended: false, badFrames: 0,
+  shown: {}, announced: null, plotsDirty: false, ticket: null, display: null,
 };
 
 const zoomPlot = new TimePlot($("zoom-plot"), {
@@ -131,7 +131,7 @@ async function startConsole(me) {
   state.backoff = RECONNECT_FIRST_MS;
   connect();
   if (!state.sender) state.sender = setInterval(sendInput, SEND_PERIOD_MS);
-  if (!state.plotting) { state.plotting = true; requestAnimationFrame(drawPlots); }
+  if (!state.display) state.display = setInterval(refreshDisplay, DISPLAY_PERIOD_MS);
 }
 
 // Reconnects wait 0.5 s, then twice as long each time up to 10 s, with some jitter so
@@ -209,8 +209,7 @@ function sendInput() {
 function onAck(message) {
   const sentAt = state.sent.get(message.seq);
   if (sentAt !== undefined) {
-    state.rtt = performance.now() - sentAt;
-    show("st-rtt", `${state.rtt.toFixed(0)} ms`);
+    state.rtt = performance.now() - sentAt; // shown by refreshDisplay
   }
 }
 
@@ -221,10 +220,22 @@ function show(id, text) {
   $(id).textContent = text;
 }
 
+/** Set a property only when it changes (the same value set again may still restyle). */
+function setOnce(element, property, value) {
+  if (element[property] !== value) element[property] = value;
+}
+
+/**
+ * A state from the service (50 a second). What the operator must see at once (the mode,
+ * a halt and its reason, who has control) is shown here; the rest of the bar and the
+ * plots are redrawn by refreshDisplay at DISPLAY_PERIOD_MS: every change of the page is
+ * painted and composited, in software when there is no GPU, on the CPU the input loop
+ * and the 3D views need.
+ */
 function onState(s) {
   state.last = s;
   show("st-mode", s.mode);
-  $("st-mode").className = `mode-${s.mode}`;
+  setOnce($("st-mode"), "className", `mode-${s.mode}`);
   const halt = s.halt_reason ? `Halted: ${s.halt_reason}` : "";
   show("halt-reason", halt);
   // Only a change of mode or halt reason is announced (role="status"), never the bar.
@@ -234,8 +245,34 @@ function onState(s) {
     state.announced = announcement;
     $("announcer").textContent = announcement;
   }
-  show("st-input-age", s.input_age_ms === null ? "–" : `${s.input_age_ms.toFixed(0)} ms`);
   show("st-control", `${s.controller ? "you" : s.controller_name || "nobody"} · ${s.observers} observing`);
+  setOnce($("take-control"), "disabled", s.controller);
+  setOnce($("release-control"), "disabled", !s.controller);
+  if (document.activeElement !== $("tool-select")) setOnce($("tool-select"), "value", s.tool);
+  if (state.units !== null && s.memory.units > state.units) {
+    notice(`the memory added a unit (${s.memory.units} now)`);
+  }
+  state.units = s.memory.units;
+  zoomPlot.add(s.time, [s.zoom.actual, s.zoom.commanded, s.zoom.nominal]);
+  // A correction is a run of memory revisions with no pause of 1 s or more inside it.
+  if (state.lastRevision !== null && s.memory.revision > state.lastRevision) {
+    if (s.time - state.lastChange >= 1.0) state.corrections.push(s.time);
+    state.lastChange = s.time;
+  }
+  state.lastRevision = s.memory.revision;
+  while (state.corrections.length && state.corrections[0] < s.time - 60) state.corrections.shift();
+  correctionsPlot.add(s.time, [state.corrections.length]);
+  state.plotsDirty = true;
+}
+
+const DISPLAY_PERIOD_MS = 250; // the bar's figures and the plots: 4 times a second
+
+/** The bar's figures from the latest state, and the plots (see onState). */
+function refreshDisplay() {
+  if (state.rtt !== null) show("st-rtt", `${state.rtt.toFixed(0)} ms`);
+  const s = state.last;
+  if (!s || !state.plotsDirty) return;
+  show("st-input-age", s.input_age_ms === null ? "–" : `${s.input_age_ms.toFixed(0)} ms`);
   show("st-late", String(s.late_ticks));
   show("st-operator", s.operator);
   show("st-tool", s.tool);
@@ -259,35 +296,9 @@ function onState(s) {
       : link.connected ? `RSI ${link.cycle_ms === null ? "–" : link.cycle_ms.toFixed(1)} ms, `
         + `${link.late_answers} late, delay ${link.robot_delay}` : "RSI down");
   }
-  $("take-control").disabled = s.controller;
-  $("release-control").disabled = !s.controller;
-  if (document.activeElement !== $("tool-select")) $("tool-select").value = s.tool;
-  if (state.units !== null && s.memory.units > state.units) {
-    notice(`the memory added a unit (${s.memory.units} now)`);
-  }
-  state.units = s.memory.units;
-  zoomPlot.add(s.time, [s.zoom.actual, s.zoom.commanded, s.zoom.nominal]);
-  // A correction is a run of memory revisions with no pause of 1 s or more inside it.
-  if (state.lastRevision !== null && s.memory.revision > state.lastRevision) {
-    if (s.time - state.lastChange >= 1.0) state.corrections.push(s.time);
-    state.lastChange = s.time;
-  }
-  state.lastRevision = s.memory.revision;
-  while (state.corrections.length && state.corrections[0] < s.time - 60) state.corrections.shift();
-  correctionsPlot.add(s.time, [state.corrections.length]);
-  state.plotsDirty = true;
-}
-
-const PLOT_PERIOD_MS = 100; // the plots redraw at most 10 times a second
-
-function drawPlots(now) {
-  if (state.plotsDirty && now - state.plotsDrawnAt >= PLOT_PERIOD_MS) {
-    zoomPlot.draw();
-    correctionsPlot.draw();
-    state.plotsDrawnAt = now;
-    state.plotsDirty = false;
-  }
-  requestAnimationFrame(drawPlots);
+  zoomPlot.draw();
+  correctionsPlot.draw();
+  state.plotsDirty = false;
 }
 
 // The 3D views load from the other name of the loopback address (localhost for
@@ -295,10 +306,12 @@ function drawPlots(now) {
 // and their WebGL never blocks this page's input loop. Cookies do not cross sites: the
 // service gives the frames a ticket of this session in their path. Under any other host
 // name the views stay on this origin (same process), with the software cap below.
-// On software rendering (no usable GPU) they are capped to SOFTWARE_MAX_FPS and a
-// lower resolution, which keeps the CPU for the rest; the console says so once.
+// On software rendering (no usable GPU) they are capped to SOFTWARE_MAX_FPS, a quarter
+// of the pixel ratio and no multisampling (static/scene-frame.js), which keeps the CPU
+// for the rest; the console says so once. Measured in docs/performance.md ("Console
+// with 3D views on software rendering").
 const SOFTWARE_MAX_FPS = 12;
-const SOFTWARE_DPR = 0.5;
+const SOFTWARE_DPR = 0.25; // the views' pixels per CSS pixel, in each direction
 const SOFTWARE_RENDERERS = ["swiftshader", "llvmpipe", "softpipe", "software"];
 
 /** The WebGL renderer's name and whether it renders in software. */
@@ -341,9 +354,10 @@ async function showViews(on) {
   $("camera-frame").src = sceneOrigin() + ticket.data.camera + query;
 }
 $("render-note").textContent = "Your browser renders 3D in software (no GPU in use): the 3D views"
-  + ` are limited to ${SOFTWARE_MAX_FPS} frames per second at half resolution, without shadows,`
-  + " to leave CPU for the joystick input. They still cost much of a small machine's CPU: if the"
-  + " input age climbs towards 100 ms (the robots then halt), turn them off with \"Show 3D views\".";
+  + ` are limited to ${SOFTWARE_MAX_FPS} frames per second at a quarter of the resolution in each`
+  + " direction, without shadows or anti-aliasing, to leave CPU for the joystick input. They"
+  + " still cost much of a small machine's CPU: if the input age climbs towards 100 ms (the"
+  + " robots then halt), turn them off with \"Show 3D views\".";
 
 // Each view reports its frame rate (static/scene-frame.js).
 window.addEventListener("message", (event) => {
