@@ -1,6 +1,7 @@
 // Loaded first by viser's page when the service relays it (app/api/scene_relay.py), inside
 // the console's iframes. It caps the frame rate the console asks for
-// (?lcpMaxFps=N, on software rendering), counts the frames the view really draws, hides
+// (?lcpMaxFps=N, on software rendering: then also without multisampling, the two views in
+// alternate refreshes), counts the frames the view really draws, hides
 // viser's own software-rendering notice (the console says it once, in its own words) and,
 // in the camera view, viser's control panel. It reports the frame rate to the console.
 (() => {
@@ -9,6 +10,7 @@
   const maxFps = Math.min(60, Math.max(0, Number(params.get("lcpMaxFps")) || 0));
   const view = location.pathname.replace(/\/+$/, "").endsWith("/camera") ? "camera" : "cell";
   const period = maxFps > 0 ? 1000 / maxFps : 0; // [ms] between two frames
+  const phase = view === "camera" ? period / 2 : 0; // [ms] the camera view half a period later
   const TOLERANCE_MS = 8; // half a 60 Hz refresh: a frame due this soon runs now
 
   // viser (re)connects only while its document has the focus, meant to spare background
@@ -25,6 +27,20 @@
     };
   }
 
+  // On software rendering (the console then caps the frame rate) every pixel is shaded
+  // by the CPU: no multisampling (four samples a pixel), and no copy of the drawing
+  // buffer kept after each frame (viser asks for one, for screenshots the console never
+  // takes).
+  if (maxFps > 0) {
+    const getContext = HTMLCanvasElement.prototype.getContext;
+    HTMLCanvasElement.prototype.getContext = function (type, attributes) {
+      if (type === "webgl" || type === "webgl2") {
+        attributes = { ...attributes, antialias: false, preserveDrawingBuffer: false };
+      }
+      return getContext.call(this, type, attributes);
+    };
+  }
+
   // A frame counts when a draw call ran in the animation-frame turn.
   let drew = false;
   let frames = 0;
@@ -38,20 +54,28 @@
     }
   }
 
-  // requestAnimationFrame, at most maxFps turns a second (every refresh without a cap).
+  // requestAnimationFrame, at most one turn per slot of the period (every refresh without
+  // a cap). The slots count on the clock all documents share (performance.timeOrigin),
+  // the camera view's shifted by half a period: the two views draw in alternate refreshes,
+  // never both in one, which keeps the CPU's bursts (and the console's input timer's
+  // delays) shorter. Between slots a timer waits, not a request every refresh.
   const nativeRequest = window.requestAnimationFrame.bind(window);
   let callbacks = new Map();
   let nextId = 1;
   let pending = false;
-  let due = 0; // [ms] performance.now() of the next allowed turn
+  let lastSlot = -Infinity;
   function turn(time) {
     pending = false;
-    if (period && time < due - TOLERANCE_MS) {
-      pending = true;
-      nativeRequest(turn);
-      return;
+    if (period) {
+      const slot = Math.floor((performance.timeOrigin + time + TOLERANCE_MS - phase) / period);
+      if (slot <= lastSlot) { // wait (off the refresh loop) until just before the next slot
+        const wait = (slot + 1) * period + phase - TOLERANCE_MS - (performance.timeOrigin + time);
+        pending = true;
+        setTimeout(() => nativeRequest(turn), Math.max(0, wait - TOLERANCE_MS));
+        return;
+      }
+      lastSlot = slot;
     }
-    due = due + period < time ? time + period : due + period;
     const batch = callbacks;
     callbacks = new Map();
     drew = false;
