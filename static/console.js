@@ -233,7 +233,6 @@ function setOnce(element, property, value) {
  * and the 3D views need.
  */
 function onState(s) {
-  state.last = s;
   show("st-mode", s.mode);
   setOnce($("st-mode"), "className", `mode-${s.mode}`);
   const halt = s.halt_reason ? `Halted: ${s.halt_reason}` : "";
@@ -262,6 +261,7 @@ function onState(s) {
   state.lastRevision = s.memory.revision;
   while (state.corrections.length && state.corrections[0] < s.time - 60) state.corrections.shift();
   correctionsPlot.add(s.time, [state.corrections.length]);
+  state.last = s; // only a state read whole so far: refreshDisplay reads it later
   state.plotsDirty = true;
 }
 
@@ -272,6 +272,19 @@ function refreshDisplay() {
   if (state.rtt !== null) show("st-rtt", `${state.rtt.toFixed(0)} ms`);
   const s = state.last;
   if (!s || !state.plotsDirty) return;
+  try {
+    showFigures(s);
+  } catch (error) { // a state that lacks a figure: shown as ignored, never a dead timer
+    state.last = null;
+    state.badFrames += 1;
+    if (state.badFrames === 1 || state.badFrames % 100 === 0) {
+      notice(`ignored a malformed state message (${error.message})`);
+    }
+  }
+}
+
+/** The bar's figures and the plots from one state. */
+function showFigures(s) {
   show("st-input-age", s.input_age_ms === null ? "–" : `${s.input_age_ms.toFixed(0)} ms`);
   show("st-late", String(s.late_ticks));
   show("st-operator", s.operator);
