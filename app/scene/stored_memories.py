@@ -41,12 +41,12 @@ class StoredMemories:
             return False
         self._looked_at = now
         try:
-            records = self.repository.memories()
+            rows = self.repository.memory_revisions()  # no network is read or decoded
         except Exception as error:  # the database is away: draw what was read last
             log.warning("could not read the stored memories: %s", error)
             return False
-        self._revisions = {(r.operator, r.tool): r.revision for r in records}
-        self._with_network = [(r.operator, r.tool) for r in records if r.units > 0]
+        self._revisions = {(operator, tool): revision for operator, tool, revision, _ in rows}
+        self._with_network = [(operator, tool) for operator, tool, _, units in rows if units > 0]
         return True
 
     def keys(self) -> list[Key]:

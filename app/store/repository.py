@@ -328,6 +328,16 @@ class Repository:
         records = self.memories(operator=operator, tool=tool)
         return records[0] if records else None
 
+    def memory_revisions(self) -> list[tuple[str, str, int, int]]:
+        """``(operator, tool, revision, units)`` of every stored memory, without reading or
+        decoding the networks themselves (what a watcher of revisions needs)."""
+        with self._session() as session:
+            query = (select(Operator.name, Tool.name, Memory.revision, Memory.units)
+                     .join(Operator, Operator.id == Memory.operator_id)
+                     .join(Tool, Tool.id == Memory.tool_id)
+                     .order_by(Operator.name, Tool.name))
+            return [(o, t, revision, units) for o, t, revision, units in session.execute(query)]
+
     def memories(self, *, operator: str | None = None, tool: str | None = None) -> list[MemoryRecord]:
         """Stored memories, optionally of one operator and/or one tool."""
         with self._session() as session:

@@ -132,3 +132,16 @@ def test_concurrent_writers_lose_no_revision(repository: Repository, url: str) -
     assert repository.memory_revision("ada", TOOL) == 40
     total, rows = repository.corrections(operator="ada", offset=0, limit=100)
     assert total == 40 and sorted(r["memory_revision"] for r in rows) == list(range(1, 41))
+
+
+def test_memory_revisions_list_every_key_without_its_network(repository: Repository) -> None:
+    assert repository.memory_revisions() == []
+    repository.replace_memory("ada", TOOL, state={"format": "mran", "marker": 1.0}, units=3,
+                              parameters={}, preset="test")
+    repository.forget_memory("ada", TOOL)
+    repository.create_operator("bea", "hash", "operator")
+    repository.replace_memory("bea", TOOL, state={"format": "mran", "marker": 2.0}, units=5,
+                              parameters={}, preset="test")
+    assert repository.memory_revisions() == [("ada", TOOL, 2, 0), ("bea", TOOL, 1, 5)]
+    assert [(r.operator, r.tool, r.revision, r.units) for r in repository.memories()] == \
+        repository.memory_revisions()
