@@ -10,7 +10,6 @@ as the operator's video monitor shows no field.
 
 from __future__ import annotations
 
-from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -21,10 +20,10 @@ import viser
 from app.learning.mran import MRAN
 from app.scene.colour_scale import colour_limit, diverging_colours, legend_html
 from app.scene.field_grid import FieldGrid, FieldSample, UnitsSample, units_to_draw
+from app.scene.revision_pictures import RevisionPictures, redraw_due
 
 POINT_SIZE_M = 0.018  # [m] a little under the grid spacing, so neighbours stay apart
 UNIT_OPACITY = 0.35
-PICTURES_KEPT = 8  # computed fields kept for other browsers that show the same one
 _SPHERE = trimesh.creation.icosphere(subdivisions=2, radius=1.0)  # scaled by the widths
 
 FieldKey = tuple[str, str]  # (operator, tool)
@@ -129,7 +128,7 @@ class FieldLayer:
         self.total_units = 0
         self.key: FieldKey | None = None  # (operator, tool) computed last
         self.revision = -1  # memory revision computed last
-        self._pictures: OrderedDict[tuple[FieldKey, int], FieldPicture] = OrderedDict()
+        self._pictures: RevisionPictures[FieldPicture] = RevisionPictures()
         self._clients: dict[int, _ClientNodes] = {}
 
     # -- clients ---------------------------------------------------------------------------
@@ -167,17 +166,11 @@ class FieldLayer:
         nodes = self._clients.get(client_id)
         if nodes is None:
             return None
-        current = nodes.picture
-        if current is not None and (current.key, current.revision) == (key, revision):
-            return current
-        if now - nodes.drawn_at < self.interval_s:
-            return current
-        picture = self._pictures.get((key, revision))
-        if picture is None:
-            picture = FieldPicture.compute(self.grid, network(), key, revision)
-            self._pictures[(key, revision)] = picture
-            while len(self._pictures) > PICTURES_KEPT:
-                self._pictures.popitem(last=False)
+        if not redraw_due(nodes.picture, key, revision, nodes.drawn_at, now, self.interval_s):
+            return nodes.picture
+        picture, computed = self._pictures.get(
+            key, revision, lambda: FieldPicture.compute(self.grid, network(), key, revision))
+        if computed:
             self._record(picture)
         nodes.draw(picture)
         nodes.drawn_at = now

@@ -18,7 +18,6 @@ viewport that looks through the camera hides them, as the operator's monitor sho
 from __future__ import annotations
 
 import math
-from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -27,6 +26,7 @@ import viser
 
 from app.learning.preference_networks import PreferenceNetworks
 from app.scene.field_grid import FieldGrid
+from app.scene.revision_pictures import RevisionPictures, redraw_due
 from app.scene.viewpoint_field import (
     ViewpointSample,
     magnitude_colours,
@@ -40,7 +40,6 @@ SHAFT_RADIUS_M = 0.0025  # [m]
 HEAD_RADIUS_M = 0.007  # [m]
 HEAD_LENGTH_M = 0.02  # [m]
 X_STRIDE = 4  # every fourth grid plane along x: 5.3 cm apart on the cell's 20 planes over 25 cm
-PICTURES_KEPT = 8  # computed pictures kept for other browsers that show the same one
 NODE = "/viewpoint_field/arrows"
 
 ViewKey = tuple[str, str]  # (operator, tool)
@@ -115,7 +114,7 @@ class ViewpointLayer:
         self.points = arrow_points(grid)  # (M, 3) [m] where arrows may start
         self.interval_s = interval_s  # [s] least time between two redraws for one browser
         self.redraws = 0  # pictures computed (for tests)
-        self._pictures: OrderedDict[tuple[ViewKey, int], ViewpointPicture] = OrderedDict()
+        self._pictures: RevisionPictures[ViewpointPicture] = RevisionPictures()
         self._clients: dict[int, _ClientArrows] = {}
 
     def add_client(self, client: viser.ClientHandle) -> None:
@@ -147,18 +146,11 @@ class ViewpointLayer:
         nodes = self._clients.get(client_id)
         if nodes is None:
             return None
-        current = nodes.picture
-        if current is not None and (current.key, current.revision) == (key, revision):
-            return current
-        if now - nodes.drawn_at < self.interval_s:
-            return current
-        picture = self._pictures.get((key, revision))
-        if picture is None:
-            picture = ViewpointPicture.compute(self.grid, networks(), key, revision,
-                                               reference_camera())
-            self._pictures[(key, revision)] = picture
-            while len(self._pictures) > PICTURES_KEPT:
-                self._pictures.popitem(last=False)
+        if not redraw_due(nodes.picture, key, revision, nodes.drawn_at, now, self.interval_s):
+            return nodes.picture
+        picture, computed = self._pictures.get(key, revision, lambda: ViewpointPicture.compute(
+            self.grid, networks(), key, revision, reference_camera()))
+        if computed:
             self.redraws += 1
         nodes.draw(picture)
         nodes.drawn_at = now
