@@ -45,7 +45,7 @@ from app.runtime.control_port import (
 from app.runtime.robot_drivers import close_drivers, make_drivers
 from app.settings import Settings
 from app.store.memory_writer import MemoryWriter
-from app.store.repository import Repository, StoreError
+from app.store.repository import Repository
 
 log = logging.getLogger(__name__)
 SHUTDOWN_RAMP_S = 0.15  # [s] the halt ramp (0.1 s) and a tick or two, before the loop stops
@@ -127,11 +127,11 @@ def as_control_error(error: BaseException) -> CoreError:
         return error
     if isinstance(error, KinematicsError):  # an unknown tool
         return CoreError("not_found", str(error))
-    if isinstance(error, MRANError | ValueError | TypeError):
+    if isinstance(error, MRANError | ValueError | TypeError):  # StoreError too: a refused name
         return CoreError("invalid", str(error))
     if isinstance(error, RuntimeError):  # refused in this state (the robots move)
         return CoreError("refused", str(error))
-    if isinstance(error, StoreError | TimeoutError):
+    if isinstance(error, TimeoutError):
         return CoreError("unavailable", str(error))
     log.exception("the control core failed", exc_info=error)
     return CoreError("unavailable", f"the control core failed: {type(error).__name__}: {error}")

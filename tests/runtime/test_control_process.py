@@ -94,7 +94,7 @@ def test_errors_in_the_child_come_back_as_typed_errors(service: Service) -> None
     assert unknown.value.kind == "not_found"
     with pytest.raises(CoreError) as unknown_operator:
         service.control.ask(ReloadMemory("nobody", TOOL), timeout=5.0)
-    assert unknown_operator.value.kind in ("not_found", "invalid", "unavailable")
+    assert unknown_operator.value.kind == "invalid" and "unknown operator" in str(unknown_operator.value)
     service.control.ask(SelectTool("gripper"))
     assert service.control.tool == "gripper"
     assert _state(service).snapshot.tool == "gripper"  # answered once a state shows it

@@ -98,3 +98,41 @@ def admitted_client(scene: CellScene, viewer: SceneViewer) -> tuple[ViserTestCli
     if viewer.view == "cell":
         wait_until(lambda: client_id in scene.controls)
     return client, client_id
+
+
+# -- in a browser ------------------------------------------------------------------------------
+CHROMIUM_ARGS = [
+    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+]
+#: viser keeps the canvas translucent until its environment map has faded in.
+CANVAS_OPAQUE = "() => [...document.querySelectorAll('canvas')].some(c => c.style.opacity === '1')"
+
+
+@contextlib.contextmanager
+def scene_in_browser(relay_http: str, scene: CellScene, chromium: str,
+                     position: tuple[float, float, float], look_at: tuple[float, float, float]):
+    """Headless Chromium showing the relayed scene, its viewport at ``position`` looking at
+    ``look_at`` [m, world]; yields ``(page, client_id)`` once the canvas is drawn."""
+    import tempfile
+
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright, tempfile.TemporaryDirectory() as profile:
+        context = playwright.chromium.launch_persistent_context(
+            profile, executable_path=str(chromium), args=CHROMIUM_ARGS, headless=True,
+            viewport={"width": 1280, "height": 720},
+        )
+        try:
+            before = set(scene.server.get_clients())
+            page = context.new_page()
+            page.goto(relay_http + "/scene/")
+            page.get_by_text("Connected").first.wait_for(timeout=30_000)
+            page.wait_for_function(CANVAS_OPAQUE, timeout=60_000)
+            wait_until(lambda: set(scene.server.get_clients()) - before, timeout=30)
+            (client_id,) = set(scene.server.get_clients()) - before
+            client = scene.server.get_clients()[client_id]
+            client.camera.position, client.camera.look_at = position, look_at
+            yield page, client_id
+        finally:
+            context.close()

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from polling import wait_until
-from scene_helpers import RelayServer
+from scene_helpers import CANVAS_OPAQUE, CHROMIUM_ARGS, RelayServer
 from stored_memory import live_key, store_memory
 
 from app.learning.mran import MRAN
@@ -19,14 +19,8 @@ from app.scene import CellScene
 from app.service import Service
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
-CHROMIUM_ARGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-]
 # Chromium's own notices in a headless, GPU-less run, not faults of the page.
 BENIGN_CONSOLE = ("GPU stall due to ReadPixels", "WebGL is running in software mode")
-# viser keeps the canvas translucent until its environment map has faded in.
-CANVAS_OPAQUE = "() => [...document.querySelectorAll('canvas')].some(c => c.style.opacity === '1')"
 
 
 @pytest.fixture(scope="module")

@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from polling import wait_until
-from scene_helpers import RelayServer, admitted_client
+from scene_helpers import RelayServer, admitted_client, scene_in_browser
 from viser import transforms as tf
 
 from app.control import CellController, CellStep
@@ -227,11 +227,6 @@ def test_a_step_without_a_measured_line_of_sight_draws_none(
 
 
 # -- in a browser ------------------------------------------------------------------------------
-CHROMIUM_ARGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-]
-CANVAS_OPAQUE = "() => [...document.querySelectorAll('canvas')].some(c => c.style.opacity === '1')"
 # Where the screenshot looks from and at [m, world]: beside the GR, the red line across it.
 SHOT_POSITION = (-1.4, -0.9, 2.1)
 SHOT_LOOK_AT = (0.8, -0.1, 1.0)
@@ -250,34 +245,16 @@ def red_pixels(png: bytes) -> int:
 @pytest.mark.slow
 def test_the_red_line_shows_in_the_browser(relay: RelayServer, service: Service, scene: CellScene,
                                            blocked: CellStep, clear: CellStep, chromium: Path) -> None:
-    from playwright.sync_api import sync_playwright
-
     folder = Path(os.environ.get("SCENE_SCREENSHOT_DIR", tempfile.mkdtemp()))
     folder.mkdir(parents=True, exist_ok=True)
-    with sync_playwright() as playwright, tempfile.TemporaryDirectory() as profile:
-        context = playwright.chromium.launch_persistent_context(
-            profile, executable_path=str(chromium), args=CHROMIUM_ARGS, headless=True,
-            viewport={"width": 1280, "height": 720},
-        )
-        try:
-            before = set(scene.server.get_clients())
-            page = context.new_page()
-            page.goto(relay.http + "/scene/")
-            page.get_by_text("Connected").first.wait_for(timeout=30_000)
-            page.wait_for_function(CANVAS_OPAQUE, timeout=60_000)
-            wait_until(lambda: set(scene.server.get_clients()) - before, timeout=30)
-            (client_id,) = set(scene.server.get_clients()) - before
-            client = scene.server.get_clients()[client_id]
-            client.camera.position, client.camera.look_at = SHOT_POSITION, SHOT_LOOK_AT
-            publish(service, clear)
-            wait_until(lambda: line_colour(scene, client_id) == CLEAR_RGB, timeout=20)
-            page.wait_for_timeout(1500)  # a few frames drawn
-            without = red_pixels(page.screenshot())
-            publish(service, blocked)
-            wait_until(lambda: line_colour(scene, client_id) == BLOCKED_RGB
-                       and blockers_drawn(scene, client_id) == set(blocked.los_blockers), timeout=20)
-            page.wait_for_timeout(1500)
-            shot = page.screenshot(path=str(folder / "line-of-sight.png"))
-        finally:
-            context.close()
+    with scene_in_browser(relay.http, scene, chromium, SHOT_POSITION, SHOT_LOOK_AT) as (page, client_id):
+        publish(service, clear)
+        wait_until(lambda: line_colour(scene, client_id) == CLEAR_RGB, timeout=20)
+        page.wait_for_timeout(1500)  # a few frames drawn
+        without = red_pixels(page.screenshot())
+        publish(service, blocked)
+        wait_until(lambda: line_colour(scene, client_id) == BLOCKED_RGB
+                   and blockers_drawn(scene, client_id) == set(blocked.los_blockers), timeout=20)
+        page.wait_for_timeout(1500)
+        shot = page.screenshot(path=str(folder / "line-of-sight.png"))
     assert red_pixels(shot) > without + 500  # the red line and highlights are on the screen

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from polling import wait_until
-from scene_helpers import RelayServer, admitted_client
+from scene_helpers import RelayServer, admitted_client, scene_in_browser
 from stored_memory import live_key, store_memory
 
 from app.control.viewpoint_task import direction_angles
@@ -251,11 +251,6 @@ def test_the_camera_view_never_gets_the_arrows(service: Service, scene: CellScen
 
 
 # -- in a browser ------------------------------------------------------------------------------
-CHROMIUM_ARGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-]
-CANVAS_OPAQUE = "() => [...document.querySelectorAll('canvas')].some(c => c.style.opacity === '1')"
 # Where the screenshot looks from and at [m, world]: beside the work volume, B and C in view.
 SHOT_POSITION = (1.45, 0.85, 1.55)
 SHOT_LOOK_AT = (1.95, -0.12, 0.95)
@@ -277,35 +272,17 @@ def magenta_pixels(png: bytes) -> int:
 @pytest.mark.slow
 def test_the_arrows_show_in_the_browser(relay: RelayServer, service: Service, scene: CellScene,
                                         chromium: Path) -> None:
-    from playwright.sync_api import sync_playwright
-
     folder = Path(os.environ.get("SCENE_SCREENSHOT_DIR", tempfile.mkdtemp()))
     folder.mkdir(parents=True, exist_ok=True)
     store_memory(service, live_key(service), MRAN(3))  # nothing learned yet
-    with sync_playwright() as playwright, tempfile.TemporaryDirectory() as profile:
-        context = playwright.chromium.launch_persistent_context(
-            profile, executable_path=str(chromium), args=CHROMIUM_ARGS, headless=True,
-            viewport={"width": 1280, "height": 720},
-        )
-        try:
-            before = set(scene.server.get_clients())
-            page = context.new_page()
-            page.goto(relay.http + "/scene/")
-            page.get_by_text("Connected").first.wait_for(timeout=30_000)
-            page.wait_for_function(CANVAS_OPAQUE, timeout=60_000)
-            wait_until(lambda: set(scene.server.get_clients()) - before, timeout=30)
-            (client_id,) = set(scene.server.get_clients()) - before
-            client = scene.server.get_clients()[client_id]
-            client.camera.position, client.camera.look_at = SHOT_POSITION, SHOT_LOOK_AT
-            wait_until(lambda: client_id in scene.controls, timeout=20)
-            page.wait_for_timeout(1500)  # a few frames drawn
-            without = magenta_pixels(page.screenshot())
-            revision = store_memory(service, live_key(service),
-                                    viewpoint_networks(service, (0.6, -0.5), (-0.3, 0.45),
-                                                       SHOT_PLACES, width=0.1))
-            wait_until(lambda: drawn_revision(scene, client_id) == revision, timeout=20)
-            page.wait_for_timeout(1500)
-            shot = page.screenshot(path=str(folder / "viewpoint-field.png"))
-        finally:
-            context.close()
+    with scene_in_browser(relay.http, scene, chromium, SHOT_POSITION, SHOT_LOOK_AT) as (page, client_id):
+        wait_until(lambda: client_id in scene.controls, timeout=20)
+        page.wait_for_timeout(1500)  # a few frames drawn
+        without = magenta_pixels(page.screenshot())
+        revision = store_memory(service, live_key(service),
+                                viewpoint_networks(service, (0.6, -0.5), (-0.3, 0.45),
+                                                   SHOT_PLACES, width=0.1))
+        wait_until(lambda: drawn_revision(scene, client_id) == revision, timeout=20)
+        page.wait_for_timeout(1500)
+        shot = page.screenshot(path=str(folder / "viewpoint-field.png"))
     assert magenta_pixels(shot) > without + 300  # the arrows are on the screen
