@@ -66,12 +66,27 @@ def wait_committed(client: ConsoleSocket, quiet: float = 0.8, timeout: float = 1
 
 
 def teach(client: ConsoleSocket, place: np.ndarray, zoom: float, seconds: float) -> Taught:
-    """Drive to ``place``, push the zoom axis to ``zoom`` for ``seconds``, let go, and wait
-    until the correction is committed."""
+    """Drive to ``place``, push the zoom axis to ``zoom`` for ``seconds`` of running time
+    (a halt on a loaded machine is re-armed and the push goes on), let go, and wait until
+    the correction is committed. Fails when the memory did not learn the push."""
     drive_to(client, place)
-    client.set_input(deadman=True, zoom=zoom)
-    time.sleep(seconds)
+    pushed, halts = 0.0, 0  # [s] of push while running; halts met on the way
+    deadline = time.monotonic() + 10.0 * seconds + 10.0
+    while pushed < seconds:
+        assert time.monotonic() < deadline, f"{halts} halts while pushing the zoom at {place}"
+        if client.state["mode"] == "halted":
+            halts += 1
+            arm(client)
+        client.set_input(deadman=True, zoom=zoom)
+        began = time.monotonic()
+        time.sleep(0.02)
+        if client.state["mode"] == "running":
+            pushed += time.monotonic() - began
     client.set_input(deadman=True)
     state = wait_committed(client)
-    return Taught(np.array(state["gr"]["tool_position"]), state["zoom"]["learned_offset"],
-                  state["memory"]["revision"])
+    offset = state["zoom"]["learned_offset"]
+    assert offset * np.sign(zoom) > 0.01, (
+        f"teaching at {place} did not take: learned offset {offset:+.4f} m after a "
+        f"{seconds} s push of {zoom:+.1f} ({halts} halts on the way, now {state['mode']}: "
+        f"{state['halt_reason']}, revision {state['memory']['revision']})")
+    return Taught(np.array(state["gr"]["tool_position"]), offset, state["memory"]["revision"])

@@ -8,14 +8,9 @@ import time
 import numpy as np
 import pytest
 from console_socket import ConsoleSocket
-from operator_moves import arm, drive_to
+from operator_moves import arm, drive_to, teach
 
 GOAL_B = np.array([2.02, -0.30, 0.80])  # location B of robots/cell.toml
-
-
-def _drive_to(client: ConsoleSocket, goal: np.ndarray, timeout: float = 20.0) -> dict:
-    """Steer the GR tool to ``goal``; a halt on the way fails the test (no re-arming)."""
-    return drive_to(client, goal, timeout, rearm=False)
 
 
 def _wait_settled(client: ConsoleSocket, tolerance: float = 0.003) -> dict:
@@ -29,11 +24,7 @@ def test_teaching_a_zoom_offset_and_finding_it_again(server):
     client = ConsoleSocket(server.ws, token=server.login())
     try:
         arm(client)
-        _drive_to(client, GOAL_B)
-        _wait_settled(client)
-        client.set_input(deadman=True, zoom=-1.0)  # closer, at full deflection
-        time.sleep(1.5)
-        client.set_input(deadman=True)
+        teach(client, GOAL_B, zoom=-1.0, seconds=1.5)  # closer, at full deflection
         taught = _wait_settled(client)
         offset = taught["zoom"]["learned_offset"]
         assert offset < -0.05, f"the memory learned {offset:.3f} m"
@@ -41,10 +32,10 @@ def test_teaching_a_zoom_offset_and_finding_it_again(server):
         assert taught["zoom"]["commanded"] == pytest.approx(1.0 + offset, abs=1e-6)
         assert taught["zoom"]["actual"] == pytest.approx(taught["zoom"]["commanded"], abs=0.003)
 
-        _drive_to(client, GOAL_B + np.array([-0.15, 0.45, 0.45]))  # far away: nominal zoom
+        drive_to(client, GOAL_B + np.array([-0.15, 0.45, 0.45]))  # far away: nominal zoom
         away = _wait_settled(client)
         assert abs(away["zoom"]["learned_offset"]) < 0.1 * abs(offset)
-        back = _drive_to(client, GOAL_B)
+        back = drive_to(client, GOAL_B)
         assert back["zoom"]["learned_offset"] == pytest.approx(offset, abs=0.01 * abs(offset))
     finally:
         client.close()
