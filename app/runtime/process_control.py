@@ -65,6 +65,7 @@ START_TIMEOUT_S = 60.0  # [s] for the child to load the cell and the memories
 STOP_TIMEOUT_S = 10.0  # [s] for the child to halt, commit and exit
 ESTOP_CONFIRM_S = 0.2  # [s] a child that has not shown an e-stop by then is killed
 SHOWN_WITHIN_S = 0.5  # [s] longest a change waits for a state that shows it
+READER_LAG_LIMIT_S = 1.0  # [s] a reader this far behind counts as a child not responding
 MAX_WAITING = 500  # commands queued for a child that does not read them (input is shed)
 DIRECT_WRITE_BYTES = 4000  # [B] a command this small is written at once (under a page)
 _SHOWN_IN_STATE = (SelectTool, ReloadMemory, ResetEStop)  # answered once a state shows them
@@ -209,7 +210,19 @@ class ProcessControl:
         return self._process.pid if self._process is not None else None
 
     def _stale(self) -> bool:
-        return time.monotonic() - self._received_at > self.stale_after_s
+        """Whether the child has been silent for longer than :attr:`stale_after_s`. States
+        already waiting in the pipe are the child speaking (this process was starved of the
+        CPU, and its reader has not read them yet), up to :data:`READER_LAG_LIMIT_S`."""
+        age = time.monotonic() - self._received_at  # [s]
+        if age <= self.stale_after_s:
+            return False
+        events = self._events
+        if age > READER_LAG_LIMIT_S or events is None or not self._alive:
+            return True
+        try:
+            return not events.poll(0)  # a readiness check only: the reader thread reads
+        except (OSError, ValueError, EOFError):
+            return True
 
     def state(self) -> CoreState | None:
         """The newest state, as this side knows it: a dead child reads as an e-stop with

@@ -195,6 +195,35 @@ def test_a_stopped_core_reads_as_halted_and_an_estop_kills_it(service: Service) 
     assert after.decision.mode == "halted"
 
 
+def test_a_reader_behind_on_a_speaking_child_is_not_a_hung_core(service: Service) -> None:
+    """This process starved of the CPU leaves states unread in the pipe: the child speaks,
+    so it is not "not responding", until the reader is over a second behind."""
+    control = service.control
+    gate, reading = threading.Event(), threading.Event()
+    accept = control._accept
+
+    def held_accept(state: CoreState) -> None:  # the reader thread stops here while held
+        reading.set()
+        gate.wait()
+        accept(state)
+
+    control._accept = held_accept
+    try:
+        assert reading.wait(1.0)
+        held_at = time.monotonic()
+        time.sleep(0.3)  # well past 3 periods + 50 ms without a state read
+        assert control.running
+        assert _state(service).snapshot.decision.halt_reason != NOT_RESPONDING
+        wait_until(lambda: not control.running, timeout=2.0)  # over the lag limit
+        assert time.monotonic() - held_at >= 0.9
+        assert _state(service).snapshot.decision.halt_reason == NOT_RESPONDING
+    finally:
+        control._accept = accept
+        gate.set()
+    wait_until(lambda: control.running, timeout=2.0)
+    assert _state(service).snapshot.decision.halt_reason != NOT_RESPONDING
+
+
 def _children(pid: int) -> list[int]:
     found = []
     for entry in Path("/proc").iterdir():
