@@ -12,6 +12,7 @@ const state = {
     deadman: false, estop: false,
   },
   estopHeld: false, units: null, corrections: [], lastRevision: null, lastChange: -1e9,
+  lastMode: null,
   sender: null, reconnect: null, backoff: 500, ended: false, badFrames: 0,
   shown: {}, announced: null, plotsDirty: false, ticket: null, display: null,
 };
@@ -244,6 +245,12 @@ function onState(s) {
     state.announced = announcement;
     $("announcer").textContent = announcement;
   }
+  // A stop the operator did not ask for stays in the notices (a stale-input halt is shown
+  // for one state only before the reason turns to "release and press the deadman").
+  if (state.lastMode === "running" && s.mode !== "running" && s.halt_reason !== "deadman released") {
+    notice(`${s.mode === "estop" ? "e-stop" : "halted"}: ${s.halt_reason}`);
+  }
+  state.lastMode = s.mode;
   show("st-control", `${s.controller ? "you" : s.controller_name || "nobody"} · ${s.observers} observing`);
   setOnce($("take-control"), "disabled", s.controller);
   setOnce($("release-control"), "disabled", !s.controller);

@@ -61,6 +61,7 @@ class SafetySupervisor:
         self.estop_reset_by: str | None = None  # who reset it (None while latched)
         self._needs_rearm = True
         self._releases_at_halt = 0  # re-armed once more releases than this were seen
+        self._halt_cause: str | None = None  # the fault that stopped motion, until re-armed
 
     def estop(self, reason: str = "e-stop", by: str | None = None) -> None:
         """Latch an e-stop; the first reason (and who gave it: ``by``) is kept."""
@@ -78,6 +79,7 @@ class SafetySupervisor:
         if was_latched:
             self.estop_reset_by = by
         self._estop_reason = None
+        self._halt_cause = None  # the e-stop and its reset are shown on their own
         self._needs_rearm = True
         self._releases_at_halt = 2**62
         return was_latched
@@ -117,12 +119,18 @@ class SafetySupervisor:
         if reason is not None:
             self._needs_rearm = True
             self._releases_at_halt = releases
+            if controller_connected and latest is not None:  # a fault, not a start-up wait
+                self._halt_cause = reason
             return Decision("halted", reason, NEUTRAL)
         assert latest is not None
         if self._needs_rearm and releases > self._releases_at_halt:
             self._needs_rearm = False
+            self._halt_cause = None
         if not latest.joystick.deadman:
             return Decision("halted", "deadman released", NEUTRAL)
         if self._needs_rearm:
-            return Decision("halted", "release and press the deadman to resume", NEUTRAL)
+            # The cause stays in the reason: a stale-input halt lasts one tick, and an
+            # operator who sees only "release and press" never learns why motion stopped.
+            cause = f" (halted: {self._halt_cause})" if self._halt_cause else ""
+            return Decision("halted", f"release and press the deadman to resume{cause}", NEUTRAL)
         return Decision("running", None, latest.joystick)

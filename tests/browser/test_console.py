@@ -155,6 +155,29 @@ def test_estop_button_and_space_latch_the_estop(browser, live_server):
         context.close()
 
 
+def test_a_stop_the_operator_did_not_ask_for_stays_in_the_notices(browser, live_server):
+    context, page, problems = _open_console(browser, live_server)
+    try:
+        _pad(page)
+        _wait(lambda: _state(live_server)["halt_reason"] == "deadman released",
+              what="the pad's input at the service")
+        _pad(page, buttons=[4])  # LB held: the deadman
+        _wait(lambda: _state(live_server)["mode"] == "running",
+              what=f"running after LB ({_state(live_server)['halt_reason']})")
+        _pad(page)  # a release the operator chose: no notice for it
+        _wait(lambda: _state(live_server)["halt_reason"] == "deadman released")
+        _pad(page, buttons=[4])
+        _wait(lambda: _state(live_server)["mode"] == "running")
+        token = _tokens[live_server.port]
+        answer = httpx.post(live_server.http + "/api/estop", headers={"Authorization": f"Bearer {token}"})
+        assert answer.status_code == 200
+        page.locator("#notices", has_text="e-stop: e-stop from the API by admin").wait_for(timeout=5000)
+        assert page.locator("#notices li", has_text="deadman released").count() == 0
+        assert not problems, problems
+    finally:
+        context.close()
+
+
 def test_keyboard_fallback_moves_the_gr(browser, live_server):
     context, page, problems = _open_console(browser, live_server)
     try:

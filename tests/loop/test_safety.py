@@ -53,6 +53,42 @@ def test_stale_input_halts_and_needs_a_fresh_press():
     assert supervisor.evaluate(0.27, _sample(0.27, True), True, 0, releases + 1).move
 
 
+def test_the_fault_that_halted_stays_in_the_reason_until_re_armed():
+    """A stale-input halt lasts one tick; the reason the operator reads afterwards says it."""
+    supervisor, releases = _armed()
+    supervisor.evaluate(0.2, _sample(0.05, True), True, 0, releases)
+    held = supervisor.evaluate(0.25, _sample(0.24, True), True, 0, releases)
+    assert held.halt_reason == ("release and press the deadman to resume "
+                                "(halted: input older than 100 ms)")
+    supervisor.evaluate(0.26, _sample(0.26, False), True, 0, releases + 1)
+    assert supervisor.evaluate(0.27, _sample(0.27, True), True, 0, releases + 1).move
+    supervisor.evaluate(0.28, _sample(0.28, True), True, 0, releases + 1, robot_fault="link lost")
+    after = supervisor.evaluate(0.29, _sample(0.29, True), True, 0, releases + 1)
+    assert after.halt_reason.endswith("(halted: link lost)"), "only the latest fault is shown"
+    supervisor.evaluate(0.30, _sample(0.30, False), True, 0, releases + 2)
+    supervisor.evaluate(0.31, _sample(0.31, True), True, 0, releases + 2)
+    supervisor.evaluate(0.32, _sample(0.32, False), True, 0, releases + 2)
+    again = supervisor.evaluate(0.33, _sample(0.33, True), True, 0, releases + 2)
+    assert again.move, "a plain release is no fault: nothing to re-arm"
+
+
+def test_waiting_for_a_first_input_is_no_fault_to_report():
+    supervisor = SafetySupervisor(TIMEOUT, 100)
+    supervisor.evaluate(0.0, None, False, 0, 0)
+    supervisor.evaluate(0.01, None, True, 0, 0)
+    first = supervisor.evaluate(0.02, _sample(0.02, True), True, 0, releases=0)
+    assert first.halt_reason == "release and press the deadman to resume"
+
+
+def test_an_estop_reset_shows_no_earlier_fault():
+    supervisor, releases = _armed()
+    supervisor.evaluate(0.2, _sample(0.05, True), True, 0, releases)
+    supervisor.estop("pressed")
+    supervisor.reset_estop()
+    after = supervisor.evaluate(0.3, _sample(0.3, True), True, 0, releases)
+    assert after.halt_reason == "release and press the deadman to resume"
+
+
 def test_a_release_between_two_ticks_counts_even_if_never_sampled():
     supervisor = SafetySupervisor(TIMEOUT, 100)
     supervisor.evaluate(0.0, None, True, 0, releases=0)
