@@ -38,6 +38,7 @@ class Service:
     control: ControlPort
     login_limiter: LoginLimiter = field(default_factory=LoginLimiter)
     login_link: str | None = None  # printed once when the first admin was created
+    admin_created: bool = False  # this start created the first admin
 
     @classmethod
     def build(cls, settings: Settings) -> Service:
@@ -52,16 +53,18 @@ class Service:
         cell = CellModel(load_cell_description(settings.cell_file))
         cell.description.tool(settings.default_tool)  # refuse an unknown tool at start
         repository.sync_tools((t.name, t.label) for t in cell.description.tools.values())
+        admin_created = repository.count_operators() == 0
         login_link = _ensure_admin(settings, repository)
         control: ControlPort
         if settings.control_process:
             control = ProcessControl(settings)
         else:
             control = LocalControl(build_control_core(settings, repository, cell))
-        return cls(settings, cell, repository, control, login_link=login_link)
+        return cls(settings, cell, repository, control, login_link=login_link,
+                   admin_created=admin_created)
 
     def start(self) -> None:
-        """Start the control core; print the first admin's login link."""
+        """Start the control core; say how to log in when this start made the first admin."""
         self.control.start()
         where = "its own process" if self.settings.control_process else "a thread"
         log.info("control loop running at %.0f Hz in %s", self.settings.control_rate_hz, where)
@@ -71,6 +74,9 @@ class Service:
                 f"  (valid for one use, within an hour):\n\n    {self.login_link}\n",
                 flush=True,
             )
+        elif self.admin_created:
+            print("\n  First start: an account 'admin' was created with the password of "
+                  "LCP_ADMIN_PASSWORD.\n", flush=True)
 
     def stop(self) -> None:
         """Halt, stop the loop, commit what is pending, stop the writer."""

@@ -241,6 +241,12 @@ def test_serve_from_an_empty_folder_gives_the_console_health_and_a_login(
     cell = tomllib.loads((REPOSITORY / "robots" / "cell.toml").read_text())
     assert {tool["name"] for tool in tools.json()} == {tool["name"] for tool in cell["tools"]}
     assert (empty_folder / "data" / "learning-camera.sqlite3").is_file()
+    # What the start printed tells the user where to go and how to log in, and no other
+    # address (the 3D scene's own loopback server is reached through /scene/).
+    printed = (empty_folder.parent / "serve.log").read_text()
+    assert f"console on {served}/" in printed
+    assert "account 'admin' was created with the password of LCP_ADMIN_PASSWORD" in printed
+    assert "viser" not in printed and "Websocket" not in printed, printed
 
 
 def test_db_upgrade_from_an_empty_folder_migrates_to_head(fresh_venv: FreshVenv, empty_folder: Path) -> None:

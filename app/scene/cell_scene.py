@@ -18,7 +18,9 @@ a websocket to viser's port without one is closed before viser reads a message o
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import io
 import ipaddress
 import logging
 import queue
@@ -120,7 +122,10 @@ class CellScene:
         if self.server is not None:
             raise SceneError("scene already started")
         description = self.service.cell.description
-        server = viser.ViserServer(host=self.host, port=self._port, verbose=False)
+        banner = io.StringIO()  # viser prints its own address, which nobody should open:
+        with contextlib.redirect_stdout(banner):  # the scene is reached through /scene/
+            server = viser.ViserServer(host=self.host, port=self._port, verbose=False)
+        log.debug("viser on loopback port %d: %s", server.get_port(), banner.getvalue().strip())
         self.server = server
         self._guard_door(server)
         # The share button would open a public tunnel to the cell: never in a plant.

@@ -92,6 +92,16 @@ def test_first_start_without_a_password_prints_a_one_time_link(tmp_path, capsys)
         assert client.get(path, follow_redirects=False).status_code == 401, "used up"
 
 
+def test_first_start_with_a_password_says_so_and_a_second_start_says_nothing(tmp_path, capsys):
+    settings = Settings(data_dir=tmp_path, admin_password="chosen-before-the-first-start")
+    with TestClient(create_app(settings)) as client:
+        assert client.app.state.service.login_link is None
+        assert "account 'admin' was created with the password of LCP_ADMIN_PASSWORD" \
+            in capsys.readouterr().out
+    with TestClient(create_app(settings)):
+        assert "account 'admin'" not in capsys.readouterr().out
+
+
 def test_admin_creates_operators_and_operators_see_only_themselves(app_client):
     login(app_client)
     created = app_client.post("/api/operators", json={"name": "bob", "password": "bobs-password"})
