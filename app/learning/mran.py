@@ -105,7 +105,8 @@ class MRAN:
         prune_window: consecutive idle samples before a unit is removed.
         max_units: bound on K (None: none); at the bound, samples that would
             grow a unit take an EKF step instead.
-        min_width: floor on every width after an EKF step, keeping φ finite.
+        min_width: floor on every width after an EKF step, keeping φ finite (at least
+            ``MIN_WIDTH_FLOOR`` = 1e-12); a loaded state holds no narrower width.
         n_active: "local" only, most units per step: the winner (nearest unit)
             plus the largest responses. 1 is EMRAN.
         active_response: "local" only, least φ_k(x) of a non-winner to update.

@@ -32,6 +32,9 @@ MAX_WINDOW = 10_000
 MAX_ACTIVE = 64
 MAX_UNITS_BOUND = 1_000_000
 MAX_PRUNE_WINDOW = 10**9
+#: Least ``min_width`` [input units]: 1/σ² stays finite (σ below about 1e-154 makes it
+#: infinite, and φ NaN at the unit's centre), with a margin; the default is 1e-6.
+MIN_WIDTH_FLOOR = 1e-12
 
 
 def _is_number(value: Any) -> bool:
@@ -75,7 +78,8 @@ _CHECKS: dict[str, _Check] = {
                      f"an integer >= 1 and <= {MAX_PRUNE_WINDOW}"),
     "max_units": (lambda v: v is None or _is_count(v, 0, MAX_UNITS_BOUND),
                   f"None or an integer >= 0 and <= {MAX_UNITS_BOUND}"),
-    "min_width": (lambda v: _is_number(v) and v > 0, f"a finite number > 0 and <= {LIMIT:g}"),
+    "min_width": (lambda v: _is_number(v) and v >= MIN_WIDTH_FLOOR,
+                  f"a finite number >= {MIN_WIDTH_FLOOR:g} and <= {LIMIT:g}"),
     "n_active": (lambda v: _is_count(v, 1, MAX_ACTIVE), f"an integer >= 1 and <= {MAX_ACTIVE}"),
     "active_response": (lambda v: _is_number(v) and 0 <= v <= 1, "a number in [0, 1]"),
 }

@@ -15,7 +15,9 @@ mode, and ``{"blocks": [K][(2N+1)(2N+2)/2], "bias_variance": float | null}`` in
 local mode. Floats are written with Python's shortest round-trip repr, so a
 state survives ``json.dumps``/``json.loads`` bit for bit. Decoding refuses an
 unknown format or version, missing or unknown fields, wrong shapes, NaN or
-infinity, and non-positive widths, always with an :class:`MRANError`.
+infinity, and widths below the network's ``min_width`` (a width the network itself never
+holds: growth and every EKF step floor the widths there; a narrower one makes φ NaN at the
+unit's centre and its corrections do nothing), always with an :class:`MRANError`.
 """
 
 from __future__ import annotations
@@ -84,6 +86,15 @@ def check_units(
     return centres, widths, weights
 
 
+def _check_min_width(widths: np.ndarray, min_width: float) -> None:
+    """Refuse a width below ``min_width`` [input units], naming the first such unit."""
+    narrow = np.argwhere(widths < min_width)
+    if narrow.size:
+        unit, dim = (int(i) for i in narrow[0])
+        raise MRANError(f"state field 'widths' holds {widths[unit, dim]!r} (unit {unit}, input {dim}), "
+                        f"below min_width={min_width!r}: every width must be >= min_width")
+
+
 def decode_state(state: Any) -> tuple[dict[str, Any], dict[str, Any]]:
     """Validate a saved state; returns (hyper-parameters, learned arrays).
 
@@ -106,6 +117,7 @@ def decode_state(state: Any) -> tuple[dict[str, Any], dict[str, Any]]:
     centres, widths, weights = check_units(
         learned["centres"], learned["widths"], learned["weights"], params["n_inputs"]
     )
+    _check_min_width(widths, params["min_width"])
     k = weights.shape[0]
     out: dict[str, Any] = {
         "weights": weights,

@@ -106,6 +106,8 @@ def _corrupt(kind: str) -> dict:
     elif kind == "negative width":
         key = next(k for k in state if "sigma" in k or "width" in k)
         state[key] = (-np.abs(np.asarray(state[key], dtype=float))).tolist()
+    elif kind == "tiny width":  # positive, but below the network's min_width (1e-6)
+        state["widths"][0] = [1e-300] * 3
     elif kind == "wrong format":
         document["format"] = "something-else"
     elif kind == "other key":
@@ -115,8 +117,8 @@ def _corrupt(kind: str) -> dict:
     return document
 
 
-@pytest.mark.parametrize("kind", ["missing field", "wrong shape", "negative width", "wrong format",
-                                  "other key", "not a network"])
+@pytest.mark.parametrize("kind", ["missing field", "wrong shape", "negative width", "tiny width",
+                                  "wrong format", "other key", "not a network"])
 def test_corrupt_imports_are_422_and_change_nothing(client, kind):
     good = network_with_units(6)
     client.put(f"/api/preferences/bob/{TOOL}", json=memory_document("bob", TOOL, good))
@@ -126,6 +128,13 @@ def test_corrupt_imports_are_422_and_change_nothing(client, kind):
     assert answer.json()["detail"]
     after = client.get(f"/api/preferences/bob/{TOOL}").json()
     assert after["revision"] == before["revision"] and after["network"] == before["network"]
+
+
+def test_an_import_with_a_width_below_min_width_says_so(client):
+    answer = client.put(f"/api/preferences/bob/{TOOL}", json=_corrupt("tiny width"))
+    assert answer.status_code == 422
+    assert "'widths'" in answer.json()["detail"] and "min_width" in answer.json()["detail"]
+    assert client.get(f"/api/preferences/bob/{TOOL}").status_code == 404
 
 
 @pytest.mark.parametrize("bad", ["NaN", "Infinity", "1e400"])

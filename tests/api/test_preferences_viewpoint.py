@@ -109,6 +109,8 @@ def _nan_in_azimuth(document: dict) -> None:
     lambda d: d["network"]["viewpoint"].pop("elevation"),
     lambda d: d["network"]["viewpoint"].update(azimuth={"hello": "world"}),
     lambda d: d["network"]["viewpoint"]["azimuth"]["params"].update(n_inputs=2),
+    lambda d: d["network"]["viewpoint"]["azimuth"]["state"]["widths"].__setitem__(0, [1e-300] * 3),
+    lambda d: d["network"]["zoom"]["state"]["widths"].__setitem__(0, [1e-300] * 3),
 ])
 def test_a_bad_version_2_document_is_refused_and_changes_nothing(client, damage):
     first = _networks()

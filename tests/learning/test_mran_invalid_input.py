@@ -91,7 +91,8 @@ def test_bad_batches_are_refused_by_predict_many(X):
         ("first_width", -1.0, "> 0"),
         ("epsilon_decay", 1.5, "(0, 1]"),
         ("max_units", -1, ">= 0"),
-        ("min_width", 0.0, "> 0"),
+        ("min_width", 0.0, ">= 1e-12"),
+        ("min_width", 1e-300, ">= 1e-12"),
     ],
 )
 def test_bad_hyper_parameters_are_refused_with_the_valid_range(name, value, hint):
@@ -154,6 +155,39 @@ def test_states_with_non_positive_widths_are_refused(mode, width):
     state = trained(mode).to_state()
     state["state"]["widths"][1][2] = width
     with pytest.raises(MRANError, match="non-positive"):
+        MRAN.from_state(state)
+
+
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("width", [1e-300, 5e-324, 0.999e-6])
+def test_states_with_widths_below_min_width_are_refused(mode, width):
+    """A width the network never holds (growth and its EKF steps floor widths at min_width)."""
+    state = trained(mode).to_state()
+    assert state["params"]["min_width"] == 1e-6
+    state["state"]["widths"][0] = [width] * 3
+    with pytest.raises(MRANError, match=r"'widths'.*below min_width=1e-06"):
+        MRAN.from_state(state)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_a_state_with_widths_at_min_width_loads_and_learns_there(mode):
+    state = trained(mode).to_state()
+    state["state"]["widths"][0] = [1e-6] * 3
+    net = MRAN.from_state(state)
+    centre = net.units().centres[0]
+    before = net.predict_one(centre)
+    assert np.isfinite(before)
+    net.learn_error(centre, 0.1)
+    assert net.predict_one(centre) > before
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_a_state_with_a_tiny_min_width_is_refused(mode):
+    """Else tiny widths would pass as >= min_width, and make φ NaN at their centres."""
+    state = trained(mode).to_state()
+    state["params"]["min_width"] = 1e-300
+    state["state"]["widths"][0] = [1e-300] * 3
+    with pytest.raises(MRANError, match="min_width=1e-300 is invalid"):
         MRAN.from_state(state)
 
 
