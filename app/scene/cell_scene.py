@@ -31,8 +31,8 @@ import viser
 from app.learning.presets import preset_parameters
 from app.scene.camera_view import CameraView, look_through, release_view
 from app.scene.colour_scale import colour_limit
-from app.scene.field_grid import FieldGrid
 from app.scene.field_layer import FieldLayer
+from app.scene.field_region import FieldRegion
 from app.scene.robot_views import RobotView, ToolBody
 from app.scene.scene_admissions import ADMISSION_HEADER, SceneAdmissions
 from app.scene.scene_controls import CameraFollowers, ClientControls
@@ -138,9 +138,9 @@ class CellScene:
         self.trail = ToolTrail(server)
         self.sight = SightLine(SightBlockers(self.gr, description.structure_urdf, description.structure_base))
         self.tools = tuple(description.tools)
-        grid = FieldGrid(description.work_volume_min, description.work_volume_max)
-        self.field = FieldLayer(grid, self.field_interval)
-        self.viewpoint = ViewpointLayer(grid, self.field_interval)
+        region = FieldRegion.of_cell(description)  # the work volume and the taught units
+        self.field = FieldLayer(region, self.field_interval)
+        self.viewpoint = ViewpointLayer(region, self.field_interval)
         server.on_client_connect(self._on_connect)
         server.on_client_disconnect(lambda client: self._arrivals.put(client.client_id))
         self._step()  # a first picture before any browser connects

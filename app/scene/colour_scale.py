@@ -51,7 +51,7 @@ def legend_html(limit: float) -> str:
     return (
         '<div style="font-size:0.8em;padding:0 0.5em">'
         f'<div style="height:12px;border-radius:3px;background:{gradient}"></div>'
-        '<div style="display:flex;justify-content:space-between">'
-        f"<span>−{cm} cm closer</span><span>0</span><span>farther +{cm} cm</span></div>"
-        "<div>learned zoom offset from the nominal distance (points and units)</div></div>"
+        '<div style="display:flex;flex-wrap:wrap;justify-content:space-between">'
+        f"<span>−{cm} cm closer</span><span>0</span><span>+{cm} cm farther</span></div>"
+        "<div>learned zoom offset (points and units)</div></div>"
     )

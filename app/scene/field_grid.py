@@ -1,7 +1,9 @@
-"""The learned zoom field sampled on a grid over the work volume, and the units to draw.
+"""The learned zoom field sampled on a grid, and the units to draw.
 
 The field is the network's output f(p), the learned offset of the zoom distance [m]
-at tool position p (paper eq. (3)); the grid spans the cell's work volume. Only grid
+at tool position p (paper eq. (3)); the grid spans a box around the work volume and the
+network's units (:mod:`app.scene.field_region`), and the units' centres are sampled too,
+so that the peak the panel reports is the memory's, not a grid point's beside it. Only
 points whose |offset| reaches a threshold are drawn, so an untaught memory shows an
 empty work volume rather than a block of neutral points hiding the tool.
 """
@@ -14,7 +16,7 @@ import numpy as np
 
 from app.learning.mran import MRAN
 
-GRID_SHAPE = (20, 20, 10)  # points along x, y, z of the work volume
+GRID_SHAPE = (20, 20, 10)  # points along x, y, z of the sampled box
 DRAW_THRESHOLD_M = 0.002  # [m] grid points with a smaller |offset| are not drawn
 MAX_UNITS_DRAWN = 300  # the units with the largest |weight| are drawn, at most this many
 
@@ -25,7 +27,8 @@ class FieldSample:
 
     points: np.ndarray  # (M, 3) [m] world
     offsets: np.ndarray  # (M,) [m] learned zoom offset at each point
-    peak: float  # [m] largest |offset| over the whole grid
+    peak: float  # [m] largest |offset| over every sampled point
+    peak_offset: float = 0.0  # [m] the signed offset there (< 0: closer)
 
 
 @dataclass(frozen=True)
@@ -63,12 +66,21 @@ class FieldGrid:
         """Distance between neighbouring grid points along x, y, z [m]."""
         return (self.high - self.low) / (np.asarray(self.shape) - 1)
 
-    def evaluate(self, network: MRAN) -> FieldSample:
-        """The network's offsets on the grid; keeps the points at or above the threshold."""
-        offsets = np.asarray(network.predict_many(self.points), dtype=float)
+    def inside(self, points: np.ndarray) -> np.ndarray:
+        """The rows of ``points`` (K, 3) [m] within the grid's box (bounds included)."""
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        return points[np.all((points >= self.low) & (points <= self.high), axis=1)]
+
+    def evaluate(self, network: MRAN, also_at: np.ndarray | None = None) -> FieldSample:
+        """The network's offsets on the grid and at the points ``also_at`` (K, 3) [m] of
+        the box (the units' centres); keeps the points at or above the threshold."""
+        points = self.points if also_at is None else np.vstack([self.points, self.inside(also_at)])
+        offsets = np.asarray(network.predict_many(points), dtype=float)
         shown = np.abs(offsets) >= self.threshold
-        peak = float(np.max(np.abs(offsets))) if offsets.size else 0.0
-        return FieldSample(self.points[shown], offsets[shown], peak)
+        if not offsets.size:
+            return FieldSample(points[shown], offsets[shown], 0.0, 0.0)
+        at = int(np.argmax(np.abs(offsets)))
+        return FieldSample(points[shown], offsets[shown], float(abs(offsets[at])), float(offsets[at]))
 
 
 def units_to_draw(network: MRAN, cap: int = MAX_UNITS_DRAWN) -> UnitsSample:

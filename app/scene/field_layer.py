@@ -4,12 +4,15 @@ Drawn from an independent copy of one network (``PreferenceMemory.network``), so
 control loop's memory is never touched while the scene computes. Each browser chooses
 whose field it shows (``ClientControls``), so the nodes are that client's own
 (``client.scene``). A field is computed once per (operator, tool, revision) and shared by
-every browser that shows it; a viewport that looks through the camera hides its nodes,
-as the operator's video monitor shows no field.
+every browser that shows it, on a grid over the work volume and the network's units
+(:class:`~app.scene.field_region.FieldRegion`), so a field taught outside the work volume
+shows where it was taught; the box drawn is the work volume. A viewport that looks through
+the camera hides its nodes, as the operator's video monitor shows no field.
 """
 
 from __future__ import annotations
 
+import html
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -19,14 +22,30 @@ import viser
 
 from app.learning.mran import MRAN
 from app.scene.colour_scale import colour_limit, diverging_colours, legend_html
-from app.scene.field_grid import FieldGrid, FieldSample, UnitsSample, units_to_draw
+from app.scene.field_grid import DRAW_THRESHOLD_M, FieldGrid, FieldSample, UnitsSample, units_to_draw
+from app.scene.field_region import FieldRegion
 from app.scene.revision_pictures import RevisionPictures, redraw_due
 
-POINT_SIZE_M = 0.018  # [m] a little under the grid spacing, so neighbours stay apart
+POINT_SIZE_M = 0.018  # [m] under the grid spacing (1.3 cm along x over the work volume alone)
 UNIT_OPACITY = 0.35
 _SPHERE = trimesh.creation.icosphere(subdivisions=2, radius=1.0)  # scaled by the widths
 
 FieldKey = tuple[str, str]  # (operator, tool)
+#: The panel's title: short lines that wrap anywhere (a long name breaks, not the panel).
+TITLE_STYLE = "overflow-wrap:anywhere;line-height:1.4"
+
+
+def field_title(key: FieldKey, revision: int, field: FieldSample, units: UnitsSample) -> str:
+    """The panel's title (html): whose field, its revision, units and the drawn peak."""
+    operator, tool = (html.escape(name) for name in key)
+    drawn = units.weights.shape[0]
+    count = f"{units.total} units" + (f" ({drawn} drawn)" if units.total > drawn else "")
+    if field.points.shape[0]:
+        peak = f"peak {100.0 * field.peak_offset:+.1f} cm"
+    else:
+        peak = f"none drawn (all under {100.0 * DRAW_THRESHOLD_M:.1f} cm)"
+    return (f'<div style="{TITLE_STYLE}"><b>Learned zoom field</b> · rev {revision}<br>'
+            f"<code>{operator}</code> · <code>{tool}</code><br>{count} · {peak}</div>")
 
 
 def box_edges(low: np.ndarray, high: np.ndarray) -> np.ndarray:
@@ -44,34 +63,35 @@ class FieldPicture:
 
     key: FieldKey
     revision: int
+    grid: FieldGrid  # sampled: the work volume and the units
     field: FieldSample
     units: UnitsSample
     limit: float  # [m] half-range of the colour scale
-    title: str  # markdown
+    title: str  # html
     legend: str  # html
 
     @classmethod
-    def compute(cls, grid: FieldGrid, network: MRAN, key: FieldKey, revision: int) -> FieldPicture:
-        """Evaluate ``network`` (the key's copy at ``revision``) on ``grid``."""
-        field = grid.evaluate(network)
+    def compute(cls, region: FieldRegion, network: MRAN, key: FieldKey,
+                revision: int) -> FieldPicture:
+        """Evaluate ``network`` (the key's copy at ``revision``) on the region's grid around
+        its units, and at the centres of the units drawn."""
+        every = network.units()
+        grid = region.grid(every.centres, every.widths)
         units = units_to_draw(network)
+        field = grid.evaluate(network, also_at=units.centres)
         limit = colour_limit(np.array([field.peak]))  # units beyond it saturate
-        drawn = units.weights.shape[0]
-        capped = f" ({drawn} largest drawn)" if units.total > drawn else ""
-        title = (
-            f"**Learned zoom field** of `{key[0]}` with `{key[1]}`  \n"
-            f"revision {revision}, {units.total} units{capped}, peak {100.0 * field.peak:.1f} cm"
-        )
-        return cls(key, revision, field, units, limit, title, legend_html(limit))
+        return cls(key, revision, grid, field, units, limit,
+                   field_title(key, revision, field, units), legend_html(limit))
 
 
 class _ClientNodes:
     """One browser's field points, unit ellipsoids and work-volume box."""
 
-    def __init__(self, client: viser.ClientHandle, grid: FieldGrid) -> None:
+    def __init__(self, client: viser.ClientHandle, region: FieldRegion) -> None:
         self.scene = client.scene
         self.box = self.scene.add_line_segments(
-            "/field/work_volume", box_edges(grid.low, grid.high), (120, 120, 130), thickness=0.004
+            "/field/work_volume", box_edges(region.work_low, region.work_high), (120, 120, 130),
+            thickness=0.004,
         )
         self.points: viser.PointCloudHandle | None = None
         self.units: viser.BatchedMeshHandle | None = None
@@ -119,8 +139,8 @@ class FieldLayer:
     Call from one thread only (the scene thread).
     """
 
-    def __init__(self, grid: FieldGrid, interval_s: float = 0.5) -> None:
-        self.grid = grid
+    def __init__(self, region: FieldRegion, interval_s: float = 0.5) -> None:
+        self.region = region
         self.interval_s = interval_s  # [s] least time between two redraws for one browser
         self.redraws = 0  # fields computed (for tests and the bench)
         self.shown_points = 0  # of the field computed last
@@ -134,7 +154,7 @@ class FieldLayer:
     # -- clients ---------------------------------------------------------------------------
     def add_client(self, client: viser.ClientHandle) -> None:
         """Give a new browser its own field nodes (drawn at its first :meth:`update`)."""
-        self._clients[client.client_id] = _ClientNodes(client, self.grid)
+        self._clients[client.client_id] = _ClientNodes(client, self.region)
 
     def remove_client(self, client_id: int) -> None:
         """Forget a browser that left (its nodes went with it)."""
@@ -169,7 +189,7 @@ class FieldLayer:
         if not redraw_due(nodes.picture, key, revision, nodes.drawn_at, now, self.interval_s):
             return nodes.picture
         picture, computed = self._pictures.get(
-            key, revision, lambda: FieldPicture.compute(self.grid, network(), key, revision))
+            key, revision, lambda: FieldPicture.compute(self.region, network(), key, revision))
         if computed:
             self._record(picture)
         nodes.draw(picture)

@@ -21,7 +21,7 @@ from app.scene.scene_viewer import SceneViewer
 
 LIVE = "(live)"  # dropdown choice: follow the control loop's current operator or tool
 FOLLOW_LABEL = "Look through camera"
-NO_FIELD_TITLE = "**Learned zoom field** (no network yet)"
+NO_FIELD_TITLE = "<div><b>Learned zoom field</b> (no network yet)</div>"  # html
 
 
 class ClientControls:
@@ -58,7 +58,7 @@ class ClientControls:
                 hint="arrows toward where the camera would look from, by the learned viewpoint",
             )
         with gui.add_folder("Learned field"):
-            self.title = gui.add_markdown(NO_FIELD_TITLE)
+            self.title = gui.add_html(NO_FIELD_TITLE)  # wraps within the panel
             self.legend = gui.add_html(legend_html(legend_limit))
             self.viewpoint_legend = gui.add_html("")
 

@@ -1,11 +1,13 @@
 """The learned viewpoint field in the viser scene, per browser: one batch of arrows.
 
 For the (operator, tool) a browser shows (``ClientControls``, as for the zoom field), an
-arrow starts at each point of the field grid (on every :data:`X_STRIDE`-th grid plane
-along x, where the grid is several times denser than along y and z, so that arrows about
-as long as the spacing do not run into one another) where the viewpoint networks turn the
-view by 1° or more and points, :data:`ARROW_LENGTH_M` long, toward where the camera would sit seen from
-there (:mod:`app.scene.viewpoint_field` defines the direction and its reference, the
+arrow starts at each point of the field grid (over the work volume and the viewpoint
+networks' units, :class:`~app.scene.field_region.FieldRegion`; on every
+:func:`x_stride`-th grid plane along x, where the grid is denser than along y and z, so
+that arrows about as long as the spacing do not run into one another) and at each unit's
+centre, where the viewpoint networks turn the view by 1° or more, and points,
+:data:`ARROW_LENGTH_M` long, toward where the camera would sit seen from there
+(:mod:`app.scene.viewpoint_field` defines the direction and its reference, the
 nominal camera position at the tick the picture was computed); its colour reads the turn.
 All arrows are one ``add_arrows`` node of the browser's own scene (``client.scene``).
 
@@ -24,8 +26,10 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
+from app.learning.mran import MRAN
 from app.learning.preference_networks import PreferenceNetworks
-from app.scene.field_grid import FieldGrid
+from app.scene.field_grid import MAX_UNITS_DRAWN, FieldGrid, units_to_draw
+from app.scene.field_region import FieldRegion
 from app.scene.revision_pictures import RevisionPictures, redraw_due
 from app.scene.viewpoint_field import (
     ViewpointSample,
@@ -39,16 +43,37 @@ ARROW_LENGTH_M = 0.07  # [m] about the grid spacing along y and z
 SHAFT_RADIUS_M = 0.0025  # [m]
 HEAD_RADIUS_M = 0.007  # [m]
 HEAD_LENGTH_M = 0.02  # [m]
-X_STRIDE = 4  # every fourth grid plane along x: 5.3 cm apart on the cell's 20 planes over 25 cm
 NODE = "/viewpoint_field/arrows"
 
 ViewKey = tuple[str, str]  # (operator, tool)
 
 
-def arrow_points(grid: FieldGrid, x_stride: int = X_STRIDE) -> np.ndarray:
-    """The grid points that may carry an arrow (M, 3) [m]: every ``x_stride``-th plane
-    along x, all along y and z."""
-    return grid.points.reshape(*grid.shape, 3)[::x_stride].reshape(-1, 3)
+def x_stride(grid: FieldGrid) -> int:
+    """Every how many grid planes along x an arrow plane lies: about the grid's spacing
+    along y and z apart (every fourth plane, 5.3 cm, over the cell's work volume alone)."""
+    spacing = grid.spacing
+    return max(1, round(float(min(spacing[1], spacing[2]) / spacing[0])))
+
+
+def arrow_points(grid: FieldGrid, stride: int | None = None) -> np.ndarray:
+    """The grid points that may carry an arrow (M, 3) [m]: every ``stride``-th plane
+    along x (default :func:`x_stride`), all along y and z."""
+    stride = x_stride(grid) if stride is None else stride
+    return grid.points.reshape(*grid.shape, 3)[::stride].reshape(-1, 3)
+
+
+def viewpoint_units(networks: PreferenceNetworks) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every unit's centres and widths (K, 3) [m] of the viewpoint networks, and the
+    distinct centres (L, 3) [m] of the units with the largest |weight| (at most
+    :data:`~app.scene.field_grid.MAX_UNITS_DRAWN` in all), where arrows start too."""
+    nets: list[MRAN] = [n for n in (networks.azimuth, networks.elevation)
+                        if n is not None and n.n_units]
+    every = [n.units() for n in nets]
+    centres = np.vstack([np.reshape(u.centres, (-1, 3)) for u in every] or [np.zeros((0, 3))])
+    widths = np.vstack([np.reshape(u.widths, (-1, 3)) for u in every] or [np.zeros((0, 3))])
+    cap = MAX_UNITS_DRAWN // max(1, len(nets))
+    largest = [units_to_draw(n, cap).centres for n in nets] or [np.zeros((0, 3))]
+    return centres, widths, np.unique(np.vstack(largest), axis=0)
 
 
 @dataclass(frozen=True)
@@ -57,16 +82,22 @@ class ViewpointPicture:
 
     key: ViewKey
     revision: int
+    grid: FieldGrid  # sampled: the work volume and the units
+    points: np.ndarray  # (N, 3) [m] where arrows may start: grid planes and unit centres
     sample: ViewpointSample
     arrows: np.ndarray  # (M, 2, 3) [m] from each point along its learned direction
     colours: np.ndarray  # (M, 3) uint8
     legend: str  # html
 
     @classmethod
-    def compute(cls, grid: FieldGrid, networks: PreferenceNetworks, key: ViewKey,
+    def compute(cls, region: FieldRegion, networks: PreferenceNetworks, key: ViewKey,
                 revision: int, reference_camera: np.ndarray) -> ViewpointPicture:
-        """Evaluate the key's viewpoint networks (a copy at ``revision``) on ``grid``."""
-        sample = sample_viewpoint(arrow_points(grid), networks, reference_camera)
+        """Evaluate the key's viewpoint networks (a copy at ``revision``) on the region's
+        grid around their units, and at the centres of their largest units."""
+        centres, widths, starts = viewpoint_units(networks)
+        grid = region.grid(centres, widths)
+        points = np.vstack([arrow_points(grid), grid.inside(starts)])
+        sample = sample_viewpoint(points, networks, reference_camera)
         count = sample.points.shape[0]
         limit = offset_limit(sample.peak)
         arrows = np.stack([sample.points, sample.points + ARROW_LENGTH_M * sample.directions],
@@ -75,7 +106,8 @@ class ViewpointPicture:
         if count:
             legend += (f'<div style="font-size:0.8em;padding:0 0.5em">{count} points, '
                        f"largest turn {math.degrees(sample.peak):.1f}°</div>")
-        return cls(key, revision, sample, arrows, magnitude_colours(sample.offsets, limit), legend)
+        return cls(key, revision, grid, points, sample, arrows,
+                   magnitude_colours(sample.offsets, limit), legend)
 
 
 class _ClientArrows:
@@ -109,9 +141,8 @@ class _ClientArrows:
 class ViewpointLayer:
     """Each browser's arrows of the learned viewpoint. Call from one thread only."""
 
-    def __init__(self, grid: FieldGrid, interval_s: float = 0.5) -> None:
-        self.grid = grid
-        self.points = arrow_points(grid)  # (M, 3) [m] where arrows may start
+    def __init__(self, region: FieldRegion, interval_s: float = 0.5) -> None:
+        self.region = region
         self.interval_s = interval_s  # [s] least time between two redraws for one browser
         self.redraws = 0  # pictures computed (for tests)
         self._pictures: RevisionPictures[ViewpointPicture] = RevisionPictures()
@@ -149,7 +180,7 @@ class ViewpointLayer:
         if not redraw_due(nodes.picture, key, revision, nodes.drawn_at, now, self.interval_s):
             return nodes.picture
         picture, computed = self._pictures.get(key, revision, lambda: ViewpointPicture.compute(
-            self.grid, networks(), key, revision, reference_camera()))
+            self.region, networks(), key, revision, reference_camera()))
         if computed:
             self.redraws += 1
         nodes.draw(picture)

@@ -117,6 +117,21 @@ def test_field_redraws_only_when_the_revision_changes(service: Service, scene: C
     assert scene.field.shown_points > 0  # the offset shows around the tool
 
 
+def test_a_field_taught_outside_the_work_volume_shows_where_and_how_much(
+        service: Service, scene: CellScene, overview: int) -> None:
+    taught = np.array([1.2, -0.95, 0.9])  # [m] the tool jogged off the work volume's side
+    revision = store_memory(service, live_key(service), MRAN.from_units(
+        taught[None], np.full((1, 3), 0.08), np.array([-0.4])))
+    wait_until(lambda: scene.field.picture_of(overview) is not None
+               and scene.field.picture_of(overview).revision == revision)
+    field = scene.field.picture_of(overview).field
+    assert field.peak == pytest.approx(0.4, abs=0.005)  # what the memory holds, drawn
+    assert np.min(np.linalg.norm(field.points - taught, axis=1)) < 0.02
+    assert np.sum(np.linalg.norm(field.points - taught, axis=1) < 0.16) >= 20  # around it
+    title = scene.controls[overview].title.content  # what the browser's panel says
+    assert f"rev {revision}" in title and "1 units" in title and "-40.0 cm" in title
+
+
 def _load_units(service: Service, key: tuple[str, str], count: int, seed: int) -> None:
     rng = np.random.default_rng(seed)
     centres = service.cell.description.sample_work_points(count, rng)

@@ -18,7 +18,8 @@ from app.scene.colour_scale import (
     diverging_colours,
 )
 from app.scene.field_grid import FieldGrid, units_to_draw
-from app.scene.field_layer import box_edges
+from app.scene.field_layer import FieldPicture, box_edges
+from app.scene.field_region import FieldRegion
 from app.scene.tool_trail import ToolTrail
 
 LOW, HIGH = (1.8, -0.55, 0.6), (2.05, 0.55, 1.45)
@@ -110,3 +111,58 @@ def test_trail_keeps_the_last_seconds_and_skips_tiny_steps(bare_server: viser.Vi
     trail.add(100.0, np.array([0.0, 0.0, 1.0]))
     assert len(trail) == 1
     assert trail.draw()
+
+
+# -- where the fields are sampled --------------------------------------------------------------
+OUTSIDE = np.array([1.2, -0.95, 0.9])  # [m] where an operator jogged the tool and taught
+WIDTH = 0.08  # [m] σ of the taught unit
+
+
+def test_a_unit_taught_outside_the_work_volume_is_drawn_with_its_peak() -> None:
+    network = MRAN.from_units(OUTSIDE[None], np.full((1, 3), WIDTH), np.array([-0.4]))
+    picture = FieldPicture.compute(FieldRegion.around(LOW, HIGH), network, ("ada", "gripper"), 7)
+    grid, field = picture.grid, picture.field
+    assert np.all(grid.low <= OUTSIDE - 2 * WIDTH) and np.all(grid.high >= OUTSIDE + 2 * WIDTH)
+    assert np.all(grid.low <= LOW) and np.all(grid.high >= HIGH)  # and the work volume
+    assert grid.points.shape == (20 * 20 * 10, 3)  # as many samples as over the work volume
+    assert field.peak == pytest.approx(0.4, abs=1e-9)  # the memory's own peak, at the centre
+    assert field.peak_offset == pytest.approx(-0.4, abs=1e-9)  # closer
+    near = np.linalg.norm(field.points - OUTSIDE, axis=1) < 2 * WIDTH
+    assert near.sum() >= 20 and np.all(field.offsets[near] < -0.002)  # a blob around it
+    assert np.max(np.abs(field.offsets)) == pytest.approx(field.peak)  # the peak is drawn
+    assert "-40.0 cm" in picture.title
+
+
+def test_a_narrow_unit_between_grid_points_shows_its_full_peak() -> None:
+    centre = np.array([1.9, 0.0, 1.025])  # midway between the grid planes along y and z
+    network = MRAN.from_units(centre[None], np.full((1, 3), 0.03), np.array([0.12]))
+    picture = FieldPicture.compute(FieldRegion.around(LOW, HIGH), network, ("ada", "gripper"), 1)
+    assert picture.field.peak == pytest.approx(0.12, abs=1e-9)
+    assert "+12.0 cm" in picture.title
+
+
+def test_units_within_the_work_volume_keep_the_grid_on_it() -> None:
+    network = MRAN.from_units(np.array([[1.92, 0.0, 1.0]]), np.full((1, 3), 0.05),
+                              np.array([0.05]))
+    grid = FieldPicture.compute(FieldRegion.around(LOW, HIGH), network, ("ada", "gripper"), 1).grid
+    np.testing.assert_allclose(grid.low, LOW)
+    np.testing.assert_allclose(grid.high, HIGH)
+
+
+def test_a_far_off_unit_cannot_stretch_the_grid_beyond_the_cell_bound() -> None:
+    region = FieldRegion.around(LOW, HIGH, reach_m=1.0)
+    np.testing.assert_allclose(region.bound_low, (0.8, -1.55, 0.0))  # not below the floor
+    np.testing.assert_allclose(region.bound_high, (3.05, 1.55, 2.45))
+    centres = np.array([OUTSIDE, [40.0, 30.0, 25.0], [np.nan, 0.0, 0.0]])
+    low, high = region.box(centres, np.full((3, 3), WIDTH))
+    np.testing.assert_allclose(low, (1.04, -1.11, 0.6))  # ± 2 widths
+    np.testing.assert_allclose(high, region.bound_high)  # clamped, the NaN ignored
+
+
+def test_the_title_wraps_escapes_names_and_says_when_nothing_is_drawn() -> None:
+    region = FieldRegion.around(LOW, HIGH)
+    faint = MRAN.from_units(np.array([[1.9, 0.0, 1.0]]), np.full((1, 3), 0.05), np.array([0.001]))
+    title = FieldPicture.compute(region, faint, ("<i>eve</i>", "gripper"), 3).title
+    assert "overflow-wrap:anywhere" in title
+    assert "<i>" not in title and "&lt;i&gt;eve&lt;/i&gt;" in title
+    assert "none drawn" in title and "peak" not in title

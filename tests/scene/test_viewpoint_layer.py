@@ -29,7 +29,7 @@ from app.scene import CellScene
 from app.scene.scene_viewer import SceneViewer
 from app.scene.stored_memories import StoredMemories
 from app.scene.viewpoint_field import DRAW_THRESHOLD_RAD, nominal_camera
-from app.scene.viewpoint_layer import ARROW_LENGTH_M
+from app.scene.viewpoint_layer import ARROW_LENGTH_M, arrow_points
 from app.service import Service
 
 WIDTH_M = 0.08  # [m] σ of the taught units
@@ -148,8 +148,11 @@ def test_arrows_start_at_the_taught_places_and_point_as_the_networks_turn_the_vi
     starts, directions = arrows[:, 0], arrows[:, 1] - arrows[:, 0]
 
     # Drawn: exactly the arrow points whose offset reaches 1°, the taught places among them.
-    grid = scene.viewpoint.points
-    assert set(np.round(grid[:, 0], 6)) < set(np.round(scene.viewpoint.grid.points[:, 0], 6))
+    _, picture = scene.viewpoint.drawn_in(overview)
+    planes = arrow_points(picture.grid)  # every few grid planes along x
+    assert set(np.round(planes[:, 0], 6)) < set(np.round(picture.grid.points[:, 0], 6))
+    grid = picture.points
+    np.testing.assert_array_equal(grid[:len(planes)], planes)  # then the units' centres
     offsets = np.array([networks.predict_viewpoint(p) for p in grid])
     expected = grid[np.hypot(offsets[:, 0], offsets[:, 1]) >= DRAW_THRESHOLD_RAD]
     assert 0 < len(expected) < len(grid) // 4
@@ -178,6 +181,20 @@ def test_arrows_start_at_the_taught_places_and_point_as_the_networks_turn_the_vi
     np.testing.assert_allclose(el - el0, learned[:, 1], atol=2e-4)
     assert scene.viewpoint.drawn_in(overview)[0].visible
     assert "°" in scene.controls[overview].viewpoint_legend.content
+
+
+def test_a_viewpoint_taught_outside_the_work_volume_is_drawn_there(
+        service: Service, scene: CellScene, overview: int) -> None:
+    taught = np.array([[1.2, -0.95, 0.9]])  # [m] the tool jogged off the work volume's side
+    revision = store_memory(service, live_key(service),
+                            viewpoint_networks(service, (0.3,), (-0.4,), taught))
+    wait_until(lambda: drawn_revision(scene, overview) == revision)
+    starts = arrows_of(scene, overview)[:, 0]
+    assert np.min(np.linalg.norm(starts - taught, axis=1)) < 1e-5  # an arrow at the place
+    assert np.sum(np.linalg.norm(starts - taught, axis=1) < 2 * WIDTH_M) >= 5
+    _, picture = scene.viewpoint.drawn_in(overview)
+    assert picture.sample.peak == pytest.approx(np.hypot(0.3, 0.4), abs=1e-9)
+    assert "largest turn 28.6°" in scene.controls[overview].viewpoint_legend.content
 
 
 def test_the_field_is_redrawn_only_on_a_new_revision(
