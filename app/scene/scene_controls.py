@@ -36,6 +36,11 @@ class ClientControls:
         self._operators: frozenset[str] = frozenset({viewer.name})
         gui = client.gui
         gui.configure_theme(show_share_button=False)  # a public tunnel to the cell: never
+        # What was learned first: in the console's small frame the panel's top is what shows.
+        with gui.add_folder("Learned field"):
+            self.title = gui.add_html(NO_FIELD_TITLE)  # wraps within the panel
+            self.legend = gui.add_html(legend_html(legend_limit))
+            self.viewpoint_legend = gui.add_html("")
         with gui.add_folder("Show field of"):
             self.operator = gui.add_dropdown(
                 "Operator", (LIVE, viewer.name), initial_value=LIVE,
@@ -57,10 +62,6 @@ class ClientControls:
                 "Viewpoint field", True,
                 hint="arrows toward where the camera would look from, by the learned viewpoint",
             )
-        with gui.add_folder("Learned field"):
-            self.title = gui.add_html(NO_FIELD_TITLE)  # wraps within the panel
-            self.legend = gui.add_html(legend_html(legend_limit))
-            self.viewpoint_legend = gui.add_html("")
 
     @property
     def operator_choices(self) -> tuple[str, ...]:

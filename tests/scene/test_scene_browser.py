@@ -113,3 +113,43 @@ def test_the_overview_can_look_through_the_camera_and_back(
     wait_until(lambda: client_id not in scene.followers.following())
     wait_until(lambda: scene.field.visible_in(client_id) == (True, True))
     assert [e for e in errors if not any(b in e for b in BENIGN_CONSOLE)] == []
+
+
+#: The console's cell frame in a 1280 × 800 window (static/console.css: the side column is
+#: 500 px wide, the two views share 85 % of the height).
+CONSOLE_FRAME = {"width": 750, "height": 330}
+#: Every element of the panel's "Learned field" folder that sticks out of the box that clips
+#: it (the nearest ancestor that does not let its content overflow): text the panel cuts off.
+CUT_OFF_JS = """() => {
+  const title = [...document.querySelectorAll('b, strong')].find(b => b.textContent === 'Learned zoom field');
+  if (!title) return null;
+  let clip = title.parentElement;
+  while (clip && getComputedStyle(clip).overflowX === 'visible') clip = clip.parentElement;
+  const edge = clip.getBoundingClientRect();
+  let folder = title;
+  while (folder.parentElement && !folder.parentElement.textContent.includes('learned zoom offset'))
+    folder = folder.parentElement;
+  return [...folder.parentElement.querySelectorAll('*')]
+    .filter(e => { const r = e.getBoundingClientRect();
+                   return r.width > 0 && (r.right > edge.right + 0.5 || r.left < edge.left - 0.5
+                                          || r.bottom > Math.min(edge.bottom, innerHeight) + 0.5); })
+    .map(e => e.textContent.slice(0, 60));
+}"""
+
+
+def test_the_field_panel_text_fits_the_panel(relay: RelayServer, service: Service, scene: CellScene,
+                                             browser_context) -> None:
+    key = (live_key(service)[0], "inspection_probe")  # the longest tool name
+    store_memory(service, key, MRAN.from_units(np.array([[1.2, -0.95, 0.9]]), np.full((1, 3), 0.08),
+                                               np.array([-0.4])))
+    before = set(scene.server.get_clients())
+    page, _ = _open(browser_context, relay.http + "/scene/")
+    page.set_viewport_size(CONSOLE_FRAME)
+    wait_until(lambda: set(scene.server.get_clients()) - before, timeout=30)
+    (client_id,) = set(scene.server.get_clients()) - before
+    wait_until(lambda: client_id in scene.controls, timeout=20)
+    scene.controls[client_id].tool.value = "inspection_probe"
+    wait_until(lambda: scene.field.picture_of(client_id) is not None
+               and scene.field.picture_of(client_id).key == key, timeout=20)
+    page.get_by_text("inspection_probe").first.wait_for(timeout=20_000)
+    assert page.evaluate(CUT_OFF_JS) == []
