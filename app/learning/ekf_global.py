@@ -29,10 +29,14 @@ import math
 
 import numpy as np
 
-from app.learning.errors import MRANError
 from app.learning.gaussian_layer import GaussianLayer
 from app.learning.packed_symmetric import pack, packed_size, unpack
-from app.learning.state_fields import as_finite_array, require_keys, require_mapping
+from app.learning.state_fields import (
+    as_finite_array,
+    require_covariance,
+    require_keys,
+    require_mapping,
+)
 
 
 class GlobalEKF:
@@ -152,6 +156,5 @@ class GlobalEKF:
         require_keys(require_mapping(state, "covariance"), ("packed",), "covariance")
         d = self._offset + n_units * self._n
         P = unpack(as_finite_array(state, "packed", (packed_size(d),)), d)
-        if np.any(np.diag(P) < 0.0):
-            raise MRANError("covariance.packed: a variance on the diagonal is negative")
+        require_covariance(P, "covariance.packed")
         self._set_matrix(P)

@@ -37,7 +37,12 @@ import numpy as np
 from app.learning.errors import MRANError
 from app.learning.gaussian_layer import GaussianLayer
 from app.learning.packed_symmetric import pack, packed_size, unpack
-from app.learning.state_fields import as_finite_array, require_keys, require_mapping
+from app.learning.state_fields import (
+    as_finite_array,
+    require_covariance,
+    require_keys,
+    require_mapping,
+)
 
 
 class LocalEKF:
@@ -196,9 +201,7 @@ class LocalEKF:
             raw = np.zeros((0, packed_size(self._n)))
         blocks = as_finite_array({"blocks": raw}, "blocks", (n_units, packed_size(self._n)))
         blocks = unpack(blocks, self._n)
-        diag = np.arange(self._n)
-        if np.any(blocks[:, diag, diag] < 0.0):
-            raise MRANError("covariance.blocks: a variance on a diagonal is negative")
+        require_covariance(blocks, "covariance.blocks")
         bias_var = state["bias_variance"]
         if (bias_var is None) != (self._bias_var is None):
             raise MRANError("covariance.bias_variance must be a number exactly when learn_bias")

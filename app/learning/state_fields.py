@@ -67,3 +67,26 @@ def as_count(state: Mapping, key: str) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 0 <= value <= MAX_COUNT:
         raise MRANError(f"state field {key!r} must be an integer in [0, 2**63), got {value!r:.40}")
     return int(value)
+
+
+COVARIANCE_TOLERANCE = 1e-9  # relative to the largest variance: round-off, not a defect
+
+
+def require_covariance(matrices: np.ndarray, name: str) -> None:
+    """Refuse a covariance (d, d), or a stack of them (K, d, d), that is not positive
+    semi-definite: the EKF's innovation variance R + aᵀPa could then be zero or negative.
+    A learnt covariance is one up to round-off (each step subtracts u uᵀ with
+    u = P a / sqrt(R + aᵀPa) and adds Q), so a jitter of :data:`COVARIANCE_TOLERANCE`
+    times the largest variance is allowed. One Cholesky factorisation per matrix."""
+    if matrices.size == 0:
+        return
+    stack = matrices.reshape((-1, *matrices.shape[-2:]))
+    diagonals = np.diagonal(stack, axis1=1, axis2=2)
+    if np.any(diagonals < 0.0):
+        raise MRANError(f"{name}: a variance on a diagonal is negative")
+    jitter = COVARIANCE_TOLERANCE * np.maximum(diagonals.max(axis=1), np.finfo(float).tiny)
+    eye = np.eye(stack.shape[-1])
+    try:
+        np.linalg.cholesky(stack + jitter[:, None, None] * eye)
+    except np.linalg.LinAlgError:
+        raise MRANError(f"{name} is not positive semi-definite (not a covariance)") from None

@@ -108,6 +108,10 @@ def _corrupt(kind: str) -> dict:
         state[key] = (-np.abs(np.asarray(state[key], dtype=float))).tolist()
     elif kind == "tiny width":  # positive, but below the network's min_width (1e-6)
         state["widths"][0] = [1e-300] * 3
+    elif kind == "no covariance":  # positive variances, an impossible cross-covariance
+        covariance = state["covariance"]
+        packed = covariance["blocks"][0] if "blocks" in covariance else covariance["packed"]
+        packed[1] = 1e6
     elif kind == "wrong format":
         document["format"] = "something-else"
     elif kind == "other key":
@@ -118,7 +122,7 @@ def _corrupt(kind: str) -> dict:
 
 
 @pytest.mark.parametrize("kind", ["missing field", "wrong shape", "negative width", "tiny width",
-                                  "wrong format", "other key", "not a network"])
+                                  "no covariance", "wrong format", "other key", "not a network"])
 def test_corrupt_imports_are_422_and_change_nothing(client, kind):
     good = network_with_units(6)
     client.put(f"/api/preferences/bob/{TOOL}", json=memory_document("bob", TOOL, good))

@@ -218,6 +218,22 @@ def test_covariances_of_the_wrong_size_or_sign_are_refused():
         MRAN.from_state(corrupt(glob, ("params", "ekf"), "local"))
 
 
+@pytest.mark.parametrize("mode", MODES)
+def test_a_covariance_that_is_not_positive_semi_definite_is_refused(mode):
+    """Positive variances, but a cross-covariance no covariance can hold: R + aᵀPa could be
+    negative, and the EKF's square root of it fail in the middle of a control tick."""
+    net = trained(mode)
+    state = net.to_state()
+    # Entry 1 of a packed upper triangle is P[0, 1] (of unit 0's block, or of the whole P).
+    at = ("state", "covariance", "blocks", 0, 1) if mode == "local" else (
+        "state", "covariance", "packed", 1)
+    with pytest.raises(MRANError, match="not positive semi-definite"):
+        MRAN.from_state(corrupt(state, at, 1e6))
+    again = MRAN.from_state(state)  # the state as learnt: a covariance up to round-off
+    again.learn_error(net.units().centres[0], 0.05)
+    assert np.isfinite(again.predict_one(net.units().centres[0]))
+
+
 @pytest.mark.parametrize("state", [None, [], "mran", 3])
 def test_states_that_are_not_mappings_are_refused(state):
     with pytest.raises(MRANError):
