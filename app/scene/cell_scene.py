@@ -129,7 +129,7 @@ class CellScene:
         self.server = server
         self._guard_door(server)
         # The share button would open a public tunnel to the cell: never in a plant.
-        server.gui.configure_theme(show_share_button=False)
+        server.gui.configure_theme(show_share_button=False, control_width="small")
         server.scene.set_up_direction("+z")
         # Shadows need extra render passes per frame: on a software renderer they cost more
         # than the rest of the view, for little an operator needs.

@@ -35,13 +35,15 @@ class ClientControls:
         self._tools = frozenset(tools)
         self._operators: frozenset[str] = frozenset({viewer.name})
         gui = client.gui
-        gui.configure_theme(show_share_button=False)  # a public tunnel to the cell: never
+        # The share button would open a public tunnel to the cell: never. A small panel, its
+        # choices folded: in the console's frame it covers little of the cell.
+        gui.configure_theme(show_share_button=False, control_width="small")
         # What was learned first: in the console's small frame the panel's top is what shows.
         with gui.add_folder("Learned field"):
             self.title = gui.add_html(NO_FIELD_TITLE)  # wraps within the panel
             self.legend = gui.add_html(legend_html(legend_limit))
             self.viewpoint_legend = gui.add_html("")
-        with gui.add_folder("Show field of"):
+        with gui.add_folder("Show field of", expand_by_default=False):
             self.operator = gui.add_dropdown(
                 "Operator", (LIVE, viewer.name), initial_value=LIVE,
                 hint="whose learned field to draw; (live): the operator in control",
@@ -50,7 +52,7 @@ class ClientControls:
                 "Tool", (LIVE, *tools), initial_value=LIVE,
                 hint="which tool's learned field to draw; (live): the mounted tool",
             )
-        with gui.add_folder("Draw"):
+        with gui.add_folder("Draw", expand_by_default=False):
             self.points = gui.add_checkbox("Field points", True)
             self.units = gui.add_checkbox("M-RAN units", True)
             self.trail = gui.add_checkbox("Tool trail", True)

@@ -136,6 +136,17 @@ CUT_OFF_JS = """() => {
     .map(e => e.textContent.slice(0, 60));
 }"""
 
+#: The box of viser's control panel: the outermost element that holds both the "Connected"
+#: status and the "Learned field" folder (and is no wider than the page).
+PANEL_BOX_JS = """() => {
+  const status = [...document.querySelectorAll('*')].find(e => e.textContent === 'Connected');
+  let box = status;
+  while (box.parentElement && !box.parentElement.textContent.includes('Look through camera'))
+    box = box.parentElement;
+  const r = box.parentElement.getBoundingClientRect();
+  return {width: r.width, bottom: r.bottom};
+}"""
+
 
 def test_the_field_panel_text_fits_the_panel(relay: RelayServer, service: Service, scene: CellScene,
                                              browser_context) -> None:
@@ -153,3 +164,8 @@ def test_the_field_panel_text_fits_the_panel(relay: RelayServer, service: Servic
                and scene.field.picture_of(client_id).key == key, timeout=20)
     page.get_by_text("inspection_probe").first.wait_for(timeout=20_000)
     assert page.evaluate(CUT_OFF_JS) == []
+    # The whole panel (small, its choices folded) leaves most of the cell in view, and ends
+    # in it (viser's medium width, 320 px, took 43 % of this frame).
+    panel = page.evaluate(PANEL_BOX_JS)
+    assert panel["width"] <= 0.35 * CONSOLE_FRAME["width"], panel
+    assert panel["bottom"] <= CONSOLE_FRAME["height"], panel
