@@ -131,6 +131,6 @@ class SafetySupervisor:
         if self._needs_rearm:
             # The cause stays in the reason: a stale-input halt lasts one tick, and an
             # operator who sees only "release and press" never learns why motion stopped.
-            cause = f" (halted: {self._halt_cause})" if self._halt_cause else ""
-            return Decision("halted", f"release and press the deadman to resume{cause}", NEUTRAL)
+            cause = f"{self._halt_cause}; " if self._halt_cause else ""
+            return Decision("halted", f"{cause}release and press the deadman to resume", NEUTRAL)
         return Decision("running", None, latest.joystick)

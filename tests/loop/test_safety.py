@@ -58,13 +58,13 @@ def test_the_fault_that_halted_stays_in_the_reason_until_re_armed():
     supervisor, releases = _armed()
     supervisor.evaluate(0.2, _sample(0.05, True), True, 0, releases)
     held = supervisor.evaluate(0.25, _sample(0.24, True), True, 0, releases)
-    assert held.halt_reason == ("release and press the deadman to resume "
-                                "(halted: input older than 100 ms)")
+    assert held.halt_reason == "input older than 100 ms; release and press the deadman to resume"
     supervisor.evaluate(0.26, _sample(0.26, False), True, 0, releases + 1)
     assert supervisor.evaluate(0.27, _sample(0.27, True), True, 0, releases + 1).move
     supervisor.evaluate(0.28, _sample(0.28, True), True, 0, releases + 1, robot_fault="link lost")
     after = supervisor.evaluate(0.29, _sample(0.29, True), True, 0, releases + 1)
-    assert after.halt_reason.endswith("(halted: link lost)"), "only the latest fault is shown"
+    assert after.halt_reason == "link lost; release and press the deadman to resume", \
+        "only the latest fault is shown"
     supervisor.evaluate(0.30, _sample(0.30, False), True, 0, releases + 2)
     supervisor.evaluate(0.31, _sample(0.31, True), True, 0, releases + 2)
     supervisor.evaluate(0.32, _sample(0.32, False), True, 0, releases + 2)
