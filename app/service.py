@@ -53,8 +53,7 @@ class Service:
         cell = CellModel(load_cell_description(settings.cell_file))
         cell.description.tool(settings.default_tool)  # refuse an unknown tool at start
         repository.sync_tools((t.name, t.label) for t in cell.description.tools.values())
-        admin_created = repository.count_operators() == 0
-        login_link = _ensure_admin(settings, repository)
+        admin_created, login_link = _ensure_admin(settings, repository)
         control: ControlPort
         if settings.control_process:
             control = ProcessControl(settings)
@@ -83,17 +82,17 @@ class Service:
         self.control.stop()
 
 
-def _ensure_admin(settings: Settings, repository: Repository) -> str | None:
+def _ensure_admin(settings: Settings, repository: Repository) -> tuple[bool, str | None]:
     """On first start, create ``admin``: with the password from the settings, or with a
-    random one that nobody knows and a one-time login link (as Jupyter prints one), which
-    is returned."""
+    random one that nobody knows and a one-time login link (as Jupyter prints one).
+    Returns whether it was created, and the link if one was made."""
     if repository.count_operators() > 0:
-        return None
+        return False, None
     given = settings.admin_password
     password = given.get_secret_value() if given else secrets.token_urlsafe(18)
     repository.create_operator("admin", hash_password(password), "admin")
     if given:
-        return None
+        return True, None
     token = new_token()
     repository.create_login_link("admin", token, LOGIN_LINK_LIFETIME)
-    return f"http://{settings.host}:{settings.port}/api/login/link?token={token}"
+    return True, f"http://{settings.host}:{settings.port}/api/login/link?token={token}"

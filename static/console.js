@@ -12,7 +12,7 @@ const state = {
     deadman: false, estop: false,
   },
   estopHeld: false, units: null, corrections: [], lastRevision: null, lastChange: -1e9,
-  lastMode: null,
+  lastMode: null, stopAskedAt: -1e9,
   sender: null, reconnect: null, backoff: 500, ended: false, badFrames: 0,
   shown: {}, announced: null, plotsDirty: false, ticket: null, display: null,
 };
@@ -199,7 +199,10 @@ function sendInput() {
   show("st-deadman", input.deadman ? "held" : "released");
   const ws = state.ws;
   if (!ws || ws.readyState !== WebSocket.OPEN) return;
-  if (input.estop && !state.estopHeld) ws.send(JSON.stringify({ type: "estop" })); // pad B
+  if (input.estop && !state.estopHeld) { // pad B
+    state.stopAskedAt = performance.now();
+    ws.send(JSON.stringify({ type: "estop" }));
+  }
   state.estopHeld = input.estop;
   const seq = state.seq++;
   state.sent.set(seq, performance.now());
@@ -246,8 +249,11 @@ function onState(s) {
     $("announcer").textContent = announcement;
   }
   // A stop the operator did not ask for stays in the notices (a stale-input halt is shown
-  // for one state only before the reason turns to "release and press the deadman").
-  if (state.lastMode === "running" && s.mode !== "running" && s.halt_reason !== "deadman released") {
+  // for one state only before the reason turns to "release and press the deadman"). Not
+  // a released deadman, nor a stop this page asked for (e-stop, release of control).
+  const asked = performance.now() - state.stopAskedAt < STOP_ASKED_MS;
+  if (state.lastMode === "running" && s.mode !== "running" && s.halt_reason !== "deadman released"
+      && !asked) {
     notice(`${s.mode === "estop" ? "e-stop" : "halted"}: ${s.halt_reason}`);
   }
   state.lastMode = s.mode;
@@ -272,6 +278,7 @@ function onState(s) {
   state.plotsDirty = true;
 }
 
+const STOP_ASKED_MS = 2000; // a stop within this of the page asking for one was asked for
 const DISPLAY_PERIOD_MS = 250; // the bar's figures and the plots: 4 times a second
 
 /** The bar's figures from the latest state, and the plots (see onState). */
@@ -403,6 +410,7 @@ function sendMessage(message) {
 }
 
 async function estop() {
+  state.stopAskedAt = performance.now();
   if (sendMessage({ type: "estop" })) return;
   const answer = await api("POST", "/api/estop");
   if (!answer.ok) {
@@ -418,7 +426,10 @@ $("estop-reset").addEventListener("click", async () => {
   else showError(`e-stop not reset: ${failure(answer)}`);
 });
 $("take-control").addEventListener("click", () => sendMessage({ type: "take_control" }));
-$("release-control").addEventListener("click", () => sendMessage({ type: "release_control" }));
+$("release-control").addEventListener("click", () => {
+  state.stopAskedAt = performance.now();
+  sendMessage({ type: "release_control" });
+});
 $("tool-select").addEventListener("change", async (event) => {
   const answer = await api("PUT", "/api/session", { tool: event.target.value });
   if (!answer.ok) {

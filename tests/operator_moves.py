@@ -65,16 +65,20 @@ def wait_committed(client: ConsoleSocket, quiet: float = 0.8, timeout: float = 1
     raise AssertionError(f"the committed revision kept changing for {timeout} s")
 
 
-def teach(client: ConsoleSocket, place: np.ndarray, zoom: float, seconds: float) -> Taught:
-    """Drive to ``place``, push the zoom axis to ``zoom`` for ``seconds`` of running time
-    (a halt on a loaded machine is re-armed and the push goes on), let go, and wait until
-    the correction is committed. Fails when the memory did not learn the push."""
-    drive_to(client, place)
+def teach(client: ConsoleSocket, place: np.ndarray, zoom: float, seconds: float, *,
+          rearm: bool = True, timeout: float = 30.0) -> Taught:
+    """Drive to ``place``, push the zoom axis to ``zoom`` for ``seconds`` of running time,
+    let go, and wait until the correction is committed. With ``rearm``, a halt on the way
+    or during the push (a loaded machine's late input) is re-armed and the push goes on;
+    else a halt fails. Fails when the memory did not learn the push."""
+    drive_to(client, place, timeout, rearm=rearm)
     pushed, halts = 0.0, 0  # [s] of push while running; halts met on the way
     deadline = time.monotonic() + 10.0 * seconds + 10.0
     while pushed < seconds:
         assert time.monotonic() < deadline, f"{halts} halts while pushing the zoom at {place}"
         if client.state["mode"] == "halted":
+            state = client.state
+            assert rearm, f"halted while pushing the zoom at {place}: {state['halt_reason']}"
             halts += 1
             arm(client)
         client.set_input(deadman=True, zoom=zoom)

@@ -29,6 +29,7 @@ import math
 
 import numpy as np
 
+from app.learning.ekf_local import NO_STEP_BELOW
 from app.learning.gaussian_layer import GaussianLayer
 from app.learning.packed_symmetric import pack, packed_size, unpack
 from app.learning.state_fields import (
@@ -129,6 +130,8 @@ class GlobalEKF:
             q = np.concatenate([self._q_bias, q])
         pa = self._P @ a
         s = self._r + float(a @ pa)
+        if not s > NO_STEP_BELOW * self._r:  # P is no covariance along a (see the const)
+            return np.zeros_like(grads), 0.0
         u = pa * (1.0 / math.sqrt(s))
         self._P -= np.multiply.outer(u, u)
         self._diag += q

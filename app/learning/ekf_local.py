@@ -44,6 +44,13 @@ from app.learning.state_fields import (
     require_mapping,
 )
 
+#: A step whose innovation variance R + aᵀPa (+ the bias variance) is not above this share
+#: of R is not taken: with P a covariance it is at least R, so only a P that is none along
+#: a (an imported state within the import check's round-off jitter, at a tiny R or a huge
+#: variance) gets there, and its square root would fail or its gain explode inside a
+#: control tick. The network stays as it was.
+NO_STEP_BELOW = 0.5
+
 
 class LocalEKF:
     """Per-unit covariance blocks and the decoupled EKF step over active units."""
@@ -147,6 +154,8 @@ class LocalEKF:
         s = self._r + float(grad @ pa)
         if self._bias_var is not None:
             s += self._bias_var
+        if not s > NO_STEP_BELOW * self._r:  # P is no covariance along grad: see the const
+            return np.zeros_like(grad), 0.0
         u = pa * (1.0 / math.sqrt(s))
         block -= np.multiply.outer(u, u)
         self._flat[i, :: self._n + 1] += q_diag
@@ -167,6 +176,8 @@ class LocalEKF:
         s = self._r + float(np.vdot(a, pa))
         if self._bias_var is not None:
             s += self._bias_var
+        if not s > NO_STEP_BELOW * self._r:  # P is no covariance along a: see the const
+            return np.zeros_like(grads), 0.0
         u = pa * (1.0 / math.sqrt(s))
         blocks -= u[:, :, None] * u[:, None, :]
         diag = np.arange(self._n)

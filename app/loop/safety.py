@@ -119,8 +119,9 @@ class SafetySupervisor:
         if reason is not None:
             self._needs_rearm = True
             self._releases_at_halt = releases
-            if controller_connected and latest is not None:  # a fault, not a start-up wait
-                self._halt_cause = reason
+            # A fault is named until re-armed; waiting for a controller or its first input
+            # is none, and clears an earlier session's fault.
+            self._halt_cause = reason if controller_connected and latest is not None else None
             return Decision("halted", reason, NEUTRAL)
         assert latest is not None
         if self._needs_rearm and releases > self._releases_at_halt:

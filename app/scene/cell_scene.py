@@ -122,8 +122,11 @@ class CellScene:
         if self.server is not None:
             raise SceneError("scene already started")
         description = self.service.cell.description
-        banner = io.StringIO()  # viser prints its own address, which nobody should open:
-        with contextlib.redirect_stdout(banner):  # the scene is reached through /scene/
+        # viser prints its own address, which nobody should open (the scene is reached
+        # through /scene/). The redirection is process-wide for this instant: a print of
+        # another thread meanwhile goes to the same debug line.
+        banner = io.StringIO()
+        with contextlib.redirect_stdout(banner):
             server = viser.ViserServer(host=self.host, port=self._port, verbose=False)
         log.debug("viser on loopback port %d: %s", server.get_port(), banner.getvalue().strip())
         self.server = server

@@ -26,7 +26,7 @@ from app.scene.field_grid import DRAW_THRESHOLD_M, FieldGrid, FieldSample, Units
 from app.scene.field_region import FieldRegion
 from app.scene.revision_pictures import RevisionPictures, redraw_due
 
-POINT_SIZE_M = 0.018  # [m] under the grid spacing (1.3 cm along x over the work volume alone)
+POINT_SIZE_M = 0.018  # [m] between the grid's spacings over the work volume (1.3 cm in x, 5.8 in y)
 UNIT_OPACITY = 0.35
 _SPHERE = trimesh.creation.icosphere(subdivisions=2, radius=1.0)  # scaled by the widths
 

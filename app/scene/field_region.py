@@ -3,12 +3,13 @@
 An operator jogs the GR's tool wherever the task takes it and teaches there, also outside
 the cell's ``[work_volume]``; a grid over the work volume alone would then show nothing of
 what was learned. The sampled box is the smallest that holds the work volume and every
-unit's centre with :data:`MARGIN_WIDTHS` of its widths around it (at two widths a unit's
-response is e⁻⁴ ≈ 2 % of its weight along an axis), clamped to the *cell bound*: the work
-volume grown by :data:`CELL_REACH_M` on every side, above the floor. A unit beyond the
-bound (an imported memory, a centre the learning moved off) still shows as an ellipsoid,
-but cannot stretch the grid over the whole hall. The grid keeps its number of points
-(:data:`~app.scene.field_grid.GRID_SHAPE`), so a redraw costs the same however wide the box.
+unit's centre outside it with :data:`MARGIN_WIDTHS` of its widths around it (at two
+widths a unit's response is e⁻⁴ ≈ 2 % of its weight along an axis), clamped to the *cell
+bound*: the work volume grown by :data:`CELL_REACH_M` on every side, above the floor. A
+unit beyond the bound (an imported memory, a centre the learning moved off) still shows as
+an ellipsoid, but cannot stretch the grid over the whole hall. The grid keeps its number of points
+(:data:`~app.scene.field_grid.GRID_SHAPE`), so a redraw samples as many points however
+wide the box.
 """
 
 from __future__ import annotations
@@ -54,16 +55,20 @@ class FieldRegion:
 
     def box(self, centres: np.ndarray, widths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The lower and upper corner [m] of the box to sample for units at ``centres``
-        (K, 3) [m] with ``widths`` (K, 3) [m]: the work volume and each centre ±
-        :data:`MARGIN_WIDTHS` widths, within the cell bound."""
+        (K, 3) [m] with ``widths`` (K, 3) [m]: the work volume and, for each unit whose
+        centre lies outside it, that centre ± :data:`MARGIN_WIDTHS` widths, within the cell
+        bound. Units inside the work volume leave the box (and the grid's spacing) as the
+        work volume's."""
         centres = np.asarray(centres, dtype=float).reshape(-1, 3)
         widths = np.abs(np.asarray(widths, dtype=float).reshape(-1, 3))
         finite = np.all(np.isfinite(centres) & np.isfinite(widths), axis=1)
+        inside = np.all((centres >= self.work_low) & (centres <= self.work_high), axis=1)
+        outside = finite & ~inside
         low, high = self.work_low.copy(), self.work_high.copy()
-        if np.any(finite):
-            reach = MARGIN_WIDTHS * widths[finite]
-            low = np.minimum(low, (centres[finite] - reach).min(axis=0))
-            high = np.maximum(high, (centres[finite] + reach).max(axis=0))
+        if np.any(outside):
+            reach = MARGIN_WIDTHS * widths[outside]
+            low = np.minimum(low, (centres[outside] - reach).min(axis=0))
+            high = np.maximum(high, (centres[outside] + reach).max(axis=0))
         return (np.clip(low, self.bound_low, self.bound_high),
                 np.clip(high, self.bound_low, self.bound_high))
 

@@ -13,6 +13,11 @@ from operator_moves import arm, drive_to, teach
 GOAL_B = np.array([2.02, -0.30, 0.80])  # location B of robots/cell.toml
 
 
+def _drive_to(client: ConsoleSocket, goal: np.ndarray, timeout: float = 20.0) -> dict:
+    """Steer the GR tool to ``goal``; a halt on the way fails the test (no re-arming)."""
+    return drive_to(client, goal, timeout, rearm=False)
+
+
 def _wait_settled(client: ConsoleSocket, tolerance: float = 0.003) -> dict:
     return client.wait_for(
         lambda s: abs(s["zoom"]["actual"] - s["zoom"]["commanded"]) < tolerance, timeout=15
@@ -24,7 +29,10 @@ def test_teaching_a_zoom_offset_and_finding_it_again(server):
     client = ConsoleSocket(server.ws, token=server.login())
     try:
         arm(client)
-        teach(client, GOAL_B, zoom=-1.0, seconds=1.5)  # closer, at full deflection
+        _drive_to(client, GOAL_B)
+        _wait_settled(client)
+        # Closer, at full deflection; a halt fails the test.
+        teach(client, GOAL_B, zoom=-1.0, seconds=1.5, rearm=False, timeout=20.0)
         taught = _wait_settled(client)
         offset = taught["zoom"]["learned_offset"]
         assert offset < -0.05, f"the memory learned {offset:.3f} m"
@@ -32,10 +40,10 @@ def test_teaching_a_zoom_offset_and_finding_it_again(server):
         assert taught["zoom"]["commanded"] == pytest.approx(1.0 + offset, abs=1e-6)
         assert taught["zoom"]["actual"] == pytest.approx(taught["zoom"]["commanded"], abs=0.003)
 
-        drive_to(client, GOAL_B + np.array([-0.15, 0.45, 0.45]))  # far away: nominal zoom
+        _drive_to(client, GOAL_B + np.array([-0.15, 0.45, 0.45]))  # far away: nominal zoom
         away = _wait_settled(client)
         assert abs(away["zoom"]["learned_offset"]) < 0.1 * abs(offset)
-        back = drive_to(client, GOAL_B)
+        back = _drive_to(client, GOAL_B)
         assert back["zoom"]["learned_offset"] == pytest.approx(offset, abs=0.01 * abs(offset))
     finally:
         client.close()

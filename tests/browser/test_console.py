@@ -168,11 +168,21 @@ def test_a_stop_the_operator_did_not_ask_for_stays_in_the_notices(browser, live_
         _wait(lambda: _state(live_server)["halt_reason"] == "deadman released")
         _pad(page, buttons=[4])
         _wait(lambda: _state(live_server)["mode"] == "running")
+        page.keyboard.press("Space")  # the operator's own e-stop: no notice for it either
+        page.locator("#st-mode", has_text="estop").wait_for(timeout=5000)
+        page.get_by_role("button", name="Reset e-stop").click()
+        _wait(lambda: _state(live_server)["mode"] == "halted")
+        _pad(page)
+        _wait(lambda: _state(live_server)["halt_reason"] == "deadman released")
+        time.sleep(2.0)  # past the page's own request (STOP_ASKED_MS in static/console.js)
+        _pad(page, buttons=[4])
+        _wait(lambda: _state(live_server)["mode"] == "running")
         token = _tokens[live_server.port]
         answer = httpx.post(live_server.http + "/api/estop", headers={"Authorization": f"Bearer {token}"})
         assert answer.status_code == 200
         page.locator("#notices", has_text="e-stop: e-stop from the API by admin").wait_for(timeout=5000)
         assert page.locator("#notices li", has_text="deadman released").count() == 0
+        assert page.locator("#notices li", has_text="e-stop: ").count() == 1, "only the API's"
         assert not problems, problems
     finally:
         context.close()

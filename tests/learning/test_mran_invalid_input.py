@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from app.learning import MRAN, MRANError
+from app.learning.packed_symmetric import pack
 
 MODES = ["local", "global"]
 
@@ -232,6 +233,32 @@ def test_a_covariance_that_is_not_positive_semi_definite_is_refused(mode):
     again = MRAN.from_state(state)  # the state as learnt: a covariance up to round-off
     again.learn_error(net.units().centres[0], 0.05)
     assert np.isfinite(again.predict_one(net.units().centres[0]))
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_a_step_along_a_direction_where_p_is_no_covariance_is_not_taken(mode):
+    """A covariance within the import check's round-off jitter, yet indefinite along the
+    gradient at one input (a huge variance, a tiny R): the square root of R + aᵀPa would
+    fail in a control tick. The step is not taken; the network stays as it was."""
+    net = MRAN.from_units(np.array([[1.9, 0.0, 1.0]]), np.full((1, 3), 0.1), np.array([0.2]),
+                          ekf=mode, r=1e-12, q=0.0)
+    x = np.array([1.95, 0.05, 1.05])
+    _, d, phi = net._layer.responses(x)
+    along = net._layer.gradient(0, d, phi)
+    along /= np.linalg.norm(along)
+    # One unit, no bias: the global P has the local block's order [α, μ, σ].
+    P = 1e6 * (np.eye(7) - np.outer(along, along)) - 5e-4 * np.outer(along, along)
+    state = net.to_state()
+    packed = pack(P[None])[0].tolist()
+    if mode == "local":
+        state["state"]["covariance"]["blocks"] = [packed]
+    else:
+        state["state"]["covariance"]["packed"] = packed
+    loaded = MRAN.from_state(json.loads(json.dumps(state)))  # within the jitter: accepted
+    before = loaded.predict_one(x)
+    loaded.learn_error(x, 0.01)
+    assert loaded.predict_one(x) == before
+    assert loaded.to_state()["state"]["covariance"] == state["state"]["covariance"]
 
 
 @pytest.mark.parametrize("state", [None, [], "mran", 3])

@@ -80,6 +80,15 @@ def test_waiting_for_a_first_input_is_no_fault_to_report():
     assert first.halt_reason == "release and press the deadman to resume"
 
 
+def test_a_new_controller_is_not_shown_the_fault_of_the_last_session():
+    supervisor, releases = _armed()
+    supervisor.evaluate(0.2, _sample(0.05, True), True, 0, releases)  # stale: a fault
+    supervisor.evaluate(0.3, None, False, 0, releases)  # the controller left
+    supervisor.evaluate(100.0, None, True, 0, releases)  # another took control
+    first = supervisor.evaluate(100.01, _sample(100.01, True), True, 0, releases)
+    assert first.halt_reason == "release and press the deadman to resume"
+
+
 def test_an_estop_reset_shows_no_earlier_fault():
     supervisor, releases = _armed()
     supervisor.evaluate(0.2, _sample(0.05, True), True, 0, releases)

@@ -34,7 +34,7 @@ from app.runtime.control_port import (
     SetOperator,
     SubmitInput,
 )
-from app.runtime.process_control import ESTOP_CONFIRM_S, ProcessControl
+from app.runtime.process_control import ESTOP_CONFIRM_S, READER_LAG_LIMIT_S, ProcessControl
 from app.service import Service
 from app.settings import Settings
 
@@ -210,12 +210,12 @@ def test_a_reader_behind_on_a_speaking_child_is_not_a_hung_core(service: Service
     control._accept = held_accept
     try:
         assert reading.wait(1.0)
-        held_at = time.monotonic()
+        last_read = control._received_at  # [s] monotonic: the reader holds from here on
         time.sleep(0.3)  # well past 3 periods + 50 ms without a state read
         assert control.running
         assert _state(service).snapshot.decision.halt_reason != NOT_RESPONDING
         wait_until(lambda: not control.running, timeout=2.0)  # over the lag limit
-        assert time.monotonic() - held_at >= 0.9
+        assert time.monotonic() - last_read >= READER_LAG_LIMIT_S, "not before the lag limit"
         assert _state(service).snapshot.decision.halt_reason == NOT_RESPONDING
     finally:
         control._accept = accept

@@ -141,8 +141,10 @@ def test_a_narrow_unit_between_grid_points_shows_its_full_peak() -> None:
     assert "+12.0 cm" in picture.title
 
 
-def test_units_within_the_work_volume_keep_the_grid_on_it() -> None:
-    network = MRAN.from_units(np.array([[1.92, 0.0, 1.0]]), np.full((1, 3), 0.05),
+@pytest.mark.parametrize("width_m", [0.05, 0.2])  # 0.2 m: the product preset's first width
+def test_units_within_the_work_volume_keep_the_grid_on_it(width_m: float) -> None:
+    """Also a unit wider than the work volume's depth: the grid keeps its fine spacing."""
+    network = MRAN.from_units(np.array([[1.92, 0.0, 1.0]]), np.full((1, 3), width_m),
                               np.array([0.05]))
     grid = FieldPicture.compute(FieldRegion.around(LOW, HIGH), network, ("ada", "gripper"), 1).grid
     np.testing.assert_allclose(grid.low, LOW)
