@@ -115,10 +115,8 @@ class ControlCore:
         return None
 
     def memory_facts(self, operator: str, tool: str) -> MemoryFacts:
-        """The unit count and revisions of one key's memory."""
-        return MemoryFacts(self.memory.n_units(operator, tool), self.memory.revision(operator, tool),
-                           self.writer.committed_revision(operator, tool),
-                           self.memory.is_full(operator, tool))
+        """The unit count and revisions of one key's memory (read together)."""
+        return MemoryFacts(*self.writer.facts(operator, tool))
 
 
 def as_control_error(error: BaseException) -> CoreError:

@@ -120,6 +120,14 @@ class MemoryWriter:
         with self._lock:
             return self._committed.get((operator, tool), 0)
 
+    def facts(self, operator: str, tool: str) -> tuple[int, int, int, bool]:
+        """The live memory's unit count, its revision, the committed revision and whether
+        it is full, read together: a reload installs a network and reports its revision
+        in one step, so a state never shows one without the other."""
+        with self._lock:
+            return (self.memory.n_units(operator, tool), self.memory.revision(operator, tool),
+                    self._committed.get((operator, tool), 0), self.memory.is_full(operator, tool))
+
     def set_committed(self, operator: str, tool: str, revision: int) -> None:
         """Report ``revision`` as the committed one (a revision committed elsewhere)."""
         with self._lock:
@@ -278,9 +286,10 @@ class MemoryWriter:
                 state.revision = record.revision if record is not None else 0
                 state.base, state.base_known = _network(record), True
                 state.live_behind = True
-                self.set_committed(*key, state.revision)
             if state.live_behind:
-                self._move_live(key)
+                self._move_live(key)  # and reports the revision committed with it
+            else:
+                self.set_committed(*key, state.revision)
         except Exception as error:
             log.warning("could not load the memory of %s for %s (tried again in %.0f s): %s",
                         *key, RETRY_INTERVAL, error)
@@ -300,7 +309,12 @@ class MemoryWriter:
             net = net or self.memory.new_network()
             entry.replay(net)
             through = entry.revision
-        self.run_between_ticks(lambda: self.memory.install(*key, net, through))
+        def install() -> None:  # the network and its revision at once (see :meth:`facts`)
+            with self._lock:
+                self.memory.install(*key, net, through)
+                self._committed[key] = state.revision
+
+        self.run_between_ticks(install)
         state.live_behind = False
 
     def _give_up(self) -> None:

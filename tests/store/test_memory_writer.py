@@ -134,6 +134,27 @@ def test_corrections_trained_while_a_newer_memory_is_installed_are_kept(
     assert b.memory.calc("admin", TOOL, P2) > 0.02
 
 
+def test_a_reload_reports_the_new_revision_only_once_the_live_memory_holds_it(
+        cells: tuple[Cell, Cell]) -> None:
+    """A state reads the committed revision and the live memory's units apart: between the
+    two, it must never say the new revision with the old (here: empty) network."""
+    a, b = cells
+    assert a.teach(P1, -0.02, 10) == 10
+    seen: list[tuple[int, int]] = []  # (committed revision, live units) when B installs
+    install = b.writer.run_between_ticks
+
+    def between_ticks(change):
+        seen.append((b.writer.committed_revision("admin", TOOL), b.memory.n_units("admin", TOOL)))
+        install(change)
+        seen.append((b.writer.committed_revision("admin", TOOL), b.memory.n_units("admin", TOOL)))
+
+    b.writer.run_between_ticks = between_ticks
+    assert b.writer.reload("admin", TOOL) == 10
+    assert seen[0] == (0, 0), "the new revision reported before the network was installed"
+    assert seen[-1][1] > 0
+    assert b.writer.committed_revision("admin", TOOL) == 10
+
+
 def test_a_commit_the_database_refuses_is_kept_and_committed_later(cells: tuple[Cell, Cell],
                                                                    url: str) -> None:
     a, _ = cells
