@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from console_socket import ConsoleSocket
+
+STALE_INPUT = "input older than"  # in the reason of the loop's stale-input halt
 
 
 @dataclass(frozen=True)
@@ -27,16 +30,30 @@ def arm(client: ConsoleSocket, timeout: float = 10.0) -> dict:
     return client.wait_for(lambda s: s["mode"] == "running", timeout=timeout)
 
 
+#: What a test re-arms after: any halt (True), none (False: a halt fails it), or only the
+#: loop's stale-input halt ("stale": late input of a loaded test machine, which the loop
+#: rightly stops on; any other halt fails it).
+Rearm = bool | Literal["stale"]
+
+
+def _rearmed(client: ConsoleSocket, state: dict, rearm: Rearm) -> bool:
+    """Re-arm after the halt ``state`` shows if ``rearm`` allows it (True), else fail."""
+    reason = state["halt_reason"] or ""
+    if rearm is True or (rearm == "stale" and STALE_INPUT in reason):
+        arm(client)
+        return True
+    raise AssertionError(f"halted: {reason} (at {state['gr']['tool_position']}, late ticks "
+                         f"{state['late_ticks']})")
+
+
 def drive_to(client: ConsoleSocket, goal: np.ndarray, timeout: float = 30.0, *,
-             rearm: bool = True) -> dict:
-    """Steer the GR tool to ``goal`` [m] with the joystick, as an operator would; with
-    ``rearm``, re-arming after a halt (on a loaded machine input may arrive late, and the
-    loop halts), else a halt fails the drive when its time is up."""
+             rearm: Rearm = True) -> dict:
+    """Steer the GR tool to ``goal`` [m] with the joystick, as an operator would,
+    re-arming after a halt as ``rearm`` allows (see :data:`Rearm`)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         state = client.state
-        if rearm and state["mode"] == "halted":
-            arm(client)
+        if state["mode"] == "halted" and _rearmed(client, state, rearm):
             continue
         error = goal - np.array(state["gr"]["tool_position"])
         if np.linalg.norm(error) < 0.004:
@@ -66,21 +83,20 @@ def wait_committed(client: ConsoleSocket, quiet: float = 0.8, timeout: float = 1
 
 
 def teach(client: ConsoleSocket, place: np.ndarray, zoom: float, seconds: float, *,
-          rearm: bool = True, timeout: float = 30.0) -> Taught:
+          rearm: Rearm = True, timeout: float = 30.0) -> Taught:
     """Drive to ``place``, push the zoom axis to ``zoom`` for ``seconds`` of running time,
-    let go, and wait until the correction is committed. With ``rearm``, a halt on the way
-    or during the push (a loaded machine's late input) is re-armed and the push goes on;
-    else a halt fails. Fails when the memory did not learn the push."""
+    let go, and wait until the correction is committed. A halt on the way or during the
+    push is re-armed as ``rearm`` allows (see :data:`Rearm`), and the push goes on. Fails
+    when the memory did not learn the push."""
     drive_to(client, place, timeout, rearm=rearm)
     pushed, halts = 0.0, 0  # [s] of push while running; halts met on the way
     deadline = time.monotonic() + 10.0 * seconds + 10.0
     while pushed < seconds:
         assert time.monotonic() < deadline, f"{halts} halts while pushing the zoom at {place}"
-        if client.state["mode"] == "halted":
-            state = client.state
-            assert rearm, f"halted while pushing the zoom at {place}: {state['halt_reason']}"
+        state = client.state
+        if state["mode"] == "halted":
             halts += 1
-            arm(client)
+            _rearmed(client, state, rearm)
         client.set_input(deadman=True, zoom=zoom)
         began = time.monotonic()
         time.sleep(0.02)

@@ -244,9 +244,9 @@ class ProcessControl:
             decision = Decision(mode="halted", halt_reason=NOT_RESPONDING, joystick=NEUTRAL)
         if decision is None:
             return state
-        estop_by = latch.by if latch is not None else snapshot.estop_by
-        return CoreState(dataclasses.replace(snapshot, decision=decision, estop_by=estop_by),
-                         state.memory)
+        if latch is not None:  # latched here: by whom, and not reset (the child may lag)
+            snapshot = dataclasses.replace(snapshot, estop_by=latch.by, estop_reset_by=None)
+        return CoreState(dataclasses.replace(snapshot, decision=decision), state.memory)
 
     # -- life ---------------------------------------------------------------------------
     def start(self, resume: tuple[np.ndarray, np.ndarray] | None = None,

@@ -230,21 +230,26 @@ def test_a_packet_without_delay_in_a_session_is_dropped_and_keeps_the_start_pose
         controller.sendto(build_robot_packet(100, pose, pose, 0), fr.address)
         assert parse_sensor_answer(controller.recv(4096)).ipoc == "100"  # the session is up
         fr.command_positions(fr.read_positions() + np.radians([2.0, 0, 0, 0, 0, 0]))
-        time.sleep(CYCLE_S)  # a controller's next packet comes a cycle later (the step scales with it)
-        controller.sendto(build_robot_packet(104, pose, pose, 0), fr.address)
-        moving = parse_sensor_answer(controller.recv(4096)).corrections["A1"]
+        ipoc, moving = 100, 0.0
+        for _ in range(50):  # a controller's packets a cycle apart (the step scales with it),
+            time.sleep(CYCLE_S)  # until the command has reached the answering process
+            ipoc += 4
+            controller.sendto(build_robot_packet(ipoc, pose, pose, 0), fr.address)
+            moving = parse_sensor_answer(controller.recv(4096)).corrections["A1"]
+            if moving > 0.0:
+                break
         assert moving > 0.0  # the correction ramps toward the command
         elsewhere = dict.fromkeys(ARM_AXES, 30.0)
         controller.settimeout(0.3)
-        controller.sendto(_without_delay(108, elsewhere), fr.address)
+        controller.sendto(_without_delay(ipoc + 4, elsewhere), fr.address)
         with pytest.raises(TimeoutError):
             controller.recv(4096)  # dropped: the robot holds its last correction (HOLDON)
         controller.settimeout(2.0)
         time.sleep(CYCLE_S)
-        controller.sendto(build_robot_packet(112, pose, pose, 1), fr.address)
+        controller.sendto(build_robot_packet(ipoc + 8, pose, pose, 1), fr.address)
         answer = parse_sensor_answer(controller.recv(4096))
     status = fr.link_status()
-    assert answer.ipoc == "112" and answer.corrections["A1"] >= moving  # the same session goes on
+    assert answer.ipoc == str(ipoc + 8) and answer.corrections["A1"] >= moving  # the session goes on
     assert status["sessions"] == 1 and status["dropped_malformed"] == 1
     assert fr.start_pose() == pytest.approx([1.0] * 6)  # not the packet without Delay's pose
     assert fr.read_positions() == pytest.approx(np.radians([1.0] * 6))

@@ -140,6 +140,18 @@ def test_the_estop_latches_in_the_child(service: Service) -> None:
     assert service.control.ask(ResetEStop()) is False, "no latch left"
 
 
+def test_an_estop_after_a_reset_reads_as_not_reset_at_once(service: Service) -> None:
+    """The web side's latch shows before the child's state does: not with the last reset."""
+    service.control.estop("first", by="carol")
+    wait_until(lambda: service.control._state.snapshot.decision.mode == "estop")
+    service.control.reset_estop(by="bob")
+    wait_until(lambda: _state(service).snapshot.estop_reset_by == "bob")
+    service.control.estop("again", by="bob")
+    snapshot = _state(service).snapshot  # at once: the web side's latch
+    assert snapshot.decision.mode == "estop" and snapshot.decision.halt_reason == "again"
+    assert snapshot.estop_by == "bob" and snapshot.estop_reset_by is None
+
+
 def test_an_estop_reset_at_once_does_not_kill_the_child(service: Service) -> None:
     """An e-stop released before any state showed it (within one tick) was still carried
     out by the child, in order: its watch must not take the silence for a hang."""
