@@ -252,18 +252,22 @@ class MemoryWriter:
             state.revision, state.base, state.base_known = revision, base, True
             state.included = corrections[-1].memory_revision  # the live memory's revision
             state.pending = []
+            if not merged:  # the live memory holds these corrections already
+                self.memory.drop_journal(operator, tool, state.included)
+                self.set_committed(operator, tool, revision)
+                return
+            # Merged: the revision is reported with the merged network's install (or by the
+            # reload after it), never before the live memory holds it.
+            self.merges += 1
+            log.info("merged %d corrections of %s for %s onto another cell's revision %d",
+                     len(corrections), operator, tool, stored)
+            state.live_behind = True
+            try:
+                self._move_live(key)
+            except Exception:  # the loop did not take it in time: again at the next turn
+                log.exception("could not move the live memory of %s for %s", operator, tool)
+                self.request_reload(operator, tool)
             self.memory.drop_journal(operator, tool, state.included)
-            self.set_committed(operator, tool, revision)
-            if merged:
-                self.merges += 1
-                log.info("merged %d corrections of %s for %s onto another cell's revision %d",
-                         len(corrections), operator, tool, stored)
-                state.live_behind = True
-                try:
-                    self._move_live(key)
-                except Exception:  # the loop did not take it in time: again at the next turn
-                    log.exception("could not move the live memory of %s for %s", operator, tool)
-                    self.request_reload(operator, tool)
             return
         self._failed(f"the memory of {operator} for {tool} changed {CONFLICT_ATTEMPTS} times "
                      "in a row while committing", exc_info=False)

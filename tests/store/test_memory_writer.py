@@ -155,6 +155,22 @@ def test_a_reload_reports_the_new_revision_only_once_the_live_memory_holds_it(
     assert b.writer.committed_revision("admin", TOOL) == 10
 
 
+def test_a_merged_commit_reports_its_revision_only_with_the_merged_network(
+        cells: tuple[Cell, Cell]) -> None:
+    a, b = cells
+    assert a.teach(P1, -0.02, 10) == 10
+    seen: list[int] = []  # the committed revision B reports when it installs the merge
+    install = b.writer.run_between_ticks
+
+    def between_ticks(change):
+        seen.append(b.writer.committed_revision("admin", TOOL))
+        install(change)
+
+    b.writer.run_between_ticks = between_ticks
+    assert b.teach(P2, 0.02, 4) == 14 and b.writer.merges == 1
+    assert seen == [0], "the merged revision reported before the merged network was installed"
+
+
 def test_a_commit_the_database_refuses_is_kept_and_committed_later(cells: tuple[Cell, Cell],
                                                                    url: str) -> None:
     a, _ = cells
