@@ -102,6 +102,7 @@ class ControlLoop:
         self.worst_lateness = 0.0
         self.consecutive_misses = 0
         self.ticks = 0
+        self._thread_tick_at: float | None = None  # [s] monotonic, of the thread's last tick
         self._compute = np.zeros(COMPUTE_HISTORY)  # [s] ring of the latest ticks' compute
         self._compute_cpu = np.zeros(COMPUTE_HISTORY)  # [s] the same, thread CPU time
         # Whether the tool was visible, over the last minute of ticks (a ring and its count).
@@ -247,6 +248,7 @@ class ControlLoop:
         if self.realtime_priority > 0:
             self._raise_priority()
         clock = time.perf_counter
+        self._thread_tick_at = None  # the first tick measures no gap
         start = clock()
         deadline = start + self.period
         while not self._stop.is_set():
@@ -299,12 +301,17 @@ class ControlLoop:
         began = time.perf_counter()
         began_cpu = time.thread_time()
         now = time.monotonic()
+        gap = 0.0  # [s] since the thread's last tick (a tick by hand measures none)
+        if start is not None:
+            if self._thread_tick_at is not None:
+                gap = now - self._thread_tick_at
+            self._thread_tick_at = now
         latest = self._latest_input
         controller = self.camera.controller
         robot_fault = controller.fr_driver.fault or controller.gr_driver.fault
         decision = self.supervisor.evaluate(
             now, latest, self._controller_connected, self.consecutive_misses, self._releases,
-            robot_fault,
+            robot_fault, gap,
         )
         operator, tool = self.operator, self.tool
         report = self.camera.tick(

@@ -9,6 +9,8 @@ the memory learns, only while all of these hold:
   input timeout by the server's clock);
 - that input holds the deadman;
 - the loop has not missed its deadline too many ticks in a row;
+- the loop has not stalled: no gap between two ticks longer than
+  :func:`silence_limit_s` (a process starved of the CPU, stopped or swapping);
 - after any halt other than a released deadman, the deadman has been released and
   pressed again (re-arming), so that a reconnecting client with a stuck button, or a
   reset e-stop, never restarts motion by itself.
@@ -25,6 +27,13 @@ from typing import Literal
 from app.loop.joystick import NEUTRAL, JoystickInput
 
 Mode = Literal["running", "halted", "estop"]
+
+
+def silence_limit_s(rate_hz: float) -> float:
+    """The longest gap [s] between two ticks of a loop at ``rate_hz`` [Hz]: three periods
+    plus 50 ms. A loop that stalls longer halts, and the web side shows a control process
+    silent for longer as not responding."""
+    return 3.0 / rate_hz + 0.05
 
 
 @dataclass(frozen=True)
@@ -53,15 +62,19 @@ class Decision:
 class SafetySupervisor:
     """Decides, every tick, between running, halted and e-stop."""
 
-    def __init__(self, input_timeout: float, deadline_misses_halt: int) -> None:
+    def __init__(self, input_timeout: float, deadline_misses_halt: int,
+                 stall_limit: float = float("inf")) -> None:
         self.input_timeout = input_timeout  # [s]
         self.deadline_misses_halt = deadline_misses_halt
+        self.stall_limit = stall_limit  # [s] a longer gap between ticks halts (inf: never)
         self._estop_reason: str | None = None
         self.estop_by: str | None = None  # who latched the last e-stop (None: the system)
         self.estop_reset_by: str | None = None  # who reset it (None while latched)
         self._needs_rearm = True
         self._releases_at_halt = 0  # re-armed once more releases than this were seen
-        self._halt_cause: str | None = None  # the fault that stopped motion, until re-armed
+        # The faults since motion last ran (the first, which stopped it, and the latest),
+        # until re-armed.
+        self._halt_causes: tuple[str, str] | None = None
 
     def estop(self, reason: str = "e-stop", by: str | None = None) -> None:
         """Latch an e-stop; the first reason (and who gave it: ``by``) is kept."""
@@ -79,7 +92,7 @@ class SafetySupervisor:
         if was_latched:
             self.estop_reset_by = by
         self._estop_reason = None
-        self._halt_cause = None  # the e-stop and its reset are shown on their own
+        self._halt_causes = None  # the e-stop and its reset are shown on their own
         self._needs_rearm = True
         self._releases_at_halt = 2**62
         return was_latched
@@ -92,6 +105,7 @@ class SafetySupervisor:
         consecutive_misses: int,
         releases: int,
         robot_fault: str | None = None,
+        gap: float = 0.0,
     ) -> Decision:
         """The decision for the tick starting at ``now`` [s, monotonic].
 
@@ -99,7 +113,10 @@ class SafetySupervisor:
         needs one received after the halt, even if the loop never sampled it.
         ``robot_fault`` is a robot driver's reason not to move (a lost RSI link, a refused
         command): it halts like stale input, and motion needs the deadman re-pressed after
-        it clears.
+        it clears. ``gap`` [s] is the time since the previous tick began: a loop that
+        stalled for longer than :attr:`stall_limit` halts the same way, because motion
+        after a stall the web side showed as "not responding" needs the operator's
+        deliberate restart.
         """
         if self._estop_reason is not None:
             return Decision("estop", self._estop_reason, NEUTRAL)
@@ -108,6 +125,8 @@ class SafetySupervisor:
         reason = None
         if robot_fault is not None:
             reason = robot_fault
+        elif gap > self.stall_limit:
+            reason = f"control loop stalled for {gap * 1000:.0f} ms"
         elif consecutive_misses >= self.deadline_misses_halt:
             reason = f"{consecutive_misses} control deadlines missed in a row"
         elif not controller_connected:
@@ -121,17 +140,24 @@ class SafetySupervisor:
             self._releases_at_halt = releases
             # A fault is named until re-armed; waiting for a controller or its first input
             # is none, and clears an earlier session's fault.
-            self._halt_cause = reason if controller_connected and latest is not None else None
+            if not controller_connected or latest is None:
+                self._halt_causes = None
+            else:
+                first = self._halt_causes[0] if self._halt_causes else reason
+                self._halt_causes = (first, reason)
             return Decision("halted", reason, NEUTRAL)
         assert latest is not None
         if self._needs_rearm and releases > self._releases_at_halt:
             self._needs_rearm = False
-            self._halt_cause = None
+            self._halt_causes = None
         if not latest.joystick.deadman:
             return Decision("halted", "deadman released", NEUTRAL)
         if self._needs_rearm:
             # The cause stays in the reason: a stale-input halt lasts one tick, and an
             # operator who sees only "release and press" never learns why motion stopped.
-            cause = f"{self._halt_cause}; " if self._halt_cause else ""
+            cause = ""
+            if self._halt_causes is not None:
+                first, last = self._halt_causes
+                cause = f"{first}; " if first == last else f"{first}, then {last}; "
             return Decision("halted", f"{cause}release and press the deadman to resume", NEUTRAL)
         return Decision("running", None, latest.joystick)

@@ -26,7 +26,7 @@ from app.loop.control_loop import ControlLoop
 from app.loop.correction_recorder import CorrectionRecorder
 from app.loop.learning_camera import LearningCamera, ZoomParameters
 from app.loop.link_monitor import LinkMonitor
-from app.loop.safety import SafetySupervisor
+from app.loop.safety import SafetySupervisor, silence_limit_s
 from app.runtime.control_port import (
     Command,
     CoreError,
@@ -184,7 +184,8 @@ def build_control_core(settings: Settings, repository: Repository, cell: CellMod
         err_threshold=settings.err_threshold_m,
         train_every=settings.train_every,
     )
-    supervisor = SafetySupervisor(settings.input_timeout_ms / 1000.0, settings.deadline_misses_halt)
+    supervisor = SafetySupervisor(settings.input_timeout_ms / 1000.0, settings.deadline_misses_halt,
+                                  silence_limit_s(settings.control_rate_hz))
     # A row with a name the rule refuses (stored before it) never stops the service.
     operators = [o for o in repository.operators() if is_operator_name(o.name)]
     loop = ControlLoop(

@@ -39,7 +39,7 @@ from multiprocessing.reduction import ForkingPickler
 import numpy as np
 
 from app.loop.joystick import NEUTRAL
-from app.loop.safety import Decision
+from app.loop.safety import Decision, silence_limit_s
 from app.runtime import control_child
 from app.runtime.control_child import Answered, Asked, Failed, InputApplied, Ready, Refused
 from app.runtime.control_port import (
@@ -156,7 +156,7 @@ class ProcessControl:
 
     def __init__(self, settings: Settings) -> None:
         self.settings = settings
-        self.stale_after_s = 3.0 / settings.control_rate_hz + 0.05  # [s]
+        self.stale_after_s = silence_limit_s(settings.control_rate_hz)  # [s]
         self._context = multiprocessing.get_context("spawn")
         self._process: multiprocessing.process.BaseProcess | None = None
         self._commands: Connection | None = None

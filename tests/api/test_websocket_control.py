@@ -14,9 +14,9 @@ GOAL_B = np.array([2.02, -0.30, 0.80])  # location B of robots/cell.toml
 
 
 def _drive_to(client: ConsoleSocket, goal: np.ndarray, timeout: float = 20.0) -> dict:
-    """Steer the GR tool to ``goal``; a halt on the way fails the test, but for the stale-
-    input halt a loaded test machine's late input rightly causes (re-armed)."""
-    return drive_to(client, goal, timeout, rearm="stale")
+    """Steer the GR tool to ``goal``; a halt on the way fails the test, but for those a
+    loaded test machine rightly causes (late input, a starved loop: re-armed)."""
+    return drive_to(client, goal, timeout, rearm="starved")
 
 
 def _wait_settled(client: ConsoleSocket, tolerance: float = 0.003) -> dict:
@@ -32,8 +32,8 @@ def test_teaching_a_zoom_offset_and_finding_it_again(server):
         arm(client)
         _drive_to(client, GOAL_B)
         _wait_settled(client)
-        # Closer, at full deflection; a halt but for stale input fails the test.
-        teach(client, GOAL_B, zoom=-1.0, seconds=1.5, rearm="stale", timeout=20.0)
+        # Closer, at full deflection; a halt but for a loaded machine's fails the test.
+        teach(client, GOAL_B, zoom=-1.0, seconds=1.5, rearm="starved", timeout=20.0)
         taught = _wait_settled(client)
         offset = taught["zoom"]["learned_offset"]
         assert offset < -0.05, f"the memory learned {offset:.3f} m"

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from app.loop.joystick import JoystickInput
-from app.loop.safety import InputSample, SafetySupervisor
+from app.loop.safety import InputSample, SafetySupervisor, silence_limit_s
 
 TIMEOUT = 0.1  # [s]
 
@@ -53,6 +53,29 @@ def test_stale_input_halts_and_needs_a_fresh_press():
     assert supervisor.evaluate(0.27, _sample(0.27, True), True, 0, releases + 1).move
 
 
+def test_a_stalled_loop_halts_even_on_fresh_input_and_needs_a_fresh_press():
+    """A process starved or stopped for longer than the web side's silence limit: the
+    input drained on resuming is fresh, yet motion waits for the operator's re-press."""
+    limit = silence_limit_s(100.0)
+    assert limit == 0.08
+    supervisor = SafetySupervisor(TIMEOUT, 100, stall_limit=limit)
+    supervisor.evaluate(0.0, _sample(0.0, False), True, 0, releases=1)
+    assert supervisor.evaluate(0.01, _sample(0.01, True), True, 0, 1, gap=limit).move, \
+        "a gap of the limit itself is no stall"
+    stalled = supervisor.evaluate(0.5, _sample(0.5, True), True, 0, 1, gap=0.49)
+    assert not stalled.move and stalled.halt_reason == "control loop stalled for 490 ms"
+    held = supervisor.evaluate(0.51, _sample(0.51, True), True, 0, 1, gap=0.01)
+    assert held.halt_reason == ("control loop stalled for 490 ms; release and press the "
+                                "deadman to resume")
+    supervisor.evaluate(0.52, _sample(0.52, False), True, 0, 2, gap=0.01)
+    assert supervisor.evaluate(0.53, _sample(0.53, True), True, 0, 2, gap=0.01).move
+
+
+def test_without_a_stall_limit_no_gap_halts():
+    supervisor, releases = _armed()
+    assert supervisor.evaluate(5.0, _sample(5.0, True), True, 0, releases, gap=5.0).move
+
+
 def test_the_fault_that_halted_stays_in_the_reason_until_re_armed():
     """A stale-input halt lasts one tick; the reason the operator reads afterwards says it."""
     supervisor, releases = _armed()
@@ -70,6 +93,21 @@ def test_the_fault_that_halted_stays_in_the_reason_until_re_armed():
     supervisor.evaluate(0.32, _sample(0.32, False), True, 0, releases + 2)
     again = supervisor.evaluate(0.33, _sample(0.33, True), True, 0, releases + 2)
     assert again.move, "a plain release is no fault: nothing to re-arm"
+
+
+def test_the_reason_names_the_first_fault_and_the_latest_until_re_armed():
+    supervisor = SafetySupervisor(TIMEOUT, 100, stall_limit=0.08)
+    supervisor.evaluate(0.0, _sample(0.0, False), True, 0, releases=1)
+    assert supervisor.evaluate(0.01, _sample(0.01, True), True, 0, 1).move
+    stalled = supervisor.evaluate(0.31, _sample(0.01, True), True, 0, 1, gap=0.3)
+    assert stalled.halt_reason == "control loop stalled for 300 ms"
+    late = supervisor.evaluate(0.32, _sample(0.01, True), True, 0, 1, gap=0.01)
+    assert late.halt_reason == "input older than 100 ms", "a halting tick says what halts it now"
+    held = supervisor.evaluate(0.33, _sample(0.33, True), True, 0, 1, gap=0.01)
+    assert held.halt_reason == ("control loop stalled for 300 ms, then input older than "
+                                "100 ms; release and press the deadman to resume")
+    supervisor.evaluate(0.34, _sample(0.34, False), True, 0, 2, gap=0.01)
+    assert supervisor.evaluate(0.35, _sample(0.35, True), True, 0, 2, gap=0.01).move
 
 
 def test_waiting_for_a_first_input_is_no_fault_to_report():

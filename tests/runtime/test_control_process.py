@@ -3,6 +3,7 @@ states out, typed errors, and a web side that a hung or dead core cannot stall."
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import signal
@@ -207,6 +208,65 @@ def test_a_stopped_core_reads_as_halted_and_an_estop_kills_it(service: Service) 
     assert after.decision.mode == "halted"
 
 
+def test_a_core_stopped_for_a_moment_resumes_halted_without_a_jump(service: Service) -> None:
+    """SIGSTOP the control process for 0.3 s while the operator drives, then SIGCONT: the
+    web side shows it as not responding meanwhile; once resumed, the core halts on its own
+    ("stalled"), although the input it finds is fresh, moves no axis faster than it did
+    while running, and moves again only after the deadman is released and pressed."""
+    control = service.control
+    control.send(SetControllerConnected(True))
+    held = threading.Event()  # the operator's deadman
+    stop = threading.Event()
+
+    def operator() -> None:  # fresh input at 50 Hz throughout, as a console sends it
+        seq = 0
+        while not stop.is_set():
+            seq += 1
+            _send(service, seq, deadman=held.is_set(), y=1.0 if held.is_set() else 0.0)
+            time.sleep(0.02)
+
+    feeder = threading.Thread(target=operator, daemon=True)
+    feeder.start()
+    try:
+        wait_until(lambda: _state(service).snapshot.decision.halt_reason == "deadman released")
+        held.set()
+        wait_until(lambda: _state(service).snapshot.decision.mode == "running")
+        running = [_state(service).snapshot]
+        while len(running) < 20:  # the GR's largest step per tick while at speed
+            time.sleep(0.02)
+            running.append(_state(service).snapshot)
+        step = max(np.abs(b.report.cell.gr_q - a.report.cell.gr_q).max() / (b.tick - a.tick)
+                   for a, b in itertools.pairwise(running[5:]) if b.tick > a.tick)
+        assert step > 1e-5, "the robot was moving"
+
+        os.kill(control.pid, signal.SIGSTOP)
+        try:
+            wait_until(lambda: _state(service).snapshot.decision.halt_reason == NOT_RESPONDING,
+                       timeout=1.0)
+            last = control._state.snapshot  # the child's last word before it stopped
+            time.sleep(0.3)
+        finally:
+            os.kill(control.pid, signal.SIGCONT)
+        wait_until(lambda: _state(service).snapshot.decision.halt_reason != NOT_RESPONDING)
+        resumed = _state(service).snapshot
+        assert resumed.decision.mode == "halted", "the first state after the stop"
+        moved = np.abs(resumed.report.cell.gr_q - last.report.cell.gr_q).max()
+        assert moved <= step * (resumed.tick - last.tick) * 1.01 + 1e-9, "a jump on resuming"
+
+        time.sleep(0.3)  # fresh input, the deadman held all along
+        still = _state(service).snapshot.decision
+        assert still.mode == "halted" and "release and press the deadman" in still.halt_reason
+        # The stall comes first; input the child had not read yet may have come next.
+        assert still.halt_reason.startswith("control loop stalled for"), still.halt_reason
+        held.clear()
+        wait_until(lambda: _state(service).snapshot.decision.halt_reason == "deadman released")
+        held.set()
+        wait_until(lambda: _state(service).snapshot.decision.mode == "running")
+    finally:
+        stop.set()
+        feeder.join()
+
+
 def test_a_reader_behind_on_a_speaking_child_is_not_a_hung_core(service: Service) -> None:
     """This process starved of the CPU leaves states unread in the pipe: the child speaks,
     so it is not "not responding", until the reader is over a second behind."""
@@ -360,7 +420,8 @@ def test_a_hung_core_stalls_nothing_on_the_web_side(tmp_path: Path) -> None:
 
             reset = httpx.post(f"{server.http}/api/estop/reset", headers=auth, timeout=30.0)
             assert reset.status_code == 200 and "restarted" in reset.json()["halt_reason"]
-            after = _fresh_state(observer)
+            # The new core's state (a socket may still deliver the old one's last states).
+            after = httpx.get(f"{server.http}/api/state", headers=auth, timeout=2.0).json()
             assert after["mode"] == "halted", after["halt_reason"]
             np.testing.assert_allclose(after["gr"]["q"], before["gr"]["q"], atol=1e-6)
             np.testing.assert_allclose(after["fr"]["q"], before["fr"]["q"], atol=1e-3)

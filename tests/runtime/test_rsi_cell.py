@@ -175,7 +175,7 @@ def test_two_real_robots_track_learn_hold_and_survive_a_lost_link(tmp_path, robo
         held = client.state
         assert held["mode"] == "halted", "motion resumed without the deadman re-pressed"
         assert held["halt_reason"].endswith("; release and press the deadman to resume")
-        assert held["halt_reason"].startswith("FR robot link lost"), "the cause of the halt is kept"
+        assert "FR robot link lost" in held["halt_reason"], "the cause of the halt is kept"
         arm(client, timeout=15)
         client.set_input(deadman=True, x=-1.0)
         time.sleep(0.8)
