@@ -18,6 +18,19 @@ def _armed() -> tuple[SafetySupervisor, int]:
     return supervisor, 1
 
 
+def _armed_with_stall_limit(limit: float) -> SafetySupervisor:
+    supervisor = SafetySupervisor(TIMEOUT, 100, stall_limit=limit)
+    supervisor.evaluate(0.0, _sample(0.0, False), True, 0, releases=1)
+    return supervisor
+
+
+def _re_armed(supervisor: SafetySupervisor, at: float, releases: int) -> bool:
+    """Release then press the deadman at ``at`` [s]: whether the press moves."""
+    supervisor.evaluate(at, _sample(at, False), True, 0, releases + 1, gap=0.01)
+    return supervisor.evaluate(at + 0.01, _sample(at + 0.01, True), True, 0, releases + 1,
+                               gap=0.01).move
+
+
 def test_nothing_moves_before_any_input_or_controller():
     supervisor = SafetySupervisor(TIMEOUT, 100)
     assert supervisor.evaluate(0.0, None, False, 0, 0).halt_reason == "no controlling connection"
@@ -58,8 +71,7 @@ def test_a_stalled_loop_halts_even_on_fresh_input_and_needs_a_fresh_press():
     input drained on resuming is fresh, yet motion waits for the operator's re-press."""
     limit = silence_limit_s(100.0)
     assert limit == 0.08
-    supervisor = SafetySupervisor(TIMEOUT, 100, stall_limit=limit)
-    supervisor.evaluate(0.0, _sample(0.0, False), True, 0, releases=1)
+    supervisor = _armed_with_stall_limit(limit)
     assert supervisor.evaluate(0.01, _sample(0.01, True), True, 0, 1, gap=limit).move, \
         "a gap of the limit itself is no stall"
     stalled = supervisor.evaluate(0.5, _sample(0.5, True), True, 0, 1, gap=0.49)
@@ -67,8 +79,7 @@ def test_a_stalled_loop_halts_even_on_fresh_input_and_needs_a_fresh_press():
     held = supervisor.evaluate(0.51, _sample(0.51, True), True, 0, 1, gap=0.01)
     assert held.halt_reason == ("control loop stalled for 490 ms; release and press the "
                                 "deadman to resume")
-    supervisor.evaluate(0.52, _sample(0.52, False), True, 0, 2, gap=0.01)
-    assert supervisor.evaluate(0.53, _sample(0.53, True), True, 0, 2, gap=0.01).move
+    assert _re_armed(supervisor, 0.52, releases=1)
 
 
 def test_without_a_stall_limit_no_gap_halts():
@@ -96,8 +107,7 @@ def test_the_fault_that_halted_stays_in_the_reason_until_re_armed():
 
 
 def test_the_reason_names_the_first_fault_and_the_latest_until_re_armed():
-    supervisor = SafetySupervisor(TIMEOUT, 100, stall_limit=0.08)
-    supervisor.evaluate(0.0, _sample(0.0, False), True, 0, releases=1)
+    supervisor = _armed_with_stall_limit(0.08)
     assert supervisor.evaluate(0.01, _sample(0.01, True), True, 0, 1).move
     stalled = supervisor.evaluate(0.31, _sample(0.01, True), True, 0, 1, gap=0.3)
     assert stalled.halt_reason == "control loop stalled for 300 ms"
@@ -106,8 +116,7 @@ def test_the_reason_names_the_first_fault_and_the_latest_until_re_armed():
     held = supervisor.evaluate(0.33, _sample(0.33, True), True, 0, 1, gap=0.01)
     assert held.halt_reason == ("control loop stalled for 300 ms, then input older than "
                                 "100 ms; release and press the deadman to resume")
-    supervisor.evaluate(0.34, _sample(0.34, False), True, 0, 2, gap=0.01)
-    assert supervisor.evaluate(0.35, _sample(0.35, True), True, 0, 2, gap=0.01).move
+    assert _re_armed(supervisor, 0.34, releases=1)
 
 
 def test_waiting_for_a_first_input_is_no_fault_to_report():
