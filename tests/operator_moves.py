@@ -11,10 +11,12 @@ from console_socket import ConsoleSocket
 
 from app.runtime.control_port import NOT_RESPONDING
 
-#: The loop's halts of a loaded test machine, which cannot keep time: input that came late,
-#: a tick that came late (the process starved of the CPU), too many late ticks in a row.
-STARVED = ("input older than", "control loop stalled for", "control deadlines missed")
-CHILD_SILENT_LIMIT_S = 5.0  # [s] a control process silent longer than this fails a test
+#: The halts of a loaded test machine, which cannot keep time: input that came late, a tick
+#: that came late (the control process starved of the CPU), too many late ticks in a row,
+#: and the web side's "not responding" (no state for over three periods), on which the
+#: control process halts too.
+STARVED = ("input older than", "control loop stalled for", "control deadlines missed",
+           NOT_RESPONDING)
 
 
 @dataclass(frozen=True)
@@ -36,27 +38,15 @@ def arm(client: ConsoleSocket, timeout: float = 10.0) -> dict:
 
 
 #: What a test re-arms after: any halt (True), none (False: a halt fails it), or only the
-#: halts of a loaded test machine ("starved", see :data:`STARVED`; any other halt fails
-#: it), which the loop rightly stops on. The web side's "not responding" (the control
-#: process silent for over three periods) is the web side's view only: a "starved" test
-#: waits until the control process speaks again (fails if it stays silent) and goes by
-#: what that state says.
+#: halts of a loaded test machine ("starved", see :data:`STARVED`), which the loop rightly
+#: stops on; any other halt fails it. Re-arming waits for the control process's own
+#: "deadman released": one that stays silent fails the test.
 Rearm = bool | Literal["starved"]
 
 
 def _rearmed(client: ConsoleSocket, state: dict, rearm: Rearm) -> bool:
     """Re-arm after the halt ``state`` shows if ``rearm`` allows it (True), else fail."""
     reason = state["halt_reason"] or ""
-    if rearm == "starved" and reason == NOT_RESPONDING:
-        try:
-            state = client.wait_for(lambda s: s["halt_reason"] != NOT_RESPONDING,
-                                    timeout=CHILD_SILENT_LIMIT_S)
-        except AssertionError:
-            raise AssertionError(f"the control process stayed silent for "
-                                 f"{CHILD_SILENT_LIMIT_S} s") from None
-        if state["mode"] != "halted":
-            return True  # its sender was held, not its loop: it ran on
-        reason = state["halt_reason"] or ""
     if rearm is True or (rearm == "starved" and any(cause in reason for cause in STARVED)):
         arm(client)
         return True

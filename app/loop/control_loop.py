@@ -123,10 +123,13 @@ class ControlLoop:
         self._latest_input = sample
 
     def set_controller_connected(self, connected: bool) -> None:
-        """Whether a controlling connection is present (a drop halts at once)."""
+        """Whether a controlling connection is present (a drop halts at once, and the
+        next controller must release and press the deadman, even if its first input
+        comes before the loop has ticked without one)."""
         self._controller_connected = connected
         if not connected:
             self._latest_input = None
+            self.supervisor.require_rearm(None)
 
     def add_ack_listener(self, listener: Callable[[int, int], None]) -> None:
         """Call ``listener(seq, tick)`` from the loop thread when input ``seq`` is applied."""

@@ -11,9 +11,11 @@ the memory learns, only while all of these hold:
 - the loop has not missed its deadline too many ticks in a row;
 - the loop has not stalled: no gap between two ticks longer than
   :func:`silence_limit_s` (a process starved of the CPU, stopped or swapping);
-- after any halt other than a released deadman, the deadman has been released and
-  pressed again (re-arming), so that a reconnecting client with a stuck button, or a
-  reset e-stop, never restarts motion by itself.
+- after any halt other than a released deadman, after a new controller took over, and
+  after the web side showed the robots halted (:meth:`SafetySupervisor.require_rearm`),
+  the deadman has been released and pressed again (re-arming), so that a reconnecting
+  client with a stuck button, a reset e-stop or a core that only seemed silent never
+  restarts motion by itself.
 
 The supervisor is a pure state machine, stepped once per control tick. It also keeps who
 latched the last e-stop and who reset it (operator names, for the state).
@@ -21,6 +23,7 @@ latched the last e-stop and who reset it (operator names, for the state).
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 from typing import Literal
 
@@ -75,6 +78,9 @@ class SafetySupervisor:
         # The faults since motion last ran (the first, which stopped it, and the latest),
         # until re-armed.
         self._halt_causes: tuple[str, str] | None = None
+        # Re-arms asked for from other threads, taken at the next tick (a deque: its
+        # append and popleft are atomic).
+        self._rearms_required: deque[str | None] = deque()
 
     def estop(self, reason: str = "e-stop", by: str | None = None) -> None:
         """Latch an e-stop; the first reason (and who gave it: ``by``) is kept."""
@@ -84,6 +90,17 @@ class SafetySupervisor:
             self.estop_reset_by = None
         self._needs_rearm = True
         self._releases_at_halt = 2**62  # only releases after the reset count
+
+    def require_rearm(self, cause: str | None) -> None:
+        """From any thread: halt at the next tick until the deadman is released and
+        pressed, as after a fault named ``cause`` (None: a new controller, which is named
+        no fault and none of the last controller's)."""
+        self._rearms_required.append(cause)
+
+    def _name_cause(self, cause: str) -> None:
+        """Name ``cause`` as the latest fault (and as the first, if it is)."""
+        first = self._halt_causes[0] if self._halt_causes else cause
+        self._halt_causes = (first, cause)
 
     def reset_estop(self, by: str | None = None) -> bool:
         """Release the latch (motion still needs the deadman re-pressed); False if none.
@@ -123,10 +140,10 @@ class SafetySupervisor:
         if self._releases_at_halt == 2**62:
             self._releases_at_halt = releases  # first tick after an e-stop or its reset
         reason = None
-        if robot_fault is not None:
-            reason = robot_fault
-        elif gap > self.stall_limit:
+        if gap > self.stall_limit:  # first: it lasts one tick, a robot fault it caused longer
             reason = f"control loop stalled for {gap * 1000:.0f} ms"
+        elif robot_fault is not None:
+            reason = robot_fault
         elif consecutive_misses >= self.deadline_misses_halt:
             reason = f"{consecutive_misses} control deadlines missed in a row"
         elif not controller_connected:
@@ -143,8 +160,16 @@ class SafetySupervisor:
             if not controller_connected or latest is None:
                 self._halt_causes = None
             else:
-                first = self._halt_causes[0] if self._halt_causes else reason
-                self._halt_causes = (first, reason)
+                self._name_cause(reason)
+        while self._rearms_required:  # after this tick's own fault: a stall comes first
+            cause = self._rearms_required.popleft()
+            self._needs_rearm = True
+            self._releases_at_halt = releases  # only a release from now on re-arms
+            if cause is None:
+                self._halt_causes = None
+            else:
+                self._name_cause(cause)
+        if reason is not None:
             return Decision("halted", reason, NEUTRAL)
         assert latest is not None
         if self._needs_rearm and releases > self._releases_at_halt:

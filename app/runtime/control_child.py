@@ -9,10 +9,10 @@ over two one-way pipes of :mod:`multiprocessing`:
 
 - ``commands`` (service to child): the boundary's notices as they are, and questions
   wrapped in :class:`Asked` with an id;
-- ``events`` (child to service): :class:`Ready` (or :class:`Failed`) once, then
-  :class:`InputApplied` from the loop thread as soon as a tick has applied an input,
-  :class:`CoreState` from a publisher thread (every tick that acknowledges input, and at
-  least every :data:`PUBLISH_INTERVAL`), and :class:`Answered` / :class:`Refused` for
+- ``events`` (child to service): :class:`Ready` (or :class:`Failed`) once, then, from a
+  publisher thread, :class:`InputApplied` as soon as a tick has applied an input and
+  :class:`CoreState` (every tick that acknowledges input, and at least every
+  :data:`PUBLISH_INTERVAL`), and :class:`Answered` / :class:`Refused` for
   each question (a reload, which waits for the database, is answered from the writer's
   thread when done, so that input keeps flowing meanwhile).
 
@@ -29,6 +29,7 @@ import signal
 import sys
 import threading
 import time
+from collections import deque
 from concurrent.futures import Future
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
@@ -46,6 +47,7 @@ from app.store.repository import Repository
 
 log = logging.getLogger(__name__)
 PUBLISH_INTERVAL = 0.008  # [s] longest time between two published snapshots (125 Hz)
+ACK_BACKLOG = 256  # acknowledgements kept while the service reads nothing (the newest)
 SWITCH_INTERVAL = 0.0002  # [s] longest a thread keeps the GIL while another waits
 
 
@@ -116,8 +118,10 @@ class EventSender:
 class SnapshotPublisher:
     """Sends the loop's states to the service from a thread of its own.
 
-    The loop only sets an event after each tick; pickling and sending happen here,
-    while the loop sleeps to its next deadline.
+    The loop only sets an event after each tick, and queues its acknowledgements; pickling
+    and sending happen here, while the loop sleeps to its next deadline. The loop thread
+    never writes to the pipe: a web server that reads its end late (starved of the CPU)
+    fills it, and a write would then stall the loop, and the robots with it.
     """
 
     def __init__(self, core: ControlCore, sender: EventSender) -> None:
@@ -125,6 +129,9 @@ class SnapshotPublisher:
         self.sender = sender
         self._wake = threading.Event()
         self._stop = threading.Event()
+        # (seq, tick) of the inputs applied, to be sent; the oldest are dropped while the
+        # service reads nothing (deque's append and popleft are atomic).
+        self._acks: deque[tuple[int, int]] = deque(maxlen=ACK_BACKLOG)
         self._thread = threading.Thread(target=self._run, name="snapshot-publisher", daemon=True)
 
     def wake(self, _snapshot: LoopSnapshot) -> None:
@@ -132,9 +139,11 @@ class SnapshotPublisher:
         self._wake.set()
 
     def acknowledge(self, seq: int, tick: int) -> None:
-        """Called by the loop thread when input ``seq`` is applied: a few bytes, sent at
-        once, so that the console's round trip does not wait for a snapshot."""
-        self.sender.send(InputApplied(seq, tick))
+        """Called by the loop thread when input ``seq`` is applied: returns at once. The
+        few bytes go out ahead of the next snapshot, so that the console's round trip
+        does not wait for one."""
+        self._acks.append((seq, tick))
+        self._wake.set()
 
     def start(self) -> None:
         """Start publishing."""
@@ -151,6 +160,9 @@ class SnapshotPublisher:
         while True:
             self._wake.wait(0.1)
             self._wake.clear()
+            while self._acks:
+                if not self.sender.send(InputApplied(*self._acks.popleft())):
+                    return
             snapshot = self.core.loop.snapshot
             stopping = self._stop.is_set()
             if snapshot is not None and snapshot.tick != last_tick:

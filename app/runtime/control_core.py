@@ -34,6 +34,7 @@ from app.runtime.control_port import (
     MemoryFacts,
     ReadTiming,
     ReloadMemory,
+    RequireRearm,
     ResetEStop,
     ResetTiming,
     SelectTool,
@@ -96,6 +97,8 @@ class ControlCore:
                     loop.set_operator(operator)
                 case LatchEStop(reason, by):
                     loop.estop(reason, by=by)
+                case RequireRearm(cause):
+                    loop.supervisor.require_rearm(cause)
                 case ResetEStop(by):
                     return loop.reset_estop(by)
                 case SelectTool(tool):

@@ -63,7 +63,15 @@ class LatchEStop:
     by: str | None = None
 
 
-Notice = SubmitInput | SetControllerConnected | SetOperator | LatchEStop
+@dataclass(frozen=True)
+class RequireRearm:
+    """Halt at the next tick and wait for the deadman released and pressed, naming
+    ``cause``: the web side showed the robots as halted for it."""
+
+    cause: str
+
+
+Notice = SubmitInput | SetControllerConnected | SetOperator | LatchEStop | RequireRearm
 
 
 # -- questions: answered by the core ---------------------------------------------------------

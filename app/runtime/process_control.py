@@ -50,6 +50,7 @@ from app.runtime.control_port import (
     Notice,
     Question,
     ReloadMemory,
+    RequireRearm,
     ResetEStop,
     SelectTool,
     SetControllerConnected,
@@ -168,6 +169,7 @@ class ProcessControl:
         self._ids = itertools.count(1)
         self._state: CoreState | None = None
         self._received_at = 0.0  # [s] monotonic, of the newest state
+        self._silence_shown = False  # a state said NOT_RESPONDING since the newest state came
         self._latch: _Latch | None = None
         self._killed_because: str | None = None
         self._ack_listeners: list[Callable[[int, int], None]] = []
@@ -242,11 +244,21 @@ class ProcessControl:
             decision = Decision(mode="estop", halt_reason=latch.reason, joystick=NEUTRAL)
         elif self._stale() and snapshot.decision.mode != "estop":
             decision = Decision(mode="halted", halt_reason=NOT_RESPONDING, joystick=NEUTRAL)
+            self._halt_as_shown()
         if decision is None:
             return state
         if latch is not None:  # latched here: by whom, and not reset (the child may lag)
             snapshot = dataclasses.replace(snapshot, estop_by=latch.by, estop_reset_by=None)
         return CoreState(dataclasses.replace(snapshot, decision=decision), state.memory)
+
+    def _halt_as_shown(self) -> None:
+        """A state now says the robots are halted, not responding: the core is told to halt
+        too and to wait for the deadman re-pressed, once per silence. A core that only
+        seemed silent (its states late, its loop running) halts at once; a stalled one
+        when it runs again (it also halts on its own then, for the stall)."""
+        if not self._silence_shown:
+            self._silence_shown = True
+            self.send(RequireRearm(NOT_RESPONDING))
 
     # -- life ---------------------------------------------------------------------------
     def start(self, resume: tuple[np.ndarray, np.ndarray] | None = None,
@@ -428,6 +440,7 @@ class ProcessControl:
     def _accept(self, state: CoreState) -> None:
         self._state = state
         self._received_at = time.monotonic()
+        self._silence_shown = False
         latch = self._latch
         if latch is not None and state.snapshot.decision.mode == "estop":
             latch.confirmed = True

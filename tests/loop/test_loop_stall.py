@@ -60,8 +60,10 @@ def test_a_stall_halts_without_a_jump_and_needs_the_deadman_re_pressed(cell) -> 
             operator.deadman = True
             wait_until(lambda: loop.snapshot.decision.move)
             time.sleep(0.5)  # at speed
-            before = len(snapshots)
-            loop.call(lambda: time.sleep(STALL_S))  # the thread is held between two ticks
+            marks: list[int] = []
+            # The thread is held between two ticks; the next snapshot is the first after it.
+            loop.call(lambda: (marks.append(len(snapshots)), time.sleep(STALL_S)))
+            before = marks[0]
             wait_until(lambda: len(snapshots) > before + 30)
             time.sleep(0.3)  # fresh input with the deadman held all along
             held = loop.snapshot.decision
@@ -71,10 +73,8 @@ def test_a_stall_halts_without_a_jump_and_needs_the_deadman_re_pressed(cell) -> 
             largest_running = max(steps[:29])
             assert largest_running > 1e-4, "the robot was moving before the stall"
             assert max(steps[29:]) <= largest_running * 1.01, "a jump after the stall"
-            after = [s.decision for s in snapshots[before:]]
-            first_halt = next(i for i, d in enumerate(after) if not d.move)
-            assert first_halt <= 2, "the tick after the stall halts (a tick may precede it)"
-            stalled = after[first_halt]
+            stalled = snapshots[before].decision
+            assert not stalled.move, "the tick after the stall halts"
             assert stalled.halt_reason.startswith("control loop stalled for"), stalled.halt_reason
             assert int(stalled.halt_reason.split()[4]) >= STALL_S * 1000 - 10
             assert not held.move and "stalled" in held.halt_reason

@@ -98,7 +98,7 @@ def test_the_fault_that_halted_stays_in_the_reason_until_re_armed():
     supervisor.evaluate(0.28, _sample(0.28, True), True, 0, releases + 1, robot_fault="link lost")
     after = supervisor.evaluate(0.29, _sample(0.29, True), True, 0, releases + 1)
     assert after.halt_reason == "link lost; release and press the deadman to resume", \
-        "only the latest fault is shown"
+        "only the faults since the last re-arm are shown"
     supervisor.evaluate(0.30, _sample(0.30, False), True, 0, releases + 2)
     supervisor.evaluate(0.31, _sample(0.31, True), True, 0, releases + 2)
     supervisor.evaluate(0.32, _sample(0.32, False), True, 0, releases + 2)
@@ -117,6 +117,42 @@ def test_the_reason_names_the_first_fault_and_the_latest_until_re_armed():
     assert held.halt_reason == ("control loop stalled for 300 ms, then input older than "
                                 "100 ms; release and press the deadman to resume")
     assert _re_armed(supervisor, 0.34, releases=1)
+
+
+def test_a_stall_is_named_before_the_robot_fault_it_caused():
+    supervisor = _armed_with_stall_limit(0.08)
+    fault = "FR robot link lost"
+    first = supervisor.evaluate(0.31, _sample(0.31, True), True, 0, 1, fault, gap=0.3)
+    assert first.halt_reason == "control loop stalled for 300 ms", "the stall lasts one tick"
+    assert supervisor.evaluate(0.32, _sample(0.32, True), True, 0, 1, fault).halt_reason == fault
+    held = supervisor.evaluate(0.33, _sample(0.33, True), True, 0, 1)
+    assert held.halt_reason == ("control loop stalled for 300 ms, then FR robot link lost; "
+                                "release and press the deadman to resume")
+
+
+def test_a_re_arm_required_from_another_thread_halts_at_the_next_tick_naming_its_cause():
+    supervisor, releases = _armed()
+    assert supervisor.evaluate(0.01, _sample(0.01, True), True, 0, releases).move
+    supervisor.require_rearm("control process not responding")
+    held = supervisor.evaluate(0.02, _sample(0.02, True), True, 0, releases)
+    assert not held.move
+    assert held.halt_reason == ("control process not responding; release and press the "
+                                "deadman to resume")
+    supervisor.evaluate(0.03, _sample(0.03, False), True, 0, releases + 1)
+    assert supervisor.evaluate(0.04, _sample(0.04, True), True, 0, releases + 1).move
+
+
+def test_a_re_arm_for_a_new_controller_names_no_fault_and_forgets_the_last_ones():
+    supervisor, releases = _armed()
+    supervisor.evaluate(0.2, _sample(0.05, True), True, 0, releases)  # a stale-input halt
+    supervisor.require_rearm(None)  # a new controller, its first input already in
+    held = supervisor.evaluate(0.21, _sample(0.21, True), True, 0, releases + 5)
+    assert held.halt_reason == "release and press the deadman to resume"
+    supervisor.evaluate(0.22, _sample(0.22, True), True, 0, releases + 5)
+    assert not supervisor.evaluate(0.23, _sample(0.23, True), True, 0, releases + 5).move, \
+        "releases counted before the hand-over do not re-arm"
+    supervisor.evaluate(0.24, _sample(0.24, False), True, 0, releases + 6)
+    assert supervisor.evaluate(0.25, _sample(0.25, True), True, 0, releases + 6).move
 
 
 def test_waiting_for_a_first_input_is_no_fault_to_report():

@@ -243,15 +243,20 @@ def test_a_core_stopped_for_a_moment_resumes_halted_without_a_jump(service: Serv
         try:
             wait_until(lambda: _state(service).snapshot.decision.halt_reason == NOT_RESPONDING,
                        timeout=1.0)
-            last = control._state.snapshot  # the child's last word before it stopped
+            last = _state(service).snapshot  # the child's last word before it stopped
             time.sleep(0.3)
         finally:
             os.kill(control.pid, signal.SIGCONT)
         wait_until(lambda: _state(service).snapshot.decision.halt_reason != NOT_RESPONDING)
-        resumed = _state(service).snapshot
-        assert resumed.decision.mode == "halted", "the first state after the stop"
+        resumed = _state(service).snapshot  # may be one made before the stop, sent after
         moved = np.abs(resumed.report.cell.gr_q - last.report.cell.gr_q).max()
         assert moved <= step * (resumed.tick - last.tick) * 1.01 + 1e-9, "a jump on resuming"
+        deadline = time.monotonic() + 1.0
+        while (halted := _state(service).snapshot).decision.mode != "halted":
+            assert time.monotonic() < deadline, "not halted within 1 s of resuming"
+            time.sleep(0.002)
+        assert np.abs(halted.report.cell.gr_q - last.report.cell.gr_q).max() <= \
+            step * (halted.tick - last.tick) * 1.01 + 1e-9, "a jump before the halt"
 
         time.sleep(0.3)  # fresh input, the deadman held all along
         still = _state(service).snapshot.decision
@@ -294,6 +299,66 @@ def test_a_reader_behind_on_a_speaking_child_is_not_a_hung_core(service: Service
         gate.set()
     wait_until(lambda: control.running, timeout=2.0)
     assert _state(service).snapshot.decision.halt_reason != NOT_RESPONDING
+
+
+def test_a_core_shown_as_not_responding_halts_although_it_ran_on(service: Service) -> None:
+    """The web side's reader held for over the lag limit while the operator drives: the
+    control process runs on, but the state says "not responding", so the process is told
+    to halt, and it waits for the deadman re-pressed, naming why."""
+    control = service.control
+    control.send(SetControllerConnected(True))
+    held = threading.Event()
+    stop = threading.Event()
+
+    def operator() -> None:  # fresh input at 50 Hz throughout
+        seq = 0
+        while not stop.is_set():
+            seq += 1
+            _send(service, seq, deadman=held.is_set(), y=1.0 if held.is_set() else 0.0)
+            time.sleep(0.02)
+
+    feeder = threading.Thread(target=operator, daemon=True)
+    feeder.start()
+    gate, reading = threading.Event(), threading.Event()
+    accept = control._accept
+
+    def held_accept(state: CoreState) -> None:  # the reader thread stops here while held
+        if gate.is_set():
+            return accept(state)
+        reading.set()
+        gate.wait()
+        accept(state)
+
+    try:
+        wait_until(lambda: _state(service).snapshot.decision.halt_reason == "deadman released")
+        held.set()
+        wait_until(lambda: _state(service).snapshot.decision.mode == "running")
+        control._accept = held_accept
+        assert reading.wait(1.0)
+        wait_until(lambda: _state(service).snapshot.decision.halt_reason == NOT_RESPONDING,
+                   timeout=3.0)
+        gate.set()
+        control._accept = accept
+        wait_until(lambda: "release and press" in (_state(service).snapshot.decision.halt_reason
+                                                    or ""))
+        halted = _state(service).snapshot
+        assert halted.decision.halt_reason == (f"{NOT_RESPONDING}; release and press the "
+                                               "deadman to resume")
+        time.sleep(0.2)  # the halt ramp (0.1 s) is over
+        stopped = _state(service).snapshot
+        time.sleep(0.3)  # fresh input, the deadman held all along: nothing moves
+        still = _state(service).snapshot
+        assert still.decision.mode == "halted"
+        np.testing.assert_allclose(still.report.cell.gr_q, stopped.report.cell.gr_q, atol=1e-9)
+        held.clear()
+        wait_until(lambda: _state(service).snapshot.decision.halt_reason == "deadman released")
+        held.set()
+        wait_until(lambda: _state(service).snapshot.decision.mode == "running")
+    finally:
+        gate.set()
+        control._accept = accept
+        stop.set()
+        feeder.join()
 
 
 def _children(pid: int) -> list[int]:
@@ -423,6 +488,7 @@ def test_a_hung_core_stalls_nothing_on_the_web_side(tmp_path: Path) -> None:
             # The new core's state (a socket may still deliver the old one's last states).
             after = httpx.get(f"{server.http}/api/state", headers=auth, timeout=2.0).json()
             assert after["mode"] == "halted", after["halt_reason"]
+            wait_until(lambda: _fresh_state(observer)["mode"] == "halted")  # the socket too
             np.testing.assert_allclose(after["gr"]["q"], before["gr"]["q"], atol=1e-6)
             np.testing.assert_allclose(after["fr"]["q"], before["fr"]["q"], atol=1e-3)
             assert httpx.get(f"{server.http}/api/health").status_code == 200

@@ -4,6 +4,7 @@ its gantry as E1..E3), the console's websocket driving it as an operator would."
 
 from __future__ import annotations
 
+import re
 import socket
 import threading
 import time
@@ -175,7 +176,9 @@ def test_two_real_robots_track_learn_hold_and_survive_a_lost_link(tmp_path, robo
         held = client.state
         assert held["mode"] == "halted", "motion resumed without the deadman re-pressed"
         assert held["halt_reason"].endswith("; release and press the deadman to resume")
-        assert "FR robot link lost" in held["halt_reason"], "the cause of the halt is kept"
+        assert re.fullmatch(r"(.+, then )?FR robot link lost[^;]*(, then .+)?; release and press "
+                            r"the deadman to resume", held["halt_reason"]), \
+            f"the cause of the halt is kept: {held['halt_reason']}"
         arm(client, timeout=15)
         client.set_input(deadman=True, x=-1.0)
         time.sleep(0.8)
