@@ -552,8 +552,16 @@ def _process_cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime + stime
 
 
-def _thread_ids(pid: int) -> list[int]:
-    return [int(name) for name in os.listdir(f"/proc/{pid}/task")]
+def _threads_cpus(pid: int) -> list[set[int]]:
+    """The CPUs each live thread of ``pid`` may run on (a thread that ends meanwhile is
+    left out: it runs nowhere)."""
+    found = []
+    for name in os.listdir(f"/proc/{pid}/task"):
+        try:
+            found.append(_cpus_allowed(pid, int(name)))
+        except FileNotFoundError:
+            continue
+    return found
 
 
 def test_a_pinned_control_process_has_its_cpu_and_the_web_server_keeps_off_it(
@@ -567,8 +575,8 @@ def test_a_pinned_control_process_has_its_cpu_and_the_web_server_keeps_off_it(
     running.start()
     try:
         child = running.control.pid
-        assert all(_cpus_allowed(child, t) == {cpu} for t in _thread_ids(child))
-        server_cpus = [_cpus_allowed(os.getpid(), t) for t in _thread_ids(os.getpid())]
+        assert all(cpus == {cpu} for cpus in _threads_cpus(child))
+        server_cpus = _threads_cpus(os.getpid())
         if len(ours) > 1:  # with one CPU only, the web server shares it (and says so)
             assert all(cpus == ours - {cpu} for cpus in server_cpus)
         first = running.control.state().snapshot.tick
@@ -581,7 +589,7 @@ def test_a_pinned_control_process_has_its_cpu_and_the_web_server_keeps_off_it(
     finally:
         running.stop()
     assert os.sched_getaffinity(0) == ours  # the web server's CPUs come back on stop
-    assert all(_cpus_allowed(os.getpid(), t) == ours for t in _thread_ids(os.getpid()))
+    assert all(cpus == ours for cpus in _threads_cpus(os.getpid()))
 
 
 def test_a_cpu_the_machine_does_not_have_stops_the_start_with_the_reason(tmp_path: Path) -> None:
