@@ -11,7 +11,7 @@ knows which one it has.
 Commands are of two sorts:
 
 - **notices** (:data:`Notice`): sent without waiting, in order, never blocking the caller
-  (input, the controller's presence, the operator, the e-stop);
+  (input, the controller's presence, the operator, the e-stop, a re-arm required);
 - **questions** (:data:`Question`): answered by the core (a value, or a CoreError);
   asking blocks the calling thread for at most a timeout, so async code asks from a
   worker thread (FastAPI runs the sync routes so).

@@ -11,7 +11,9 @@ spinning) cannot stall the web server:
   queued for the sender thread otherwise (a backlog of input is shed, oldest first;
   nothing else is);
 - the state says ``halted`` / :data:`NOT_RESPONDING` once the newest one is older than
-  three control periods plus 50 ms, and questions then fail at once (503);
+  three control periods plus 50 ms, and questions then fail at once (503); the child is
+  then told to halt too and to wait for the deadman re-pressed (:class:`RequireRearm`),
+  so that what the state showed holds, whatever the child was doing meanwhile;
 - an e-stop is latched here first (the state says ``estop`` at once), then sent; a child
   that has not shown it within :data:`ESTOP_CONFIRM_S` is killed. The robots then hold:
   a simulated servo stays where it is, a real robot's driver holds and its controller
