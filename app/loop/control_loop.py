@@ -129,7 +129,12 @@ class ControlLoop:
         self._controller_connected = connected
         if not connected:
             self._latest_input = None
-            self.supervisor.require_rearm(None)
+            self.supervisor.require_rearm(None, self._releases)
+
+    def require_rearm(self, cause: str) -> None:
+        """Halt at the next tick until the deadman is released and pressed, naming
+        ``cause`` (call it from the thread that submits the input, in order with it)."""
+        self.supervisor.require_rearm(cause, self._releases)
 
     def add_ack_listener(self, listener: Callable[[int, int], None]) -> None:
         """Call ``listener(seq, tick)`` from the loop thread when input ``seq`` is applied."""

@@ -80,7 +80,7 @@ class SafetySupervisor:
         self._halt_causes: tuple[str, str] | None = None
         # Re-arms asked for from other threads, taken at the next tick (a deque: its
         # append and popleft are atomic).
-        self._rearms_required: deque[str | None] = deque()
+        self._rearms_required: deque[tuple[str | None, int]] = deque()
 
     def estop(self, reason: str = "e-stop", by: str | None = None) -> None:
         """Latch an e-stop; the first reason (and who gave it: ``by``) is kept."""
@@ -91,11 +91,12 @@ class SafetySupervisor:
         self._needs_rearm = True
         self._releases_at_halt = 2**62  # only releases after the reset count
 
-    def require_rearm(self, cause: str | None) -> None:
+    def require_rearm(self, cause: str | None, releases: int) -> None:
         """From any thread: halt at the next tick until the deadman is released and
         pressed, as after a fault named ``cause`` (None: a new controller, which is named
-        no fault and none of the last controller's)."""
-        self._rearms_required.append(cause)
+        no fault and none of the last controller's). ``releases`` is the count of
+        releases received so far: only a later one re-arms."""
+        self._rearms_required.append((cause, releases))
 
     def _name_cause(self, cause: str) -> None:
         """Name ``cause`` as the latest fault (and as the first, if it is)."""
@@ -162,9 +163,10 @@ class SafetySupervisor:
             else:
                 self._name_cause(reason)
         while self._rearms_required:  # after this tick's own fault: a stall comes first
-            cause = self._rearms_required.popleft()
+            cause, releases_then = self._rearms_required.popleft()
             self._needs_rearm = True
-            self._releases_at_halt = releases  # only a release from now on re-arms
+            # Only a release received after the request re-arms (one may already be in).
+            self._releases_at_halt = max(self._releases_at_halt, releases_then)
             if cause is None:
                 self._halt_causes = None
             else:

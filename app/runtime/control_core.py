@@ -98,7 +98,7 @@ class ControlCore:
                 case LatchEStop(reason, by):
                     loop.estop(reason, by=by)
                 case RequireRearm(cause):
-                    loop.supervisor.require_rearm(cause)
+                    loop.require_rearm(cause)
                 case ResetEStop(by):
                     return loop.reset_estop(by)
                 case SelectTool(tool):

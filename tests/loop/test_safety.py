@@ -133,7 +133,7 @@ def test_a_stall_is_named_before_the_robot_fault_it_caused():
 def test_a_re_arm_required_from_another_thread_halts_at_the_next_tick_naming_its_cause():
     supervisor, releases = _armed()
     assert supervisor.evaluate(0.01, _sample(0.01, True), True, 0, releases).move
-    supervisor.require_rearm("control process not responding")
+    supervisor.require_rearm("control process not responding", releases)
     held = supervisor.evaluate(0.02, _sample(0.02, True), True, 0, releases)
     assert not held.move
     assert held.halt_reason == ("control process not responding; release and press the "
@@ -145,7 +145,7 @@ def test_a_re_arm_required_from_another_thread_halts_at_the_next_tick_naming_its
 def test_a_re_arm_for_a_new_controller_names_no_fault_and_forgets_the_last_ones():
     supervisor, releases = _armed()
     supervisor.evaluate(0.2, _sample(0.05, True), True, 0, releases)  # a stale-input halt
-    supervisor.require_rearm(None)  # a new controller, its first input already in
+    supervisor.require_rearm(None, releases + 5)  # a new controller, its first input already in
     held = supervisor.evaluate(0.21, _sample(0.21, True), True, 0, releases + 5)
     assert held.halt_reason == "release and press the deadman to resume"
     supervisor.evaluate(0.22, _sample(0.22, True), True, 0, releases + 5)
@@ -153,6 +153,13 @@ def test_a_re_arm_for_a_new_controller_names_no_fault_and_forgets_the_last_ones(
         "releases counted before the hand-over do not re-arm"
     supervisor.evaluate(0.24, _sample(0.24, False), True, 0, releases + 6)
     assert supervisor.evaluate(0.25, _sample(0.25, True), True, 0, releases + 6).move
+
+
+def test_a_release_after_the_hand_over_re_arms_even_before_the_next_tick():
+    supervisor, releases = _armed()
+    supervisor.require_rearm(None, releases)  # the hand-over; then a release, then a press
+    supervisor.evaluate(0.21, _sample(0.21, False), True, 0, releases + 1)
+    assert supervisor.evaluate(0.22, _sample(0.22, True), True, 0, releases + 1).move
 
 
 def test_waiting_for_a_first_input_is_no_fault_to_report():
