@@ -208,25 +208,31 @@ def test_a_stopped_core_reads_as_halted_and_an_estop_kills_it(service: Service) 
     assert after.decision.mode == "halted"
 
 
-def test_a_core_stopped_for_a_moment_resumes_halted_without_a_jump(service: Service) -> None:
-    """SIGSTOP the control process for 0.3 s while the operator drives, then SIGCONT: the
-    web side shows it as not responding meanwhile; once resumed, the core halts on its own
-    ("stalled"), although the input it finds is fresh, moves no axis faster than it did
-    while running, and moves again only after the deadman is released and pressed."""
-    control = service.control
-    control.send(SetControllerConnected(True))
-    held = threading.Event()  # the operator's deadman
-    stop = threading.Event()
+def _drive_along_y(service: Service) -> tuple[threading.Event, threading.Event]:
+    """An operator in control, sending fresh input at 50 Hz from a thread of its own (as a
+    console does): y at full speed while the first event (the deadman) is set, until the
+    second is."""
+    service.control.send(SetControllerConnected(True))
+    held, stop = threading.Event(), threading.Event()
 
-    def operator() -> None:  # fresh input at 50 Hz throughout, as a console sends it
+    def operator() -> None:
         seq = 0
         while not stop.is_set():
             seq += 1
             _send(service, seq, deadman=held.is_set(), y=1.0 if held.is_set() else 0.0)
             time.sleep(0.02)
 
-    feeder = threading.Thread(target=operator, daemon=True)
-    feeder.start()
+    threading.Thread(target=operator, daemon=True).start()
+    return held, stop
+
+
+def test_a_core_stopped_for_a_moment_resumes_halted_without_a_jump(service: Service) -> None:
+    """SIGSTOP the control process for 0.3 s while the operator drives, then SIGCONT: the
+    web side shows it as not responding meanwhile; once resumed, the core halts on its own
+    ("stalled"), although the input it finds is fresh, moves no axis faster than it did
+    while running, and moves again only after the deadman is released and pressed."""
+    control = service.control
+    held, stop = _drive_along_y(service)  # the operator's deadman; the end of the drive
     try:
         wait_until(lambda: _state(service).snapshot.decision.halt_reason == "deadman released")
         held.set()
@@ -269,7 +275,6 @@ def test_a_core_stopped_for_a_moment_resumes_halted_without_a_jump(service: Serv
         wait_until(lambda: _state(service).snapshot.decision.mode == "running")
     finally:
         stop.set()
-        feeder.join()
 
 
 def test_a_reader_behind_on_a_speaking_child_is_not_a_hung_core(service: Service) -> None:
@@ -306,19 +311,7 @@ def test_a_core_shown_as_not_responding_halts_although_it_ran_on(service: Servic
     control process runs on, but the state says "not responding", so the process is told
     to halt, and it waits for the deadman re-pressed, naming why."""
     control = service.control
-    control.send(SetControllerConnected(True))
-    held = threading.Event()
-    stop = threading.Event()
-
-    def operator() -> None:  # fresh input at 50 Hz throughout
-        seq = 0
-        while not stop.is_set():
-            seq += 1
-            _send(service, seq, deadman=held.is_set(), y=1.0 if held.is_set() else 0.0)
-            time.sleep(0.02)
-
-    feeder = threading.Thread(target=operator, daemon=True)
-    feeder.start()
+    held, stop = _drive_along_y(service)
     gate, reading = threading.Event(), threading.Event()
     accept = control._accept
 
@@ -358,7 +351,6 @@ def test_a_core_shown_as_not_responding_halts_although_it_ran_on(service: Servic
         gate.set()
         control._accept = accept
         stop.set()
-        feeder.join()
 
 
 def _children(pid: int) -> list[int]:
