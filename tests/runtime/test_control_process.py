@@ -226,6 +226,14 @@ def _drive_along_y(service: Service) -> tuple[threading.Event, threading.Event]:
     return held, stop
 
 
+def _re_arm(service: Service, held: threading.Event) -> None:
+    """Release the deadman of :func:`_drive_along_y`, then press it, until running."""
+    held.clear()
+    wait_until(lambda: _state(service).snapshot.decision.halt_reason == "deadman released")
+    held.set()
+    wait_until(lambda: _state(service).snapshot.decision.mode == "running")
+
+
 def test_a_core_stopped_for_a_moment_resumes_halted_without_a_jump(service: Service) -> None:
     """SIGSTOP the control process for 0.3 s while the operator drives, then SIGCONT: the
     web side shows it as not responding meanwhile; once resumed, the core halts on its own
@@ -234,9 +242,7 @@ def test_a_core_stopped_for_a_moment_resumes_halted_without_a_jump(service: Serv
     control = service.control
     held, stop = _drive_along_y(service)  # the operator's deadman; the end of the drive
     try:
-        wait_until(lambda: _state(service).snapshot.decision.halt_reason == "deadman released")
-        held.set()
-        wait_until(lambda: _state(service).snapshot.decision.mode == "running")
+        _re_arm(service, held)
         running = [_state(service).snapshot]
         while len(running) < 20:  # the GR's largest step per tick while at speed
             time.sleep(0.02)
@@ -269,10 +275,7 @@ def test_a_core_stopped_for_a_moment_resumes_halted_without_a_jump(service: Serv
         assert still.mode == "halted" and "release and press the deadman" in still.halt_reason
         # The stall comes first; input the child had not read yet may have come next.
         assert still.halt_reason.startswith("control loop stalled for"), still.halt_reason
-        held.clear()
-        wait_until(lambda: _state(service).snapshot.decision.halt_reason == "deadman released")
-        held.set()
-        wait_until(lambda: _state(service).snapshot.decision.mode == "running")
+        _re_arm(service, held)
     finally:
         stop.set()
 
@@ -323,9 +326,7 @@ def test_a_core_shown_as_not_responding_halts_although_it_ran_on(service: Servic
         accept(state)
 
     try:
-        wait_until(lambda: _state(service).snapshot.decision.halt_reason == "deadman released")
-        held.set()
-        wait_until(lambda: _state(service).snapshot.decision.mode == "running")
+        _re_arm(service, held)
         control._accept = held_accept
         assert reading.wait(1.0)
         wait_until(lambda: _state(service).snapshot.decision.halt_reason == NOT_RESPONDING,
@@ -343,10 +344,7 @@ def test_a_core_shown_as_not_responding_halts_although_it_ran_on(service: Servic
         still = _state(service).snapshot
         assert still.decision.mode == "halted"
         np.testing.assert_allclose(still.report.cell.gr_q, stopped.report.cell.gr_q, atol=1e-9)
-        held.clear()
-        wait_until(lambda: _state(service).snapshot.decision.halt_reason == "deadman released")
-        held.set()
-        wait_until(lambda: _state(service).snapshot.decision.mode == "running")
+        _re_arm(service, held)
     finally:
         gate.set()
         control._accept = accept
