@@ -117,6 +117,16 @@ class Settings(BaseSettings):
         100.0, ge=20.0, le=1000.0,
         description="a robot silent this long loses its RSI link: the loop halts [ms]",
     )
+    rsi_speed_scale: float = Field(
+        1.0, gt=0.0, le=1.0,
+        description="scale of the RSI setpoints' velocity limits (the data sheet's): e.g. 0.1 "
+        "for commissioning in T1; acceleration and jerk limits are robots/cell.toml's",
+    )
+    rsi_timeout: int = Field(
+        100, ge=1, le=100000,
+        description="the Timeout of the controllers' RSI Ethernet object (late answers before "
+        "RSI stops): a link quiet longer than that many cycles takes any packet as a new session",
+    )
     rsi_connect_timeout_s: float = Field(
         5.0, gt=0.0, le=60.0,
         description="how long the start waits for each robot's first RSI packet [s]",

@@ -29,6 +29,14 @@ from app.kinematics.line_of_sight import LineOfSightQuery, SightContact, Visibil
 
 ALL_GROUPS = ("fr-gr", "fr-structure", "gr-structure")
 SIGHT_REPORT_DISTANCE = 0.15  # [m] the line-of-sight clearance is measured (and capped) up to this
+# A robot that lags its commands (a real one: its position loop, the RSI trajectory) is
+# commanded from the last command, not from its measured position, or it would move at
+# about v·(period / lag). Further behind than this time at full speed, the command starts
+# again from the measured position (a robot that did not follow: blocked, clipped).
+FOLLOWING_WINDOW_S = 0.1  # [s]
+# A robot whose measured position is its last command to within this (a simulated one) is
+# commanded from the measured position, exactly as it always was.
+_TRACKS_EXACTLY = 1e-12  # [rad] or [m]
 
 
 @dataclass(frozen=True)
@@ -118,6 +126,7 @@ class CellController:
         self.halt_time = halt_time  # [s] a halt ramps each joint from full speed to 0 in this
         self._fr_velocity = np.zeros(cell.fr.dof)
         self._gr_velocity = np.zeros(cell.gr.dof)
+        self._commanded: dict[str, np.ndarray | None] = {"fr": None, "gr": None}
         self.camera = CameraController(cell, camera_parameters)
         self.jog = GantryJog(cell, jog_parameters)
         self.distances = DistanceQuery(cell)
@@ -246,19 +255,35 @@ class CellController:
             **_visibility_fields(visibility),
         )
         self._fr_velocity, self._gr_velocity = fr_velocity, gr_velocity
-        self._command(self.fr_driver, fr_q, fr_velocity, moving=move_fr)
-        self._command(self.gr_driver, gr_q, gr_velocity, moving=move_gr)
+        self._command("fr", fr_q, fr_velocity, moving=move_fr)
+        self._command("gr", gr_q, gr_velocity, moving=move_gr)
         return report
 
-    def _command(self, driver: RobotDriver, q: np.ndarray, velocity: np.ndarray, *,
-                 moving: bool) -> None:
-        """Command ``q + velocity·dt``; a halted robot at rest holds its last command
-        instead, so that a real robot's correction stays constant while halted (its
-        measured positions lag the command, and commanding them would creep back)."""
+    def _command(self, robot: str, q: np.ndarray, velocity: np.ndarray, *, moving: bool) -> None:
+        """Command ``base + velocity·dt`` (and ``velocity``) within the joint limits, from
+        the last command as base while the robot follows it, else from the measured ``q``.
+
+        A halted robot at rest holds instead, so that a real robot's correction stays
+        constant while halted (its measured positions lag the command, and commanding them
+        would creep back).
+        """
+        driver = self.fr_driver if robot == "fr" else self.gr_driver
+        index = self.cell.fr if robot == "fr" else self.cell.gr
         if not moving and not velocity.any():
+            self._commanded[robot] = None
             driver.hold()
-        else:
-            driver.command_positions(q + velocity * self.dt)
+            return
+        base = self._commanded[robot]
+        if base is not None:
+            behind = np.abs(base - q)
+            if np.all(behind <= _TRACKS_EXACTLY) or np.any(
+                    behind > index.velocity_limit * FOLLOWING_WINDOW_S):
+                base = None
+        target = (q if base is None else base) + velocity * self.dt
+        if base is not None:
+            target = np.clip(target, index.lower, index.upper)
+        self._commanded[robot] = target
+        driver.command_positions(target, velocity)
 
     def _ramp_down(self, velocity: np.ndarray, velocity_limit: np.ndarray) -> np.ndarray:
         step = velocity_limit * self.dt / self.halt_time

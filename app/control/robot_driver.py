@@ -21,12 +21,13 @@ class RobotDriver(Protocol):
         """Measured joint positions [rad] or [m] (a copy)."""
         ...
 
-    def command_positions(self, q: np.ndarray) -> None:
-        """Joint positions to reach by the next cycle."""
+    def command_positions(self, q: np.ndarray, velocity: np.ndarray | None = None) -> None:
+        """Joint positions to reach by the next cycle, and the joint velocity [rad/s]/[m/s]
+        the controller commands there (a driver that interpolates between cycles follows it)."""
         ...
 
     def hold(self) -> None:
-        """Stay at the last command (a real robot's correction stays constant)."""
+        """Come to a controlled standstill and stay there (a real robot ramps down)."""
         ...
 
     @property

@@ -34,8 +34,9 @@ class SimulatedServo:
         """Joint positions now (a copy)."""
         return self._q.copy()
 
-    def command_positions(self, q: np.ndarray) -> None:
-        """Move toward ``q`` for one cycle, within speed and position limits."""
+    def command_positions(self, q: np.ndarray, velocity: np.ndarray | None = None) -> None:
+        """Move toward ``q`` for one cycle, within speed and position limits (an ideal
+        position loop has no use for ``velocity``)."""
         q = np.asarray(q, dtype=float)
         if q.shape != self._q.shape or not np.isfinite(q).all():
             raise ValueError(f"joint command must be {self._q.shape[0]} finite numbers")

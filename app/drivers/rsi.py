@@ -3,24 +3,39 @@
 The controller (the UDP client) sends a ``<Rob>`` datagram every RSI cycle (4 ms at
 ``#IPO_FAST``, 12 ms at ``#IPO``) and expects the ``<Sen>`` answer within that cycle
 (KUKA.RobotSensorInterface manual; ROS-Industrial kuka_rsi_hw_interface documentation).
-The answering runs in a thread of its own that does nothing but receive, step the
-correction toward the *latest* command and send: the control loop only stores commands, so
-a slow control tick repeats the last command and never delays an answer.
+The answering runs in a thread of its own that does nothing but receive, advance the
+setpoint trajectory one cycle and send: the control loop only stores commands, so a slow
+control tick never delays an answer.
 
-Session: the first ``<Rob>`` packet (with a zero ``Delay`` count, i.e. a fresh
-``RSI_ON``) fixes the start pose (its ASPos and external setpoints) and is answered with a
-zero correction. With ``RSI_ON(#ABSOLUTE)`` each answer's ``AK``/``EK`` is the commanded
-pose minus that start pose. Between two answers the correction moves by at most the joint
-speed limit times the cycle, per axis (times the real interval since the previous packet when
-that is shorter). A command outside the joint limits or the AXISCORR
-range is never sent: the driver holds and reports a fault. ``hold()`` freezes the
-correction from the next answer on (the controller's HOLDON=1 keeps it too when an answer
-is late).
+Setpoints: a KR C4 takes every answer as its next interpolation point and monitors the
+axes' acceleration and following error, so every answer is the next sample of one
+jerk-limited trajectory (:mod:`app.drivers.setpoint_trajectory`, Ruckig). While the loop
+commands, the trajectory tracks its latest command (position and velocity) extrapolated to
+the sample's time; when it holds, faults or asks for a clean stop, the trajectory ramps to
+standstill within the axis limits (velocity of the URDF times ``speed_scale``, acceleration
+and jerk of ``robots/cell.toml``): no step, ever.
+
+Session: a ``<Rob>`` packet from the controller's address with a zero ``Delay`` count (a
+fresh ``RSI_ON``), or any packet once the link has been quiet for longer than an unanswered
+session can live (the controller's Ethernet Timeout of ``rsi_timeout`` late answers, times
+the cycle, with a margin), starts a session. Its setpoint (ASPos and external setpoints) is
+the start pose, answered with a zero correction: no jump. With ``RSI_ON(#ABSOLUTE)`` each
+answer's ``AK``/``EK`` is the setpoint minus that start pose. The correction limits are
+those of the session: the joint range around its start pose (which the KRL program also
+sets as AXISCORR at run time).
+
+Faults (the loop halts on :attr:`RsiDriver.fault`, the trajectory ramps down): a command
+that is not finite or leaves the joint range, an IPOC running backwards, a measurement
+outside the joint range or jumping faster than the robot can move, a robot cycle shorter
+than the one the driver is set for. Malformed, foreign and duplicate packets are dropped and
+counted; ``last_drop_reason`` names the last.
 
 Link watch: no packet for ``link_timeout_s`` (100 ms) loses the link, with a fault that
-names the robot. It comes back only with a new RSI session (new start pose, zero
-correction, the command reset to it): packets of the old session (``Delay`` > 0) are not
-answered, since a zero answer to them would jump back to the old start pose.
+names the robot. It comes back only with a new RSI session.
+
+Clean stop (:meth:`RsiDriver.close`): the setpoints ramp to standstill, then the answers
+carry ``<Stop>1</Stop>``, the context's Stop object ends ``RSI_MOVECORR`` and the KRL
+program goes on to ``RSI_OFF`` without an error on the teach pad.
 """
 
 from __future__ import annotations
@@ -42,17 +57,19 @@ from app.drivers.rsi_mapping import AxisMapping, robot_mapping
 from app.drivers.rsi_xml import (
     ARM_AXES,
     MAX_DATAGRAM_BYTES,
+    RobotPacket,
     RsiPacketError,
     build_sensor_answer,
     parse_robot_packet,
 )
+from app.drivers.setpoint_trajectory import SetpointTrajectory
 from app.kinematics import CellModel
 
 _SO_TIMESTAMPNS = 35  # Linux: kernel receive timestamps (struct timespec) as ancillary data
 _TIMESPEC = struct.Struct("@ll")
 _SEN_TYPE = re.compile(r"[A-Za-z0-9_]{1,32}")
 _LIMIT_TOLERANCE = 1e-9  # [rad] or [m]: rounding slack on the joint-limit check
-_CORR_TOLERANCE = 1e-6  # [deg] or [mm]: rounding slack on the AXISCORR check
+_PLAUSIBLE_MARGIN = 1.0  # [deg] or [mm]: a measurement this far past the joint range is no robot's
 _CYCLE_CHECK_PACKETS = 250  # check the measured cycle against cycle_s every this many packets
 
 
@@ -66,13 +83,17 @@ class RsiDriver:
     Arguments are plain values so that a service can build one from its settings:
     ``robot`` ("fr", "gr") names the robot in statuses and faults; ``host``/``port`` the
     address to bind (port 0: any free port, see :attr:`address`); ``mapping`` the model ↔ RSI
-    axis mapping with the AXISCORR limits; ``lower``/``upper``/``velocity_limit`` the joint
-    limits [rad]/[m], [rad/s]/[m/s] in model order; ``initial_positions`` what
+    axis mapping with the acceleration and jerk limits; ``lower``/``upper``/``velocity_limit``
+    the joint limits [rad]/[m], [rad/s]/[m/s] in model order; ``initial_positions`` what
     :meth:`read_positions` returns before the first packet; ``cycle_s`` the RSI cycle [s];
-    ``answer_budget_s`` the answer time above which an answer counts as late (default half
-    the cycle, leaving the other half to the network); ``realtime_priority`` > 0 asks
-    SCHED_FIFO for the answering thread (needs CAP_SYS_NICE); ``robot_host``, when given,
-    is the only controller address accepted (else the first packet's sender is).
+    ``speed_scale`` (0, 1] scales the velocity limits (commissioning in T1);
+    ``rsi_timeout`` the controller's Ethernet Timeout (late answers before RSI stops);
+    ``command_timeout_s`` how long a command is extrapolated before the setpoints ramp
+    down for want of a newer one; ``answer_budget_s`` the answer time above which an answer
+    counts as late (default half the cycle, leaving the other half to the network);
+    ``realtime_priority`` > 0 asks SCHED_FIFO for the answering thread (needs CAP_SYS_NICE);
+    ``robot_host``, when given, is the only controller address accepted (else the first
+    packet's sender is).
     """
 
     def __init__(
@@ -88,6 +109,9 @@ class RsiDriver:
         *,
         sen_type: str = "ImFree",
         cycle_s: float = 0.004,
+        speed_scale: float = 1.0,
+        rsi_timeout: int = 100,
+        command_timeout_s: float = 0.1,
         link_timeout_s: float = 0.1,
         answer_budget_s: float | None = None,
         latency_window: int = 2500,
@@ -99,18 +123,30 @@ class RsiDriver:
         missing = [a for a in ARM_AXES if a not in mapping.axes]
         if missing:
             raise ValueError(f"the RSI mapping of {robot} lacks arm axes {missing}")
+        if not 0.0 < speed_scale <= 1.0:
+            raise ValueError(f"speed_scale must be in (0, 1], got {speed_scale}")
         self.robot = robot
         self.label = robot.upper()
         self.mapping = mapping
         self.sen_type = sen_type
         self.cycle_s = float(cycle_s)
         self.link_timeout_s = float(link_timeout_s)
+        self.command_timeout_s = float(command_timeout_s)
         self.answer_budget_s = float(answer_budget_s if answer_budget_s is not None else cycle_s / 2)
         self.lower = np.asarray(lower, dtype=float)
         self.upper = np.asarray(upper, dtype=float)
         self._rsi_low, self._rsi_high = mapping.limits_to_rsi(self.lower, self.upper)
-        # Largest correction change per answer [deg] or [mm]: the joint speed limit × one cycle.
-        self.max_step = mapping.rate_to_rsi(velocity_limit) * self.cycle_s
+        self.speed_scale = float(speed_scale)
+        self.max_velocity = mapping.rate_to_rsi(velocity_limit) * self.speed_scale  # [deg/s]/[mm/s]
+        self.max_acceleration = np.asarray(mapping.max_acceleration, dtype=float)
+        self.max_jerk = np.asarray(mapping.max_jerk, dtype=float)
+        # Largest setpoint change per answer [deg] or [mm]: the velocity limit × one cycle.
+        self.max_step = self.max_velocity * self.cycle_s
+        # An unanswered session stops by the controller's Timeout: after this long without
+        # a packet, whatever comes is a new session (margin for a slow controller).
+        self.quiet_for_new_session_s = 1.5 * rsi_timeout * self.cycle_s
+        self._trajectory = SetpointTrajectory(self.cycle_s, self.max_velocity, self.max_acceleration,
+                                              self.max_jerk, self._rsi_low, self._rsi_high)
         self._realtime_priority = realtime_priority
         self.robot_host = robot_host  # when set, only this controller address may start a session
         self._external = mapping.external_axes
@@ -131,16 +167,22 @@ class RsiDriver:
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._connected_event = threading.Event()
+        self._stopped_cleanly = threading.Event()
         self._thread: threading.Thread | None = None
         # Session (written by the answering thread; the loop reads copies).
         self._session_address: tuple[str, int] | None = None
         self._start = np.zeros(mapping.dof)  # RSI start pose [deg]/[mm]
         self._correction = np.zeros(mapping.dof)  # last correction sent [deg]/[mm]
         self._measured = mapping.to_rsi(initial_positions)  # AIPos/EIPos [deg]/[mm]
-        self._last_rx = 0.0  # time.monotonic() of the last robot packet
-        # Commands (written by the control loop under the lock).
-        self._target: np.ndarray | None = None  # correction to move toward [deg]/[mm]
+        self._last_rx = 0.0  # time.monotonic() of the last packet heard from a controller
+        self._started_at = time.monotonic()
+        self._last_ipoc: int | None = None
+        # Commands (written by the control loop under the lock), in RSI units.
+        self._command_position: np.ndarray | None = None  # [deg]/[mm]
+        self._command_velocity = np.zeros(mapping.dof)  # [deg/s]/[mm/s]
+        self._command_time = 0.0  # time.monotonic() of the command
         self._holding = True
+        self._stop_requested = False  # a clean stop: ramp down, then answer Stop
         self._fault: str | None = f"{self.label} robot not connected (waiting for its first RSI packet)"
         # Link watch.
         self.packets = 0
@@ -148,14 +190,17 @@ class RsiDriver:
         self.sessions = 0
         self.dropped_malformed = 0
         self.dropped_foreign = 0
+        self.dropped_duplicate = 0
         self.ignored_old_session = 0
         self.send_errors = 0
         self.late_answers = 0
+        self.stop_answers = 0  # answers carrying Stop=1
         self.max_consecutive_late = 0
         self._consecutive_late = 0
         self.robot_delay = 0
         self.ipoc: int | None = None
         self.last_drop_reason: str | None = None
+        self.session_refused: str | None = None  # why the last packet could not start a session
         self._answer_ns: deque[int] = deque(maxlen=latency_window)
         self._intervals_ns: deque[int] = deque(maxlen=500)
         self._previous_rx_ns: int | None = None
@@ -171,12 +216,31 @@ class RsiDriver:
             self._thread.start()
         return self
 
-    def close(self) -> None:
-        """Stop answering and release the port (the controller then stops RSI by its Timeout)."""
+    def close(self, clean_stop_timeout_s: float = 2.0) -> bool:
+        """Stop cleanly, then release the port: True if the robot was told to stop.
+
+        With a session up, the setpoints ramp to standstill and the answers then carry
+        ``<Stop>1</Stop>``, which ends the KRL program's ``RSI_MOVECORR``; at most
+        ``clean_stop_timeout_s`` [s] is spent on it. Without one (or past the wait) the
+        controller stops RSI by its Timeout.
+        """
+        stopped = self.stop_cleanly(clean_stop_timeout_s) if self._thread is not None else False
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=1.0)
+            if not self._thread.is_alive():
+                self._trajectory.release()
         self._socket.close()
+        return stopped
+
+    def stop_cleanly(self, timeout_s: float = 2.0) -> bool:
+        """Ramp to standstill and answer Stop; True once a Stop answer went out in ``timeout_s``."""
+        if self._session_address is None:
+            return False
+        with self._lock:
+            self._stop_requested = True
+            self._holding = True
+        return self._stopped_cleanly.wait(timeout_s)
 
     def __enter__(self) -> RsiDriver:
         return self.start()
@@ -188,10 +252,11 @@ class RsiDriver:
         """Wait for an RSI session; raises :class:`RsiConnectionError` with what to check."""
         if not self._connected_event.wait(timeout):
             host, port = self.address
+            refused = f" Last packet refused: {self.session_refused}." if self.session_refused else ""
             raise RsiConnectionError(
-                f"{self.label} robot: no RSI packet on {host}:{port} within {timeout:g} s. Check that "
+                f"{self.label} robot: no RSI session on {host}:{port} within {timeout:g} s. Check that "
                 f"the KRL program has reached RSI_ON and that the controller's RSI Ethernet config "
-                f"(IP_NUMBER, PORT) names this PC and port {port}"
+                f"(IP_NUMBER, PORT) names this PC and port {port}.{refused}"
             )
 
     # -- RobotDriver ---------------------------------------------------------------------
@@ -199,34 +264,43 @@ class RsiDriver:
         """Measured joint positions [rad]/[m] (the last AIPos/EIPos; a copy)."""
         return self.mapping.to_model(self._measured)
 
-    def command_positions(self, q: np.ndarray) -> None:
-        """Make ``q`` [rad]/[m] the target; refused (hold and a fault) if invalid or out of limits."""
+    def command_positions(self, q: np.ndarray, velocity: np.ndarray | None = None) -> None:
+        """Make ``q`` [rad]/[m], moving at ``velocity`` [rad/s]/[m/s], the trajectory's target.
+
+        Without ``velocity`` the target is a point to reach and stay at. A moving command is
+        extrapolated for at most ``command_timeout_s``; with no newer one by then the
+        setpoints ramp down. A command that is not finite or leaves the joint limits is
+        refused: a fault, and the setpoints ramp down.
+        """
         q = np.asarray(q, dtype=float)
-        if q.shape != (self.mapping.dof,) or not np.isfinite(q).all():
-            self._refuse(f"{self.label} command refused: not {self.mapping.dof} finite joint positions")
+        dof = self.mapping.dof
+        if q.shape != (dof,) or not np.isfinite(q).all():
+            self._refuse(f"{self.label} command refused: not {dof} finite joint positions")
             return
+        if velocity is not None:
+            velocity = np.asarray(velocity, dtype=float)
+            if velocity.shape != (dof,) or not np.isfinite(velocity).all():
+                self._refuse(f"{self.label} command refused: not {dof} finite joint velocities")
+                return
         outside = (q < self.lower - _LIMIT_TOLERANCE) | (q > self.upper + _LIMIT_TOLERANCE)
         if outside.any():
             axis = self.mapping.axes[int(np.argmax(outside))]
             self._refuse(f"{self.label} command refused: {axis} outside the joint limits")
             return
-        rsi = self.mapping.to_rsi(q)
+        position = self.mapping.to_rsi(q)
+        now = time.monotonic()
         with self._lock:
-            if self._session_address is None or self._fault is not None:
-                return  # no session, or a fault latched: keep holding
-            correction = rsi - self._start
-            outside = ((correction < self.mapping.corr_min - _CORR_TOLERANCE)
-                       | (correction > self.mapping.corr_max + _CORR_TOLERANCE))
-            if outside.any():
-                axis = self.mapping.axes[int(np.argmax(outside))]
-                self._fault = f"{self.label} command refused: {axis} correction outside AXISCORR"
-                self._holding = True
-                return
-            self._target = correction
+            if self._session_address is None or self._fault is not None or self._stop_requested:
+                return  # no session, or a fault latched: keep ramping down / resting
+            rate = np.zeros(dof) if velocity is None else (
+                self.mapping.sign * velocity * self.mapping.unit_scale)
+            self._command_position = position
+            self._command_velocity = np.clip(rate, -self.max_velocity, self.max_velocity)
+            self._command_time = now
             self._holding = False
 
     def hold(self) -> None:
-        """Keep the correction constant from the next answer on."""
+        """Ramp the setpoints to standstill (within the limits) and stay there."""
         with self._lock:
             self._holding = True
 
@@ -247,9 +321,9 @@ class RsiDriver:
         return self._session_address is not None
 
     def clear_fault(self) -> bool:
-        """Clear a refused-command fault (the correction stays held); False while the link is down."""
+        """Clear a fault of a live session (the setpoints stay at rest); False while the link is down."""
         with self._lock:
-            if self._session_address is None:
+            if self._session_address is None or self._stop_requested:
                 return False
             self._fault = None
             self._holding = True
@@ -280,10 +354,17 @@ class RsiDriver:
             "sessions": self.sessions,
             "dropped_malformed": self.dropped_malformed,
             "dropped_foreign": self.dropped_foreign,
+            "dropped_duplicate": self.dropped_duplicate,
             "ignored_old_session": self.ignored_old_session,
+            "session_refused": self.session_refused,
             "send_errors": self.send_errors,
             "last_drop_reason": self.last_drop_reason,
             "holding": self._holding,
+            "at_rest": self._trajectory.at_rest,
+            "stopping": self._stop_requested,
+            "stop_answers": self.stop_answers,
+            "speed_scale": self.speed_scale,
+            "trajectory_errors": self._trajectory.errors,
             "fault": self._fault,
             "kernel_timestamps": self._kernel_timestamps,
             "realtime": self.realtime,
@@ -369,56 +450,123 @@ class RsiDriver:
         except RsiPacketError as error:
             self._drop(str(error))
             return
+        now = time.monotonic()
+        ipoc = packet.ipoc_value
         if session is None:
-            if packet.delay != 0:
-                # A session that began before us (or before a loss): answering it with our zero
-                # correction would jump to its old start pose. Wait for a fresh RSI_ON.
+            refusal = self._session_refusal(packet, now)
+            self._last_rx = now
+            if refusal is not None:
                 self.ignored_old_session += 1
+                self.session_refused = refusal
                 return
             self._begin_session(sender, packet.setpoint)
-            correction = self._correction
+            setpoint = self._trajectory.position
         else:
-            with self._lock:
-                target = None if self._holding else self._target
-            correction = self._correction
-            if target is not None:
-                # Never more than the speed limit over the time since the last packet, even when
-                # packets come faster than cycle_s (a misconfigured cycle, a burst).
-                step = self.max_step
-                if self._previous_rx_ns is not None:
-                    share = (rx_ns - self._previous_rx_ns) / (self.cycle_s * 1e9)
-                    step = step * min(max(share, 0.0), 1.0)
-                correction = correction + np.clip(target - correction, -step, step)
-                self._correction = correction
-        answer = build_sensor_answer(self.sen_type, packet.ipoc, self.mapping.values_by_axis(correction))
+            if self._last_ipoc is not None and ipoc <= self._last_ipoc:
+                if ipoc == self._last_ipoc:
+                    self.dropped_duplicate += 1
+                    self._drop(f"duplicate IPOC {packet.ipoc}")
+                else:
+                    self._drop(f"IPOC ran backwards from {self._last_ipoc} to {ipoc}")
+                    self._refuse(f"{self.label} RSI IPOC ran backwards ({self._last_ipoc} to {ipoc})")
+                return
+            measured = self.mapping.from_axis_values(packet.actual)
+            implausible = self._implausible(measured, rx_ns)
+            if implausible is not None:
+                self._drop(implausible)
+                self._refuse(f"{self.label} {implausible}")
+                measured = self._measured  # not taken as data
+            setpoint = self._next_setpoint(now)
+            self._measured = measured
+        correction = setpoint - self._start
+        self._correction = correction
+        stop = self._stop_requested and self._trajectory.at_rest
+        answer = build_sensor_answer(self.sen_type, packet.ipoc, self.mapping.values_by_axis(correction),
+                                     stop=stop)
         self._socket.sendto(answer, sender)
         self._account(rx_ns, time.time_ns())
-        self._measured = self.mapping.from_axis_values(packet.actual)
-        self.ipoc = packet.ipoc_value
+        if stop:
+            self.stop_answers += 1
+            self._stopped_cleanly.set()
+        self._last_ipoc = ipoc
+        self.ipoc = ipoc
         self.robot_delay = packet.delay
         self.packets += 1
-        self._last_rx = time.monotonic()
+        self._last_rx = now
         if self.packets % _CYCLE_CHECK_PACKETS in (0, _CYCLE_CHECK_PACKETS // 5):
             self._check_cycle()
         if self.after_answer is not None:
             self.after_answer()
 
+    def _next_setpoint(self, now: float) -> np.ndarray:
+        """The trajectory's next sample: one cycle on. One per packet with a newer IPOC,
+        whenever it arrives: the controller takes each answer as the interpolation point of
+        its next cycle, so a burst or a gap of packets never adds a step beyond the limits."""
+        with self._lock:
+            stopping = self._holding or self._fault is not None or self._stop_requested
+            position, velocity, since = self._command_position, self._command_velocity, self._command_time
+        age = now - since
+        if stopping or position is None or (age > self.command_timeout_s and velocity.any()):
+            return self._trajectory.stop()
+        # The reference: the command extrapolated at its velocity to now.
+        return self._trajectory.track(position + velocity * age, velocity)
+
+    def _session_refusal(self, packet: RobotPacket, now: float) -> str | None:
+        """Why ``packet`` cannot start a session, or None if it can."""
+        start = self.mapping.from_axis_values(packet.setpoint)
+        outside = (start < self._rsi_low - _PLAUSIBLE_MARGIN) | (start > self._rsi_high + _PLAUSIBLE_MARGIN)
+        if outside.any():
+            i = int(np.argmax(outside))
+            return (f"start pose {self.mapping.axes[i]} = {start[i]:g} is outside the joint range "
+                    f"[{self._rsi_low[i]:g}, {self._rsi_high[i]:g}]")
+        if packet.delay == 0:
+            return None
+        quiet = now - max(self._last_rx, self._started_at)
+        if quiet >= self.quiet_for_new_session_s:
+            return None
+        # A session that began before us (or before a loss) may still be running: a zero answer
+        # would jump to its old start pose. It cannot outlive its Timeout unanswered.
+        return (f"Delay {packet.delay} within {self.quiet_for_new_session_s:.2g} s of the last packet: "
+                f"maybe the last session's; waiting for a fresh RSI_ON or a quiet link")
+
+    def _implausible(self, measured: np.ndarray, rx_ns: int) -> str | None:
+        """Why a measured pose cannot be the robot's, or None."""
+        outside = (measured < self._rsi_low - _PLAUSIBLE_MARGIN) | (measured > self._rsi_high + _PLAUSIBLE_MARGIN)
+        if outside.any():
+            i = int(np.argmax(outside))
+            return (f"implausible measurement: {self.mapping.axes[i]} = {measured[i]:g} is outside "
+                    f"the joint range [{self._rsi_low[i]:g}, {self._rsi_high[i]:g}]")
+        if self._previous_rx_ns is not None:
+            elapsed = max((rx_ns - self._previous_rx_ns) / 1e9, self.cycle_s)
+            reach = 2.0 * self.max_velocity / self.speed_scale * elapsed + _PLAUSIBLE_MARGIN
+            jump = np.abs(measured - self._measured) > reach
+            if jump.any():
+                i = int(np.argmax(jump))
+                return (f"implausible measurement: {self.mapping.axes[i]} jumped "
+                        f"{measured[i] - self._measured[i]:+g} in {elapsed * 1e3:.0f} ms")
+        return None
+
     def _begin_session(self, sender: tuple[str, int], setpoint: dict[str, float]) -> None:
         start = self.mapping.from_axis_values(setpoint)
         with self._lock:
             self._start = start
+            self._trajectory.reset(start)
             self._correction = np.zeros(self.mapping.dof)
-            self._target = np.zeros(self.mapping.dof)  # the command reset to the start pose
+            self._command_position = None
+            self._command_velocity = np.zeros(self.mapping.dof)
             self._holding = True
             self._fault = None
             self._session_address = sender
+        self._measured = start.copy()
         self._previous_rx_ns = None
+        self._last_ipoc = None
+        self.session_refused = None
         self._last_rx = time.monotonic()
         self.sessions += 1
         self._connected_event.set()
 
     def _check_cycle(self) -> None:
-        """Fault when the robot's cycle is clearly shorter than the one the step limit assumes."""
+        """Fault when the robot's cycle is clearly shorter than the one the trajectory assumes."""
         intervals = list(self._intervals_ns)
         if len(intervals) < _CYCLE_CHECK_PACKETS // 10:
             return
@@ -434,7 +582,7 @@ class RsiDriver:
         with self._lock:
             self._session_address = None
             self._holding = True
-            self._target = None
+            self._command_position = None
             self._fault = (f"{self.label} robot link lost: no RSI packet for "
                            f"{self.link_timeout_s * 1e3:.0f} ms")
         self._connected_event.clear()

@@ -29,8 +29,10 @@ class AxisMapping:
     sign: np.ndarray  # +1 or -1 per joint
     offset: np.ndarray  # [deg] or [mm] per joint
     prismatic: np.ndarray  # bool per joint: model value in m (else rad)
-    corr_min: np.ndarray  # AXISCORR lower limit [deg] or [mm] per joint
+    corr_min: np.ndarray  # static AXISCORR lower limit of the .rsix [deg] or [mm] per joint
     corr_max: np.ndarray
+    max_acceleration: np.ndarray  # setpoint limit [deg/s²] or [mm/s²] per joint
+    max_jerk: np.ndarray  # setpoint limit [deg/s³] or [mm/s³] per joint
 
     @classmethod
     def from_table(cls, table: RsiAxes, prismatic: Sequence[bool]) -> AxisMapping:
@@ -44,6 +46,8 @@ class AxisMapping:
             prismatic=np.asarray(prismatic, dtype=bool),
             corr_min=np.asarray(table.corr_min, dtype=float),
             corr_max=np.asarray(table.corr_max, dtype=float),
+            max_acceleration=np.asarray(table.acceleration_limits(), dtype=float),
+            max_jerk=np.asarray(table.jerk_limits(), dtype=float),
         )
 
     @property

@@ -3,9 +3,14 @@
 :class:`RsiDriverProcess` is the :class:`~app.control.robot_driver.RobotDriver` the control
 loop holds; the :class:`~app.drivers.rsi.RsiDriver` itself runs in a child process (spawned,
 optionally pinned to a CPU). Commands, hold and queries go to the child over a pipe, served
-by the child's main thread; the measured positions, the link flag and a fault counter come
-back through shared memory, written by the answering thread after each answer, so that
-``read_positions`` and ``fault`` cost the loop no round trip.
+by the child's main thread as typed messages (:mod:`app.drivers.rsi_process_messages`); the
+measured positions, the link flag and a fault counter come back through shared memory,
+written by the answering thread after each answer, so that ``read_positions`` and ``fault``
+cost the loop no round trip.
+
+Signals: the child ignores SIGINT and SIGTERM, which a terminal or systemd sends to the
+whole process group; its parent closes it (a clean RSI stop). When the parent dies, the
+child stops cleanly too.
 
 CPUs: a child inherits the affinity of the thread that starts it, so a driver started by a
 control process pinned to its CPU (``LCP_CONTROL_CPU``) would answer from that very CPU.
@@ -18,16 +23,31 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import signal
 import threading
 import time
 from multiprocessing.connection import Connection
-from typing import Any
+from typing import Any, TypeVar, cast
 
 import numpy as np
 
 from app.drivers.rsi import RsiConnectionError, RsiDriver
 from app.drivers.rsi_mapping import AxisMapping, robot_mapping
+from app.drivers.rsi_process_messages import (
+    ClearFault,
+    Close,
+    CommandPositions,
+    Hold,
+    Question,
+    ReadCorrection,
+    ReadFault,
+    ReadStatus,
+    Started,
+    StartFailed,
+)
 from app.kinematics import CellModel
+
+T = TypeVar("T")
 
 _SEQ, _CONNECTED, _FAULT_VERSION, _HEADER = 0, 1, 2, 3  # shared layout: header, then positions
 #: [s] longest any call waits for the child: a wedged child then halts the loop (a fault)
@@ -70,47 +90,57 @@ class _Publisher:
 
 def _serve(arguments: dict, cpus: set[int] | None, shared: Any, connection: Connection) -> None:
     """The child process: run the driver, serve the parent's requests until told to close."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     if cpus is not None:
         try:  # this process has one thread yet: the answering thread inherits the CPUs
             os.sched_setaffinity(0, cpus)
         except (OSError, AttributeError) as error:
-            connection.send(("affinity", f"cannot run on CPUs {sorted(cpus)} ({error})"))
+            connection.send(StartFailed("affinity", f"cannot run on CPUs {sorted(cpus)} ({error})"))
             return
     try:
         driver = RsiDriver(**arguments)
     except (OSError, ValueError) as error:
-        connection.send(("error", str(error)))
+        connection.send(StartFailed("driver", str(error)))
         return
     publisher = _Publisher(driver, shared)
     publisher.publish(blocking=True)
     driver.after_answer = publisher.publish
     driver.start()
-    connection.send(("address", driver.address))
+    connection.send(Started(driver.address))
     parent = os.getppid()
+    clean_stop_timeout_s = 2.0
     try:
         while os.getppid() == parent:
             if connection.poll(0.02):
-                operation, value = connection.recv()
-                if operation == "command":
-                    driver.command_positions(np.asarray(value, dtype=float))
-                elif operation == "hold":
-                    driver.hold()
-                elif operation == "status":
-                    connection.send({**driver.link_status(), "process": os.getpid(),
-                                     "cpus": sorted(os.sched_getaffinity(0))})
-                elif operation == "fault":
-                    connection.send(driver.fault)
-                elif operation == "clear_fault":
-                    connection.send(driver.clear_fault())
-                elif operation == "correction":
-                    connection.send((driver.correction(), driver.start_pose()))
-                elif operation == "close":
-                    break
+                message = connection.recv()
+                match message:
+                    case CommandPositions(q, velocity):
+                        driver.command_positions(
+                            np.asarray(q, dtype=float),
+                            None if velocity is None else np.asarray(velocity, dtype=float))
+                    case Hold():
+                        driver.hold()
+                    case ReadStatus():
+                        connection.send({**driver.link_status(), "process": os.getpid(),
+                                         "cpus": sorted(os.sched_getaffinity(0))})
+                    case ReadFault():
+                        connection.send(driver.fault)
+                    case ClearFault():
+                        connection.send(driver.clear_fault())
+                    case ReadCorrection():
+                        connection.send((driver.correction(), driver.start_pose()))
+                    case Close(timeout_s):
+                        clean_stop_timeout_s = timeout_s
+                        break
             publisher.publish(blocking=True)  # a lost link shows without packets too
     except (EOFError, OSError):
-        pass  # the parent is gone: stop answering, the controller holds and times out
+        pass  # the parent is gone: stop as cleanly as the robot lets us
     finally:
-        driver.close()
+        stopped = driver.close(clean_stop_timeout_s)
+        publisher.publish(blocking=True)
+        with contextlib.suppress(OSError, BrokenPipeError):
+            connection.send(stopped)
 
 
 class RsiDriverProcess:
@@ -141,12 +171,12 @@ class RsiDriverProcess:
         if not self._connection.poll(60.0):
             self._process.terminate()
             raise RsiConnectionError(f"{self.label} RSI driver process did not start")
-        kind, value = self._connection.recv()
-        if kind in ("error", "affinity"):
+        started = self._connection.recv()
+        if isinstance(started, StartFailed):
             self._process.join()
-            error = RsiAffinityError if kind == "affinity" else OSError
-            raise error(f"{self.label} RSI driver: {value}")
-        self.address: tuple[str, int] = tuple(value)  # type: ignore[assignment]
+            error = RsiAffinityError if started.kind == "affinity" else OSError
+            raise error(f"{self.label} RSI driver: {started.reason}")
+        self.address: tuple[str, int] = started.address
         self._fault_version = -1.0
         self._fault: str | None = None
         self._broken = False  # a request timed out: the pipe is out of step
@@ -161,13 +191,15 @@ class RsiDriverProcess:
         """Measured joint positions [rad]/[m] (the child's last AIPos/EIPos; a copy)."""
         return np.array(self._consistent()[_HEADER:])
 
-    def command_positions(self, q: np.ndarray) -> None:
+    def command_positions(self, q: np.ndarray, velocity: np.ndarray | None = None) -> None:
         """Send the target to the child (checked there, as :meth:`RsiDriver.command_positions`)."""
-        self._send(("command", np.asarray(q, dtype=float).tolist()))
+        self._send(CommandPositions(
+            tuple(np.asarray(q, dtype=float).tolist()),
+            None if velocity is None else tuple(np.asarray(velocity, dtype=float).tolist())))
 
     def hold(self) -> None:
-        """Keep the correction constant from the child's next answer on."""
-        self._send(("hold", None))
+        """Ramp to standstill from the child's next answer on."""
+        self._send(Hold())
 
     # -- faults and status ---------------------------------------------------------------
     @property
@@ -180,7 +212,7 @@ class RsiDriverProcess:
         version = self._consistent()[_FAULT_VERSION]
         if version != self._fault_version:
             try:
-                fault = self._request("fault")
+                fault = self._request(ReadFault())
             except TimeoutError:  # a wedged child: halt, and ask again next time
                 return f"{self.label} RSI driver process not answering"
             self._fault, self._fault_version = fault, version
@@ -200,7 +232,7 @@ class RsiDriverProcess:
         """Clear a refused-command fault in the child (False while the link is down, or the
         child does not answer)."""
         try:
-            return bool(self._request("clear_fault"))
+            return self._request(ClearFault())
         except TimeoutError:
             return False
 
@@ -209,15 +241,15 @@ class RsiDriverProcess:
         ``cpus`` it runs on."""
         if not self._process.is_alive():
             return {"driver": "rsi", "robot": self.robot, "connected": False, "fault": self.fault}
-        return self._request("status")
+        return self._request(ReadStatus())
 
     def correction(self) -> np.ndarray:
         """The last correction sent [deg]/[mm], in model joint order."""
-        return self._request("correction")[0]
+        return self._request(ReadCorrection())[0]
 
     def start_pose(self) -> np.ndarray:
         """The session's start pose [deg]/[mm], in model joint order."""
-        return self._request("correction")[1]
+        return self._request(ReadCorrection())[1]
 
     def wait_connected(self, timeout: float = 5.0) -> None:
         """Wait for an RSI session; raises :class:`RsiConnectionError` with what to check."""
@@ -232,15 +264,21 @@ class RsiDriverProcess:
                 )
             time.sleep(0.005)
 
-    def close(self) -> None:
-        """Stop the child (the controller then stops RSI by its Timeout)."""
+    def close(self, clean_stop_timeout_s: float = 2.0) -> bool:
+        """Stop the child after a clean RSI stop (:meth:`RsiDriver.close`); True if the robot
+        was told to stop. A child that does not end is terminated (the controller then stops
+        RSI by its Timeout)."""
+        stopped = False
         with contextlib.suppress(OSError, BrokenPipeError):
-            self._send(("close", None))
+            self._send(Close(clean_stop_timeout_s))
+            if self._connection.poll(clean_stop_timeout_s + 1.5):
+                stopped = bool(self._connection.recv())
         self._process.join(timeout=2.0)
         if self._process.is_alive():
             self._process.terminate()
             self._process.join(timeout=2.0)
         self._connection.close()
+        return stopped
 
     def __enter__(self) -> RsiDriverProcess:
         return self
@@ -260,7 +298,7 @@ class RsiDriverProcess:
                     return values
             time.sleep(0)
 
-    def _send(self, message: tuple) -> None:
+    def _send(self, message: object) -> None:
         """Send a command; dropped if the pipe stays busy (a wedged child: its fault halts)."""
         if not self._lock.acquire(timeout=REQUEST_TIMEOUT_S):
             return
@@ -269,21 +307,21 @@ class RsiDriverProcess:
         finally:
             self._lock.release()
 
-    def _request(self, operation: str, timeout: float = REQUEST_TIMEOUT_S) -> Any:
-        """The child's answer to ``operation``; :class:`TimeoutError` if none comes in
+    def _request(self, question: Question[T], timeout: float = REQUEST_TIMEOUT_S) -> T:
+        """The child's answer to ``question``; :class:`TimeoutError` if none comes in
         ``timeout`` [s] (the control tick must never wait on a wedged child for long)."""
         if self._broken:
             raise TimeoutError(f"{self.label} RSI driver process not answering")
         if not self._lock.acquire(timeout=timeout):
             raise TimeoutError(f"{self.label} RSI driver process busy")
         try:
-            self._connection.send((operation, None))
+            self._connection.send(question)
             if not self._connection.poll(timeout):
                 # The answer may still come: this pipe is out of step from now on, so the
                 # driver is done; the loop halts on the fault and the child is closed.
                 self._broken = True
                 raise TimeoutError(f"{self.label} RSI driver process not answering")
-            return self._connection.recv()
+            return cast(T, self._connection.recv())
         finally:
             self._lock.release()
 

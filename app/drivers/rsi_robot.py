@@ -7,10 +7,17 @@ current cycle's counts as late). What it does with the answers follows the contr
 
 - the corrections ``AK``/``EK`` are offsets from the start pose, clamped to the AXISCORR
   limits; AXISCORRMON stops RSI when a correction exceeds its maximum;
+- each answer is the next interpolation point: the setpoint (ASPos) is start + correction;
+- it monitors the setpoints as a KR C4 monitors its axes: a setpoint speed beyond an axis's
+  speed limit, or a setpoint acceleration (second difference over three cycles) beyond its
+  acceleration limit, stops RSI with the axis and the value, so that a staircase or a jump
+  of the sensor's setpoints shows in a test. Windows that hold a late cycle are not judged
+  (HOLDON repeats the last correction there: the sensor did not send that step);
 - a late answer keeps the last correction (HOLDON=1) and raises the ``Delay`` count; at
   ``timeout`` late answers RSI stops ("RSI execution error - RSI stopped");
-- the setpoint (ASPos) follows start + correction at most at the axis speed limits, and the
-  actual position (AIPos) is the previous cycle's setpoint.
+- ``<Stop>1</Stop>`` in an answer ends RSI_MOVECORR cleanly (the context's Stop object);
+- the actual position (AIPos) follows the setpoint ``lag_cycles`` cycles late, as the axes'
+  position control does.
 """
 
 from __future__ import annotations
@@ -79,9 +86,11 @@ class RsiRobotSimulator:
     """A simulated KUKA controller sending RSI packets to one driver.
 
     ``start`` maps A1..A6 and any external axes to the start pose [deg]/[mm];
-    ``corr_min``/``corr_max`` (AXISCORR) and ``speed_limit`` map the same axes; missing
-    entries mean no limit. ``monitor_max`` (AXISCORRMON) maps axes to the largest
-    correction magnitude before RSI stops.
+    ``corr_min``/``corr_max`` (AXISCORR), ``speed_limit`` [deg/s]/[mm/s] and
+    ``acceleration_limit`` [deg/s²]/[mm/s²] map the same axes; missing entries mean no
+    limit (no monitoring). ``monitor_max`` (AXISCORRMON) maps axes to the largest
+    correction magnitude before RSI stops; ``monitor_tolerance`` is the share by which a
+    setpoint may exceed the speed and acceleration limits (rounding of the datagrams).
     """
 
     def __init__(
@@ -96,7 +105,10 @@ class RsiRobotSimulator:
         corr_min: dict[str, float] | None = None,
         corr_max: dict[str, float] | None = None,
         speed_limit: dict[str, float] | None = None,
+        acceleration_limit: dict[str, float] | None = None,
         monitor_max: dict[str, float] | None = None,
+        monitor_tolerance: float = 0.02,
+        lag_cycles: int = 3,
         host: str = "127.0.0.1",
         history: int = 200_000,
     ) -> None:
@@ -118,8 +130,11 @@ class RsiRobotSimulator:
 
         self.corr_min = per_axis(corr_min, -np.inf)
         self.corr_max = per_axis(corr_max, np.inf)
-        self.max_step = per_axis(speed_limit, np.inf) * self.cycle_s
+        self.speed_limit = per_axis(speed_limit, np.inf)
+        self.acceleration_limit = per_axis(acceleration_limit, np.inf)
+        self.monitor_tolerance = float(monitor_tolerance)
         self.monitor_max = per_axis(monitor_max, np.inf)
+        self.lag_cycles = max(int(lag_cycles), 0)
 
         self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._socket.bind((host, 0))
@@ -134,7 +149,10 @@ class RsiRobotSimulator:
         self.refused_answers = 0  # malformed, wrong SENTYPE or from another address
         self.stale_answers = 0  # answers with an older IPOC (they came too late)
         self.missed_cycles = 0  # cycles this process was too starved to send (counted late)
-        self.stop_reason: str | None = None
+        self.stop_reason: str | None = None  # why RSI stopped with an error (None: running, or clean)
+        self.clean_stop = False  # the sensor's Stop flag ended RSI_MOVECORR
+        self.max_setpoint_speed = np.zeros(len(self.axes))  # [deg/s]/[mm/s] judged windows
+        self.max_setpoint_acceleration = np.zeros(len(self.axes))  # [deg/s²]/[mm/s²]
         self.round_trip_ns: deque[int] = deque(maxlen=history)  # send to on-time answer
         self.window: LinkWindow | None = None
         self._unanswered: OrderedDict[str, int] = OrderedDict()  # IPOC text -> send time [ns]
@@ -187,13 +205,16 @@ class RsiRobotSimulator:
             self.stopped.set()
 
     def _cycle_loop(self) -> None:
-        actual = self._setpoint.copy()
+        lagging: deque[np.ndarray] = deque([self._setpoint.copy()] * (self.lag_cycles + 1),
+                                           maxlen=self.lag_cycles + 1)
+        judged: deque[np.ndarray] = deque(maxlen=3)  # setpoints of consecutive on-time cycles
         next_cycle = time.perf_counter()
         consecutive_late = 0
         k = 0
         while not self._stop.is_set():
             ipoc = self.ipoc_start + k * self.ipoc_step
             setpoint = self._setpoint.copy()
+            actual = lagging[0]
             packet = build_robot_packet(
                 ipoc, dict(zip(self.axes, actual, strict=True)),
                 dict(zip(self.axes, setpoint, strict=True)), self.late_answers,
@@ -215,13 +236,16 @@ class RsiRobotSimulator:
             if window is not None:
                 window.cycles += 1
                 window.count(answer is not None)
+            stop_flag = False
             if answer is None:
                 self.late_answers += 1
                 consecutive_late += 1
                 self.max_consecutive_late = max(self.max_consecutive_late, consecutive_late)
+                judged.clear()
             else:
                 consecutive_late = 0
-                self._correction = np.clip(answer, self.corr_min, self.corr_max)
+                corrections, stop_flag = answer
+                self._correction = np.clip(corrections, self.corr_min, self.corr_max)
             self.history.append(CycleRecord(ipoc, answer is not None, tuple(self._correction),
                                             tuple(setpoint)))
             if self.late_answers >= self.timeout:
@@ -233,9 +257,19 @@ class RsiRobotSimulator:
                 axis = self.axes[int(np.argmax(over))]
                 self._halt(f"RSI stopped by AXISCORRMON: {axis} correction beyond its maximum")
                 return
-            actual = setpoint
-            step = self.start_pose + self._correction - self._setpoint
-            self._setpoint = self._setpoint + np.clip(step, -self.max_step, self.max_step)
+            # The answer is the next interpolation point.
+            self._setpoint = self.start_pose + self._correction
+            lagging.append(self._setpoint.copy())
+            if answer is not None:
+                judged.append(self._setpoint.copy())
+                reason = self._monitor(judged)
+                if reason is not None:
+                    self._halt(reason)
+                    return
+            if stop_flag:
+                self.clean_stop = True
+                print("rsi-robot: RSI_MOVECORR ended by the sensor's Stop; RSI_OFF", flush=True)
+                return
             k += 1
             behind = time.perf_counter() - next_cycle
             if behind > self.cycle_s:
@@ -249,6 +283,7 @@ class RsiRobotSimulator:
                     window.count(False, missed)
                 consecutive_late += missed
                 self.max_consecutive_late = max(self.max_consecutive_late, consecutive_late)
+                judged.clear()
                 k += missed
                 next_cycle += missed * self.cycle_s
                 if self.late_answers >= self.timeout:
@@ -256,8 +291,34 @@ class RsiRobotSimulator:
                                f"(Ethernet Timeout {self.timeout})")
                     return
 
-    def _await_answer(self, ipoc: str, deadline: float, sent_ns: int) -> np.ndarray | None:
-        """The corrections of the answer to ``ipoc`` if it comes before ``deadline``."""
+    def _monitor(self, judged: deque[np.ndarray]) -> str | None:
+        """The speed and acceleration monitoring of consecutive on-time setpoints."""
+        if len(judged) < 2:
+            return None
+        dt = self.cycle_s
+        slack = 1.0 + self.monitor_tolerance
+        speed = np.abs(judged[-1] - judged[-2]) / dt
+        self.max_setpoint_speed = np.maximum(self.max_setpoint_speed, speed)
+        fast = speed > self.speed_limit * slack + 1e-3
+        if fast.any():
+            i = int(np.argmax(fast))
+            return (f"RSI stopped by velocity monitoring: {self.axes[i]} setpoint speed "
+                    f"{speed[i]:.1f}/s beyond its limit {self.speed_limit[i]:g}/s")
+        if len(judged) < 3:
+            return None
+        acceleration = np.abs(judged[-1] - 2.0 * judged[-2] + judged[-3]) / dt**2
+        self.max_setpoint_acceleration = np.maximum(self.max_setpoint_acceleration, acceleration)
+        # 1e-6 of rounding in the datagrams is up to 2e-6 / dt² of apparent acceleration.
+        hard = acceleration > self.acceleration_limit * slack + 2e-6 / dt**2
+        if hard.any():
+            i = int(np.argmax(hard))
+            return (f"RSI stopped by acceleration monitoring: {self.axes[i]} setpoint acceleration "
+                    f"{acceleration[i]:.0f}/s² beyond its limit {self.acceleration_limit[i]:g}/s²")
+        return None
+
+    def _await_answer(self, ipoc: str, deadline: float,
+                      sent_ns: int) -> tuple[np.ndarray, bool] | None:
+        """The corrections and Stop flag of the answer to ``ipoc`` if it comes before ``deadline``."""
         answer = None
         while True:
             remaining = deadline - time.perf_counter()
@@ -291,10 +352,11 @@ class RsiRobotSimulator:
                 continue
             if answer is None:
                 self.round_trip_ns.append(arrived_ns - sent_ns)
-            answer = np.array([sen.corrections[a] for a in self.axes], dtype=float)
+            answer = np.array([sen.corrections[a] for a in self.axes], dtype=float), sen.stop
 
     def _halt(self, reason: str) -> None:
         self.stop_reason = reason
+        self.stopped.set()
         print(f"rsi-robot: {reason}", flush=True)
 
 
@@ -313,11 +375,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--timeout", type=int, default=100, help="late answers before RSI stops")
     parser.add_argument("--sen-type", default="ImFree", help="SENTYPE the answers must carry")
     parser.add_argument("--seconds", type=float, default=0.0, help="stop after this long (0: never)")
+    parser.add_argument("--lag-cycles", type=int, default=3,
+                        help="cycles the actual position (AIPos) lags the setpoint")
+    parser.add_argument("--no-monitoring", action="store_true",
+                        help="do not stop RSI on setpoint speed or acceleration beyond the cell's limits")
 
 
 def simulator_for_cell(robot: str, driver_address: tuple[str, int], *, cycle_s: float,
                        start: list[float] | None = None, **options: object) -> RsiRobotSimulator:
-    """A simulator of the cell's FR or GR: its start pose, AXISCORR limits and axis speeds."""
+    """A simulator of the cell's FR or GR: its start pose, AXISCORR limits, and the speed
+    (URDF) and acceleration (``robots/cell.toml``) limits it monitors."""
     from app.drivers.rsi_mapping import robot_mapping
     from app.kinematics import CellModel, load_cell_description
 
@@ -331,11 +398,18 @@ def simulator_for_cell(robot: str, driver_address: tuple[str, int], *, cycle_s: 
             raise ValueError(f"--start takes {len(order)} values ({', '.join(order)})")
         home = dict(zip(order, start, strict=True))
     speeds = mapping.values_by_axis(mapping.rate_to_rsi(index.velocity_limit))
+    accelerations = mapping.values_by_axis(mapping.max_acceleration)
+    options.setdefault("speed_limit", speeds)
+    options.setdefault("acceleration_limit", accelerations)
+    # AXISCORR as the KRL program sets it at run time: the software limits (the URDF's joint
+    # range) around the measured start pose.
+    low, high = mapping.limits_to_rsi(index.lower, index.upper)
+    start_pose = mapping.from_axis_values(home)
     return RsiRobotSimulator(
         driver_address, home, cycle_s=cycle_s,
-        corr_min=mapping.values_by_axis(mapping.corr_min),
-        corr_max=mapping.values_by_axis(mapping.corr_max),
-        speed_limit=speeds, **options,  # type: ignore[arg-type]
+        corr_min=mapping.values_by_axis(low - start_pose),
+        corr_max=mapping.values_by_axis(high - start_pose),
+        **options,  # type: ignore[arg-type]  # keyword options of RsiRobotSimulator
     )
 
 
@@ -346,6 +420,8 @@ def run(args: argparse.Namespace) -> int:
         simulator = simulator_for_cell(
             robot, (args.host, args.port), cycle_s=args.cycle_ms / 1000.0, start=args.start,
             ipoc_start=args.ipoc_start, timeout=args.timeout, sen_type=args.sen_type,
+            lag_cycles=args.lag_cycles,
+            **({"speed_limit": None, "acceleration_limit": None} if args.no_monitoring else {}),
         )
     except ValueError as error:
         print(f"rsi-robot: {error}")
@@ -360,5 +436,7 @@ def run(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         pass
     simulator.stop()
-    print(f"rsi-robot: {simulator.cycles} cycles, {simulator.late_answers} late answers", flush=True)
+    print(f"rsi-robot: {simulator.cycles} cycles, {simulator.late_answers} late answers, "
+          f"{'stopped by the sensor' if simulator.clean_stop else simulator.stop_reason or 'running'}",
+          flush=True)
     return 1 if simulator.stop_reason else 0

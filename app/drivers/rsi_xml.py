@@ -13,7 +13,10 @@ linear ones; Delay: the controller's count of late answers; IPOC: its timestamp,
 answer echoes verbatim::
 
     <Sen Type="ImFree"><AK A1=".." ... A6=".."/><EK E1=".." E2=".." E3=".."/>
-      <IPOC>123456789</IPOC></Sen>
+      <Stop>0</Stop><IPOC>123456789</IPOC></Sen>
+
+``Stop`` feeds the context's Stop object (the Ethernet config's ``Stop`` receive element):
+1 ends ``RSI_MOVECORR`` cleanly, as at the end of a program.
 
 Everything from the network is refused with :class:`RsiPacketError` unless it is exactly
 what we expect: the root element, an integer IPOC, a ``Delay`` count, every axis present,
@@ -72,6 +75,7 @@ class SensorAnswer:
     sen_type: str
     ipoc: str
     corrections: dict[str, float]
+    stop: bool = False  # <Stop>1</Stop>: end RSI_MOVECORR
 
 
 def _root(datagram: bytes, tag: str) -> Element:
@@ -146,15 +150,17 @@ def _attributes(values: dict[str, float]) -> str:
     return " ".join(f'{name}="{value:.6f}"' for name, value in values.items())
 
 
-def build_sensor_answer(sen_type: str, ipoc: str, corrections: dict[str, float]) -> bytes:
+def build_sensor_answer(sen_type: str, ipoc: str, corrections: dict[str, float], *,
+                        stop: bool = False) -> bytes:
     """The ``<Sen>`` datagram: ``AK`` A1..A6 [deg], ``EK`` with the E axes present [mm], in
-    axis order, and the IPOC text echoed as given.
+    axis order, the ``Stop`` flag, and the IPOC text echoed as given.
     """
     ak = {a: corrections[a] for a in ARM_AXES}
     ek = {e: corrections[e] for e in EXTERNAL_AXES if e in corrections}
     body = f"<AK {_attributes(ak)}/>"
     if ek:
         body += f"<EK {_attributes(ek)}/>"
+    body += f"<Stop>{1 if stop else 0}</Stop>"
     return f'<Sen Type="{sen_type}">{body}<IPOC>{ipoc}</IPOC></Sen>'.encode("ascii")
 
 
@@ -170,7 +176,12 @@ def parse_sensor_answer(datagram: bytes, external_axes: Sequence[str] = ()) -> S
         if external is None:
             raise RsiPacketError("EK is missing")
         corrections.update(external)
-    return SensorAnswer(sen_type=root.get("Type", ""), ipoc=ipoc, corrections=corrections)
+    stop = root.find("Stop")
+    stop_text = (stop.text or "").strip() if stop is not None else "0"
+    if stop_text not in ("0", "1"):
+        raise RsiPacketError("Stop is not 0 or 1")
+    return SensorAnswer(sen_type=root.get("Type", ""), ipoc=ipoc, corrections=corrections,
+                        stop=stop_text == "1")
 
 
 def build_robot_packet(ipoc: int, actual: dict[str, float], setpoint: dict[str, float],

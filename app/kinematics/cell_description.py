@@ -59,7 +59,11 @@ class RsiAxes:
     Per model joint, in the model's joint order: the RSI axis name, and ``sign`` and
     ``offset`` of ``rsi_value = sign * model_value + offset`` (model values in degrees or
     millimetres, RSI values in degrees for A axes, millimetres for E axes); ``corr_min`` and
-    ``corr_max`` are the AXISCORR limits of the correction, relative to the RSI start pose.
+    ``corr_max`` are the static AXISCORR limits of the ``.rsix`` (relative to the KRL start
+    pose; the KRL program replaces them at run time around the measured start pose);
+    ``max_acceleration`` and ``max_jerk`` bound the setpoints the RSI driver sends
+    (velocity comes from the URDF's joint limits, the data sheet). Empty tuples: the
+    defaults of :data:`DEFAULT_MAX_ACCELERATION` and :data:`DEFAULT_MAX_JERK`.
     """
 
     axes: tuple[str, ...]
@@ -67,6 +71,22 @@ class RsiAxes:
     offset: tuple[float, ...]  # [deg] (A axes) or [mm] (E axes)
     corr_min: tuple[float, ...]  # [deg] or [mm], <= 0
     corr_max: tuple[float, ...]  # [deg] or [mm], >= 0
+    max_acceleration: tuple[float, ...] = ()  # [deg/s²] or [mm/s²], > 0
+    max_jerk: tuple[float, ...] = ()  # [deg/s³] or [mm/s³], > 0
+
+    def acceleration_limits(self) -> tuple[float, ...]:
+        """``max_acceleration``, or each axis kind's default where the file gives none."""
+        return self.max_acceleration or tuple(DEFAULT_MAX_ACCELERATION[a[0]] for a in self.axes)
+
+    def jerk_limits(self) -> tuple[float, ...]:
+        """``max_jerk``, or each axis kind's default where the file gives none."""
+        return self.max_jerk or tuple(DEFAULT_MAX_JERK[a[0]] for a in self.axes)
+
+
+#: Setpoint limits a KR 16 arm axis (A) and a gantry axis (E) accept comfortably, by axis
+#: kind: [deg/s²] / [mm/s²], and jerk reaching that acceleration in 0.1 s.
+DEFAULT_MAX_ACCELERATION = {"A": 1000.0, "E": 2000.0}
+DEFAULT_MAX_JERK = {"A": 10000.0, "E": 20000.0}
 
 
 @dataclass(frozen=True)
@@ -146,7 +166,17 @@ def _rsi_axes(table: dict | None, what: str) -> RsiAxes | None:
         raise KinematicsError(f"{what}.rsi: values must be finite")
     if any(lo > 0.0 or hi < 0.0 for lo, hi in zip(columns["corr_min"], columns["corr_max"], strict=True)):
         raise KinematicsError(f"{what}.rsi: need corr_min <= 0 <= corr_max on every axis")
-    return RsiAxes(axes, columns["sign"], columns["offset"], columns["corr_min"], columns["corr_max"])
+    limits = {}
+    for key in ("max_acceleration", "max_jerk"):
+        try:
+            limits[key] = tuple(float(v) for v in table.get(key, ()))
+        except (TypeError, ValueError) as error:
+            raise KinematicsError(f"{what}.rsi: {key} takes numbers ({error!r})") from None
+        if limits[key] and (len(limits[key]) != len(axes)
+                            or not all(math.isfinite(v) and v > 0.0 for v in limits[key])):
+            raise KinematicsError(f"{what}.rsi: {key} needs one finite positive number per axis")
+    return RsiAxes(axes, columns["sign"], columns["offset"], columns["corr_min"], columns["corr_max"],
+                   limits["max_acceleration"], limits["max_jerk"])
 
 
 def load_cell_description(path: Path | str | None = None) -> CellDescription:

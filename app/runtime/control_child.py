@@ -180,8 +180,11 @@ def run(settings: Settings, resume: tuple[np.ndarray, np.ndarray] | None,
         commands: Connection, events: Connection) -> None:
     """The child's entry point: build the core, run it, carry out the service's commands
     until it stops the child or goes away."""
+    # Ctrl+C and SIGTERM reach the whole process group (a terminal, `timeout`, systemd):
+    # the service runs the stop sequence (halt, the robots' clean RSI stop, commit) and asks
+    # this process to stop; a signal of its own would cut that sequence short.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, _raise_exit)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     # The publisher, the command reader and the writer share this process's GIL with the
     # loop: a short switch interval hands it back to the loop soon after its sleep ends.
     sys.setswitchinterval(SWITCH_INTERVAL)
@@ -210,10 +213,6 @@ def run(settings: Settings, resume: tuple[np.ndarray, np.ndarray] | None,
         core.stop()
         publisher.stop()
         events.close()
-
-
-def _raise_exit(_signum: int, _frame: object) -> None:
-    raise SystemExit(0)
 
 
 def _carry_out(core: ControlCore, commands: Connection, sender: EventSender) -> None:

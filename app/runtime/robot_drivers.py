@@ -71,7 +71,8 @@ def make_drivers(settings: Settings, cell: CellModel, period: float,
         if choice != "rsi":
             continue
         options = dict(sen_type=settings.rsi_sen_type, cycle_s=settings.rsi_cycle_ms / 1000.0,
-                       robot_host=robot_host, link_timeout_s=settings.rsi_link_timeout_ms / 1000.0)
+                       robot_host=robot_host, link_timeout_s=settings.rsi_link_timeout_ms / 1000.0,
+                       speed_scale=settings.rsi_speed_scale, rsi_timeout=settings.rsi_timeout)
         if settings.rsi_answer == "process":
             drivers[robot] = _driver_process(
                 settings, cell, robot, port, realtime_priority=settings.rsi_realtime_priority,
@@ -102,7 +103,23 @@ def _wait_for_robots(drivers: list[RsiDriver | RsiDriverProcess], timeout: float
 
 
 def close_drivers(*drivers: RobotDriver) -> None:
-    """Release the real robots' links (their controllers then stop RSI by its Timeout)."""
-    for driver in drivers:
-        if isinstance(driver, RsiDriver | RsiDriverProcess):
-            driver.close()
+    """Stop the real robots cleanly, both at once (each ramps to standstill and answers
+    RSI's Stop), then release their links; a robot that cannot be told in time stops RSI by
+    its Timeout."""
+    real = [d for d in drivers if isinstance(d, RsiDriver | RsiDriverProcess)]
+    results: dict[str, bool] = {}
+
+    def close(driver: RsiDriver | RsiDriverProcess) -> None:
+        results[driver.label] = driver.close()
+
+    closers = [threading.Thread(target=close, args=(d,), daemon=True) for d in real]
+    for closer in closers:
+        closer.start()
+    for closer in closers:
+        closer.join(5.0)
+    for label, stopped in sorted(results.items()):
+        if stopped:
+            log.info("%s: RSI stopped cleanly (ramped to standstill, Stop answered)", label)
+        else:
+            log.warning("%s: no RSI session to stop cleanly; the controller stops RSI by its "
+                        "Timeout", label)

@@ -112,19 +112,25 @@ def test_following_a_trajectory_within_the_speed_limit(fr: RsiDriver, cell: Cell
     assert fr.fault is None and mapping.dof == 6
 
 
-def test_hold_keeps_the_correction_constant(fr: RsiDriver) -> None:
+def test_hold_ramps_to_standstill_within_the_limits_then_stays(fr: RsiDriver) -> None:
     with _simulator("fr", fr) as robot:
         fr.wait_connected(5.0)
         q0 = fr.read_positions()
-        for i in range(40):  # moving A6 at ~2 rad/s
-            fr.command_positions(q0 + np.array([0, 0, 0, 0, 0, 0.02 * i]))
+        for i in range(40):  # moving A6 at 2 rad/s, with its velocity, as the loop commands
+            fr.command_positions(q0 + np.array([0, 0, 0, 0, 0, 0.02 * i]), np.array([0, 0, 0, 0, 0, 2.0]))
             time.sleep(0.01)
         fr.hold()
         held_at = robot.cycles
-        wait_until(lambda: robot.cycles > held_at + 60)
-        after_hold = [r for r in _records(robot)[held_at + 2:] if r.on_time]
-    assert after_hold and abs(after_hold[0].correction[5]) > 5.0  # it had moved
-    assert all(r.correction == after_hold[0].correction for r in after_hold)
+        wait_until(lambda: fr.link_status()["at_rest"], timeout=5.0)
+        rested_at = robot.cycles
+        wait_until(lambda: robot.cycles > rested_at + 60)
+        after_hold = [r for r in _records(robot)[held_at:] if r.on_time]
+        rested = [r for r in _records(robot)[rested_at + 2:] if r.on_time]
+    assert robot.stop_reason is None  # the monitoring saw no step: a ramp, not a freeze
+    a6 = [r.correction[5] for r in after_hold]
+    assert a6[-1] - a6[0] > 1.0  # it ramped down over a distance, not on the spot
+    assert np.all(np.diff(a6) >= -1e-6)  # and never back
+    assert rested and all(r.correction == rested[0].correction for r in rested)
 
 
 def test_a_command_beyond_the_joint_limits_is_never_sent(fr: RsiDriver, cell: CellModel) -> None:
@@ -144,23 +150,25 @@ def test_a_command_beyond_the_joint_limits_is_never_sent(fr: RsiDriver, cell: Ce
         wait_until(lambda: robot.correction()["A1"] > 0.99)
 
 
-def test_a_command_outside_axiscorr_is_never_sent(cell: CellModel) -> None:
-    fr = cell.fr
-    table = RsiAxes(("A1", "A2", "A3", "A4", "A5", "A6"), (1.0,) * 6, (0.0,) * 6,
-                    (-5.0,) * 6, (5.0,) * 6)  # a tight AXISCORR: ±5° around the start
-    mapping = AxisMapping.from_table(table, (False,) * 6)
-    with RsiDriver("fr", "127.0.0.1", 0, mapping, fr.lower, fr.upper, fr.velocity_limit,
-                   cell.neutral()[fr.q_slice], link_timeout_s=STALL_PROOF_S) as driver, \
-            _simulator("fr", driver) as robot:
-        driver.wait_connected(5.0)
-        q0 = driver.read_positions()
-        driver.command_positions(q0 + np.radians([4.0, 0, 0, 0, 0, 0]))
-        wait_until(lambda: robot.correction()["A1"] > 3.99)
-        driver.command_positions(q0 + np.radians([6.0, 0, 0, 0, 0, 0]))  # within the joint limits
-        assert driver.fault == "FR command refused: A1 correction outside AXISCORR"
-        refused_at = robot.cycles
-        wait_until(lambda: robot.cycles > refused_at + 30)
-        assert max(r.correction[0] for r in _records(robot)) <= 4.0 + 1e-6
+def test_the_correction_limits_are_the_joint_range_around_the_sessions_start(fr: RsiDriver,
+                                                                             cell: CellModel) -> None:
+    # A session started away from the KRL start pose (PTP $AXIS_ACT_MEAS): A2 at -100°, 32°
+    # above the ready pose. The cell file's static AXISCORR (-23° below the ready pose) would
+    # refuse A2 = -150°; the session's own limit is the joint range, -155°.
+    start = [0.0, -100.0, 101.0, 0.0, 55.0, 0.0]
+    with _simulator("fr", fr, start=start) as robot:
+        fr.wait_connected(5.0)
+        q = fr.read_positions()
+        q[1] = math.radians(-150.0)
+        fr.command_positions(q)
+        wait_until(lambda: abs(robot.setpoint()["A2"] + 150.0) < 1e-3, timeout=5.0)
+        assert fr.fault is None and robot.stop_reason is None
+        assert robot.correction()["A2"] == pytest.approx(-50.0, abs=1e-3)
+        q[1] = cell.fr.lower[1] - 0.01  # past -155°
+        fr.command_positions(q)
+        assert fr.fault == "FR command refused: A2 outside the joint limits"
+        wait_until(lambda: robot.cycles > 100)
+    assert min(r.setpoint[1] for r in _records(robot)) >= -150.0 - 1e-3
 
 
 def test_malformed_and_foreign_packets_are_dropped_and_counted(fr: RsiDriver) -> None:
@@ -374,39 +382,42 @@ def test_the_rsi_robot_command_drives_a_driver(fr: RsiDriver) -> None:
 
 
 def test_a_robot_cycle_shorter_than_the_drivers_is_a_fault(cell: CellModel) -> None:
-    # Set for 12 ms (#IPO) but the controller runs 4 ms: steps sized for 12 ms would triple the speed.
+    # Set for 12 ms (#IPO) but the controller runs 4 ms: a trajectory sampled for 12 ms would
+    # triple the speed.
     with build_rsi_driver(cell, "fr", "127.0.0.1", 0, cycle_s=0.012,
                           link_timeout_s=STALL_PROOF_S) as driver, \
-            _simulator("fr", driver) as robot:
+            _simulator("fr", driver, speed_limit=None, acceleration_limit=None) as robot:
         driver.wait_connected(5.0)
         driver.command_positions(driver.read_positions() + np.radians([20.0, 0, 0, 0, 0, 0]))
         wait_until(lambda: driver.fault is not None, timeout=10.0)
         assert driver.fault.startswith("FR RSI cycle is ") and "set for 12 ms" in driver.fault
+        wait_until(lambda: driver.link_status()["at_rest"], timeout=5.0)
+        time.sleep(0.05)  # the answers in flight reach the controller
         stopped = robot.correction()
-        wait_until(lambda: robot.cycles > 300)
-        assert robot.correction() == stopped  # held
+        at = robot.cycles
+        wait_until(lambda: robot.cycles > at + 100)
+        assert robot.correction() == stopped  # ramped down, then at rest
 
 
-def test_packets_closer_than_the_cycle_get_smaller_steps(fr: RsiDriver, cell: CellModel) -> None:
+def test_a_burst_of_packets_advances_the_setpoints_one_cycle_each(fr: RsiDriver) -> None:
+    # The controller takes each answer as its next cycle's interpolation point: however fast
+    # packets come, consecutive answers differ by at most one cycle of the limits.
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as controller:
         controller.bind(("127.0.0.1", 0))
         controller.settimeout(2.0)
         pose = dict(zip(ARM_AXES, (0.0, -132.0, 101.0, 0.0, 55.0, 0.0), strict=True))
-        first_sent = time.perf_counter()
         controller.sendto(build_robot_packet(0, pose, pose, 0), fr.address)
         controller.recv(4096)
         fr.command_positions(fr.read_positions() + np.radians([20.0, 0, 0, 0, 0, 0]))
+        time.sleep(0.05)  # the command reaches the answering thread
         corrections = []
-        for ipoc in (4, 8, 12):  # back to back, faster than the 4 ms cycle
+        for ipoc in [*range(4, 4 * 30, 4), 4 * 500]:  # back to back, then a gap of lost packets
             controller.sendto(build_robot_packet(ipoc, pose, pose, 0), fr.address)
             corrections.append(parse_sensor_answer(controller.recv(4096)).corrections["A1"])
-        elapsed = time.perf_counter() - first_sent  # >= the time between the packets' arrivals
-    a1_limit = math.degrees(cell.fr.velocity_limit[0])  # [deg/s]
     steps = np.diff([0.0, *corrections])
-    assert (steps > 0).all()
-    # The speed limit holds over the real time between packets, not per packet: a whole
-    # cycle's step each would be 3 * 0.62°.
-    assert steps.sum() <= a1_limit * elapsed + 1e-5
+    assert (steps > 0).all() and steps.max() <= fr.max_step[0] + 1e-5
+    accelerations = np.abs(np.diff(steps)) / fr.cycle_s**2
+    assert accelerations.max() <= fr.max_acceleration[0] * 1.001 + 2e-6 / fr.cycle_s**2
 
 
 def test_with_a_robot_host_set_no_other_address_starts_a_session(cell: CellModel) -> None:

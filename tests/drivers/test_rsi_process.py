@@ -37,13 +37,15 @@ def test_the_child_answers_follows_commands_and_holds(fr: RsiDriverProcess, cell
         fr.command_positions(target)
         wait_until(lambda: abs(robot.correction()["A6"] - 10.0) < 1e-6)
         wait_until(lambda: abs(fr.read_positions()[5] - target[5]) < 1e-6)
-        fr.command_positions(q0 + np.radians([35.0, 0, 0, 0, 0, 10.0]))  # A1: 30° more, ~0.2 s
-        time.sleep(0.03)
+        fr.command_positions(q0 + np.radians([35.0, 0, 0, 0, 0, 10.0]))  # A1: 30° more, ~0.3 s
+        time.sleep(0.1)
         fr.hold()
-        time.sleep(0.05)
+        wait_until(lambda: fr.link_status()["at_rest"], timeout=5.0)
+        time.sleep(0.05)  # the answers in flight reach the controller
         held = robot.correction()
         time.sleep(0.1)
-        assert robot.correction() == held and held["A1"] < 34.0  # frozen short of the target
+        assert robot.correction() == held and held["A1"] < 34.0  # ramped to rest short of the target
+        assert robot.stop_reason is None  # no step the controller's monitoring would refuse
         records = [r for r in robot.history if r.on_time]
         status = fr.link_status()
     assert robot.history[0].ipoc == 2**62 and robot.history[0].correction == (0.0,) * 6

@@ -184,7 +184,10 @@ def test_two_real_robots_track_learn_hold_and_survive_a_lost_link(tmp_path, robo
         time.sleep(0.8)
         client.set_input(deadman=True)
         assert client.state["mode"] == "running"
-        assert np.abs(_values(fr.correction())).max() < 5.0, "the camera jumped after the new session"
+        # No jump after the new session: the controllers' speed and acceleration monitoring
+        # (which stops RSI on any step) saw none, and the camera followed the jog.
+        assert fr.stop_reason is None and robots.gr.stop_reason is None
+        assert 0.1 < np.abs(_values(fr.correction())).max() < 20.0
     finally:
         client.close()
         server.stop()
@@ -203,13 +206,17 @@ def test_a_killed_service_stops_rsi_and_a_restart_resumes_without_a_jump(tmp_pat
         before = client.state
     finally:
         client.close()
-    # A crash: the controllers get no more answers and stop RSI by their own Timeout.
+    assert robots.fr.stop_reason is None and robots.gr.stop_reason is None  # no step while jogging
+    # A crash of the web server (SIGKILL): its control process, orphaned, halts the robots
+    # and stops RSI cleanly (ramp, then Stop); a controller left without answers (the whole
+    # process group killed) stops RSI by its own Timeout. Either way RSI ends, with no step.
     for robot in ("fr", "gr"):
         getattr(robots, robot).timeout = 100
     server.kill()
     for simulator in (robots.fr, robots.gr):
         assert simulator.stopped.wait(10.0), "the controller kept RSI on without answers"
-        assert "RSI stopped" in (simulator.stop_reason or "")
+        assert simulator.clean_stop or "RSI execution error - RSI stopped" in (simulator.stop_reason or ""), \
+            simulator.stop_reason
     poses = {robot: list(getattr(robots, robot).setpoint().values()) for robot in ("fr", "gr")}
     # The killed service's control process halts, commits and closes its drivers on its
     # own: a restart before its ports are free would start the new sessions against it.
