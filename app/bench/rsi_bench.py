@@ -84,7 +84,7 @@ def _controllers(addresses: dict[str, tuple[str, int]], cycle_s: float, priority
     ``priority`` > 0 runs them with SCHED_FIFO (their threads inherit it), as real
     controllers run on real-time machines of their own.
     """
-    from app.drivers.rsi_robot import simulator_for_cell
+    from app.drivers.rsi_robot import setpoint_figures, simulator_for_cell
 
     if priority > 0:
         with contextlib.suppress(OSError, AttributeError):
@@ -106,15 +106,20 @@ def _controllers(addresses: dict[str, tuple[str, int]], cycle_s: float, priority
             "robot_missed_cycles": simulator.missed_cycles,
             "round_trip_p50_ms": round_trip["p50"],
             "round_trip_p99_ms": round_trip["p99"],
+            "robot_stop_reason": simulator.stop_reason,
+            **setpoint_figures(list(simulator.history), simulator.axes, cycle_s),
         }
     connection.send(report)
 
 
-def _trajectory(lower: np.ndarray, upper: np.ndarray, q0: np.ndarray, t: float) -> np.ndarray:
-    """Each joint on its own slow sine around ``q0``, well inside its limits."""
+def _trajectory(lower: np.ndarray, upper: np.ndarray, q0: np.ndarray,
+                t: float) -> tuple[np.ndarray, np.ndarray]:
+    """Each joint on its own slow sine around ``q0``, well inside its limits: positions and
+    velocities, as the loop commands them."""
     reach = 0.2 * np.minimum(q0 - lower, upper - q0)
     phases = np.arange(q0.size)
-    return q0 + reach * np.sin(2.0 * math.pi * 0.25 * t + phases)
+    omega = 2.0 * math.pi * 0.25
+    return (q0 + reach * np.sin(omega * t + phases), reach * omega * np.cos(omega * t + phases))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -175,7 +180,7 @@ def _run_driver(args: argparse.Namespace) -> int:
             t = time.perf_counter() - start
             for robot, driver in drivers.items():
                 index = indices[robot]
-                driver.command_positions(_trajectory(index.lower, index.upper, origins[robot], t))
+                driver.command_positions(*_trajectory(index.lower, index.upper, origins[robot], t))
             step_ns.append(time.perf_counter_ns() - begin)
             tick += 1
             time.sleep(max(start + tick * period - time.perf_counter(), 0.0))
@@ -265,7 +270,7 @@ def _cell_controllers(ports: dict[str, int], cycle_s: float, priority: int, conn
     """Child process: the cell's two controllers, each starting RSI once the service has
     bound its port (as an operator starts the KRL program once the service runs); then
     ``"window"`` starts counting, ``"stop"`` stops and reports the window's figures."""
-    from app.drivers.rsi_robot import simulator_for_cell
+    from app.drivers.rsi_robot import setpoint_figures, simulator_for_cell
 
     if priority > 0:
         with contextlib.suppress(OSError, AttributeError):
@@ -294,6 +299,7 @@ def _cell_controllers(ports: dict[str, int], cycle_s: float, priority: int, conn
             "cycles": window.cycles, "late": window.late, "missed": window.missed,
             "max_consecutive_late": window.max_consecutive_late, "answer_ns": window.answer_ns,
             "refused_answers": simulator.refused_answers, "stop_reason": simulator.stop_reason,
+            **setpoint_figures(simulator.window_records(), simulator.axes, simulator.cycle_s),
         }
     connection.send(report)
 
@@ -324,6 +330,8 @@ def _link_figures(robot: str, window: dict, driver_link: dict) -> dict:
         "robot_missed_cycles": window["missed"],
         "refused_answers": window["refused_answers"],
         "robot_stop_reason": window["stop_reason"],
+        **{key: value for key, value in window.items()
+           if key.startswith("setpoint_") or key == "stalled_cycles"},
         "driver_session_late_answers": driver_link.get("late_answers"),
         "driver_answer_p99_ms": driver_link.get("answer_p99_ms"),
         "driver_sessions": driver_link.get("sessions"),

@@ -531,7 +531,8 @@ class RsiDriver:
 
     def _implausible(self, measured: np.ndarray, rx_ns: int) -> str | None:
         """Why a measured pose cannot be the robot's, or None."""
-        outside = (measured < self._rsi_low - _PLAUSIBLE_MARGIN) | (measured > self._rsi_high + _PLAUSIBLE_MARGIN)
+        margin = _PLAUSIBLE_MARGIN
+        outside = (measured < self._rsi_low - margin) | (measured > self._rsi_high + margin)
         if outside.any():
             i = int(np.argmax(outside))
             return (f"implausible measurement: {self.mapping.axes[i]} = {measured[i]:g} is outside "

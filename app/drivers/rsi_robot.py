@@ -23,6 +23,7 @@ current cycle's counts as late). What it does with the answers follows the contr
 from __future__ import annotations
 
 import argparse
+import itertools
 import select
 import socket
 import threading
@@ -186,7 +187,12 @@ class RsiRobotSimulator:
     def start_window(self) -> LinkWindow:
         """Count the link's figures afresh from now on (in :attr:`window`)."""
         self.window = LinkWindow()
+        self.window_start_cycle = len(self.history)
         return self.window
+
+    def window_records(self) -> list[CycleRecord]:
+        """The cycles recorded since :meth:`start_window` (all of them before one)."""
+        return list(self.history)[getattr(self, "window_start_cycle", 0):]
 
     # -- state ---------------------------------------------------------------------------
     def setpoint(self) -> dict[str, float]:
@@ -358,6 +364,57 @@ class RsiRobotSimulator:
         self.stop_reason = reason
         self.stopped.set()
         print(f"rsi-robot: {reason}", flush=True)
+
+
+def setpoint_figures(records: list[CycleRecord], axes: tuple[str, ...], cycle_s: float) -> dict:
+    """The smoothness of the setpoints a controller executed, per axis kind.
+
+    Judged over runs of consecutive cycles answered on time (a late cycle repeats the last
+    correction: no step of the sensor's): ``setpoint_accel_max`` of the arm axes [deg/s²]
+    and the external axes [mm/s²], ``setpoint_jerk_p99`` likewise [/s³], and
+    ``stalled_cycles``: cycles in motion whose step is under a quarter of the median step of
+    the moving cycles around them (a staircase's pauses).
+    """
+    step_ms = round(cycle_s * 1000)
+    points = np.array([r.setpoint for r in records], dtype=float) if records else np.zeros((0, len(axes)))
+    on_time = np.array([r.on_time for r in records], dtype=bool)
+    ipoc = np.array([r.ipoc for r in records], dtype=object)
+    contiguous = np.array([b - a == step_ms for a, b in itertools.pairwise(ipoc)], dtype=bool)
+    # Step k (record k to k+1) applies answer k to a setpoint that answer k-1 made: both on
+    # time and a cycle apart, or the step is HOLDON's catching up, not the sensor's.
+    if len(records) > 1:
+        previous_fresh = np.r_[False, on_time[:-2] & contiguous[:-1]]
+        judged_step = contiguous & on_time[:-1] & previous_fresh
+    else:
+        judged_step = np.zeros(0, bool)
+    steps = np.diff(points, axis=0) if len(records) > 1 else np.zeros((0, len(axes)))
+    accel = np.diff(steps, axis=0) / cycle_s**2
+    accel_ok = judged_step[:-1] & judged_step[1:] if steps.shape[0] > 1 else np.zeros(0, bool)
+    jerk = np.diff(accel, axis=0) / cycle_s
+    jerk_ok = accel_ok[:-1] & accel_ok[1:] if accel.shape[0] > 1 else np.zeros(0, bool)
+    figures: dict[str, float | int | None] = {}
+    for kind, unit in (("A", "deg"), ("E", "mm")):
+        columns = [i for i, a in enumerate(axes) if a.startswith(kind)]
+        if not columns:
+            continue
+        a = np.abs(accel[accel_ok][:, columns]) if accel_ok.any() else np.zeros((0, len(columns)))
+        j = np.abs(jerk[jerk_ok][:, columns]) if jerk_ok.any() else np.zeros((0, len(columns)))
+        figures[f"setpoint_accel_max_{unit}_s2"] = float(a.max()) if a.size else None
+        jerk_p99 = float(np.percentile(j.max(axis=1), 99)) if j.size else None
+        figures[f"setpoint_jerk_p99_{unit}_s3"] = jerk_p99
+    # Stalls: a cycle of a moving run whose step is far under the median step around it.
+    size = np.abs(steps).max(axis=1) if steps.size else np.zeros(0)
+    stalled = 0
+    for k in range(5, len(size) - 5):
+        if not judged_step[k]:
+            continue
+        around = size[k - 5:k + 6]
+        median = float(np.median(around))
+        quarter = median / 4.0
+        if median > 1e-3 and size[k] < quarter and size[k - 1] > quarter and size[k + 1] > quarter:
+            stalled += 1
+    figures["stalled_cycles"] = stalled
+    return figures
 
 
 # -- the ``learning-camera rsi-robot`` command ---------------------------------------------

@@ -30,6 +30,9 @@
       <ELEMENT TAG="AK.A4" TYPE="DOUBLE" INDX="4" HOLDON="1"/>
       <ELEMENT TAG="AK.A5" TYPE="DOUBLE" INDX="5" HOLDON="1"/>
       <ELEMENT TAG="AK.A6" TYPE="DOUBLE" INDX="6" HOLDON="1"/>
+      <!-- Stop = 1: the context's Stop object ends RSI_MOVECORR (a clean stop). HOLDON="0":
+           a missing or late value counts as 0. -->
+      <ELEMENT TAG="Stop" TYPE="BOOL" INDX="7" HOLDON="0"/>
     </ELEMENTS>
   </RECEIVE>
 </ROOT>

@@ -35,6 +35,9 @@
       <ELEMENT TAG="EK.E1" TYPE="DOUBLE" INDX="7" HOLDON="1"/>
       <ELEMENT TAG="EK.E2" TYPE="DOUBLE" INDX="8" HOLDON="1"/>
       <ELEMENT TAG="EK.E3" TYPE="DOUBLE" INDX="9" HOLDON="1"/>
+      <!-- Stop = 1: the context's Stop object ends RSI_MOVECORR (a clean stop). HOLDON="0":
+           a missing or late value counts as 0. -->
+      <ELEMENT TAG="Stop" TYPE="BOOL" INDX="10" HOLDON="0"/>
     </ELEMENTS>
   </RECEIVE>
 </ROOT>

@@ -47,24 +47,43 @@ def test_the_ethernet_config_holds_on_and_carries_every_axis(cell: CellModel, ro
     assert {"DEF_AIPos", "DEF_ASPos", "DEF_Delay"} <= sent
     assert ({"DEF_EIPos", "DEF_ESPos"} <= sent) == bool(mapping.external_axes)
     received = list(root.iterfind("RECEIVE/ELEMENTS/ELEMENT"))
-    tags = [e.get("TAG") for e in received]
+    *corrections, stop = received
+    tags = [e.get("TAG") for e in corrections]
     expected = [f"AK.A{i}" for i in range(1, 7)] + [f"EK.{e}" for e in mapping.external_axes]
     assert tags == expected
-    assert all(e.get("HOLDON") == "1" and e.get("TYPE") == "DOUBLE" for e in received)
-    assert [int(e.get("INDX")) for e in received] == list(range(1, len(expected) + 1))
+    assert all(e.get("HOLDON") == "1" and e.get("TYPE") == "DOUBLE" for e in corrections)
+    assert [int(e.get("INDX")) for e in received] == list(range(1, len(expected) + 2))
+    # The Stop channel: a late or missing value is no stop (HOLDON 0), and it feeds the
+    # context's Stop object (its output index is the element's INDX - 1).
+    assert (stop.get("TAG"), stop.get("TYPE"), stop.get("HOLDON")) == ("Stop", "BOOL", "0")
+    context = ElementTree.parse(KRL / f"lcp_rsi_{robot}.rsix").getroot()
+    stop_object = context.find("d:RsiObjects/d:RsiObject[@ObjType='Stop']", NS)
+    assert stop_object is not None
+    wire = stop_object.find("d:Inputs/d:Input", NS)
+    assert wire.get("OutObjId") == "Ethernet_1" and int(wire.get("OutIdx")) == int(stop.get("INDX")) - 1
 
 
 @pytest.mark.parametrize("robot", ["fr", "gr"])
-def test_the_krl_program_starts_at_the_cells_pose_and_runs_rsi_absolute(cell: CellModel, robot: str) -> None:
+def test_the_krl_program_starts_where_the_robot_stands_and_ends_cleanly(cell: CellModel, robot: str) -> None:
     mapping = robot_mapping(cell, robot)
     index = cell.fr if robot == "fr" else cell.gr
-    dat = (KRL / f"lcp_rsi_{robot}.dat").read_text()
+    dat = (KRL / f"lcp_rsi_{robot}.dat").read_text()  # the ready / home pose of the static limits
     start = dict(re.findall(r"([AE][1-6]) (-?[0-9.]+)", dat.split("XSTART=")[1]))
     expected = mapping.values_by_axis(mapping.to_rsi(cell.neutral()[index.q_slice]))
     for axis, value in expected.items():
         assert float(start[axis]) == pytest.approx(value, abs=1e-9)
     src = (KRL / f"lcp_rsi_{robot}.src").read_text()
-    steps = ["PTP XSTART", f'RSI_CREATE("lcp_rsi_{robot}"', "RSI_ON(#ABSOLUTE)", "RSI_MOVECORR()",
-             "RSI_OFF()"]
+    assert "PTP XSTART" not in src  # never a move to a fixed pose: the robot may stand anywhere
+    steps = ["start = $AXIS_ACT_MEAS", "PTP $AXIS_ACT_MEAS", f'RSI_CREATE("lcp_rsi_{robot}", contId, FALSE)',
+             "RSI_SETPUBLICPAR", "RSI_ON(#ABSOLUTE, #IPO_FAST)", "RSI_MOVECORR()", "RSI_OFF()",
+             "RSI_DELETE(contId)"]
     positions = [src.index(step) for step in steps]
     assert positions == sorted(positions)
+    # Every correction limit is set around the measured start from the software limits.
+    for number, axis in enumerate(ARM := [f"A{i}" for i in range(1, 7)], start=1):
+        assert f'"LowerLim{axis}", $SOFTN_END[{number}] - start.{axis})' in src
+        assert f'"UpperLim{axis}", $SOFTP_END[{number}] - start.{axis})' in src
+    for number, axis in enumerate(mapping.external_axes, start=len(ARM) + 1):
+        assert f'"AxisCorrExt_1", "LowerLim{axis}", $SOFTN_END[{number}] - start.{axis})' in src
+    assert src.count("RSI_SETPUBLICPAR") == 2 * mapping.dof
+    assert src.count("RSI_SETPUBLICPAR") == src.count("IF (ret <> RSIOK) THEN") - 3

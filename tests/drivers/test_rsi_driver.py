@@ -16,7 +16,7 @@ from app.drivers.rsi import RsiConnectionError, RsiDriver, build_rsi_driver
 from app.drivers.rsi_mapping import AxisMapping, robot_mapping
 from app.drivers.rsi_robot import CycleRecord, RsiRobotSimulator, simulator_for_cell
 from app.drivers.rsi_xml import ARM_AXES, build_robot_packet, parse_sensor_answer
-from app.kinematics import CellModel, RsiAxes
+from app.kinematics import CellModel
 
 CYCLE_S = 0.004
 # Sessions in tests of other things than the link watch survive stalls of a loaded test
