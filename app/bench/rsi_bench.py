@@ -133,6 +133,7 @@ def _run_driver(args: argparse.Namespace) -> int:
     """Run the drivers against simulated controllers for ``args.seconds``; print the figures."""
     from app.control import CellController, simulated_drivers
     from app.drivers.rsi import build_rsi_driver
+    from app.drivers.rsi_mapping import robot_mapping
     from app.kinematics import CellModel, load_cell_description
 
     if args.switch_interval_ms is not None:
@@ -169,10 +170,15 @@ def _run_driver(args: argparse.Namespace) -> int:
     origins = {robot: d.read_positions() for robot, d in drivers.items()}
     stop = threading.Event()
     step_ns: list[int] = []
+    # The gantry's commanded path [mm]: its commanded speed integrated over the ticks' real
+    # intervals, against which the setpoints' path gives the effective speed.
+    commanded_path_mm = [0.0]
+    gantry = [i for i, axis in enumerate(robot_mapping(cell, "gr").axes) if axis.startswith("E")]
 
     def control() -> None:
         start = time.perf_counter()
         tick = 0
+        previous_t, previous_speed = 0.0, 0.0
         while not stop.is_set():
             begin = time.perf_counter_ns()
             if args.work == "step":
@@ -180,7 +186,12 @@ def _run_driver(args: argparse.Namespace) -> int:
             t = time.perf_counter() - start
             for robot, driver in drivers.items():
                 index = indices[robot]
-                driver.command_positions(*_trajectory(index.lower, index.upper, origins[robot], t))
+                q, velocity = _trajectory(index.lower, index.upper, origins[robot], t)
+                driver.command_positions(q, velocity)
+                if robot == "gr":
+                    speed = float(np.abs(velocity[gantry]).sum()) * 1000.0
+                    commanded_path_mm[0] += previous_speed * (t - previous_t)
+                    previous_t, previous_speed = t, speed
             step_ns.append(time.perf_counter_ns() - begin)
             tick += 1
             time.sleep(max(start + tick * period - time.perf_counter(), 0.0))
@@ -212,6 +223,10 @@ def _run_driver(args: argparse.Namespace) -> int:
             "faults": status["fault"],
             **robot_side[robot],
         })
+        if robot == "gr" and links[-1].get("setpoint_path_mm"):
+            # Effective against commanded gantry speed: the setpoints' path over the
+            # commanded one (1.0: the speed commanded; the old driver's lag made it ~0.5).
+            links[-1]["gantry_speed_ratio"] = links[-1]["setpoint_path_mm"] / max(commanded_path_mm[0], 1e-9)
     step = percentiles_ms(step_ns)
     figures = {
         "level": "driver",

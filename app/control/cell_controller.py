@@ -29,14 +29,13 @@ from app.kinematics.line_of_sight import LineOfSightQuery, SightContact, Visibil
 
 ALL_GROUPS = ("fr-gr", "fr-structure", "gr-structure")
 SIGHT_REPORT_DISTANCE = 0.15  # [m] the line-of-sight clearance is measured (and capped) up to this
-# A robot that lags its commands (a real one: its position loop, the RSI trajectory) is
-# commanded from the last command, not from its measured position, or it would move at
-# about v·(period / lag). Further behind than this time at full speed, the command starts
-# again from the measured position (a robot that did not follow: blocked, clipped).
+# A driver whose robot lags its commands (``lags_commands``: a real one, its position loop
+# and the RSI trajectory) is commanded from the last command, not from the measured
+# position, or it would move at about v·(period / lag). Further behind than this time at
+# full speed, the command starts again from the measured position (a robot that did not
+# follow: blocked, clipped). Other drivers (the simulated servo reaches every command) are
+# commanded from the measured position.
 FOLLOWING_WINDOW_S = 0.1  # [s]
-# A robot whose measured position is its last command to within this (a simulated one) is
-# commanded from the measured position, exactly as it always was.
-_TRACKS_EXACTLY = 1e-12  # [rad] or [m]
 
 
 @dataclass(frozen=True)
@@ -273,12 +272,9 @@ class CellController:
             self._commanded[robot] = None
             driver.hold()
             return
-        base = self._commanded[robot]
-        if base is not None:
-            behind = np.abs(base - q)
-            if np.all(behind <= _TRACKS_EXACTLY) or np.any(
-                    behind > index.velocity_limit * FOLLOWING_WINDOW_S):
-                base = None
+        base = self._commanded[robot] if getattr(driver, "lags_commands", False) else None
+        if base is not None and np.any(np.abs(base - q) > index.velocity_limit * FOLLOWING_WINDOW_S):
+            base = None
         target = (q if base is None else base) + velocity * self.dt
         if base is not None:
             target = np.clip(target, index.lower, index.upper)

@@ -30,6 +30,10 @@ class RobotDriver(Protocol):
         """Come to a controlled standstill and stay there (a real robot ramps down)."""
         ...
 
+    # A driver may also say ``lags_commands = True``: its robot follows a command some
+    # cycles late (a real robot), so the controller commands from its last command rather
+    # than from the measured position (``app.control.cell_controller``). Without it, False.
+
     @property
     def fault(self) -> str | None:
         """Why the robot must not be moved now (a lost link, a refused command), or None."""

@@ -41,6 +41,8 @@ program goes on to ``RSI_OFF`` without an error on the teach pad.
 from __future__ import annotations
 
 import contextlib
+import logging
+import math
 import os
 import re
 import socket
@@ -64,6 +66,8 @@ from app.drivers.rsi_xml import (
 )
 from app.drivers.setpoint_trajectory import SetpointTrajectory
 from app.kinematics import CellModel
+
+log = logging.getLogger(__name__)
 
 _SO_TIMESTAMPNS = 35  # Linux: kernel receive timestamps (struct timespec) as ancillary data
 _TIMESPEC = struct.Struct("@ll")
@@ -95,6 +99,9 @@ class RsiDriver:
     ``robot_host``, when given, is the only controller address accepted (else the first
     packet's sender is).
     """
+
+    #: The robot follows the setpoints some cycles late: command it from the last command.
+    lags_commands = True
 
     def __init__(
         self,
@@ -201,6 +208,7 @@ class RsiDriver:
         self.ipoc: int | None = None
         self.last_drop_reason: str | None = None
         self.session_refused: str | None = None  # why the last packet could not start a session
+        self._refusal_logged = -math.inf  # time.monotonic() of the last log line of a refusal
         self._answer_ns: deque[int] = deque(maxlen=latency_window)
         self._intervals_ns: deque[int] = deque(maxlen=500)
         self._previous_rx_ns: int | None = None
@@ -457,6 +465,10 @@ class RsiDriver:
             self._last_rx = now
             if refusal is not None:
                 self.ignored_old_session += 1
+                if now - self._refusal_logged >= 1.0:  # a log line a second at most
+                    self._refusal_logged = now
+                    log.warning("%s robot: a packet from %s:%d cannot start an RSI session: %s",
+                                self.label, sender[0], sender[1], refusal)
                 self.session_refused = refusal
                 return
             self._begin_session(sender, packet.setpoint)

@@ -152,6 +152,9 @@ class RsiDriverProcess:
         OSError: the driver cannot bind its port.
     """
 
+    #: The robot follows the setpoints some cycles late: command it from the last command.
+    lags_commands = True
+
     def __init__(self, robot: str, host: str, port: int, mapping: AxisMapping, lower: np.ndarray,
                  upper: np.ndarray, velocity_limit: np.ndarray, initial_positions: np.ndarray, *,
                  cpus: set[int] | None = None, **options: Any) -> None:

@@ -372,8 +372,9 @@ def setpoint_figures(records: list[CycleRecord], axes: tuple[str, ...], cycle_s:
     Judged over runs of consecutive cycles answered on time (a late cycle repeats the last
     correction: no step of the sensor's): ``setpoint_accel_max`` of the arm axes [deg/s²]
     and the external axes [mm/s²], ``setpoint_jerk_p99`` likewise [/s³], and
-    ``stalled_cycles``: cycles in motion whose step is under a quarter of the median step of
-    the moving cycles around them (a staircase's pauses).
+    ``stalled_cycles``: cycles in motion where an axis's step is under a quarter of both of
+    its neighbours' steps, which go the same way (a staircase's pauses); ``setpoint_path_mm``: the
+    external axes' path, summed over the axes [mm].
     """
     step_ms = round(cycle_s * 1000)
     points = np.array([r.setpoint for r in records], dtype=float) if records else np.zeros((0, len(axes)))
@@ -402,18 +403,21 @@ def setpoint_figures(records: list[CycleRecord], axes: tuple[str, ...], cycle_s:
         figures[f"setpoint_accel_max_{unit}_s2"] = float(a.max()) if a.size else None
         jerk_p99 = float(np.percentile(j.max(axis=1), 99)) if j.size else None
         figures[f"setpoint_jerk_p99_{unit}_s3"] = jerk_p99
-    # Stalls: a cycle of a moving run whose step is far under the median step around it.
-    size = np.abs(steps).max(axis=1) if steps.size else np.zeros(0)
+    # Stalls: on some axis, a judged step far under both its neighbours, which move the same
+    # way (a staircase's pause; a smooth reversal passes through zero between opposite steps).
     stalled = 0
-    for k in range(5, len(size) - 5):
-        if not judged_step[k]:
+    for k in range(1, steps.shape[0] - 1):
+        if not (judged_step[k - 1] and judged_step[k] and judged_step[k + 1]):
             continue
-        around = size[k - 5:k + 6]
-        median = float(np.median(around))
-        quarter = median / 4.0
-        if median > 1e-3 and size[k] < quarter and size[k - 1] > quarter and size[k + 1] > quarter:
+        before, now, after = steps[k - 1], steps[k], steps[k + 1]
+        same_way = np.sign(before) == np.sign(after)
+        floor = np.minimum(np.abs(before), np.abs(after))
+        if np.any(same_way & (floor > 1e-3) & (np.abs(now) < floor / 4.0)):
             stalled += 1
     figures["stalled_cycles"] = stalled
+    external = [i for i, a in enumerate(axes) if a.startswith("E")]
+    if external and steps.size:
+        figures["setpoint_path_mm"] = float(np.abs(steps[:, external]).sum())
     return figures
 
 

@@ -10,7 +10,8 @@ import sys
 import pytest
 
 LINK_FIGURES = {"robot", "packets", "answer_p50_ms", "answer_p99_ms", "late_answers",
-                "max_consecutive_late"}  # the issue's --json contract
+                "max_consecutive_late", "setpoint_accel_max_deg_s2", "setpoint_jerk_p99_deg_s3",
+                "stalled_cycles"}  # the issues' --json contract
 
 
 @pytest.mark.slow
@@ -31,6 +32,7 @@ def test_bench_rsi_serves_the_cell_and_measures_both_links_at_the_robot() -> Non
         assert 0 < link["answer_p50_ms"] <= link["answer_p99_ms"] <= link["answer_max_ms"]
         assert 0 <= link["max_consecutive_late"] <= link["late_answers"]
         assert link["driver_sessions"] == 1 and link["refused_answers"] == 0
+        assert link["robot_stop_reason"] is None  # the controllers' monitoring saw no step
 
 
 @pytest.mark.slow
@@ -51,3 +53,6 @@ def test_bench_rsi_driver_level_measures_both_links() -> None:
         assert 0 < link["answer_p50_ms"] <= link["answer_p99_ms"]
         assert 0 <= link["late_answers"] <= link["packets"]
         assert link["robot_cycles"] >= link["packets"] and link["faults"] is None
+        assert link["robot_stop_reason"] is None and link["stalled_cycles"] == 0
+    gantry = figures["links"][1]
+    assert gantry["setpoint_accel_max_mm_s2"] is not None and gantry["gantry_speed_ratio"] > 0

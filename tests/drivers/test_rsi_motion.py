@@ -13,7 +13,7 @@ import pytest
 from polling import wait_until
 
 from app.drivers.rsi import RsiDriver, build_rsi_driver
-from app.drivers.rsi_robot import RsiRobotSimulator, simulator_for_cell
+from app.drivers.rsi_robot import CycleRecord, RsiRobotSimulator, setpoint_figures, simulator_for_cell
 from app.drivers.rsi_xml import ARM_AXES, build_robot_packet, parse_sensor_answer
 from app.kinematics import CellModel
 
@@ -223,3 +223,24 @@ def test_ipoc_backwards_implausible_poses_and_duplicates_are_faults_or_drops(cel
             controller.recv(4096)
         assert fr.fault == "FR RSI IPOC ran backwards (1004 to 996)"
         assert fr.link_status()["last_drop_reason"] == "IPOC ran backwards from 1004 to 996"
+
+
+def _records_of(a1: list[float], on_time: list[bool] | None = None) -> list[CycleRecord]:
+    on_time = on_time or [True] * len(a1)
+    return [CycleRecord(4 * k, ok, (0.0,) * 6, (a, -90.0, 90.0, 0.0, 0.0, 0.0))
+            for k, (a, ok) in enumerate(zip(a1, on_time, strict=True))]
+
+
+def test_the_setpoint_figures_find_a_staircase_and_pass_a_smooth_reversal() -> None:
+    staircase = np.cumsum([0.3 if k % 3 != 2 else 0.0 for k in range(60)]).tolist()
+    figures = setpoint_figures(_records_of(staircase), ARM_AXES, CYCLE_S)
+    assert figures["stalled_cycles"] >= 15
+    assert figures["setpoint_accel_max_deg_s2"] == pytest.approx(0.3 / CYCLE_S**2)
+    t = np.arange(200) * CYCLE_S
+    reversal = (10.0 * np.sin(2 * math.pi * t)).tolist()  # through zero speed, smoothly
+    smooth = setpoint_figures(_records_of(reversal), ARM_AXES, CYCLE_S)
+    assert smooth["stalled_cycles"] == 0
+    assert smooth["setpoint_accel_max_deg_s2"] == pytest.approx(10.0 * (2 * math.pi) ** 2, rel=0.01)
+    # A late cycle (HOLDON repeated the correction) is no stall of the sensor's.
+    held = [k % 3 != 1 for k in range(60)]
+    assert setpoint_figures(_records_of(staircase, held), ARM_AXES, CYCLE_S)["stalled_cycles"] == 0

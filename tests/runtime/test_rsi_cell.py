@@ -19,7 +19,7 @@ from operator_moves import arm
 from polling import wait_until
 from served_app import ServerProcess, start_server
 
-from app.drivers.rsi_robot import RsiRobotSimulator, simulator_for_cell
+from app.drivers.rsi_robot import RsiRobotSimulator, setpoint_figures, simulator_for_cell
 
 CYCLE_S = 0.004  # the robots' RSI cycle (#IPO_FAST)
 IPOC_START = 2**62  # a controller's timestamp far beyond 32 bits: echoed as it is
@@ -237,3 +237,77 @@ def test_a_killed_service_stops_rsi_and_a_restart_resumes_without_a_jump(tmp_pat
     finally:
         client.close()
         server.stop()
+
+
+def _accepted_throughout(simulator: RsiRobotSimulator) -> None:
+    """What a KR C4 would have said of the whole session: no monitoring stop, every judged
+    setpoint within the speed and acceleration limits, no stalled cycle."""
+    assert simulator.stop_reason is None, simulator.stop_reason
+    figures = setpoint_figures(list(simulator.history), simulator.axes, CYCLE_S)
+    assert figures["stalled_cycles"] == 0, figures
+    limits = {kind: max(v for a, v in zip(simulator.axes, simulator.acceleration_limit, strict=True)
+                        if a.startswith(kind)) for kind in {a[0] for a in simulator.axes}}
+    assert figures["setpoint_accel_max_deg_s2"] <= limits["A"] * 1.02 + 1.0, figures
+    if "E" in limits:
+        assert figures["setpoint_accel_max_mm_s2"] <= limits["E"] * 1.02 + 1.0, figures
+
+
+def test_every_motion_and_stop_of_a_session_is_one_the_controllers_accept(tmp_path, robots):
+    server = _serve(tmp_path, robots)
+    client = ConsoleSocket(server.ws, token=server.login())
+    headers = {"Authorization": f"Bearer {server.login()}"}
+    first_fr = None
+    try:
+        client.wait_for(lambda s: all(link["connected"] for link in s["links"].values()), timeout=15)
+        first_fr = robots.fr
+        # A jog at constant input, then a zoom change while the camera follows.
+        arm(client, timeout=15)
+        client.set_input(deadman=True, y=1.0)
+        time.sleep(1.2)
+        client.set_input(deadman=True, y=1.0, zoom=-1.0)
+        time.sleep(0.8)
+        # The deadman released in mid-motion.
+        client.set_input(deadman=False, y=1.0)
+        client.wait_for(lambda s: s["halt_reason"] == "deadman released", timeout=5)
+        # Stale input in mid-motion: the console stops sending.
+        arm(client, timeout=15)
+        client.set_input(deadman=True, y=-1.0)
+        time.sleep(0.8)
+        client.streaming = False
+        client.wait_for(lambda s: "input older than" in (s["halt_reason"] or ""), timeout=5)
+        client.streaming = True
+        # The e-stop button in mid-motion, then its reset.
+        arm(client, timeout=15)
+        client.set_input(deadman=True, x=-1.0)
+        time.sleep(0.8)
+        assert httpx.post(server.http + "/api/estop", headers=headers).status_code < 300
+        client.wait_for(lambda s: s["mode"] == "estop", timeout=5)
+        time.sleep(0.5)
+        assert httpx.post(server.http + "/api/estop/reset", headers=headers).status_code < 300
+        # The other robot's link lost while the GR moves: the GR ramps down.
+        arm(client, timeout=15)
+        client.set_input(deadman=True, x=1.0)
+        time.sleep(0.8)
+        stopped_at = robots.fr.setpoint()
+        robots.fr.stop()
+        client.wait_for(lambda s: "FR robot link lost" in (s["halt_reason"] or ""), timeout=5)
+        time.sleep(0.5)
+        robots.start("fr", start=list(stopped_at.values()))
+        client.wait_for(lambda s: s["links"]["fr"]["connected"], timeout=5)
+        arm(client, timeout=15)
+        client.set_input(deadman=True, z=1.0)
+        time.sleep(0.5)
+    finally:
+        client.close()
+        # A clean service stop, in mid-motion of the last jog: both robots ramp to
+        # standstill and RSI ends by the Stop flag, not by a Timeout.
+        server.stop()
+    for simulator in (robots.fr, robots.gr):
+        assert simulator.stopped.wait(5.0), "RSI kept running after the service stopped"
+        assert simulator.clean_stop, simulator.stop_reason
+    for simulator in (first_fr, robots.fr, robots.gr):
+        assert simulator is not None
+        _accepted_throughout(simulator)
+    log = server.log_path.read_text()
+    assert "FR: RSI stopped cleanly" in log and "GR: RSI stopped cleanly" in log
+    assert "did not answer the stop request" not in log and "killing it" not in log
