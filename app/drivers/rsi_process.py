@@ -24,6 +24,7 @@ import contextlib
 import multiprocessing
 import os
 import signal
+import sys
 import threading
 import time
 from multiprocessing.connection import Connection
@@ -53,6 +54,7 @@ _SEQ, _CONNECTED, _FAULT_VERSION, _HEADER = 0, 1, 2, 3  # shared layout: header,
 #: [s] longest any call waits for the child: a wedged child then halts the loop (a fault)
 #: instead of hanging its tick; its answers are out of step after that, so it stays faulted.
 REQUEST_TIMEOUT_S = 1.0
+SWITCH_INTERVAL_S = 0.0002  # [s] longest the child's main thread keeps the GIL from the answers
 
 
 class RsiAffinityError(OSError):
@@ -92,6 +94,9 @@ def _serve(arguments: dict, cpus: set[int] | None, shared: Any, connection: Conn
     """The child process: run the driver, serve the parent's requests until told to close."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    # The main thread (the parent's requests) hands the GIL back to the answering thread soon
+    # after a packet wakes it (Python's default would let it wait up to 5 ms).
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
     if cpus is not None:
         try:  # this process has one thread yet: the answering thread inherits the CPUs
             os.sched_setaffinity(0, cpus)
