@@ -7,6 +7,7 @@ temporary folder) and talk to it over HTTP and the websocket.
 from __future__ import annotations
 
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -60,14 +61,26 @@ class ServerProcess:
         except subprocess.TimeoutExpired:
             self.kill()
 
+    def stop_group(self) -> None:
+        """SIGTERM to the whole process group, as `timeout`, systemd or Ctrl+C (SIGINT) send
+        it (the server must have been started with ``own_group``)."""
+        os.killpg(self.process.pid, signal.SIGTERM)
+        try:
+            self.process.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            self.kill()
+
     def kill(self) -> None:
         """A crash: SIGKILL at once."""
         self.process.kill()
         self.process.wait()
 
 
-def start_server(data_dir: Path, *, port: int | None = None, **env: str) -> ServerProcess:
-    """Serve with ``LCP_DATA_DIR=data_dir`` and the settings ``env``; returns once it answers."""
+def start_server(data_dir: Path, *, port: int | None = None, own_group: bool = False,
+                 **env: str) -> ServerProcess:
+    """Serve with ``LCP_DATA_DIR=data_dir`` and the settings ``env``; returns once it answers.
+    ``own_group``: in a process group of its own, as systemd or a terminal runs it (see
+    :meth:`ServerProcess.stop_group`)."""
     port = port or free_port()
     data_dir.mkdir(parents=True, exist_ok=True)
     log_path = data_dir / f"server-{port}.log"
@@ -76,7 +89,7 @@ def start_server(data_dir: Path, *, port: int | None = None, **env: str) -> Serv
     with open(log_path, "w") as log:
         process = subprocess.Popen(
             [sys.executable, "-m", "app", "serve", "--host", "127.0.0.1", "--port", str(port)],
-            env=environment, stdout=log, stderr=subprocess.STDOUT)
+            env=environment, stdout=log, stderr=subprocess.STDOUT, start_new_session=own_group)
     server = ServerProcess(process, port, log_path)
     deadline = time.monotonic() + START_TIMEOUT_S
     while time.monotonic() < deadline:

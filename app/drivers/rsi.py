@@ -236,9 +236,9 @@ class RsiDriver:
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=1.0)
-            if not self._thread.is_alive():
-                self._trajectory.release()
-        self._socket.close()
+        self._socket.close()  # a thread still in its receive wakes up and ends
+        if self._thread is not None:
+            self._thread.join(timeout=1.0)
         return stopped
 
     def stop_cleanly(self, timeout_s: float = 2.0) -> bool:
@@ -396,6 +396,7 @@ class RsiDriver:
     def _serve(self) -> None:
         try:
             self._answer_packets()
+            self._trajectory.release()  # closed: nothing samples it any more
         except BaseException as error:
             with self._lock:  # never silently: the loop sees the fault and halts
                 self._session_address = None

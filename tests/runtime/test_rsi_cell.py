@@ -70,7 +70,8 @@ class Robots:
                 simulator.stop()
 
 
-def _serve(tmp_path, robots: Robots, poses: dict[str, list[float]] | None = None) -> ServerProcess:
+def _serve(tmp_path, robots: Robots, poses: dict[str, list[float]] | None = None,
+           own_group: bool = False) -> ServerProcess:
     """``serve`` on RSI for both robots, the controllers starting their sessions meanwhile
     (at ``poses`` [deg]/[mm], A1..A6 then E1..E3; default: the cell's ready and home)."""
     poses = poses or {}
@@ -79,7 +80,8 @@ def _serve(tmp_path, robots: Robots, poses: dict[str, list[float]] | None = None
     for starter in starters:
         starter.start()
     server = start_server(
-        tmp_path / "data", LCP_FR_DRIVER="rsi", LCP_GR_DRIVER="rsi", LCP_RSI_HOST="127.0.0.1",
+        tmp_path / "data", own_group=own_group, LCP_FR_DRIVER="rsi", LCP_GR_DRIVER="rsi",
+        LCP_RSI_HOST="127.0.0.1",
         LCP_FR_RSI_PORT=str(robots.fr_port), LCP_GR_RSI_PORT=str(robots.gr_port),
         LCP_RSI_CYCLE_MS="4",
         # A link is lost after 1 s of silence here, not the default 100 ms: a stall of this
@@ -253,7 +255,7 @@ def _accepted_throughout(simulator: RsiRobotSimulator) -> None:
 
 
 def test_every_motion_and_stop_of_a_session_is_one_the_controllers_accept(tmp_path, robots):
-    server = _serve(tmp_path, robots)
+    server = _serve(tmp_path, robots, own_group=True)
     client = ConsoleSocket(server.ws, token=server.login())
     headers = {"Authorization": f"Bearer {server.login()}"}
     first_fr = None
@@ -299,9 +301,10 @@ def test_every_motion_and_stop_of_a_session_is_one_the_controllers_accept(tmp_pa
         time.sleep(0.5)
     finally:
         client.close()
-        # A clean service stop, in mid-motion of the last jog: both robots ramp to
-        # standstill and RSI ends by the Stop flag, not by a Timeout.
-        server.stop()
+        # A clean service stop, in mid-motion of the last jog, SIGTERM to the whole process
+        # group as systemd sends it: the service runs the stop sequence (its children ignore
+        # the signal), both robots ramp to standstill and RSI ends by the Stop flag.
+        server.stop_group()
     for simulator in (robots.fr, robots.gr):
         assert simulator.stopped.wait(5.0), "RSI kept running after the service stopped"
         assert simulator.clean_stop, simulator.stop_reason
@@ -311,3 +314,4 @@ def test_every_motion_and_stop_of_a_session_is_one_the_controllers_accept(tmp_pa
     log = server.log_path.read_text()
     assert "FR: RSI stopped cleanly" in log and "GR: RSI stopped cleanly" in log
     assert "did not answer the stop request" not in log and "killing it" not in log
+    assert "leaked" not in log  # the drivers' native objects are released on a clean stop
