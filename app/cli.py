@@ -104,7 +104,7 @@ def serve(host: str | None, port: int | None, certfile: str | None = None,
     from app.main import create_app
     from app.settings import Settings
 
-    overrides = {k: v for k, v in (("host", host), ("port", port)) if v is not None}
+    overrides: dict[str, Any] = {k: v for k, v in (("host", host), ("port", port)) if v is not None}
     try:
         settings = Settings(**overrides)
     except ValidationError as error:

@@ -73,7 +73,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         lifespan=lifespan,
     )
     app.add_middleware(BodyLimitMiddleware, max_bytes=MAX_BODY_BYTES)
-    app.add_exception_handler(RequestValidationError, validation_error_answer)
+    # Starlette types a handler for any Exception; this one takes the subclass it is for.
+    app.add_exception_handler(RequestValidationError, validation_error_answer)  # type: ignore[arg-type]  # see above
 
     @app.exception_handler(CoreError)
     async def control_error_answer(_request: Request, error: CoreError) -> JSONResponse:

@@ -229,7 +229,7 @@ def settings_help() -> str:
     """A table of the settings: environment variable, default and meaning."""
     lines = ["settings (environment variables):"]
     for name, field in Settings.model_fields.items():
-        default = field.default_factory() if field.default_factory else field.default
+        default = field.get_default(call_default_factory=True)
         default = "(unset)" if default is None else default
         lines.append(f"  LCP_{name.upper():<24} {default!s:<18} {field.description}")
     return "\n".join(lines)

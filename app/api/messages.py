@@ -297,7 +297,7 @@ class OperatorCreate(Message):
 
 
 # -- preferences ----------------------------------------------------------------------------
-MEMORY_FORMAT = "learning-camera/memory"
+MEMORY_FORMAT: Literal["learning-camera/memory"] = "learning-camera/memory"
 
 
 class PreferenceSummary(Message):

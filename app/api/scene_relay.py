@@ -222,7 +222,7 @@ async def relay_scene_websocket(
     viewer = SceneViewer(access.operator, access.admin, "camera" if view == "camera" else "cell")
     try:
         upstream = await ws_connect(
-            f"ws://127.0.0.1:{scene.port}/", subprotocols=[subprotocol],  # type: ignore[list-item]
+            f"ws://127.0.0.1:{scene.port}/", subprotocols=[subprotocol],
             additional_headers={ADMISSION_HEADER: scene.admit(viewer)},
             open_timeout=UPSTREAM_TIMEOUT_S, max_size=MAX_UPSTREAM_MESSAGE, compression=None,
         )

@@ -22,6 +22,7 @@ every step (a run with ``--global-max-units 1000``: docs/performance.md).
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
 import time
@@ -102,6 +103,16 @@ def accuracy_rows(problem: Problem) -> list[dict[str, Any]]:
     return rows
 
 
+def _predict_row(net: MRAN, X: np.ndarray, i: int) -> float:
+    """One prediction at row ``i`` of ``X`` (the timed call)."""
+    return net.predict_one(X[i])
+
+
+def _learn_row(net: MRAN, X: np.ndarray, Y: np.ndarray, i: int) -> None:
+    """One learning step on row ``i`` (the timed call)."""
+    net.learn_one(X[i], Y[i])
+
+
 def _time_calls(call: Callable[[int], object], n: int) -> np.ndarray:
     """Wall time of each call, in µs."""
     clock = time.perf_counter_ns
@@ -144,8 +155,8 @@ def speed_rows(calls: int, global_max_units: int) -> tuple[list[dict[str, Any]],
                 ekf=mode, max_units=k,
             )  # fmt: skip
             n = calls if mode == "local" or k <= 10 else max(50, calls // 10)
-            predict = _time_calls(lambda i, net=net: net.predict_one(X[i]), n)
-            learn = _time_calls(lambda i, net=net: net.learn_one(X[i], Y[i]), n)
+            predict = _time_calls(functools.partial(_predict_row, net, X), n)
+            learn = _time_calls(functools.partial(_learn_row, net, X, Y), n)
             size = len(json.dumps(net.to_state()))
             rows.append(_speed_row(f"mran-{mode}", k, learn, predict, size))
     n_stored = max(SPEED_UNITS)

@@ -38,10 +38,15 @@ import os
 import sys
 import threading
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from app.bench.timing import percentiles_ms
+
+if TYPE_CHECKING:
+    from app.drivers.rsi import RsiDriver
+    from app.drivers.rsi_process import RsiDriverProcess
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -146,7 +151,8 @@ def _run_driver(args: argparse.Namespace) -> int:
     if args.answer == "process":
         from app.drivers.rsi_process import build_rsi_driver_process
 
-        drivers = {robot: build_rsi_driver_process(cell, robot, "127.0.0.1", 0, cycle_s=cycle_s,
+        drivers: dict[str, RsiDriver | RsiDriverProcess] = {
+            robot: build_rsi_driver_process(cell, robot, "127.0.0.1", 0, cycle_s=cycle_s,
                                                    latency_window=window,
                                                    realtime_priority=args.realtime_priority)
                    for robot in args.robots}
@@ -384,7 +390,7 @@ def _run_service(args: argparse.Namespace) -> int:
                                   args=(ports, cycle_s, args.realtime_priority, child), daemon=True)
     controllers.start()
     with tempfile.TemporaryDirectory() as folder:
-        server = start_server(Path(folder) / "data", timeout=120.0, **environment)
+        server = start_server(Path(folder) / "data", timeout=120.0, environment=environment)
         try:
             never_bound = parent.recv()
             if never_bound:

@@ -23,6 +23,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 
@@ -31,6 +32,7 @@ from app.learning.presets import preset_parameters
 from app.loop.joystick import JoystickInput
 from app.loop.safety import InputSample
 from app.runtime.control_port import (
+    CoreState,
     ReadTiming,
     ReloadMemory,
     SetControllerConnected,
@@ -167,7 +169,7 @@ def measure(seconds: float, rate: float, units: int, browser: bool) -> dict[str,
                     page.goto(f"http://127.0.0.1:{scene.port}/")
                     page.get_by_text("Connected").first.wait_for(timeout=30_000)
                     figures = _measured(scene, operator, seconds)
-                    figures["clients"] = len(scene.server.get_clients())
+                    figures["clients"] = len(scene.server.get_clients()) if scene.server else 0
                     context.close()
             else:
                 figures = _measured(scene, operator, seconds)
@@ -181,21 +183,26 @@ def measure(seconds: float, rate: float, units: int, browser: bool) -> dict[str,
     return figures
 
 
-def _measured(scene: CellScene, operator: _Operator, seconds: float) -> dict[str, float]:
+def _mode(state: CoreState | None) -> str:
+    """The loop's mode in ``state`` ("unknown" before the first state)."""
+    return "unknown" if state is None else state.snapshot.decision.mode
+
+
+def _measured(scene: CellScene, operator: _Operator, seconds: float) -> dict[str, Any]:
     operator.arm()  # input stopped while the page loaded: the loop halted
     operator.run_for(2.0)  # warm up: robots moving, the page has its first messages
     viser_id = _viser_thread_id(scene)
     viser_before, redraws_before = _thread_cpu_seconds(viser_id), scene.field.redraws
     robot_before = scene.fr.updates + scene.gr.updates
     control = scene.service.control
-    before = control.ask(ReadTiming())
+    before = cast(dict[str, Any], control.ask(ReadTiming()))
     scene.reset_stats()
     time.sleep(2.0 / scene.rate_hz)  # the reset takes effect at the thread's next step
     halts_before = operator.halts
     operator.run_for(seconds)
     stats = scene.stats()
     viser_cpu = _thread_cpu_seconds(viser_id) - viser_before
-    after = control.ask(ReadTiming())
+    after = cast(dict[str, Any], control.ask(ReadTiming()))
     return {
         "rate_hz": stats.rate_hz,
         "cpu_share": stats.cpu_share,
@@ -204,7 +211,7 @@ def _measured(scene: CellScene, operator: _Operator, seconds: float) -> dict[str
         "robot_redraws": scene.fr.updates + scene.gr.updates - robot_before,
         "field_redraws_measured": scene.field.redraws - redraws_before,
         "errors": stats.errors,
-        "mode": control.state().snapshot.decision.mode,
+        "mode": _mode(control.state()),
         "halts": operator.halts - halts_before,
         "loop_late_ratio": (after["late_ticks"] - before["late_ticks"])
         / max(after["ticks"] - before["ticks"], 1),

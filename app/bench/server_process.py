@@ -8,6 +8,7 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -60,8 +61,10 @@ class ServerProcess:
 
 
 def start_server(data_dir: Path, *, port: int | None = None, timeout: float = 60.0,
-                 **env: str) -> ServerProcess:
-    """Start the service with ``LCP_DATA_DIR=data_dir`` (and ``env``); wait until it answers."""
+                 environment: Mapping[str, str] | None = None, **env: str) -> ServerProcess:
+    """Start the service with ``LCP_DATA_DIR=data_dir`` (and the settings of ``environment``
+    and ``env``); wait until it answers."""
+    env = {**(environment or {}), **env}
     port = port or free_port()
     data_dir.mkdir(parents=True, exist_ok=True)
     log_path = data_dir / f"server-{port}.log"

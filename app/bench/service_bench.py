@@ -21,6 +21,7 @@ import math
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import httpx
 import numpy as np
@@ -68,14 +69,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _measure(rate: float, seconds: float, folder: Path, control: str, wait: str,
-             priority: int, cpu: int | None) -> dict[str, float | str]:
+             priority: int, cpu: int | None) -> dict[str, Any]:
     pinned = {"LCP_CONTROL_CPU": str(cpu)} if cpu is not None else {}
     # A data folder of its own per run: none starts with memories another run taught.
     run_folder = folder / f"{control}-cpu{'any' if cpu is None else cpu}-{wait}-{rate:g}"
-    server = start_server(run_folder, LCP_CONTROL_RATE_HZ=str(rate),
+    server = start_server(run_folder, environment=pinned, LCP_CONTROL_RATE_HZ=str(rate),
                           LCP_CONTROL_PROCESS=str(control == "process").lower(),
                           LCP_CONTROL_WAIT=wait,
-                          LCP_CONTROL_REALTIME_PRIORITY=str(priority), **pinned)
+                          LCP_CONTROL_REALTIME_PRIORITY=str(priority))
     try:
         token = server.login()
         operator = ConsoleClient(server.ws, token=token)

@@ -118,9 +118,10 @@ def solve_camera(
     if viewpoint_error is not None and tasks.viewpoint is not None:
         demand = tasks.viewpoint.demand(sight, camera_jacobian, viewpoint_error, project, w_inv)
         secondary, rates = secondary + demand.velocity, demand.rates
-    avoid = tasks.sight is not None and len(sight_rows) > 0
-    if avoid:
-        secondary = secondary + tasks.sight.compute_velocity(sight_rows, dof)
+    near_sight = list(sight_rows)
+    avoid = tasks.sight is not None and len(near_sight) > 0
+    if tasks.sight is not None and avoid:
+        secondary = secondary + tasks.sight.compute_velocity(near_sight, dof)
     primary = pinv @ sigma_rate
     null_space = project(w_inv * secondary)
 
@@ -129,7 +130,7 @@ def solve_camera(
         if not avoid:
             return _with_rates(CameraSolution(primary, null_space, sight, 0), rates)
         null_t = np.eye(dof) - pinv @ j_t
-        clear = _clear_sight(tasks, sight_rows, primary, null_t, w_inv, secondary, sight, 0)
+        clear = _clear_sight(tasks, near_sight, primary, null_t, w_inv, secondary, sight, 0)
         # Level (b) keeps its priority: if clearing the sight now breaks a distance
         # constraint, stack that constraint on top and clear the sight under both.
         j_d, rate_d = tasks.constraint.violated(rows, clear.primary + clear.secondary)
@@ -145,7 +146,7 @@ def solve_camera(
     second = first + pinv_t @ (sigma_rate - j_t @ first)
     null_dt = null_d - pinv_t @ j_t_projected
     if avoid:
-        return _with_rates(_clear_sight(tasks, sight_rows, second, null_dt, w_inv, secondary,
+        return _with_rates(_clear_sight(tasks, near_sight, second, null_dt, w_inv, secondary,
                                         sight, j_d.shape[0]), rates)  # fmt: skip
     solution = CameraSolution(second, null_dt @ (w_inv * secondary), sight, j_d.shape[0])
     return _with_rates(solution, rates)
@@ -164,6 +165,7 @@ def _clear_sight(
     """Stack the broken line-of-sight inequalities in the null space ``null`` of the
     tasks above them (primary solves those), with the zoom and repulsion below."""
     null_space = null @ (w_inv * secondary)
+    assert tasks.sight is not None  # called only when the sight level is on
     j_s, rate_s = tasks.sight.violated(sight_rows, primary + null_space)
     if j_s.shape[0] == 0:
         return CameraSolution(primary, null_space, sight, active)

@@ -95,10 +95,9 @@ def simulated_drivers(cell: CellModel, dt: float,
             if q_robot.shape != (robot.dof,) or not np.all(np.isfinite(q_robot)):
                 raise ValueError(f"a start pose of {robot.dof} finite joint positions is needed")
             q[robot.q_slice] = np.clip(q_robot, robot.lower, robot.upper)
-    return tuple(  # type: ignore[return-value]
-        SimulatedServo(r.lower, r.upper, r.velocity_limit, dt, q[r.q_slice])
-        for r in (cell.fr, cell.gr)
-    )
+    fr, gr = (SimulatedServo(r.lower, r.upper, r.velocity_limit, dt, q[r.q_slice])
+              for r in (cell.fr, cell.gr))
+    return fr, gr
 
 
 class CellController:

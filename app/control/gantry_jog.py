@@ -100,6 +100,7 @@ class GantryJog:
         yaw_rate = p.max_yaw_rate * float(axes[3])
         pitch_rate = p.max_pitch_rate * float(axes[4]) if len(axes) > 4 else 0.0
         reference = self._reference
+        assert reference is not None  # held above when there was none
         turn = np.array([0.0, 0.0, yaw_rate])  # [rad/s] world
         if pitch_rate != 0.0:
             turn = turn + pitch_rate * pitch_axis(reference)

@@ -52,6 +52,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -621,7 +622,7 @@ class RsiDriver:
 
 
 def build_rsi_driver(cell: CellModel, robot: str, host: str, port: int, *, sen_type: str = "ImFree",
-                     cycle_s: float = 0.004, **options: object) -> RsiDriver:
+                     cycle_s: float = 0.004, **options: Any) -> RsiDriver:
     """The (not started) RSI driver of ``robot`` ("fr" or "gr") with the cell's mapping and limits.
 
     Before its first packet it reports the cell's ready (FR) or home (GR) pose; ``options``
@@ -631,5 +632,5 @@ def build_rsi_driver(cell: CellModel, robot: str, host: str, port: int, *, sen_t
     return RsiDriver(
         robot, host, port, robot_mapping(cell, robot), index.lower, index.upper,
         index.velocity_limit, cell.neutral()[index.q_slice], sen_type=sen_type, cycle_s=cycle_s,
-        **options,  # type: ignore[arg-type]
+        **options,
     )

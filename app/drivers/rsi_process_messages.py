@@ -10,6 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Generic, Literal, TypeVar
 
+import numpy as np
+
 T = TypeVar("T")
 
 
@@ -51,7 +53,7 @@ class ReadStatus(Question[dict]):
 
 
 @dataclass(frozen=True)
-class ReadFault(Question["str | None"]):
+class ReadFault(Question[str | None]):
     """The driver's fault, or None."""
 
 
@@ -61,7 +63,7 @@ class ClearFault(Question[bool]):
 
 
 @dataclass(frozen=True)
-class ReadCorrection(Question["tuple[np.ndarray, np.ndarray]"]):
+class ReadCorrection(Question[tuple[np.ndarray, np.ndarray]]):
     """The last correction sent and the session's start pose [deg]/[mm]."""
 
 

@@ -30,6 +30,7 @@ import threading
 import time
 from collections import OrderedDict, deque
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -443,7 +444,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def simulator_for_cell(robot: str, driver_address: tuple[str, int], *, cycle_s: float,
-                       start: list[float] | None = None, **options: object) -> RsiRobotSimulator:
+                       start: list[float] | None = None, **options: Any) -> RsiRobotSimulator:
     """A simulator of the cell's FR or GR: its start pose, AXISCORR limits, and the speed
     (URDF) and acceleration (``robots/cell.toml``) limits it monitors."""
     from app.drivers.rsi_mapping import robot_mapping
@@ -470,7 +471,7 @@ def simulator_for_cell(robot: str, driver_address: tuple[str, int], *, cycle_s: 
         driver_address, home, cycle_s=cycle_s,
         corr_min=mapping.values_by_axis(low - start_pose),
         corr_max=mapping.values_by_axis(high - start_pose),
-        **options,  # type: ignore[arg-type]  # keyword options of RsiRobotSimulator
+        **options,
     )
 
 

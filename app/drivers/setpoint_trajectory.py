@@ -24,6 +24,8 @@ All values are in RSI units per axis, degrees or millimetres, and their time der
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import ruckig
 
@@ -51,9 +53,10 @@ class SetpointTrajectory:
         self.max_velocity, self.max_acceleration, self.max_jerk = limits
         self.lower = np.asarray(lower, dtype=float)
         self.upper = np.asarray(upper, dtype=float)
-        self._generator = ruckig.Ruckig(dof, self.cycle_s)
-        self._input = ruckig.InputParameter(dof)
-        self._output = ruckig.OutputParameter(dof)
+        # None once released (a closed driver); every use comes before that.
+        self._generator: Any = ruckig.Ruckig(dof, self.cycle_s)
+        self._input: Any = ruckig.InputParameter(dof)
+        self._output: Any = ruckig.OutputParameter(dof)
         self._input.max_velocity = self.max_velocity.tolist()
         self._input.max_acceleration = self.max_acceleration.tolist()
         self._input.max_jerk = self.max_jerk.tolist()
@@ -67,7 +70,7 @@ class SetpointTrajectory:
     def release(self) -> None:
         """Drop the generator's native objects (a closed driver; nanobind reports objects
         still alive at interpreter exit as leaks)."""
-        self._generator = self._input = self._output = None  # type: ignore[assignment]  # closed
+        self._generator = self._input = self._output = None
 
     def reset(self, position: np.ndarray) -> None:
         """Rest at ``position``: a new session's start pose."""

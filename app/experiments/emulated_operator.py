@@ -75,7 +75,8 @@ class EmulatedOperator:
                 if np.linalg.norm(point - tool) < self.reach:
                     break
                 axes = axes_toward(tool, point, speed=self.speed, max_speed=self.max_speed)
-                joystick = JoystickInput(*axes.tolist(), deadman=True)
+                x, y, z, yaw = axes.tolist()
+                joystick = JoystickInput(x, y, z, yaw, deadman=True)
                 series.append(leg.transition, "move", 0.0, stepper.tick(joystick))
             else:
                 raise CourseError(f"transition {leg.transition}: the GR did not reach {point}")

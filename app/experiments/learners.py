@@ -19,6 +19,7 @@ called when the GR arrives somewhere new.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Protocol
 
@@ -162,8 +163,8 @@ def learner_factories(presets: Sequence[str]) -> dict[str, Callable[[], Memory]]
         params = preset_parameters(preset)
         for mode in ("local", "global"):
             mode_params = {**params, "ekf": mode}
-            factories[f"M-RAN {mode} [{preset}]"] = lambda p=mode_params: TableMemory(3, p)
-        factories[f"shared M-RAN [{preset}]"] = lambda p=params: SharedMemory(p)
+            factories[f"M-RAN {mode} [{preset}]"] = functools.partial(TableMemory, 3, mode_params)
+        factories[f"shared M-RAN [{preset}]"] = functools.partial(SharedMemory, params)
     factories["k-NN table (river)"] = KNNMemory
     factories["no learning"] = NoLearning
     return factories

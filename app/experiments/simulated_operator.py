@@ -48,6 +48,8 @@ class SimulatedOperator:
 
     def preferred_viewpoint(self, tool: str, p: np.ndarray) -> tuple[float, float]:
         """The (azimuth, elevation) offsets [rad] this operator wants at ``p`` with ``tool``."""
+        if self.view_preferences is None:
+            return 0.0, 0.0  # no viewpoint wish: the nominal view
         azimuth, elevation = self.view_preferences[tool]
         return azimuth(p), elevation(p)
 

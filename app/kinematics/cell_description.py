@@ -9,6 +9,7 @@ import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -137,7 +138,16 @@ def _placement(table: dict, what: str) -> Placement:
         raise KinematicsError(f"{what}: bad or missing base_xyz/base_rpy_deg ({error})") from None
     if len(xyz) != 3 or len(rpy) != 3:
         raise KinematicsError(f"{what}: base_xyz and base_rpy_deg take three numbers each")
-    return Placement(xyz, rpy)  # type: ignore[arg-type]
+    return Placement((xyz[0], xyz[1], xyz[2]), (rpy[0], rpy[1], rpy[2]))
+
+
+def _xyz(values: Any, what: str) -> tuple[float, float, float]:
+    """Three coordinates [m] of the cell file, or a :class:`KinematicsError` naming ``what``."""
+    try:
+        x, y, z = (float(v) for v in values)
+    except (TypeError, ValueError) as error:
+        raise KinematicsError(f"{what}: needs three numbers ({error})") from None
+    return x, y, z
 
 
 def _rsi_axes(table: dict | None, what: str) -> RsiAxes | None:
@@ -193,12 +203,13 @@ def load_cell_description(path: Path | str | None = None) -> CellDescription:
         gr_home = tuple(float(v) for v in home[:3]) + tuple(math.radians(v) for v in home[3:])
         tools = {
             t["name"]: Tool(
-                t["name"], t["label"], tuple(float(v) for v in t["tcp_xyz"]), float(t["body_radius"])
+                t["name"], t["label"], _xyz(t["tcp_xyz"], f"tool {t['name']} tcp_xyz"),
+                float(t["body_radius"])
             )
             for t in data["tools"]
         }
         locations = {
-            name: Location(name, loc["label"], tuple(float(v) for v in loc["position"]))
+            name: Location(name, loc["label"], _xyz(loc["position"], f"location {name}"))
             for name, loc in data["locations"].items()
         }
         return CellDescription(

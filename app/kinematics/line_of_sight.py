@@ -127,8 +127,8 @@ class LineOfSightQuery:
             if np.linalg.norm(shape.aabb_center) > 1e-9:
                 raise ValueError(f"geometry {objects[k].name!r} is not centred on its frame")
             self._radius[n] = shape.aabb_radius
-        for row, n in enumerate(self._static):
-            placement = objects[int(self._index[n])].placement
+        for row, static_n in enumerate(self._static):
+            placement = objects[int(self._index[static_n])].placement
             self._transforms[n] = coal.Transform3s(placement.rotation, placement.translation)
             local = self._shapes[n].aabb_local
             corners = np.array(np.meshgrid(*zip(local.min_, local.max_, strict=True))).reshape(3, -1)

@@ -110,6 +110,7 @@ class GlobalEKF:
         if not layer.n_units:  # only a learnt bias
             empty = np.zeros((self._n, 0))
             return self.step(empty, empty, error)[1]
+        assert d is not None and phi is not None  # responses exist wherever units do
         everything = slice(None)
         grads = layer.gradients(everything, d, phi)
         step, bias_step = self.step(grads, layer.variance_scales(everything, self._scaled), error)

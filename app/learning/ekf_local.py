@@ -113,6 +113,7 @@ class LocalEKF:
         if not layer.n_units:
             empty = np.zeros((self._n, 0))
             return self.step(np.zeros(0, np.intp), empty, empty, error)[1]
+        assert d is not None and phi is not None  # responses exist wherever units do
         if self._n_active == 1:
             grad = layer.gradient(nearest, d, phi)
             q_diag = layer.q_diagonal(nearest, self._q, self._scaled)

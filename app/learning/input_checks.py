@@ -19,7 +19,7 @@ from app.learning.errors import MRANError
 LIMIT = 1e100
 
 
-def as_input(x: Sequence[float], n_inputs: int) -> np.ndarray:
+def as_input(x: Sequence[float] | np.ndarray, n_inputs: int) -> np.ndarray:
     """x as a float array of shape (n_inputs,) with finite entries."""
     try:
         xa = np.asarray(x, dtype=np.float64)

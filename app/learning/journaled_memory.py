@@ -35,7 +35,7 @@ class JournalEntry(NamedTuple):
     and the viewpoint errors [rad] (None: that output was not trained)."""
 
     revision: int
-    position: tuple[float, float, float]
+    position: tuple[float, ...]  # [m], one value per input of the network
     error: float | None
     azimuth: float | None = None
     elevation: float | None = None
@@ -60,7 +60,7 @@ class JournaledMemory(PreferenceMemory):
         self._journal_lock = threading.RLock()  # train, install: one at a time per memory
         self._journal: dict[Key, list[JournalEntry]] = {}
 
-    def train(self, operator: str, tool: str, p: Sequence[float], err: float | None, *,
+    def train(self, operator: str, tool: str, p: Sequence[float] | np.ndarray, err: float | None, *,
               azimuth: float | None = None, elevation: float | None = None) -> None:
         """As :meth:`PreferenceMemory.train`, and journal it with the revision it made."""
         key = self._key(operator, tool)
@@ -112,6 +112,7 @@ class JournaledMemory(PreferenceMemory):
             if net is not None:  # a stored network never grows past this table's bound
                 net.max_units = self.unit_bound(net)
             for entry in later:
+                assert net is not None  # made above whenever there is something to replay
                 entry.replay(net)
             with self._lock:
                 if net is None:

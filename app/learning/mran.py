@@ -120,6 +120,31 @@ class MRAN:
         (1, 1.0)
     """
 
+    # The hyper-parameters, stored verbatim under their constructor names (river's way).
+    n_inputs: int
+    epsilon: float
+    e_min: float
+    e_rms_min: float
+    q: float
+    kappa: float
+    ekf: str
+    window: int
+    first_width: float | None
+    r: float
+    p0: float
+    epsilon_min: float
+    epsilon_decay: float
+    width_scaled: bool
+    learn_bias: bool
+    bias: float
+    prune: bool
+    prune_threshold: float
+    prune_window: int
+    max_units: int | None
+    min_width: float
+    n_active: int
+    active_response: float
+
     def __init__(
         self,
         n_inputs: int,
@@ -187,7 +212,7 @@ class MRAN:
         return f"MRAN({self.n_inputs}{changed})  # {self.n_units} units"
 
     # ----------------------------------------------------------------- predict
-    def predict_one(self, x: Sequence[float]) -> float:
+    def predict_one(self, x: Sequence[float] | np.ndarray) -> float:
         """f(x) of (3); exactly ``bias`` (0) while the network has no unit."""
         return self._bias + self._layer.output(as_input(x, self.n_inputs))
 
@@ -196,11 +221,11 @@ class MRAN:
         return self._bias + self._layer.output_many(as_batch(X, self.n_inputs))
 
     # ------------------------------------------------------------------- learn
-    def learn_one(self, x: Sequence[float], y: float) -> None:
+    def learn_one(self, x: Sequence[float] | np.ndarray, y: float) -> None:
         """Learn one sample (x, y): grow a unit if (7)-(9) hold, else one EKF step."""
         self._learn(as_input(x, self.n_inputs), as_finite_number(y, "y"), error=None)
 
-    def learn_error(self, x: Sequence[float], error: float) -> None:
+    def learn_error(self, x: Sequence[float] | np.ndarray, error: float) -> None:
         """Learn toward predict_one(x) + error (Algorithm 1's ``Train(p, err)``)."""
         self._learn(as_input(x, self.n_inputs), None, as_finite_number(error, "error"))
 
@@ -213,14 +238,18 @@ class MRAN:
             f = self._bias + float(layer.alpha @ phi)
         else:
             d, phi, nearest, distance, f = None, None, -1, math.inf, self._bias
-        e = target - f if error is None else error
+        if error is None:
+            assert target is not None  # learn_one gives a target, learn_error an error
+            e = target - f
+        else:
+            e = error
         self._sq_errors.append(e * e)
         e_rms = math.sqrt(sum(self._sq_errors) / self.window)
         epsilon_n = self.epsilon
         if self.epsilon_decay != 1.0:
             epsilon_n = max(epsilon_n * self.epsilon_decay**self._n_seen, self.epsilon_min)
         self._n_seen += 1
-        idle = self._idle_units(phi) if self.prune and k else None
+        idle = self._idle_units(phi) if self.prune and k and phi is not None else None
         room = self.max_units is None or k < self.max_units
         if room and distance > epsilon_n and abs(e) > self.e_min and e_rms > self.e_rms_min:
             width = self.kappa * distance if k else self._first_width()

@@ -30,7 +30,7 @@ class NearestNeighbourTable:
         """Number of stored samples."""
         return self._n
 
-    def learn_one(self, x: Sequence[float], y: float) -> None:
+    def learn_one(self, x: Sequence[float] | np.ndarray, y: float) -> None:
         """Store the sample (x, y)."""
         xa, ya = as_input(x, self.n_inputs), as_finite_number(y, "y")
         if self._n == self._X.shape[0]:
@@ -40,7 +40,7 @@ class NearestNeighbourTable:
         self._y[self._n] = ya
         self._n += 1
 
-    def predict_one(self, x: Sequence[float]) -> float:
+    def predict_one(self, x: Sequence[float] | np.ndarray) -> float:
         """Target of the nearest stored sample."""
         xa = as_input(x, self.n_inputs)
         if not self._n:

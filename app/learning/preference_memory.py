@@ -43,7 +43,9 @@ from __future__ import annotations
 import logging
 import threading
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, Protocol
+
+import numpy as np
 
 from app.learning.errors import MRANError
 from app.learning.input_checks import as_input
@@ -57,7 +59,17 @@ log = logging.getLogger(__name__)
 GLOBAL_EKF_MAX_UNITS = 100
 
 
-def unit_bound(net: MRAN, max_units: int | None) -> int | None:
+class _Bounded(Protocol):
+    """A network, or the networks of a key, with a unit bound and an EKF mode."""
+
+    @property
+    def max_units(self) -> int | None: ...
+
+    @property
+    def ekf(self) -> str: ...
+
+
+def unit_bound(net: _Bounded, max_units: int | None) -> int | None:
     """The most units ``net`` may have in a table bounded by ``max_units``: its own
     ``max_units``, the table's and, with the global EKF, :data:`GLOBAL_EKF_MAX_UNITS`,
     whichever is least (None: no bound)."""
@@ -107,7 +119,7 @@ class PreferenceMemory:
         self._revisions: dict[Key, int] = {}
         self._full: set[Key] = set()  # keys whose network was reported full
 
-    def unit_bound(self, net: MRAN) -> int | None:
+    def unit_bound(self, net: _Bounded) -> int | None:
         """The most units ``net`` may have in this table (:func:`unit_bound`)."""
         return unit_bound(net, self.max_units)
 
@@ -118,14 +130,15 @@ class PreferenceMemory:
                 raise MRANError(f"{name} must be a non-empty string, got {value!r}")
         return operator, tool
 
-    def calc(self, operator: str, tool: str, p: Sequence[float]) -> float:
+    def calc(self, operator: str, tool: str, p: Sequence[float] | np.ndarray) -> float:
         """The learned zoom offset at position p [m]; exactly 0 for an unknown key."""
         key = self._key(operator, tool)
         with self._lock:
             nets = self._nets.get(key)
             return (self._empty if nets is None else nets.zoom).predict_one(p)
 
-    def calc_viewpoint(self, operator: str, tool: str, p: Sequence[float]) -> tuple[float, float]:
+    def calc_viewpoint(self, operator: str, tool: str,
+                       p: Sequence[float] | np.ndarray) -> tuple[float, float]:
         """The learned (azimuth, elevation) offsets [rad] at p [m]; exactly 0 without a network."""
         key = self._key(operator, tool)
         with self._lock:
@@ -136,7 +149,7 @@ class PreferenceMemory:
         with self._lock:
             return nets.predict_viewpoint(p)
 
-    def train(self, operator: str, tool: str, p: Sequence[float], err: float | None, *,
+    def train(self, operator: str, tool: str, p: Sequence[float] | np.ndarray, err: float | None, *,
               azimuth: float | None = None, elevation: float | None = None) -> None:
         """Learn toward calc(p) + err [m] and the viewpoint offsets toward
         calc_viewpoint(p) + (azimuth, elevation) [rad], each only if not None; creates the
@@ -147,10 +160,9 @@ class PreferenceMemory:
         """
         key = self._key(operator, tool)
         with self._lock:
-            net = self._nets.get(key)
-            fresh = net is None
-            if fresh:
-                net = PreferenceNetworks(self._empty.clone())
+            stored = self._nets.get(key)
+            fresh = stored is None
+            net = PreferenceNetworks(self._empty.clone()) if stored is None else stored
             net.learn_error(p, err, azimuth=azimuth, elevation=elevation)  # validates first
             if fresh:
                 self._nets[key] = net

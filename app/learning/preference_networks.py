@@ -36,6 +36,8 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+import numpy as np
+
 from app.learning.errors import MRANError
 from app.learning.input_checks import as_finite_number, as_input
 from app.learning.mran import MRAN, Units
@@ -105,20 +107,21 @@ class PreferenceNetworks:
         return self.zoom.units()
 
     # -------------------------------------------------------------------- predict
-    def predict_one(self, x: Sequence[float]) -> float:
+    def predict_one(self, x: Sequence[float] | np.ndarray) -> float:
         """The learned zoom offset at x [m]."""
         return self.zoom.predict_one(x)
 
-    def predict_viewpoint(self, x: Sequence[float]) -> tuple[float, float]:
+    def predict_viewpoint(self, x: Sequence[float] | np.ndarray) -> tuple[float, float]:
         """The learned (azimuth, elevation) offsets at x [rad]; exactly 0 without a network."""
         if self.azimuth is None and self.elevation is None:
             as_input(x, self.n_inputs)  # the same refusal of bad input as the zoom's
             return 0.0, 0.0
-        return tuple(0.0 if net is None else net.predict_one(x)  # type: ignore[return-value]
-                     for net in (self.azimuth, self.elevation))
+        azimuth, elevation = (0.0 if net is None else net.predict_one(x)
+                              for net in (self.azimuth, self.elevation))
+        return azimuth, elevation
 
     # ---------------------------------------------------------------------- learn
-    def learn_error(self, x: Sequence[float], error: float | None = None, *,
+    def learn_error(self, x: Sequence[float] | np.ndarray, error: float | None = None, *,
                     azimuth: float | None = None, elevation: float | None = None) -> None:
         """Algorithm 1's ``Train(p, err)`` for each output given (None: not trained).
 
@@ -150,8 +153,9 @@ class PreferenceNetworks:
 
     def copy(self) -> PreferenceNetworks:
         """An independent copy of every network."""
-        return PreferenceNetworks(*(None if n is None else n.copy()
-                                    for n in (self.zoom, self.azimuth, self.elevation)))
+        return PreferenceNetworks(self.zoom.copy(),
+                                  None if self.azimuth is None else self.azimuth.copy(),
+                                  None if self.elevation is None else self.elevation.copy())
 
     def to_state(self) -> dict[str, Any]:
         """The JSON-safe state: version 1 (the bare zoom state) without a viewpoint

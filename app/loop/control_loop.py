@@ -92,7 +92,7 @@ class ControlLoop:
         self._requests: queue.Queue[tuple[Callable[[], Any], Future]] = queue.Queue(maxsize=64)
         self._ack_listeners: list[Callable[[int, int], None]] = []
         self._tick_listeners: list[Callable[[LoopSnapshot], None]] = []
-        self._session_listeners: list[Callable[[str, str], None]] = []
+        self._session_listeners: list[Callable[[str, str], object]] = []
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.snapshot: LoopSnapshot | None = None
@@ -145,12 +145,19 @@ class ControlLoop:
         if listener in self._ack_listeners:
             self._ack_listeners.remove(listener)
 
+    @property
+    def latest(self) -> LoopSnapshot:
+        """The latest snapshot (there is one from construction on: the constructor ticks)."""
+        snapshot = self.snapshot
+        assert snapshot is not None  # ticked once in __init__
+        return snapshot
+
     def add_tick_listener(self, listener: Callable[[LoopSnapshot], None]) -> None:
         """Call ``listener(snapshot)`` from the loop thread after every tick (it must
         return at once: set an event, never block)."""
         self._tick_listeners.append(listener)
 
-    def add_session_listener(self, listener: Callable[[str, str], None]) -> None:
+    def add_session_listener(self, listener: Callable[[str, str], object]) -> None:
         """Call ``listener(operator, tool)`` when an operator takes the loop or a tool is
         mounted (from the caller's thread, or the loop thread: it must return at once)."""
         self._session_listeners.append(listener)
@@ -362,5 +369,5 @@ class ControlLoop:
         if latest is not None and (previous is None or previous.seq_ack != latest.seq):
             for listener in list(self._ack_listeners):
                 listener(latest.seq, tick)
-        for listener in self._tick_listeners:
-            listener(self.snapshot)
+        for tick_listener in self._tick_listeners:
+            tick_listener(self.snapshot)

@@ -17,13 +17,15 @@ from datetime import UTC, datetime
 
 from app.loop.learning_camera import TickReport
 from app.store.commit_request import CommitRequest
+from app.store.memory_writer import ReloadRequest
 from app.store.repository import CorrectionRecord
 
 
 class CorrectionRecorder:
     """Turns tick reports into :class:`CommitRequest` s for the writer thread."""
 
-    def __init__(self, requests: queue.Queue[CommitRequest], flush_interval: float = 0.25) -> None:
+    def __init__(self, requests: queue.Queue[CommitRequest | ReloadRequest],
+                 flush_interval: float = 0.25) -> None:
         self.requests = requests
         self.flush_interval = flush_interval  # [s]
         self._pending: CommitRequest | None = None

@@ -24,6 +24,7 @@ stops it the same careful way.
 
 from __future__ import annotations
 
+import functools
 import logging
 import signal
 import sys
@@ -200,7 +201,7 @@ def run(settings: Settings, resume: tuple[np.ndarray, np.ndarray] | None,
     except Exception as error:  # the service reports it and does not start
         sender.send(Failed(f"{type(error).__name__}: {error}"))
         return
-    snapshot = core.loop.snapshot
+    snapshot = core.loop.latest
     sender.send(Ready(CoreState(snapshot, core.memory_facts(snapshot.operator, snapshot.tool))))
     publisher = SnapshotPublisher(core, sender)
     core.loop.add_tick_listener(publisher.wake)
@@ -235,16 +236,20 @@ def _carry_out(core: ControlCore, commands: Connection, sender: EventSender) -> 
             answer: object = Refused(message.id, error)
         else:
             if isinstance(value, Future):  # answered when done, from the thread that ends it
-                value.add_done_callback(
-                    lambda done, asked=message: sender.send(_answer_of(core, asked, done)))
+                value.add_done_callback(functools.partial(_send_answer, core, sender, message))
                 continue
-            answer = Answered(message.id, value, core.loop.snapshot.tick)
+            answer = Answered(message.id, value, core.loop.latest.tick)
         if not sender.send(answer) or isinstance(message.question, StopCore):
             return
+
+
+def _send_answer(core: ControlCore, sender: EventSender, asked: Asked, done: Future) -> None:
+    """Send the answer of ``asked`` once its future ``done`` is (from the thread that ends it)."""
+    sender.send(_answer_of(core, asked, done))
 
 
 def _answer_of(core: ControlCore, asked: Asked, done: Future) -> Answered | Refused:
     error = done.exception()
     if error is not None:
         return Refused(asked.id, as_control_error(error))
-    return Answered(asked.id, done.result(), core.loop.snapshot.tick)
+    return Answered(asked.id, done.result(), core.loop.latest.tick)

@@ -372,9 +372,12 @@ class ProcessControl:
             raise CoreError("unavailable", NOT_RESPONDING)
         answer: Future = Future()
         asked = Asked(next(self._ids), question)
+        sender = self._sender
+        if sender is None:  # never started
+            raise CoreError("unavailable", "the control process is not running")
         with self._pending_lock:
             self._pending[asked.id] = answer
-        self._sender.deliver(asked)
+        sender.deliver(asked)
         try:
             value, tick = answer.result(timeout)
         except FutureTimeout:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 import os
 import threading
+from typing import Any
 
 import numpy as np
 
@@ -34,20 +35,20 @@ def rsi_cpus(settings: Settings) -> set[int] | None:
 
 
 def _driver_process(settings: Settings, cell: CellModel, robot: str, port: int,
-                    **options: object) -> RsiDriverProcess:
+                    **options: Any) -> RsiDriverProcess:
     """``robot``'s driver process on :func:`rsi_cpus`; if the machine refuses the default
     CPUs, next to the loop with a warning (an ``rsi_cpu`` refused is an error)."""
     cpus = rsi_cpus(settings)
     try:
         driver = build_rsi_driver_process(cell, robot, settings.rsi_host, port, cpus=cpus,
-                                          **options)  # type: ignore[arg-type]
+                                          **options)
     except RsiAffinityError as error:
         if settings.rsi_cpu is not None:
             raise
         log.warning("%s; it shares the control process's CPUs", error)
         cpus = None
         driver = build_rsi_driver_process(cell, robot, settings.rsi_host, port, cpus=None,
-                                          **options)  # type: ignore[arg-type]
+                                          **options)
     log.info("%s: RSI answers on CPUs %s", robot.upper(), "any" if cpus is None else sorted(cpus))
     return driver
 
@@ -70,7 +71,7 @@ def make_drivers(settings: Settings, cell: CellModel, period: float,
     ):
         if choice != "rsi":
             continue
-        options = dict(sen_type=settings.rsi_sen_type, cycle_s=settings.rsi_cycle_ms / 1000.0,
+        options: dict[str, Any] = dict(sen_type=settings.rsi_sen_type, cycle_s=settings.rsi_cycle_ms / 1000.0,
                        robot_host=robot_host, link_timeout_s=settings.rsi_link_timeout_ms / 1000.0,
                        speed_scale=settings.rsi_speed_scale, rsi_timeout=settings.rsi_timeout)
         if settings.rsi_answer == "process":

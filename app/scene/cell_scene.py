@@ -25,11 +25,14 @@ import ipaddress
 import logging
 import queue
 import time
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import viser
 
+from app.learning import MRAN
+from app.learning.preference_networks import PreferenceNetworks
 from app.learning.presets import preset_parameters
 from app.scene.camera_view import CameraView, look_through, release_view
 from app.scene.colour_scale import colour_limit
@@ -70,6 +73,11 @@ def _require_loopback(host: str) -> None:
         loopback = False
     if not loopback:
         raise SceneError(f"the scene listens on loopback only (127.0.0.1, ::1), got {host!r}")
+
+
+def _zoom_network(networks: Callable[[], PreferenceNetworks]) -> MRAN:
+    """The zoom network of the key's networks (read when the field needs them)."""
+    return networks().zoom
 
 
 class CellScene:
@@ -292,9 +300,9 @@ class CellScene:
             # The live key's committed revision comes with each state; the others' with
             # the last look at the database.
             revision = state.memory.committed_revision if key == live else memories.revision(key)
-            networks = functools.cache(lambda key=key: memories.networks(key))  # read once
+            networks = functools.cache(functools.partial(memories.networks, key))  # read once
             picture = self.field.update(client_id, key, revision,
-                                        lambda n=networks: n().zoom, now)
+                                        functools.partial(_zoom_network, networks), now)
             if picture is not None:
                 controls.describe_field(picture.title, picture.legend)
             view = self.viewpoint.update(client_id, key, revision, networks, reference, now)
@@ -304,6 +312,8 @@ class CellScene:
     def _update_followers(self) -> None:
         """Viewports that look through the camera follow it and hide the field overlay."""
         following = self.followers.following()
+        if self.server is None:  # stopped
+            return
         clients = self.server.get_clients()
         for client_id, controls in self.controls.items():
             points, units, _ = controls.shows()

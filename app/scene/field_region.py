@@ -46,7 +46,7 @@ class FieldRegion:
             raise ValueError(f"need low < high in every axis, got {work_low} and {work_high}")
         bound_low = low - reach_m
         bound_low[2] = min(low[2], max(FLOOR_Z_M, bound_low[2]))
-        return cls(low, high, bound_low, high + reach_m, tuple(shape))
+        return cls(low, high, bound_low, high + reach_m, (int(shape[0]), int(shape[1]), int(shape[2])))
 
     @classmethod
     def of_cell(cls, description: CellDescription) -> FieldRegion:

@@ -18,8 +18,15 @@ PICTURES_KEPT = 8  # computed pictures kept for other browsers that show the sam
 class Picture(Protocol):
     """What a picture must say: whose memory and which revision it shows."""
 
-    key: Hashable
-    revision: int
+    @property
+    def key(self) -> Hashable:
+        """Whose memory it shows."""
+        ...
+
+    @property
+    def revision(self) -> int:
+        """Which revision of it."""
+        ...
 
 
 P = TypeVar("P", bound=Picture)

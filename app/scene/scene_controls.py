@@ -11,6 +11,7 @@ viewer* may choose, a small set the scene computed itself, and puts anything els
 
 from __future__ import annotations
 
+import builtins
 import threading
 from collections.abc import Iterable, Sequence
 
@@ -85,11 +86,11 @@ class ClientControls:
         (whatever the browser sent) is put back to ``(live)`` and not used."""
         operator = self.operator.value
         if operator != LIVE and operator not in self._operators:
-            self.operator.value = LIVE
+            self.operator.value = LIVE  # type: ignore[misc]  # viser: the setter is the subclass's
             operator = LIVE
         tool = self.tool.value
         if tool != LIVE and tool not in self._tools:
-            self.tool.value = LIVE
+            self.tool.value = LIVE  # type: ignore[misc]  # viser: the setter is the subclass's
             tool = LIVE
         return (live_operator if operator == LIVE else operator, live_tool if tool == LIVE else tool)
 
@@ -157,10 +158,10 @@ class CameraFollowers:
             self._following[client_id] = follow
             checkbox = self._checkboxes.get(client_id)
         if checkbox is not None and checkbox.value != follow:
-            checkbox.value = follow
+            checkbox.value = follow  # type: ignore[misc]  # viser: the setter is the subclass's
         return changed
 
-    def following(self) -> set[int]:
+    def following(self) -> builtins.set[int]:  # builtins: this class has a method `set`
         """Ids of the clients that look through the camera."""
         with self._lock:
             return {cid for cid, on in self._following.items() if on}

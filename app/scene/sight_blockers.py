@@ -12,6 +12,7 @@ structure's once from its base placement.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import trimesh
@@ -46,7 +47,7 @@ def collision_mesh(link: yourdfpy.Link, pad: float = HIGHLIGHT_PAD_M) -> trimesh
         parts.append(part)
     if not parts:
         return None
-    return parts[0] if len(parts) == 1 else trimesh.util.concatenate(parts)
+    return parts[0] if len(parts) == 1 else cast(trimesh.Trimesh, trimesh.util.concatenate(parts))
 
 
 class SightBlockers:

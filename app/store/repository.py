@@ -14,9 +14,9 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
-from typing import Any
+from typing import Any, cast
 
-from sqlalchemy import Engine, delete, func, select, update
+from sqlalchemy import CursorResult, Engine, delete, func, select, update
 from sqlalchemy.exc import IntegrityError
 
 from app.store.database import session_factory
@@ -206,7 +206,8 @@ class Repository:
             ).first()
             if found is None:
                 return None
-            deleted = session.execute(delete(LoginLink).where(LoginLink.token_sha256 == digest))
+            deleted = cast(CursorResult, session.execute(
+                delete(LoginLink).where(LoginLink.token_sha256 == digest)))
             session.commit()
             if deleted.rowcount != 1 or _aware(found[0]) < _now():
                 return None
@@ -261,13 +262,13 @@ class Repository:
             values = {"revision": record.revision, "units": record.units,
                       "parameters": record.parameters, "state": record.state,
                       "preset": record.preset, "updated_at": record.updated_at}
-            written = session.execute(
+            written = cast(CursorResult, session.execute(
                 update(Memory)
                 .where(Memory.operator_id == operator_id, Memory.tool_id == tool_id,
                        Memory.revision == expected_revision)
                 .values(**values)
                 .execution_options(synchronize_session=False)
-            ).rowcount
+            )).rowcount
             if written != 1:
                 stored = session.scalar(select(Memory.revision).where(
                     Memory.operator_id == operator_id, Memory.tool_id == tool_id))

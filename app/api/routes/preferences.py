@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Iterable
 from datetime import UTC, datetime
 from typing import Any
 
@@ -47,7 +48,7 @@ def _first_non_finite(value: Any, where: str = "network") -> str | None:
     if isinstance(value, float) and not math.isfinite(value):
         return where
     if isinstance(value, dict):
-        items = value.items()
+        items: Iterable[tuple[object, object]] = value.items()
     elif isinstance(value, list):
         items = enumerate(value)
     else:
