@@ -72,8 +72,9 @@ def build_parser() -> argparse.ArgumentParser:
     db_actions = database.add_subparsers(dest="action", required=True, metavar="ACTION")
     db_actions.add_parser("upgrade", help="migrate the database to the newest schema")
 
-    commands.add_parser("rsi-robot", add_help=False,
-                        help="a simulated KR C4 speaking RSI to a driver (rehearsals, tests)")
+    commands.add_parser(
+        "rsi-robot", add_help=False, help="a simulated KR C4 speaking RSI to a driver (rehearsals, tests)"
+    )
 
     for command, registry, text in (
         ("bench", BENCHMARKS, "run a benchmark and print its figures"),
@@ -83,8 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
         targets = group.add_subparsers(dest="target", required=True, metavar="NAME")
         for name, (module_name, description) in registry.items():
             # Options specific to one target are added by its module (add_arguments).
-            target = targets.add_parser(name, help=description, description=description,
-                                        add_help=False)
+            target = targets.add_parser(name, help=description, description=description, add_help=False)
             target.set_defaults(module=module_name)
     return parser
 
@@ -95,8 +95,7 @@ def _settings_epilog() -> str:
     return settings_help()
 
 
-def serve(host: str | None, port: int | None, certfile: str | None = None,
-          keyfile: str | None = None) -> int:
+def serve(host: str | None, port: int | None, certfile: str | None = None, keyfile: str | None = None) -> int:
     """Run uvicorn with the app until interrupted."""
     import uvicorn
     from pydantic import ValidationError
@@ -164,8 +163,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command == "rsi-robot":
         from app.drivers import rsi_robot
 
-        sub = argparse.ArgumentParser(prog="learning-camera rsi-robot",
-                                      description=(rsi_robot.__doc__ or "").splitlines()[0])
+        sub = argparse.ArgumentParser(
+            prog="learning-camera rsi-robot", description=(rsi_robot.__doc__ or "").splitlines()[0]
+        )
         rsi_robot.add_arguments(sub)
         return rsi_robot.run(sub.parse_args(extra))
     if args.command in ("bench", "experiment"):

@@ -59,8 +59,7 @@ class Service:
             control = ProcessControl(settings)
         else:
             control = LocalControl(build_control_core(settings, repository, cell))
-        return cls(settings, cell, repository, control, login_link=login_link,
-                   admin_created=admin_created)
+        return cls(settings, cell, repository, control, login_link=login_link, admin_created=admin_created)
 
     def start(self) -> None:
         """Start the control core; say how to log in when this start made the first admin."""
@@ -74,8 +73,10 @@ class Service:
                 flush=True,
             )
         elif self.admin_created:
-            print("\n  First start: an account 'admin' was created with the password of "
-                  "LCP_ADMIN_PASSWORD.\n", flush=True)
+            print(
+                "\n  First start: an account 'admin' was created with the password of LCP_ADMIN_PASSWORD.\n",
+                flush=True,
+            )
 
     def stop(self) -> None:
         """Halt, stop the loop, commit what is pending, stop the writer."""

@@ -35,14 +35,14 @@ class Settings(BaseSettings):
     target_point: Literal["tool", "wrist", "flange"] = Field(
         "tool", description="GR point the camera follows (the paper: wrist)"
     )
-    mran_preset: str = Field(
-        "product", description="named M-RAN parameter preset (app/learning/presets.py)"
-    )
+    mran_preset: str = Field("product", description="named M-RAN parameter preset (app/learning/presets.py)")
     mran_params: dict[str, Any] = Field(
         default_factory=dict, description='M-RAN parameters over the preset, as JSON: {"kappa": 0.2}'
     )
     max_memory_units: int = Field(
-        2000, ge=1, le=100_000,
+        2000,
+        ge=1,
+        le=100_000,
         description="most units of one memory (operator x tool): imports above are refused "
         "and learning stops growing the network there",
     )
@@ -62,7 +62,9 @@ class Settings(BaseSettings):
         "(false: in a thread of the web server, sharing its GIL)",
     )
     control_realtime_priority: int = Field(
-        0, ge=0, le=99,
+        0,
+        ge=0,
+        le=99,
         description="SCHED_FIFO priority of the control thread, 1-99 (0: normal scheduling; "
         "needs CAP_SYS_NICE)",
     )
@@ -73,7 +75,8 @@ class Settings(BaseSettings):
         "the cost of that whole core)",
     )
     control_cpu: int | None = Field(
-        None, ge=0,
+        None,
+        ge=0,
         description="pin the control process to this CPU and keep the web server off it "
         "(with the kernel's isolcpus=, a core of its own)",
     )
@@ -87,14 +90,17 @@ class Settings(BaseSettings):
     fr_rsi_port: int = Field(49152, ge=1, le=65535, description="UDP port of the FR's RSI link")
     gr_rsi_port: int = Field(49153, ge=1, le=65535, description="UDP port of the GR's RSI link")
     fr_rsi_robot_host: str | None = Field(
-        None, description="the FR controller's address: only it may start an RSI session "
+        None,
+        description="the FR controller's address: only it may start an RSI session "
         "(unset: the first controller to send; set it on a shared robot LAN)",
     )
     gr_rsi_robot_host: str | None = Field(
-        None, description="the GR controller's address: only it may start an RSI session",
+        None,
+        description="the GR controller's address: only it may start an RSI session",
     )
     rsi_sen_type: str = Field(
-        "ImFree", pattern=r"^[A-Za-z0-9_]{1,32}$",
+        "ImFree",
+        pattern=r"^[A-Za-z0-9_]{1,32}$",
         description="SENTYPE of the controllers' RSI Ethernet config (the answers' Type)",
     )
     rsi_cycle_ms: int = Field(4, description="the robots' RSI cycle: 4 (#IPO_FAST) or 12 (#IPO) ms")
@@ -104,31 +110,42 @@ class Settings(BaseSettings):
         "the cycle's deadline; see docs/rsi.md), or a thread of the control process",
     )
     rsi_realtime_priority: int = Field(
-        0, ge=0, le=99,
+        0,
+        ge=0,
+        le=99,
         description="SCHED_FIFO priority of the RSI answering processes (0: normal; needs "
         "CAP_SYS_NICE; put it above LCP_CONTROL_REALTIME_PRIORITY)",
     )
     rsi_cpu: int | None = Field(
-        None, ge=0,
+        None,
+        ge=0,
         description="pin the RSI answering processes to this CPU (unset: every CPU but "
         "control_cpu's, so that they never queue behind the loop; docs/rsi.md)",
     )
     rsi_link_timeout_ms: float = Field(
-        100.0, ge=20.0, le=1000.0,
+        100.0,
+        ge=20.0,
+        le=1000.0,
         description="a robot silent this long loses its RSI link: the loop halts [ms]",
     )
     rsi_speed_scale: float = Field(
-        1.0, gt=0.0, le=1.0,
+        1.0,
+        gt=0.0,
+        le=1.0,
         description="scale of the RSI setpoints' velocity limits (the data sheet's): e.g. 0.1 "
         "for commissioning in T1; acceleration and jerk limits are robots/cell.toml's",
     )
     rsi_timeout: int = Field(
-        100, ge=1, le=100000,
+        100,
+        ge=1,
+        le=100000,
         description="the Timeout of the controllers' RSI Ethernet object (late answers before "
         "RSI stops): a link quiet longer than that many cycles takes any packet as a new session",
     )
     rsi_connect_timeout_s: float = Field(
-        5.0, gt=0.0, le=60.0,
+        5.0,
+        gt=0.0,
+        le=60.0,
         description="how long the start waits for each robot's first RSI packet [s]",
     )
     default_tool: str = Field("laser_vibrometer", description="tool mounted at start")
@@ -156,8 +173,10 @@ class Settings(BaseSettings):
             try:
                 ipaddress.ip_network(proxy, strict=False)
             except ValueError:
-                raise ValueError(f"trusted proxy {proxy!r} is not an IP address or network "
-                                 "(a '*' would let any client choose its own address)") from None
+                raise ValueError(
+                    f"trusted proxy {proxy!r} is not an IP address or network "
+                    "(a '*' would let any client choose its own address)"
+                ) from None
         return proxies
 
     @model_validator(mode="after")
@@ -199,8 +218,7 @@ class Settings(BaseSettings):
             raise ValueError("fr_rsi_port and gr_rsi_port must differ: each robot has its own link")
         if self.rsi_cpu is not None and self.rsi_answer != "process":
             raise ValueError("rsi_cpu pins the RSI answering processes: it needs rsi_answer=process")
-        if (self.rsi_cpu is not None and self.rsi_cpu == self.control_cpu
-                and self.control_wait == "spin"):
+        if self.rsi_cpu is not None and self.rsi_cpu == self.control_cpu and self.control_wait == "spin":
             raise ValueError(
                 "rsi_cpu is control_cpu, where the loop spins (control_wait=spin): the RSI "
                 "answers would wait for its turns; choose another CPU or control_wait=sleep"

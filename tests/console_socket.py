@@ -24,12 +24,13 @@ class ConsoleSocket:
         stream: whether to stream input from the start (``streaming`` turns it on and off).
     """
 
-    def __init__(self, url: str, *, token: str | None = None, origin: str | None = None,
-                 stream: bool = True) -> None:
+    def __init__(
+        self, url: str, *, token: str | None = None, origin: str | None = None, stream: bool = True
+    ) -> None:
         headers = {"Authorization": f"Bearer {token}"} if token else {}
-        self.ws: ClientConnection = connect(url, open_timeout=10, max_size=2**22,
-                                            additional_headers=headers,
-                                            origin=origin)  # type: ignore[arg-type]
+        self.ws: ClientConnection = connect(
+            url, open_timeout=10, max_size=2**22, additional_headers=headers, origin=origin
+        )  # type: ignore[arg-type]
         self.streaming = stream
         self.states: list[dict] = []
         self.errors: list[dict] = []

@@ -56,8 +56,9 @@ def world_from_base(robot: str) -> np.ndarray:
     """4×4 base placement of ``robot`` from the cell file (rpy: fixed-axis x, y, z)."""
     table = cell_file()[robot]
     matrix = np.eye(4)
-    matrix[:3, :3] = Rotation.from_euler("xyz", table.get("base_rpy_deg", [0, 0, 0]),
-                                         degrees=True).as_matrix()
+    matrix[:3, :3] = Rotation.from_euler(
+        "xyz", table.get("base_rpy_deg", [0, 0, 0]), degrees=True
+    ).as_matrix()
     matrix[:3, 3] = table["base_xyz"]
     return matrix
 
@@ -121,5 +122,8 @@ def tool_body(tool: str, gr_joints: dict[str, float]) -> Body:
 
 def distance(a: Body, b: Body) -> float:
     """coal's signed distance [m] between two bodies (negative when they overlap)."""
-    return float(coal.distance(a.shape, a.transform, b.shape, b.transform,
-                               coal.DistanceRequest(), coal.DistanceResult()))
+    return float(
+        coal.distance(
+            a.shape, a.transform, b.shape, b.transform, coal.DistanceRequest(), coal.DistanceResult()
+        )
+    )

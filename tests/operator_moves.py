@@ -15,8 +15,7 @@ from app.runtime.control_port import NOT_RESPONDING
 #: that came late (the control process starved of the CPU), too many late ticks in a row,
 #: and the web side's "not responding" (no state for over three periods), on which the
 #: control process halts too.
-STARVED = ("input older than", "control loop stalled for", "control deadlines missed",
-           NOT_RESPONDING)
+STARVED = ("input older than", "control loop stalled for", "control deadlines missed", NOT_RESPONDING)
 
 
 @dataclass(frozen=True)
@@ -50,12 +49,12 @@ def _rearmed(client: ConsoleSocket, state: dict, rearm: Rearm) -> bool:
     if rearm is True or (rearm == "starved" and any(cause in reason for cause in STARVED)):
         arm(client)
         return True
-    raise AssertionError(f"halted: {reason} (at {state['gr']['tool_position']}, late ticks "
-                         f"{state['late_ticks']})")
+    raise AssertionError(
+        f"halted: {reason} (at {state['gr']['tool_position']}, late ticks {state['late_ticks']})"
+    )
 
 
-def drive_to(client: ConsoleSocket, goal: np.ndarray, timeout: float = 30.0, *,
-             rearm: Rearm = True) -> dict:
+def drive_to(client: ConsoleSocket, goal: np.ndarray, timeout: float = 30.0, *, rearm: Rearm = True) -> dict:
     """Steer the GR tool to ``goal`` [m] with the joystick, as an operator would,
     re-arming after a halt as ``rearm`` allows (see :data:`Rearm`)."""
     deadline = time.monotonic() + timeout
@@ -72,8 +71,10 @@ def drive_to(client: ConsoleSocket, goal: np.ndarray, timeout: float = 30.0, *,
         client.set_input(deadman=True, x=float(push[0]), y=float(push[1]), z=float(push[2]))
         time.sleep(0.02)
     state = client.state
-    raise AssertionError(f"GR did not reach {goal}: at {state['gr']['tool_position']}, mode "
-                         f"{state['mode']} ({state['halt_reason']}), late ticks {state['late_ticks']}")
+    raise AssertionError(
+        f"GR did not reach {goal}: at {state['gr']['tool_position']}, mode "
+        f"{state['mode']} ({state['halt_reason']}), late ticks {state['late_ticks']}"
+    )
 
 
 def wait_committed(client: ConsoleSocket, quiet: float = 0.8, timeout: float = 15.0) -> dict:
@@ -90,8 +91,15 @@ def wait_committed(client: ConsoleSocket, quiet: float = 0.8, timeout: float = 1
     raise AssertionError(f"the committed revision kept changing for {timeout} s")
 
 
-def teach(client: ConsoleSocket, place: np.ndarray, zoom: float, seconds: float, *,
-          rearm: Rearm = True, timeout: float = 30.0) -> Taught:
+def teach(
+    client: ConsoleSocket,
+    place: np.ndarray,
+    zoom: float,
+    seconds: float,
+    *,
+    rearm: Rearm = True,
+    timeout: float = 30.0,
+) -> Taught:
     """Drive to ``place``, push the zoom axis to ``zoom`` for ``seconds`` of running time,
     let go, and wait until the correction is committed. A halt on the way or during the
     push is re-armed as ``rearm`` allows (see :data:`Rearm`), and the push goes on. Fails
@@ -116,5 +124,6 @@ def teach(client: ConsoleSocket, place: np.ndarray, zoom: float, seconds: float,
     assert offset * np.sign(zoom) > 0.01, (
         f"teaching at {place} did not take: learned offset {offset:+.4f} m after a "
         f"{seconds} s push of {zoom:+.1f} ({halts} halts on the way, now {state['mode']}: "
-        f"{state['halt_reason']}, revision {state['memory']['revision']})")
+        f"{state['halt_reason']}, revision {state['memory']['revision']})"
+    )
     return Taught(np.array(state["gr"]["tool_position"]), offset, state["memory"]["revision"])

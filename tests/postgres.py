@@ -46,12 +46,14 @@ def _binary(name: str) -> str:
     found = shutil.which(name)
     if found:
         return found
-    candidates = sorted(glob.glob(f"/usr/lib/postgresql/*/bin/{name}"),
-                        key=lambda path: int(Path(path).parts[-3]) if Path(path).parts[-3].isdigit()
-                        else 0)
+    candidates = sorted(
+        glob.glob(f"/usr/lib/postgresql/*/bin/{name}"),
+        key=lambda path: int(Path(path).parts[-3]) if Path(path).parts[-3].isdigit() else 0,
+    )
     if not candidates:
-        raise PostgresUnavailableError(f"PostgreSQL's {name} is not installed "
-                                  "(Debian: apt-get install postgresql)")
+        raise PostgresUnavailableError(
+            f"PostgreSQL's {name} is not installed (Debian: apt-get install postgresql)"
+        )
     return candidates[-1]
 
 
@@ -70,20 +72,35 @@ class ThrowawayServer:
 
     def _run(self, *command: str) -> subprocess.CompletedProcess:
         prefix = ["runuser", "-u", self.as_user, "--"] if self.as_user else []
-        return subprocess.run([*prefix, *command], capture_output=True, text=True, timeout=START_TIMEOUT,
-                              check=False)
+        return subprocess.run(
+            [*prefix, *command], capture_output=True, text=True, timeout=START_TIMEOUT, check=False
+        )
 
     def start(self) -> None:
         """initdb, then pg_ctl start (waits until it accepts connections)."""
         data = self.folder / "data"
-        done = self._run(_binary("initdb"), "-D", str(data), "-U", "postgres", "--auth=trust",
-                         "--no-sync", "-E", "UTF8")
+        done = self._run(
+            _binary("initdb"), "-D", str(data), "-U", "postgres", "--auth=trust", "--no-sync", "-E", "UTF8"
+        )
         if done.returncode != 0:
             raise PostgresUnavailableError(f"initdb failed: {done.stderr.strip() or done.stdout.strip()}")
-        options = (f"-p {self.port} -c listen_addresses=127.0.0.1 -k {self.folder} "
-                   "-c fsync=off -c max_connections=100")
-        done = self._run(_binary("pg_ctl"), "-D", str(data), "-l", str(self.folder / "server.log"),
-                         "-o", options, "-w", "-t", str(int(START_TIMEOUT)), "start")
+        options = (
+            f"-p {self.port} -c listen_addresses=127.0.0.1 -k {self.folder} "
+            "-c fsync=off -c max_connections=100"
+        )
+        done = self._run(
+            _binary("pg_ctl"),
+            "-D",
+            str(data),
+            "-l",
+            str(self.folder / "server.log"),
+            "-o",
+            options,
+            "-w",
+            "-t",
+            str(int(START_TIMEOUT)),
+            "start",
+        )
         if done.returncode != 0:
             log = (self.folder / "server.log").read_text() if (self.folder / "server.log").exists() else ""
             raise PostgresUnavailableError(f"pg_ctl start failed: {done.stderr.strip()} {log[-2000:]}")
@@ -101,8 +118,9 @@ def start_throwaway_server() -> ThrowawayServer:
         try:
             pwd.getpwnam("postgres")
         except KeyError:
-            raise PostgresUnavailableError("running as root and there is no 'postgres' user to run "
-                                      "the server as") from None
+            raise PostgresUnavailableError(
+                "running as root and there is no 'postgres' user to run the server as"
+            ) from None
         if shutil.which("runuser") is None:
             raise PostgresUnavailableError("running as root and runuser is missing")
         as_user = "postgres"

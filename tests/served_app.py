@@ -48,8 +48,9 @@ class ServerProcess:
 
     def login(self, name: str = "admin", password: str | None = None) -> str:
         """A session token of ``name`` (None: the admin's password, :data:`ADMIN_PASSWORD`)."""
-        answer = httpx.post(f"{self.http}/api/login",
-                            json={"name": name, "password": password or ADMIN_PASSWORD})
+        answer = httpx.post(
+            f"{self.http}/api/login", json={"name": name, "password": password or ADMIN_PASSWORD}
+        )
         answer.raise_for_status()
         return answer.json()["token"]
 
@@ -76,20 +77,24 @@ class ServerProcess:
         self.process.wait()
 
 
-def start_server(data_dir: Path, *, port: int | None = None, own_group: bool = False,
-                 **env: str) -> ServerProcess:
+def start_server(
+    data_dir: Path, *, port: int | None = None, own_group: bool = False, **env: str
+) -> ServerProcess:
     """Serve with ``LCP_DATA_DIR=data_dir`` and the settings ``env``; returns once it answers.
     ``own_group``: in a process group of its own, as systemd or a terminal runs it (see
     :meth:`ServerProcess.stop_group`)."""
     port = port or free_port()
     data_dir.mkdir(parents=True, exist_ok=True)
     log_path = data_dir / f"server-{port}.log"
-    environment = {**os.environ, "LCP_DATA_DIR": str(data_dir),
-                   "LCP_ADMIN_PASSWORD": ADMIN_PASSWORD, **env}
+    environment = {**os.environ, "LCP_DATA_DIR": str(data_dir), "LCP_ADMIN_PASSWORD": ADMIN_PASSWORD, **env}
     with open(log_path, "w") as log:
         process = subprocess.Popen(
             [sys.executable, "-m", "app", "serve", "--host", "127.0.0.1", "--port", str(port)],
-            env=environment, stdout=log, stderr=subprocess.STDOUT, start_new_session=own_group)
+            env=environment,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            start_new_session=own_group,
+        )
     server = ServerProcess(process, port, log_path)
     deadline = time.monotonic() + START_TIMEOUT_S
     while time.monotonic() < deadline:
@@ -102,5 +107,4 @@ def start_server(data_dir: Path, *, port: int | None = None, own_group: bool = F
             pass
         time.sleep(0.2)
     server.kill()
-    raise RuntimeError(f"the server did not answer within {START_TIMEOUT_S:.0f} s:\n"
-                       f"{log_path.read_text()}")
+    raise RuntimeError(f"the server did not answer within {START_TIMEOUT_S:.0f} s:\n{log_path.read_text()}")

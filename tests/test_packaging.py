@@ -62,16 +62,17 @@ class FreshVenv:
 def _user_environment(**extra: str) -> dict[str, str]:
     """This process's environment without anything pointing into the source tree or
     configuring the service (``PYTHONPATH``, ``LCP_*``), plus ``extra``."""
-    environment = {k: v for k, v in os.environ.items()
-                   if k != "PYTHONPATH" and not k.startswith("LCP_")}
+    environment = {k: v for k, v in os.environ.items() if k != "PYTHONPATH" and not k.startswith("LCP_")}
     return {**environment, **extra}
 
 
 def _files_under(folder: Path) -> dict[str, bytes]:
     """The files below ``folder`` (relative POSIX path → content), bytecode caches left out."""
-    return {path.relative_to(folder).as_posix(): path.read_bytes()
-            for path in sorted(folder.rglob("*"))
-            if path.is_file() and "__pycache__" not in path.parts}
+    return {
+        path.relative_to(folder).as_posix(): path.read_bytes()
+        for path in sorted(folder.rglob("*"))
+        if path.is_file() and "__pycache__" not in path.parts
+    }
 
 
 @pytest.fixture(scope="module")
@@ -79,9 +80,22 @@ def wheel(tmp_path_factory) -> Path:
     """The wheel, built by pip (isolated build, as ``pip install .`` does) from a copy of the
     repository that also holds what a developer's checkout has besides the sources."""
     source = tmp_path_factory.mktemp("checkout") / "learning-camera"
-    shutil.copytree(REPOSITORY, source, ignore=shutil.ignore_patterns(
-        ".git", ".venv", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache",
-        ".ruff_cache", "data", "results"))
+    shutil.copytree(
+        REPOSITORY,
+        source,
+        ignore=shutil.ignore_patterns(
+            ".git",
+            ".venv",
+            "build",
+            "dist",
+            "*.egg-info",
+            "__pycache__",
+            ".pytest_cache",
+            ".ruff_cache",
+            "data",
+            "results",
+        ),
+    )
     for folder in BUNDLED:  # bytecode of the migrations and the URDF generator, as after a run
         compileall.compile_dir(source / folder, quiet=1)
     (source / "data").mkdir()
@@ -89,8 +103,11 @@ def wheel(tmp_path_factory) -> Path:
     (source / ".venv").mkdir()
     (source / ".venv" / "pyvenv.cfg").write_text("home = /usr/bin\n")
     out = tmp_path_factory.mktemp("wheel")
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--wheel-dir",
-                    str(out), str(source)], check=True, env=_user_environment())
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--wheel-dir", str(out), str(source)],
+        check=True,
+        env=_user_environment(),
+    )
     (built,) = out.glob("learning_camera-*.whl")
     return built
 
@@ -104,9 +121,13 @@ def _lend_dependencies(site_packages: Path) -> None:
     own installation (the editable install's finder would import ``app`` from the checkout).
     """
     folders = list(dict.fromkeys([sysconfig.get_path("purelib"), sysconfig.get_path("platlib")]))
-    own = {file.name for installed in distributions(path=folders)
-           if installed.metadata["Name"] == "learning-camera"
-           for file in installed.files or () if file.name.endswith(".pth")}
+    own = {
+        file.name
+        for installed in distributions(path=folders)
+        if installed.metadata["Name"] == "learning-camera"
+        for file in installed.files or ()
+        if file.name.endswith(".pth")
+    }
     lines = list(folders)
     for folder in folders:
         for pth in sorted(Path(folder).glob("*.pth")):
@@ -126,11 +147,19 @@ def fresh_venv(wheel: Path, tmp_path_factory) -> FreshVenv:
     root = tmp_path_factory.mktemp("venv") / "fresh"
     venv.create(root, with_pip=False)
     python = root / "bin" / "python"
-    site_packages = Path(subprocess.run(
-        [str(python), "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
-        check=True, capture_output=True, text=True).stdout.strip())
-    subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "--quiet",
-                    "--no-deps", str(wheel)], check=True, env=_user_environment())
+    site_packages = Path(
+        subprocess.run(
+            [str(python), "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
+            check=True,
+            capture_output=True,
+            text=True,
+        ).stdout.strip()
+    )
+    subprocess.run(
+        [sys.executable, "-m", "pip", "--python", str(python), "install", "--quiet", "--no-deps", str(wheel)],
+        check=True,
+        env=_user_environment(),
+    )
     _lend_dependencies(site_packages)
     return FreshVenv(root, site_packages)
 
@@ -154,8 +183,11 @@ def test_the_wheel_holds_the_package_and_its_files_and_nothing_else(wheel: Path)
             assert expected, folder
             for relative, content in expected.items():
                 assert archive.read(f"{inside}/{relative}") == content, f"{folder}/{relative}"
-    sources = {path.relative_to(REPOSITORY).as_posix() for path in (REPOSITORY / "app").rglob("*.py")
-               if "__pycache__" not in path.parts}
+    sources = {
+        path.relative_to(REPOSITORY).as_posix()
+        for path in (REPOSITORY / "app").rglob("*.py")
+        if "__pycache__" not in path.parts
+    }
     assert sources <= set(names)
 
 
@@ -167,8 +199,14 @@ def test_the_installed_app_comes_from_the_fresh_venv(fresh_venv: FreshVenv, empt
         "    'robots': str(r.ROBOTS_DIR), 'migrations': str(r.MIGRATIONS_DIR),\n"
         "    'path': sys.path, 'finders': [repr(f) for f in sys.meta_path]}))\n"
     )
-    answer = subprocess.run([str(fresh_venv.python), "-c", probe], cwd=empty_folder, check=True,
-                            capture_output=True, text=True, env=_user_environment())
+    answer = subprocess.run(
+        [str(fresh_venv.python), "-c", probe],
+        cwd=empty_folder,
+        check=True,
+        capture_output=True,
+        text=True,
+        env=_user_environment(),
+    )
     found = json.loads(answer.stdout)
     package = fresh_venv.site_packages / "app"
     assert Path(found["app"]) == package / "__init__.py"
@@ -176,8 +214,11 @@ def test_the_installed_app_comes_from_the_fresh_venv(fresh_venv: FreshVenv, empt
     assert Path(found["robots"]) == package / "robots"
     assert Path(found["migrations"]) == package / "migrations"
     # No other entry of the path offers an ``app`` package, and no editable finder is installed.
-    others = [entry for entry in found["path"] if entry and Path(entry) != fresh_venv.site_packages
-              and Path(entry, "app", "__init__.py").exists()]
+    others = [
+        entry
+        for entry in found["path"]
+        if entry and Path(entry) != fresh_venv.site_packages and Path(entry, "app", "__init__.py").exists()
+    ]
     assert others == []
     assert str(REPOSITORY) not in found["path"]
     assert not [finder for finder in found["finders"] if "editable" in finder]
@@ -191,8 +232,11 @@ def served(fresh_venv: FreshVenv, empty_folder: Path) -> Iterator[str]:
     with open(log_path, "w") as log:
         process = subprocess.Popen(
             [str(fresh_venv.command), "serve", "--host", "127.0.0.1", "--port", str(port)],
-            cwd=empty_folder, stdout=log, stderr=subprocess.STDOUT,
-            env=_user_environment(LCP_ADMIN_PASSWORD=ADMIN_PASSWORD))
+            cwd=empty_folder,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            env=_user_environment(LCP_ADMIN_PASSWORD=ADMIN_PASSWORD),
+        )
     base = f"http://127.0.0.1:{port}"
     try:
         deadline = time.monotonic() + START_TIMEOUT_S
@@ -250,8 +294,13 @@ def test_serve_from_an_empty_folder_gives_the_console_health_and_a_login(
 
 
 def test_db_upgrade_from_an_empty_folder_migrates_to_head(fresh_venv: FreshVenv, empty_folder: Path) -> None:
-    answer = subprocess.run([str(fresh_venv.command), "db", "upgrade"], cwd=empty_folder,
-                            capture_output=True, text=True, env=_user_environment())
+    answer = subprocess.run(
+        [str(fresh_venv.command), "db", "upgrade"],
+        cwd=empty_folder,
+        capture_output=True,
+        text=True,
+        env=_user_environment(),
+    )
     assert answer.returncode == 0, answer.stdout + answer.stderr
     database = empty_folder / "data" / "learning-camera.sqlite3"
     with sqlite3.connect(database) as connection:

@@ -46,12 +46,10 @@ def add_operator(settings: Settings, name: str, admin: bool) -> int:
         print(f"learning-camera: {error}")
         return 1
     if not MIN_PASSWORD_LENGTH <= len(password) <= MAX_PASSWORD_LENGTH:
-        print(f"learning-camera: a password needs {MIN_PASSWORD_LENGTH}-{MAX_PASSWORD_LENGTH} "
-              "characters")
+        print(f"learning-camera: a password needs {MIN_PASSWORD_LENGTH}-{MAX_PASSWORD_LENGTH} characters")
         return 1
     try:
-        _repository(settings).create_operator(name, hash_password(password),
-                                              "admin" if admin else "operator")
+        _repository(settings).create_operator(name, hash_password(password), "admin" if admin else "operator")
     except StoreError as error:
         print(f"learning-camera: {error}")
         return 1

@@ -28,9 +28,11 @@ def check_operator_name(name: object) -> str:
         return _operator_name.validate_python(name, strict=True)
     except ValidationError as error:
         problem = error.errors()[0]["msg"]
-        raise ValueError(f"invalid operator name {name!r}: {problem} (1-{MAX_NAME_LENGTH} "
-                         "ASCII letters, digits, '_', '.' or '-', beginning with a letter "
-                         "or digit)") from None
+        raise ValueError(
+            f"invalid operator name {name!r}: {problem} (1-{MAX_NAME_LENGTH} "
+            "ASCII letters, digits, '_', '.' or '-', beginning with a letter "
+            "or digit)"
+        ) from None
 
 
 def is_operator_name(name: object) -> bool:

@@ -90,8 +90,9 @@ def refusal(connection: HTTPConnection, reason: str) -> HTTPException | WebSocke
     return HTTPException(401, reason, headers={"WWW-Authenticate": "Bearer"})
 
 
-def authenticate(connection: HTTPConnection, token: str | None,
-                 on_refused: Callable[[], None] | None = None) -> OperatorSession:
+def authenticate(
+    connection: HTTPConnection, token: str | None, on_refused: Callable[[], None] | None = None
+) -> OperatorSession:
     """The session of ``connection`` given its ``token``; raises :func:`refusal` without one.
 
     A websocket must come from an allowed ``Origin`` first (checked before the database

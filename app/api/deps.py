@@ -22,9 +22,18 @@ from app.service import Service
 from app.store.repository import OperatorRecord
 
 __all__ = [
-    "SESSION_COOKIE", "AdminOperator", "CurrentOperator", "CurrentSession", "OperatorSession",
-    "ServiceDep", "admin_operator", "authenticate", "current_operator", "current_session",
-    "get_service", "token_from",
+    "SESSION_COOKIE",
+    "AdminOperator",
+    "CurrentOperator",
+    "CurrentSession",
+    "OperatorSession",
+    "ServiceDep",
+    "admin_operator",
+    "authenticate",
+    "current_operator",
+    "current_session",
+    "get_service",
+    "token_from",
 ]
 
 

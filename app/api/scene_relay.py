@@ -166,8 +166,10 @@ _pages: dict[int, tuple[bytes, bytes]] = {}  # viser's port -> (page, gzipped pa
 async def _relay_get(request: Request, path: str) -> Response:
     port = int(_scene(request).port)
     gzip_ok = "gzip" in request.headers.get("accept-encoding", "")
-    headers = {"Cache-Control": "no-cache",  # a viser upgrade must never meet a stale page
-               "Referrer-Policy": "no-referrer"}  # a ticket in the path stays here
+    headers = {
+        "Cache-Control": "no-cache",  # a viser upgrade must never meet a stale page
+        "Referrer-Policy": "no-referrer",
+    }  # a ticket in the path stays here
     if path == "" and port in _pages:
         page, zipped = _pages[port]
         if gzip_ok:
@@ -177,9 +179,10 @@ async def _relay_get(request: Request, path: str) -> Response:
     encoding = "gzip" if gzip_ok and path else "identity"
     url = f"http://127.0.0.1:{port}/{path}"
     try:
-        async with httpx.AsyncClient(timeout=UPSTREAM_TIMEOUT_S) as client, client.stream(
-            "GET", url, headers={"Accept-Encoding": encoding}
-        ) as upstream:
+        async with (
+            httpx.AsyncClient(timeout=UPSTREAM_TIMEOUT_S) as client,
+            client.stream("GET", url, headers={"Accept-Encoding": encoding}) as upstream,
+        ):
             body = b"".join([chunk async for chunk in upstream.aiter_raw()])
     except httpx.HTTPError as error:
         log.warning("scene relay: viser unreachable at %s: %s", url, error)
@@ -209,9 +212,7 @@ def _with_frame_script(page: bytes) -> bytes:
 @router.websocket("/t/{ticket}/")
 @router.websocket("/t/{ticket}/{view}")
 @router.websocket("/{view}")
-async def relay_scene_websocket(
-    websocket: WebSocket, access: SceneAccessDep, view: str = ""
-) -> None:
+async def relay_scene_websocket(websocket: WebSocket, access: SceneAccessDep, view: str = "") -> None:
     """Relay a browser's viser websocket to viser and back, as long as its session holds."""
     scene = getattr(websocket.app.state, "scene", None)
     offered = websocket.scope.get("subprotocols") or []
@@ -222,9 +223,12 @@ async def relay_scene_websocket(
     viewer = SceneViewer(access.operator, access.admin, "camera" if view == "camera" else "cell")
     try:
         upstream = await ws_connect(
-            f"ws://127.0.0.1:{scene.port}/", subprotocols=[subprotocol],
+            f"ws://127.0.0.1:{scene.port}/",
+            subprotocols=[subprotocol],
             additional_headers={ADMISSION_HEADER: scene.admit(viewer)},
-            open_timeout=UPSTREAM_TIMEOUT_S, max_size=MAX_UPSTREAM_MESSAGE, compression=None,
+            open_timeout=UPSTREAM_TIMEOUT_S,
+            max_size=MAX_UPSTREAM_MESSAGE,
+            compression=None,
         )
     except (OSError, TimeoutError, websockets.InvalidHandshake) as error:
         log.warning("scene relay: cannot open viser's websocket: %s", error)
@@ -267,16 +271,20 @@ async def _pipe(browser: WebSocket, upstream: ClientConnection, access: SceneAcc
                 ending.append((SESSION_ENDED, "session ended"))
                 return
 
-    tasks = [asyncio.create_task(browser_to_viser()), asyncio.create_task(viser_to_browser()),
-             asyncio.create_task(watch_session())]
+    tasks = [
+        asyncio.create_task(browser_to_viser()),
+        asyncio.create_task(viser_to_browser()),
+        asyncio.create_task(watch_session()),
+    ]
     try:
         await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
     finally:
         for task in tasks:
             task.cancel()
         for task in tasks:
-            with contextlib.suppress(asyncio.CancelledError, websockets.ConnectionClosed,
-                                     WebSocketDisconnect, RuntimeError):
+            with contextlib.suppress(
+                asyncio.CancelledError, websockets.ConnectionClosed, WebSocketDisconnect, RuntimeError
+            ):
                 await task
         await upstream.close()
         if browser.client_state == WebSocketState.CONNECTED:

@@ -69,7 +69,8 @@ def state_message(
         ),
         clearance_m=cell.fr_clearance,
         memory=MemoryState(
-            units=units, revision=memory.committed_revision,
+            units=units,
+            revision=memory.committed_revision,
             max_units=service.settings.max_memory_units,
             full=memory.full,
         ),
@@ -81,8 +82,10 @@ def state_message(
         observers=observers,
         links={name: LinkState(**figures) for name, figures in (snapshot.links or UNKNOWN_LINKS).items()},
         visibility=VisibilityState(
-            visible=cell.visible, clearance_m=min(cell.los_clearance_m, LOS_CLEARANCE_SHOWN_M),
-            blockers=list(cell.los_blockers), share_last_minute=snapshot.visible_share,
+            visible=cell.visible,
+            clearance_m=min(cell.los_clearance_m, LOS_CLEARANCE_SHOWN_M),
+            blockers=list(cell.los_blockers),
+            share_last_minute=snapshot.visible_share,
         ),
     )
 
@@ -95,7 +98,9 @@ def _viewpoint(report: TickReport) -> ViewpointState:
     """The viewpoint offsets of a tick [deg]; the limits are the service's (the defaults)."""
     limits = VIEW_LIMITS
     return ViewpointState(
-        learned=_degrees(report.view_learned), commanded=_degrees(report.view_commanded),
-        desired=_degrees(report.view_desired), applied=_degrees(report.cell.viewpoint_offset),
+        learned=_degrees(report.view_learned),
+        commanded=_degrees(report.view_commanded),
+        desired=_degrees(report.view_desired),
+        applied=_degrees(report.cell.viewpoint_offset),
         limits=_degrees((limits.max_azimuth, limits.max_elevation)),
     )

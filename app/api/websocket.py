@@ -114,8 +114,7 @@ def _leave(service: Service, hub: ConnectionHub, connection: Connection) -> None
         service.control.send(SetControllerConnected(False))
 
 
-async def _guard_session(service: Service, connection: Connection, token: str,
-                         operator: str) -> None:
+async def _guard_session(service: Service, connection: Connection, token: str, operator: str) -> None:
     """Return (with ``connection.ended`` set) once the connection's session has ended:
     at once for a logout through this service, else within ``SESSION_CHECK_INTERVAL`` of
     the database no longer holding it (logout elsewhere, expiry, operator removed)."""
@@ -128,8 +127,9 @@ async def _guard_session(service: Service, connection: Connection, token: str,
             holds = await asyncio.to_thread(session_holds, service, token, operator)
         except Exception:  # the database is unreachable: it cannot vouch for the session
             failures += 1
-            log.warning("could not check %s's session (%d in a row)", operator, failures,
-                        exc_info=failures == 1)
+            log.warning(
+                "could not check %s's session (%d in a row)", operator, failures, exc_info=failures == 1
+            )
             if failures < SESSION_CHECK_FAILURES:
                 continue
             holds = False
@@ -148,8 +148,7 @@ def _hand_over(service: Service, connection: Connection) -> None:
     service.control.send(SetControllerConnected(True))
 
 
-async def _read(websocket: WebSocket, service: Service, hub: ConnectionHub,
-                connection: Connection) -> None:
+async def _read(websocket: WebSocket, service: Service, hub: ConnectionHub, connection: Connection) -> None:
     limit = service.settings.max_message_bytes
     errors = 0
     while True:
@@ -182,12 +181,15 @@ async def _read(websocket: WebSocket, service: Service, hub: ConnectionHub,
             return
 
 
-async def _apply(websocket: WebSocket, service: Service, hub: ConnectionHub,
-                 connection: Connection, message) -> str | None:
+async def _apply(
+    websocket: WebSocket, service: Service, hub: ConnectionHub, connection: Connection, message
+) -> str | None:
     """Carry out a valid message; returns why it was refused, if it was."""
     if isinstance(message, EstopMessage):
-        service.control.estop(f"e-stop from {connection.operator}'s console",  # anyone may stop
-                              by=connection.operator)
+        service.control.estop(
+            f"e-stop from {connection.operator}'s console",  # anyone may stop
+            by=connection.operator,
+        )
     elif connection.ended.is_set():
         return None  # the session is over: nothing but an e-stop is applied
     elif isinstance(message, TakeControlMessage):
@@ -195,27 +197,46 @@ async def _apply(websocket: WebSocket, service: Service, hub: ConnectionHub,
         if previous is not None or connection.controller:
             _hand_over(service, connection)
             if previous is not None:
-                previous.send_later(ControlMessage(
-                    controller=False, holder=connection.operator,
-                    message=f"{connection.operator} took control").model_dump_json())
-            connection.send_later(ControlMessage(
-                controller=True, holder=connection.operator,
-                message="you control the robots").model_dump_json())
+                previous.send_later(
+                    ControlMessage(
+                        controller=False,
+                        holder=connection.operator,
+                        message=f"{connection.operator} took control",
+                    ).model_dump_json()
+                )
+            connection.send_later(
+                ControlMessage(
+                    controller=True, holder=connection.operator, message="you control the robots"
+                ).model_dump_json()
+            )
     elif isinstance(message, ReleaseControlMessage):
         if hub.release(connection):
             service.control.send(SetControllerConnected(False))
-            connection.send_later(ControlMessage(
-                controller=False, holder=None, message="you released control").model_dump_json())
+            connection.send_later(
+                ControlMessage(
+                    controller=False, holder=None, message="you released control"
+                ).model_dump_json()
+            )
     elif isinstance(message, InputMessage):
         if message.seq <= connection.last_seq:
-            return (f"input seq {message.seq} is not newer than {connection.last_seq}, the last "
-                    "one accepted: refused")
+            return (
+                f"input seq {message.seq} is not newer than {connection.last_seq}, the last "
+                "one accepted: refused"
+            )
         connection.last_seq = message.seq
         if connection.controller:
             axes = message.axes
-            joystick = JoystickInput(axes.x, axes.y, axes.z, axes.yaw, axes.zoom, message.deadman,
-                                     pitch=axes.pitch, view_azimuth=axes.view_azimuth,
-                                     view_elevation=axes.view_elevation)
+            joystick = JoystickInput(
+                axes.x,
+                axes.y,
+                axes.z,
+                axes.yaw,
+                axes.zoom,
+                message.deadman,
+                pitch=axes.pitch,
+                view_azimuth=axes.view_azimuth,
+                view_elevation=axes.view_elevation,
+            )
             service.control.send(SubmitInput(InputSample(message.seq, joystick, time.monotonic())))
         else:
             await _tell_observer(websocket, connection, message)
@@ -236,8 +257,7 @@ async def _tell_observer(websocket: WebSocket, connection: Connection, message) 
         await websocket.send_text(ErrorMessage(message=text).model_dump_json())
 
 
-async def _write(websocket: WebSocket, service: Service, hub: ConnectionHub,
-                 connection: Connection) -> None:
+async def _write(websocket: WebSocket, service: Service, hub: ConnectionHub, connection: Connection) -> None:
     period = 1.0 / service.settings.state_rate_hz
     next_state = time.monotonic()
     while True:
@@ -247,9 +267,13 @@ async def _write(websocket: WebSocket, service: Service, hub: ConnectionHub,
         except TimeoutError:
             core_state = service.control.state()
             if core_state is not None:
-                message = state_message(service, core_state, controller=connection.controller,
-                                        controller_name=hub.controller_name,
-                                        observers=hub.observers)
+                message = state_message(
+                    service,
+                    core_state,
+                    controller=connection.controller,
+                    controller_name=hub.controller_name,
+                    observers=hub.observers,
+                )
                 await websocket.send_text(message.model_dump_json())
             next_state += period
             if next_state < time.monotonic():

@@ -25,8 +25,7 @@ class ConsoleClient:
         stream: bool = True,
     ) -> None:
         headers = {"Authorization": f"Bearer {token}"} if token else {}
-        self.ws: ClientConnection = connect(
-            url, open_timeout=10, max_size=2**22, additional_headers=headers)
+        self.ws: ClientConnection = connect(url, open_timeout=10, max_size=2**22, additional_headers=headers)
         self.axes = dict(NEUTRAL_AXES)
         self.deadman = False
         self.seq = 0

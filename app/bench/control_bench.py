@@ -44,15 +44,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of this benchmark."""
     parser.add_argument("--steps", type=int, default=10_000, help="control steps to time")
     parser.add_argument("--rate", type=float, default=100.0, help="control rate [Hz]")
-    parser.add_argument("--gap-ms", type=float, default=0.0,
-                        help="wait this long before each step, as the live loop does")
-    parser.add_argument("--wait", choices=("sleep", "spin"), default="sleep",
-                        help="how to wait the gap: sleep, or spin (as LCP_CONTROL_WAIT=spin)")
-    parser.add_argument("--memory-units", type=int, default=0, metavar="K",
-                        help="also time Algorithm 1's whole tick with a memory of K units "
-                        f"(e.g. 2000, LCP_MAX_MEMORY_UNITS) against one of {SMALL_MEMORY}")
-    parser.add_argument("--no-turns", dest="turns", action="store_false",
-                        help="no quarter yaw at the points (the course before occlusion avoidance)")
+    parser.add_argument(
+        "--gap-ms", type=float, default=0.0, help="wait this long before each step, as the live loop does"
+    )
+    parser.add_argument(
+        "--wait",
+        choices=("sleep", "spin"),
+        default="sleep",
+        help="how to wait the gap: sleep, or spin (as LCP_CONTROL_WAIT=spin)",
+    )
+    parser.add_argument(
+        "--memory-units",
+        type=int,
+        default=0,
+        metavar="K",
+        help="also time Algorithm 1's whole tick with a memory of K units "
+        f"(e.g. 2000, LCP_MAX_MEMORY_UNITS) against one of {SMALL_MEMORY}",
+    )
+    parser.add_argument(
+        "--no-turns",
+        dest="turns",
+        action="store_false",
+        help="no quarter yaw at the points (the course before occlusion avoidance)",
+    )
 
 
 def wait_gap(gap_ms: float, wait: str) -> None:
@@ -64,8 +78,9 @@ def wait_gap(gap_ms: float, wait: str) -> None:
         time.sleep(gap_ms / 1000.0)
 
 
-def time_steps(steps: int, rate_hz: float, gap_ms: float = 0.0,
-               wait: str = "sleep") -> tuple[list[int], list[int]]:
+def time_steps(
+    steps: int, rate_hz: float, gap_ms: float = 0.0, wait: str = "sleep"
+) -> tuple[list[int], list[int]]:
     """Wall times [ns] of ``steps`` control steps and of the bare kinematics after each.
 
     ``gap_ms`` > 0 waits that long before each step (``wait``: "sleep" or "spin"), as the
@@ -103,8 +118,13 @@ def full_memory(units: int, seed: int = 0) -> PreferenceMemory:
     rng = np.random.default_rng(seed)
     memory = PreferenceMemory(3, preset_parameters("product"), max_units=units)
     params = {k: v for k, v in memory.params.items() if k != "max_units"}
-    net = MRAN.from_units(rng.uniform(*WORK_VOLUME, (units, 3)), np.full((units, 3), 0.1),
-                          rng.uniform(-0.3, 0.3, units), max_units=units, **params)
+    net = MRAN.from_units(
+        rng.uniform(*WORK_VOLUME, (units, 3)),
+        np.full((units, 3), 0.1),
+        rng.uniform(-0.3, 0.3, units),
+        max_units=units,
+        **params,
+    )
     memory.load("bench", "laser_vibrometer", net.to_state())
     return memory
 
@@ -143,14 +163,23 @@ def _memory_rows(args: argparse.Namespace) -> list[dict]:
     for units in (SMALL_MEMORY, args.memory_units):
         times = time_learning_ticks(args.steps, args.rate, units)
         tick, policy = percentiles_ms(times["tick"]), percentiles_ms(times["policy"])
-        rows.append({"memory_units": units, "tick_p50_ms": tick["p50"], "tick_p99_ms": tick["p99"],
-                     "tick_max_ms": tick["max"], "policy_tick_p50_ms": policy["p50"],
-                     "policy_tick_p99_ms": policy["p99"], "budget_ms": 1000.0 / args.rate})
+        rows.append(
+            {
+                "memory_units": units,
+                "tick_p50_ms": tick["p50"],
+                "tick_p99_ms": tick["p99"],
+                "tick_max_ms": tick["max"],
+                "policy_tick_p50_ms": policy["p50"],
+                "policy_tick_p99_ms": policy["p99"],
+                "budget_ms": 1000.0 / args.rate,
+            }
+        )
     return rows
 
 
-def time_compared_steps(steps: int, rate_hz: float, gap_ms: float = 0.0,
-                        wait: str = "sleep", turns: bool = True) -> dict[str, list[int]]:
+def time_compared_steps(
+    steps: int, rate_hz: float, gap_ms: float = 0.0, wait: str = "sleep", turns: bool = True
+) -> dict[str, list[int]]:
     """Wall times [ns] of ``steps`` control steps ("step"), of as many steps without the
     line of sight ("without_sight", a second controller stepped alternately on the same
     course), and of the bare kinematics after each ("kinematics").
@@ -232,25 +261,51 @@ def run(args: argparse.Namespace) -> int:
     gap = f", {args.gap_ms:g} ms {args.wait} before each" if args.gap_ms > 0 else ", back to back"
     gap += ", quarter yaws at the points" if args.turns else ", no turns"
     table = Table(title=f"One control step of both robots ({args.steps} steps{gap})")
-    for column in ("what", "p50 (ms)", "p99 (ms)", "max (ms)", "p50 / kinematics",
-                   "p50, p99 / without sight"):  # fmt: skip
+    for column in (
+        "what",
+        "p50 (ms)",
+        "p99 (ms)",
+        "max (ms)",
+        "p50 / kinematics",
+        "p50, p99 / without sight",
+    ):
         table.add_column(column, justify="right" if column != "what" else "left")
-    for name, figures in (("full control step", step),
-                          ("without line of sight and avoidance", plain),
-                          ("kinematics only (baseline)", base)):  # fmt: skip
-        table.add_row(name, f"{figures['p50']:.4f}", f"{figures['p99']:.4f}",
-                      f"{figures['max']:.3f}", f"{figures['p50'] / base['p50']:.1f}×",
-                      f"{figures['p50'] / plain['p50']:.2f}×, {figures['p99'] / plain['p99']:.2f}×")
+    for name, figures in (
+        ("full control step", step),
+        ("without line of sight and avoidance", plain),
+        ("kinematics only (baseline)", base),
+    ):
+        table.add_row(
+            name,
+            f"{figures['p50']:.4f}",
+            f"{figures['p99']:.4f}",
+            f"{figures['max']:.3f}",
+            f"{figures['p50'] / base['p50']:.1f}×",
+            f"{figures['p50'] / plain['p50']:.2f}×, {figures['p99'] / plain['p99']:.2f}×",
+        )
     Console().print(table)
     if memory_rows:
-        table = Table(title=f"Algorithm 1's whole tick by memory size ({args.steps} ticks, "
-                            f"budget {1000.0 / args.rate:g} ms)")
-        for column in ("memory units", "tick p50", "tick p99", "tick max", "training tick p50",
-                       "training tick p99"):
+        table = Table(
+            title=f"Algorithm 1's whole tick by memory size ({args.steps} ticks, "
+            f"budget {1000.0 / args.rate:g} ms)"
+        )
+        for column in (
+            "memory units",
+            "tick p50",
+            "tick p99",
+            "tick max",
+            "training tick p50",
+            "training tick p99",
+        ):
             table.add_column(column + (" (ms)" if column != "memory units" else ""), justify="right")
         for row in memory_rows:
-            table.add_row(str(row["memory_units"]), f"{row['tick_p50_ms']:.3f}",
-                          f"{row['tick_p99_ms']:.3f}", f"{row['tick_max_ms']:.3f}",
-                          f"{row['policy_tick_p50_ms']:.3f}", f"{row['policy_tick_p99_ms']:.3f}")
+            table.add_row(
+                str(row["memory_units"]),
+                f"{row['tick_p50_ms']:.3f}",
+                f"{row['tick_p99_ms']:.3f}",
+                f"{row['tick_max_ms']:.3f}",
+                f"{row['policy_tick_p50_ms']:.3f}",
+                f"{row['policy_tick_p99_ms']:.3f}",
+            )
         Console().print(table)
     return 0

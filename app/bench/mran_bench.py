@@ -41,17 +41,35 @@ from app.learning.nearest_neighbour import NearestNeighbourTable
 #: M-RAN hyper-parameters per problem (both EKF modes use the same values).
 PROBLEM_PARAMS: dict[str, dict[str, Any]] = {
     "hermite": {
-        "epsilon": 2.0, "epsilon_min": 0.2, "epsilon_decay": 0.997, "e_min": 0.02,
-        "e_rms_min": 0.02, "kappa": 0.87, "first_width": 1.74, "q": 1e-3, "r": 0.1,
-        "window": 20, "max_units": 40,
+        "epsilon": 2.0,
+        "epsilon_min": 0.2,
+        "epsilon_decay": 0.997,
+        "e_min": 0.02,
+        "e_rms_min": 0.02,
+        "kappa": 0.87,
+        "first_width": 1.74,
+        "q": 1e-3,
+        "r": 0.1,
+        "window": 20,
+        "max_units": 40,
     },
     "mackey-glass": {
-        "epsilon": 0.7, "epsilon_min": 0.1, "epsilon_decay": 0.995, "e_min": 0.05,
-        "e_rms_min": 0.025, "kappa": 0.5, "first_width": 0.35, "q": 1e-5, "r": 0.01,
-        "window": 50, "learn_bias": True, "n_active": 8, "active_response": 0.1,
+        "epsilon": 0.7,
+        "epsilon_min": 0.1,
+        "epsilon_decay": 0.995,
+        "e_min": 0.05,
+        "e_rms_min": 0.025,
+        "kappa": 0.5,
+        "first_width": 0.35,
+        "q": 1e-5,
+        "r": 0.01,
+        "window": 50,
+        "learn_bias": True,
+        "n_active": 8,
+        "active_response": 0.1,
         "max_units": 80,
     },
-}  # fmt: skip
+}
 SPEED_UNITS = (10, 100, 1000)
 TARGETS = {"learn_us_p50": 100.0, "predict_us_p50": 30.0, "state_bytes": 1_000_000}
 DEFAULT_MODE = MRAN(3).ekf
@@ -61,9 +79,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of this benchmark (``--json`` is added by the CLI)."""
     parser.add_argument("--calls", type=int, default=3000, help="timed calls per figure")
     parser.add_argument(
-        "--global-max-units", type=int, default=100,
+        "--global-max-units",
+        type=int,
+        default=100,
         help="largest K timed in global mode (1000 needs about 1 GB and minutes)",
-    )  # fmt: skip
+    )
 
 
 def _river_knn(n_samples: int) -> Any:
@@ -83,8 +103,9 @@ def accuracy_rows(problem: Problem) -> list[dict[str, Any]]:
     def score(learner: str, units: int, predicted: np.ndarray) -> None:
         """Append one accuracy row."""
         rmse = float(np.sqrt(np.mean((predicted - problem.y_test) ** 2)))
-        rows.append({"learner": learner, "problem": problem.name, "units": units,
-                     "rmse": rmse, "ndei": rmse / std})  # fmt: skip
+        rows.append(
+            {"learner": learner, "problem": problem.name, "units": units, "rmse": rmse, "ndei": rmse / std}
+        )
 
     train = list(zip(problem.X_train.tolist(), problem.y_train.tolist(), strict=True))
     for mode in ("local", "global"):
@@ -126,13 +147,14 @@ def _time_calls(call: Callable[[int], object], n: int) -> np.ndarray:
 
 def _speed_row(learner: str, units: int, learn: np.ndarray, predict: np.ndarray, size: int):
     return {
-        "learner": learner, "units": units,
+        "learner": learner,
+        "units": units,
         "learn_us_p50": float(np.percentile(learn, 50)),
         "predict_us_p50": float(np.percentile(predict, 50)),
         "state_bytes": size,
         "learn_us_p99": float(np.percentile(learn, 99)),
         "predict_us_p99": float(np.percentile(predict, 99)),
-    }  # fmt: skip
+    }
 
 
 def speed_rows(calls: int, global_max_units: int) -> tuple[list[dict[str, Any]], list[str]]:
@@ -151,9 +173,12 @@ def speed_rows(calls: int, global_max_units: int) -> tuple[list[dict[str, Any]],
                 )
                 continue
             net = MRAN.from_units(
-                rng.uniform(0.0, 2.0, (k, 3)), np.full((k, 3), 0.1), rng.uniform(-0.5, 0.5, k),
-                ekf=mode, max_units=k,
-            )  # fmt: skip
+                rng.uniform(0.0, 2.0, (k, 3)),
+                np.full((k, 3), 0.1),
+                rng.uniform(-0.5, 0.5, k),
+                ekf=mode,
+                max_units=k,
+            )
             n = calls if mode == "local" or k <= 10 else max(50, calls // 10)
             predict = _time_calls(functools.partial(_predict_row, net, X), n)
             learn = _time_calls(functools.partial(_learn_row, net, X, Y), n)
@@ -182,8 +207,9 @@ def _print_human(accuracy: list[dict], speed: list[dict], skipped: list[str]) ->
     for column in ("problem", "learner", "units", "RMSE", "NDEI"):
         table.add_column(column, justify="left" if column in ("problem", "learner") else "right")
     for row in accuracy:
-        table.add_row(row["problem"], row["learner"], str(row["units"]),
-                      f"{row['rmse']:.5f}", f"{row['ndei']:.4f}")  # fmt: skip
+        table.add_row(
+            row["problem"], row["learner"], str(row["units"]), f"{row['rmse']:.5f}", f"{row['ndei']:.4f}"
+        )
     console.print(table)
     for name in PROBLEM_PARAMS:
         rows = {r["learner"]: r for r in accuracy if r["problem"] == name}
@@ -198,13 +224,18 @@ def _print_human(accuracy: list[dict], speed: list[dict], skipped: list[str]) ->
             )
         console.print(f"  {name} hyper-parameters: {PROBLEM_PARAMS[name]}")
     table = Table(title="Speed: 3-D input, one call at a time [µs]; state = len(json.dumps)")
-    for column in ("learner", "units", "learn p50", "learn p99", "predict p50", "predict p99",
-                   "state bytes"):  # fmt: skip
+    for column in ("learner", "units", "learn p50", "learn p99", "predict p50", "predict p99", "state bytes"):
         table.add_column(column, justify="left" if column == "learner" else "right")
     for row in speed:
-        table.add_row(row["learner"], str(row["units"]), f"{row['learn_us_p50']:.1f}",
-                      f"{row['learn_us_p99']:.1f}", f"{row['predict_us_p50']:.1f}",
-                      f"{row['predict_us_p99']:.1f}", f"{row['state_bytes']:,}")  # fmt: skip
+        table.add_row(
+            row["learner"],
+            str(row["units"]),
+            f"{row['learn_us_p50']:.1f}",
+            f"{row['learn_us_p99']:.1f}",
+            f"{row['predict_us_p50']:.1f}",
+            f"{row['predict_us_p99']:.1f}",
+            f"{row['state_bytes']:,}",
+        )
     console.print(table)
     for reason in skipped:
         console.print(f"skipped {reason}")

@@ -51,39 +51,70 @@ if TYPE_CHECKING:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of this benchmark."""
-    parser.add_argument("--level", choices=("service", "driver"), default="service",
-                        help="service (default): the served cell end to end, with a console "
-                             "streaming input; driver: the drivers alone under a control load")
+    parser.add_argument(
+        "--level",
+        choices=("service", "driver"),
+        default="service",
+        help="service (default): the served cell end to end, with a console "
+        "streaming input; driver: the drivers alone under a control load",
+    )
     parser.add_argument("--seconds", type=float, default=20.0, help="measured time")
     parser.add_argument("--cycle-ms", type=int, choices=(4, 12), default=4, help="RSI cycle")
-    parser.add_argument("--realtime-priority", type=int, default=0,
-                        help="SCHED_FIFO priority of the answering threads (service: "
-                             "LCP_RSI_REALTIME_PRIORITY) and of the simulated controllers "
-                             "(needs CAP_SYS_NICE)")
+    parser.add_argument(
+        "--realtime-priority",
+        type=int,
+        default=0,
+        help="SCHED_FIFO priority of the answering threads (service: "
+        "LCP_RSI_REALTIME_PRIORITY) and of the simulated controllers "
+        "(needs CAP_SYS_NICE)",
+    )
     service = parser.add_argument_group("--level service")
-    service.add_argument("--control-cpu", type=int, default=None,
-                         help="LCP_CONTROL_CPU of the served loop (default: unpinned)")
-    service.add_argument("--rsi-cpu", type=int, default=None,
-                         help="LCP_RSI_CPU of the answering processes (default: the service's)")
-    service.add_argument("--control-rate", type=float, default=None,
-                         help="control rate [Hz] (service: LCP_CONTROL_RATE_HZ, default the "
-                              "service's; driver: default 100)")
-    service.add_argument("--link-timeout-ms", type=float, default=1000.0,
-                         help="LCP_RSI_LINK_TIMEOUT_MS: 1000 so that a stall of a shared machine "
-                              "shows as late answers instead of ending the session (the "
-                              "service's default is 100)")
+    service.add_argument(
+        "--control-cpu", type=int, default=None, help="LCP_CONTROL_CPU of the served loop (default: unpinned)"
+    )
+    service.add_argument(
+        "--rsi-cpu",
+        type=int,
+        default=None,
+        help="LCP_RSI_CPU of the answering processes (default: the service's)",
+    )
+    service.add_argument(
+        "--control-rate",
+        type=float,
+        default=None,
+        help="control rate [Hz] (service: LCP_CONTROL_RATE_HZ, default the service's; driver: default 100)",
+    )
+    service.add_argument(
+        "--link-timeout-ms",
+        type=float,
+        default=1000.0,
+        help="LCP_RSI_LINK_TIMEOUT_MS: 1000 so that a stall of a shared machine "
+        "shows as late answers instead of ending the session (the "
+        "service's default is 100)",
+    )
     driver = parser.add_argument_group("--level driver")
     driver.add_argument("--robots", nargs="+", choices=("fr", "gr"), default=["fr", "gr"])
-    driver.add_argument("--work", choices=("step", "idle"), default="step",
-                        help="what the control thread computes each tick besides commanding")
-    driver.add_argument("--switch-interval-ms", type=float, default=None,
-                        help="sys.setswitchinterval for this process (Python's default: 5 ms)")
-    driver.add_argument("--answer", choices=("thread", "process"), default="thread",
-                        help="where the drivers answer: a thread of this process, or a process each")
+    driver.add_argument(
+        "--work",
+        choices=("step", "idle"),
+        default="step",
+        help="what the control thread computes each tick besides commanding",
+    )
+    driver.add_argument(
+        "--switch-interval-ms",
+        type=float,
+        default=None,
+        help="sys.setswitchinterval for this process (Python's default: 5 ms)",
+    )
+    driver.add_argument(
+        "--answer",
+        choices=("thread", "process"),
+        default="thread",
+        help="where the drivers answer: a thread of this process, or a process each",
+    )
 
 
-def _controllers(addresses: dict[str, tuple[str, int]], cycle_s: float, priority: int,
-                 connection) -> None:
+def _controllers(addresses: dict[str, tuple[str, int]], cycle_s: float, priority: int, connection) -> None:
     """Child process: one simulated controller per driver until told to stop; report back.
 
     ``priority`` > 0 runs them with SCHED_FIFO (their threads inherit it), as real
@@ -95,8 +126,10 @@ def _controllers(addresses: dict[str, tuple[str, int]], cycle_s: float, priority
         with contextlib.suppress(OSError, AttributeError):
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
 
-    simulators = {robot: simulator_for_cell(robot, address, cycle_s=cycle_s, timeout=10**9)
-                  for robot, address in addresses.items()}
+    simulators = {
+        robot: simulator_for_cell(robot, address, cycle_s=cycle_s, timeout=10**9)
+        for robot, address in addresses.items()
+    }
     for simulator in simulators.values():
         simulator.start()
     connection.recv()  # "stop"
@@ -117,8 +150,9 @@ def _controllers(addresses: dict[str, tuple[str, int]], cycle_s: float, priority
     connection.send(report)
 
 
-def _trajectory(lower: np.ndarray, upper: np.ndarray, q0: np.ndarray,
-                t: float) -> tuple[np.ndarray, np.ndarray]:
+def _trajectory(
+    lower: np.ndarray, upper: np.ndarray, q0: np.ndarray, t: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Each joint on its own slow sine around ``q0``, well inside its limits: positions and
     velocities, as the loop commands them."""
     reach = 0.2 * np.minimum(q0 - lower, upper - q0)
@@ -152,19 +186,35 @@ def _run_driver(args: argparse.Namespace) -> int:
         from app.drivers.rsi_process import build_rsi_driver_process
 
         drivers: dict[str, RsiDriver | RsiDriverProcess] = {
-            robot: build_rsi_driver_process(cell, robot, "127.0.0.1", 0, cycle_s=cycle_s,
-                                                   latency_window=window,
-                                                   realtime_priority=args.realtime_priority)
-                   for robot in args.robots}
+            robot: build_rsi_driver_process(
+                cell,
+                robot,
+                "127.0.0.1",
+                0,
+                cycle_s=cycle_s,
+                latency_window=window,
+                realtime_priority=args.realtime_priority,
+            )
+            for robot in args.robots
+        }
     else:
-        drivers = {robot: build_rsi_driver(cell, robot, "127.0.0.1", 0, cycle_s=cycle_s,
-                                           latency_window=window,
-                                           realtime_priority=args.realtime_priority).start()
-                   for robot in args.robots}
+        drivers = {
+            robot: build_rsi_driver(
+                cell,
+                robot,
+                "127.0.0.1",
+                0,
+                cycle_s=cycle_s,
+                latency_window=window,
+                realtime_priority=args.realtime_priority,
+            ).start()
+            for robot in args.robots
+        }
     parent, child = multiprocessing.get_context("spawn").Pipe()
     controllers = multiprocessing.get_context("spawn").Process(
         target=_controllers,
-        args=({r: d.address for r, d in drivers.items()}, cycle_s, args.realtime_priority, child))
+        args=({r: d.address for r, d in drivers.items()}, cycle_s, args.realtime_priority, child),
+    )
     controllers.start()
     for driver in drivers.values():
         driver.wait_connected(30.0)  # the child imports pinocchio first
@@ -216,19 +266,21 @@ def _run_driver(args: argparse.Namespace) -> int:
 
     links = []
     for robot, status in statuses.items():
-        links.append({
-            "robot": robot,
-            "packets": status["packets"],
-            "answer_p50_ms": status["answer_p50_ms"],
-            "answer_p99_ms": status["answer_p99_ms"],
-            "answer_max_ms": status["answer_max_ms"],
-            "late_answers": status["late_answers"],
-            "late_ratio": status["late_answers"] / max(status["answers"], 1),
-            "max_consecutive_late": status["max_consecutive_late"],
-            "sessions": status["sessions"],
-            "faults": status["fault"],
-            **robot_side[robot],
-        })
+        links.append(
+            {
+                "robot": robot,
+                "packets": status["packets"],
+                "answer_p50_ms": status["answer_p50_ms"],
+                "answer_p99_ms": status["answer_p99_ms"],
+                "answer_max_ms": status["answer_max_ms"],
+                "late_answers": status["late_answers"],
+                "late_ratio": status["late_answers"] / max(status["answers"], 1),
+                "max_consecutive_late": status["max_consecutive_late"],
+                "sessions": status["sessions"],
+                "faults": status["fault"],
+                **robot_side[robot],
+            }
+        )
         if robot == "gr" and links[-1].get("setpoint_path_mm"):
             # Effective against commanded gantry speed: the setpoints' path over the
             # commanded one (1.0: the speed commanded; the old driver's lag made it ~0.5).
@@ -252,17 +304,21 @@ def _run_driver(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(figures))
         return 0
-    print(f"RSI at {args.cycle_ms} ms for {args.seconds:g} s, answering in a {args.answer}, "
-          f"control at {control_rate:g} Hz "
-          f"({args.work}: tick p50 {step['p50']:.2f} ms, p99 {step['p99']:.2f} ms), "
-          f"switch interval {figures['switch_interval_ms']:g} ms, load {figures['load_average']}")
+    print(
+        f"RSI at {args.cycle_ms} ms for {args.seconds:g} s, answering in a {args.answer}, "
+        f"control at {control_rate:g} Hz "
+        f"({args.work}: tick p50 {step['p50']:.2f} ms, p99 {step['p99']:.2f} ms), "
+        f"switch interval {figures['switch_interval_ms']:g} ms, load {figures['load_average']}"
+    )
     for link in links:
-        print(f"  {link['robot']}: {link['packets']} packets, answer p50 {link['answer_p50_ms']:.3f} ms "
-              f"p99 {link['answer_p99_ms']:.3f} ms max {link['answer_max_ms']:.3f} ms, "
-              f"late {link['late_answers']} ({100 * link['late_ratio']:.3f} %), "
-              f"max in a row {link['max_consecutive_late']}; robot side: late "
-              f"{link['robot_late_answers']} (max in a row {link['robot_max_consecutive_late']}), "
-              f"round trip p99 {link['round_trip_p99_ms']:.3f} ms")
+        print(
+            f"  {link['robot']}: {link['packets']} packets, answer p50 {link['answer_p50_ms']:.3f} ms "
+            f"p99 {link['answer_p99_ms']:.3f} ms max {link['answer_max_ms']:.3f} ms, "
+            f"late {link['late_answers']} ({100 * link['late_ratio']:.3f} %), "
+            f"max in a row {link['max_consecutive_late']}; robot side: late "
+            f"{link['robot_late_answers']} (max in a row {link['robot_max_consecutive_late']}), "
+            f"round trip p99 {link['round_trip_p99_ms']:.3f} ms"
+        )
     return 0
 
 
@@ -296,9 +352,10 @@ def _cell_controllers(ports: dict[str, int], cycle_s: float, priority: int, conn
     if priority > 0:
         with contextlib.suppress(OSError, AttributeError):
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-    simulators = {robot: simulator_for_cell(robot, ("127.0.0.1", port), cycle_s=cycle_s,
-                                            timeout=10**9)
-                  for robot, port in ports.items()}
+    simulators = {
+        robot: simulator_for_cell(robot, ("127.0.0.1", port), cycle_s=cycle_s, timeout=10**9)
+        for robot, port in ports.items()
+    }
     waiting = dict(simulators)
     deadline = time.monotonic() + 120.0
     while waiting and time.monotonic() < deadline:
@@ -316,12 +373,20 @@ def _cell_controllers(ports: dict[str, int], cycle_s: float, priority: int, conn
     for robot, simulator in simulators.items():
         simulator.stop()
         window = simulator.window
-        report[robot] = None if window is None else {
-            "cycles": window.cycles, "late": window.late, "missed": window.missed,
-            "max_consecutive_late": window.max_consecutive_late, "answer_ns": window.answer_ns,
-            "refused_answers": simulator.refused_answers, "stop_reason": simulator.stop_reason,
-            **setpoint_figures(simulator.window_records(), simulator.axes, simulator.cycle_s),
-        }
+        report[robot] = (
+            None
+            if window is None
+            else {
+                "cycles": window.cycles,
+                "late": window.late,
+                "missed": window.missed,
+                "max_consecutive_late": window.max_consecutive_late,
+                "answer_ns": window.answer_ns,
+                "refused_answers": simulator.refused_answers,
+                "stop_reason": simulator.stop_reason,
+                **setpoint_figures(simulator.window_records(), simulator.axes, simulator.cycle_s),
+            }
+        )
     connection.send(report)
 
 
@@ -351,8 +416,11 @@ def _link_figures(robot: str, window: dict, driver_link: dict) -> dict:
         "robot_missed_cycles": window["missed"],
         "refused_answers": window["refused_answers"],
         "robot_stop_reason": window["stop_reason"],
-        **{key: value for key, value in window.items()
-           if key.startswith("setpoint_") or key == "stalled_cycles"},
+        **{
+            key: value
+            for key, value in window.items()
+            if key.startswith("setpoint_") or key == "stalled_cycles"
+        },
         "driver_session_late_answers": driver_link.get("late_answers"),
         "driver_answer_p99_ms": driver_link.get("answer_p99_ms"),
         "driver_sessions": driver_link.get("sessions"),
@@ -373,21 +441,29 @@ def _run_service(args: argparse.Namespace) -> int:
     while ports["gr"] == ports["fr"]:
         ports["gr"] = _free_udp_port()
     environment = {
-        "LCP_FR_DRIVER": "rsi", "LCP_GR_DRIVER": "rsi", "LCP_RSI_HOST": "127.0.0.1",
-        "LCP_FR_RSI_PORT": str(ports["fr"]), "LCP_GR_RSI_PORT": str(ports["gr"]),
-        "LCP_RSI_CYCLE_MS": str(args.cycle_ms), "LCP_RSI_LINK_TIMEOUT_MS": f"{args.link_timeout_ms:g}",
+        "LCP_FR_DRIVER": "rsi",
+        "LCP_GR_DRIVER": "rsi",
+        "LCP_RSI_HOST": "127.0.0.1",
+        "LCP_FR_RSI_PORT": str(ports["fr"]),
+        "LCP_GR_RSI_PORT": str(ports["gr"]),
+        "LCP_RSI_CYCLE_MS": str(args.cycle_ms),
+        "LCP_RSI_LINK_TIMEOUT_MS": f"{args.link_timeout_ms:g}",
         "LCP_RSI_REALTIME_PRIORITY": str(args.realtime_priority),
         "LCP_RSI_CONNECT_TIMEOUT_S": "30",  # the controllers' child imports the cell model first
     }
-    for name, value in (("LCP_CONTROL_CPU", args.control_cpu), ("LCP_RSI_CPU", args.rsi_cpu),
-                        ("LCP_CONTROL_RATE_HZ", args.control_rate)):
+    for name, value in (
+        ("LCP_CONTROL_CPU", args.control_cpu),
+        ("LCP_RSI_CPU", args.rsi_cpu),
+        ("LCP_CONTROL_RATE_HZ", args.control_rate),
+    ):
         if value is not None:
             environment[name] = f"{value:g}" if isinstance(value, float) else str(value)
     load_before = os.getloadavg()[0]
     context = multiprocessing.get_context("spawn")
     parent, child = context.Pipe()
-    controllers = context.Process(target=_cell_controllers,
-                                  args=(ports, cycle_s, args.realtime_priority, child), daemon=True)
+    controllers = context.Process(
+        target=_cell_controllers, args=(ports, cycle_s, args.realtime_priority, child), daemon=True
+    )
     controllers.start()
     with tempfile.TemporaryDirectory() as folder:
         server = start_server(Path(folder) / "data", timeout=120.0, environment=environment)
@@ -397,8 +473,9 @@ def _run_service(args: argparse.Namespace) -> int:
                 raise RuntimeError(f"the service never bound the RSI ports of {never_bound}")
             operator = ConsoleClient(server.ws, token=server.login())
             try:
-                operator.wait_for(lambda s: all(link["connected"] for link in s["links"].values()),
-                                  timeout=30.0)
+                operator.wait_for(
+                    lambda s: all(link["connected"] for link in s["links"].values()), timeout=30.0
+                )
                 _arm(operator)
                 time.sleep(1.0)  # the first corrections ramp in before the window
                 parent.send("window")
@@ -408,15 +485,19 @@ def _run_service(args: argparse.Namespace) -> int:
                 while (elapsed := time.monotonic() - start) < args.seconds:
                     phase = 2 * math.pi * elapsed / 8.0
                     zoom = -1.0 if int(elapsed) % 6 == 0 else (1.0 if int(elapsed) % 6 == 3 else 0.0)
-                    operator.set_input(deadman=True, x=0.4 * math.cos(phase), y=0.4 * math.sin(phase),
-                                       zoom=zoom)
+                    operator.set_input(
+                        deadman=True, x=0.4 * math.cos(phase), y=0.4 * math.sin(phase), zoom=zoom
+                    )
                     time.sleep(0.02)
                 parent.send("stop")
                 robot_side = parent.recv()
                 state = operator.state
-                window_states = operator.states[max(first - 1, 0):]  # a halt at its start too
-                halt_reasons = [b.get("halt_reason") for a, b in itertools.pairwise(window_states)
-                                if a.get("mode") != "halted" and b.get("mode") == "halted"]
+                window_states = operator.states[max(first - 1, 0) :]  # a halt at its start too
+                halt_reasons = [
+                    b.get("halt_reason")
+                    for a, b in itertools.pairwise(window_states)
+                    if a.get("mode") != "halted" and b.get("mode") == "halted"
+                ]
             finally:
                 operator.close()
         finally:
@@ -427,8 +508,7 @@ def _run_service(args: argparse.Namespace) -> int:
             if controllers.is_alive():
                 controllers.terminate()
     load_after = os.getloadavg()[0]
-    links = [_link_figures(robot, robot_side[robot], state["links"].get(robot, {}))
-             for robot in ("fr", "gr")]
+    links = [_link_figures(robot, robot_side[robot], state["links"].get(robot, {})) for robot in ("fr", "gr")]
     figures = {
         "level": "service",
         "cycle_ms": args.cycle_ms,
@@ -446,16 +526,22 @@ def _run_service(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(figures))
         return 0
-    print(f"RSI at {args.cycle_ms} ms for {args.seconds:g} s, the service against two simulated "
-          f"controllers, a console streaming at 50 Hz; load {load_before:.2f} -> {load_after:.2f}; "
-          f"mode at the end: {state['mode']} ({state['halt_reason']})")
+    print(
+        f"RSI at {args.cycle_ms} ms for {args.seconds:g} s, the service against two simulated "
+        f"controllers, a console streaming at 50 Hz; load {load_before:.2f} -> {load_after:.2f}; "
+        f"mode at the end: {state['mode']} ({state['halt_reason']})"
+    )
     for link in links:
+
         def ms(value: float | None) -> str:
             return "n/a" if value is None else f"{value:.3f}"
-        print(f"  {link['robot']}: {link['packets']} packets, answer p50 {ms(link['answer_p50_ms'])} ms "
-              f"p99 {ms(link['answer_p99_ms'])} ms max {ms(link['answer_max_ms'])} ms, late "
-              f"{link['late_answers']} ({100 * link['late_ratio']:.3f} %, of which the simulator "
-              f"missed {link['robot_missed_cycles']}), max in a row {link['max_consecutive_late']}; "
-              f"driver (its session): late {link['driver_session_late_answers']}, "
-              f"p99 {ms(link['driver_answer_p99_ms'])} ms")
+
+        print(
+            f"  {link['robot']}: {link['packets']} packets, answer p50 {ms(link['answer_p50_ms'])} ms "
+            f"p99 {ms(link['answer_p99_ms'])} ms max {ms(link['answer_max_ms'])} ms, late "
+            f"{link['late_answers']} ({100 * link['late_ratio']:.3f} %, of which the simulator "
+            f"missed {link['robot_missed_cycles']}), max in a row {link['max_consecutive_late']}; "
+            f"driver (its session): late {link['driver_session_late_answers']}, "
+            f"p99 {ms(link['driver_answer_p99_ms'])} ms"
+        )
     return 0

@@ -46,8 +46,14 @@ from app.settings import Settings
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
 ]
 INPUT_PERIOD_S = 0.02  # the console's 50 Hz
 TARGET_SHARE = 0.30
@@ -68,12 +74,12 @@ def teach_units(service: Service, count: int, seed: int = 0) -> None:
     centres = description.sample_work_points(count, rng)
     widths = np.repeat(rng.uniform(0.03, 0.08, size=(count, 1)), 3, axis=1)  # [m]
     weights = rng.uniform(-0.12, 0.12, size=count)  # [m]
-    network = MRAN.from_units(centres, widths, weights,
-                              **preset_parameters(service.settings.mran_preset))
+    network = MRAN.from_units(centres, widths, weights, **preset_parameters(service.settings.mran_preset))
     state = network.to_state()
     key = (service.control.operator, service.control.tool)
-    service.repository.replace_memory(*key, state=state, units=network.n_units,
-                                      parameters=state["params"], preset="bench")
+    service.repository.replace_memory(
+        *key, state=state, units=network.n_units, parameters=state["params"], preset="bench"
+    )
     service.control.ask(ReloadMemory(*key), timeout=10.0)
 
 
@@ -115,8 +121,7 @@ class _Operator:
         elapsed = time.monotonic() - self.start
         phase = 2.0 * math.pi * elapsed / 8.0
         zoom = (0.0, 0.8, 0.0, -0.8)[int(elapsed / 3.0) % 4]
-        joystick = JoystickInput(x=0.3 * math.cos(phase), y=0.3 * math.sin(phase), zoom=zoom,
-                                 deadman=deadman)
+        joystick = JoystickInput(x=0.3 * math.cos(phase), y=0.3 * math.sin(phase), zoom=zoom, deadman=deadman)
         self.seq += 1
         self.control.send(SubmitInput(InputSample(self.seq, joystick, time.monotonic())))
 
@@ -158,8 +163,11 @@ def measure(seconds: float, rate: float, units: int, browser: bool) -> dict[str,
 
                 with sync_playwright() as playwright, tempfile.TemporaryDirectory() as profile:
                     context = playwright.chromium.launch_persistent_context(
-                        profile, executable_path=str(CHROMIUM), args=CHROMIUM_ARGS,
-                        headless=True, viewport={"width": 1280, "height": 800},
+                        profile,
+                        executable_path=str(CHROMIUM),
+                        args=CHROMIUM_ARGS,
+                        headless=True,
+                        viewport={"width": 1280, "height": 800},
                     )
                     # viser admits a websocket only with an admission (the relay's job in
                     # the service); the page opens one, its handshake carries the key.
@@ -222,27 +230,34 @@ def run(args: argparse.Namespace) -> int:
     """Measure; print a table, or ``{"rate_hz", "cpu_share"}`` with ``--json``."""
     browser = not args.no_browser
     if browser and not CHROMIUM.exists():
-        print(f"learning-camera bench scene: {CHROMIUM} not found (apt-get install chromium), "
-              "or run with --no-browser")
+        print(
+            f"learning-camera bench scene: {CHROMIUM} not found (apt-get install chromium), "
+            "or run with --no-browser"
+        )
         return 2
     with contextlib.redirect_stdout(sys.stderr):  # viser prints its URL and "stopped"
         figures = measure(args.seconds, args.rate, args.units, browser)
     if args.json:
-        print(json.dumps({"rate_hz": round(figures["rate_hz"], 2),
-                          "cpu_share": round(figures["cpu_share"], 4)}))
+        print(
+            json.dumps({"rate_hz": round(figures["rate_hz"], 2), "cpu_share": round(figures["cpu_share"], 4)})
+        )
         return 0
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=f"3D scene at {args.rate:g} Hz, {figures['units']} units, "
-                        f"{figures['clients']} browser(s), {args.seconds:g} s")
+    table = Table(
+        title=f"3D scene at {args.rate:g} Hz, {figures['units']} units, "
+        f"{figures['clients']} browser(s), {args.seconds:g} s"
+    )
     table.add_column("figure")
     table.add_column("value", justify="right")
     verdict = "ok" if figures["cpu_share"] <= TARGET_SHARE else "over target"
     rows = [
         ("achieved update rate [Hz]", f"{figures['rate_hz']:.1f}"),
-        ("scene thread CPU [share of one core]",
-         f"{figures['cpu_share']:.3f} ({verdict}, target ≤ {TARGET_SHARE:.2f})"),
+        (
+            "scene thread CPU [share of one core]",
+            f"{figures['cpu_share']:.3f} ({verdict}, target ≤ {TARGET_SHARE:.2f})",
+        ),
         ("scene thread CPU per update [ms]", f"{figures['ms_per_update']:.2f}"),
         ("viser event-loop thread CPU [share]", f"{figures['viser_cpu_share']:.3f}"),
         ("robot redraws (FR + GR)", str(figures["robot_redraws"])),

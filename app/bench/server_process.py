@@ -45,8 +45,9 @@ class ServerProcess:
 
     def login(self, name: str = "admin", password: str | None = None) -> str:
         """A session token of ``name`` (the admin's password defaults to ``ADMIN_PASSWORD``)."""
-        answer = httpx.post(self.http + "/api/login",
-                            json={"name": name, "password": password or ADMIN_PASSWORD})
+        answer = httpx.post(
+            self.http + "/api/login", json={"name": name, "password": password or ADMIN_PASSWORD}
+        )
         answer.raise_for_status()
         return answer.json()["token"]
 
@@ -60,20 +61,27 @@ class ServerProcess:
             self.process.wait()
 
 
-def start_server(data_dir: Path, *, port: int | None = None, timeout: float = 60.0,
-                 environment: Mapping[str, str] | None = None, **env: str) -> ServerProcess:
+def start_server(
+    data_dir: Path,
+    *,
+    port: int | None = None,
+    timeout: float = 60.0,
+    environment: Mapping[str, str] | None = None,
+    **env: str,
+) -> ServerProcess:
     """Start the service with ``LCP_DATA_DIR=data_dir`` (and the settings of ``environment``
     and ``env``); wait until it answers."""
     env = {**(environment or {}), **env}
     port = port or free_port()
     data_dir.mkdir(parents=True, exist_ok=True)
     log_path = data_dir / f"server-{port}.log"
-    environment = {**os.environ, "LCP_DATA_DIR": str(data_dir), "LCP_ADMIN_PASSWORD": ADMIN_PASSWORD,
-                   **env}
+    environment = {**os.environ, "LCP_DATA_DIR": str(data_dir), "LCP_ADMIN_PASSWORD": ADMIN_PASSWORD, **env}
     with open(log_path, "w") as log:
         process = subprocess.Popen(
             [sys.executable, "-m", "app", "serve", "--host", "127.0.0.1", "--port", str(port)],
-            env=environment, stdout=log, stderr=subprocess.STDOUT,
+            env=environment,
+            stdout=log,
+            stderr=subprocess.STDOUT,
         )
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:

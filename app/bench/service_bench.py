@@ -54,29 +54,51 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of this benchmark."""
     parser.add_argument("--seconds", type=float, default=20.0, help="measured time per rate")
     parser.add_argument("--rates", type=float, nargs="+", default=[100.0, 250.0])
-    parser.add_argument("--control", nargs="+", choices=("process", "thread"),
-                        default=["process", "thread"],
-                        help="where the control core runs (LCP_CONTROL_PROCESS)")
-    parser.add_argument("--wait", nargs="+", choices=("sleep", "spin"), default=["sleep"],
-                        help="how the loop waits between ticks (LCP_CONTROL_WAIT; spin only "
-                        "with a --control-cpu)")
-    parser.add_argument("--control-cpu", nargs="+", default=[None], type=_cpu_choice,
-                        help="LCP_CONTROL_CPU of the control process, or 'any' (unpinned); "
-                        "this bench's clients keep off every CPU named, as consoles on other "
-                        "machines would")
-    parser.add_argument("--realtime-priority", type=int, default=0,
-                        help="LCP_CONTROL_REALTIME_PRIORITY of the served loop (0: off)")
+    parser.add_argument(
+        "--control",
+        nargs="+",
+        choices=("process", "thread"),
+        default=["process", "thread"],
+        help="where the control core runs (LCP_CONTROL_PROCESS)",
+    )
+    parser.add_argument(
+        "--wait",
+        nargs="+",
+        choices=("sleep", "spin"),
+        default=["sleep"],
+        help="how the loop waits between ticks (LCP_CONTROL_WAIT; spin only with a --control-cpu)",
+    )
+    parser.add_argument(
+        "--control-cpu",
+        nargs="+",
+        default=[None],
+        type=_cpu_choice,
+        help="LCP_CONTROL_CPU of the control process, or 'any' (unpinned); "
+        "this bench's clients keep off every CPU named, as consoles on other "
+        "machines would",
+    )
+    parser.add_argument(
+        "--realtime-priority",
+        type=int,
+        default=0,
+        help="LCP_CONTROL_REALTIME_PRIORITY of the served loop (0: off)",
+    )
 
 
-def _measure(rate: float, seconds: float, folder: Path, control: str, wait: str,
-             priority: int, cpu: int | None) -> dict[str, Any]:
+def _measure(
+    rate: float, seconds: float, folder: Path, control: str, wait: str, priority: int, cpu: int | None
+) -> dict[str, Any]:
     pinned = {"LCP_CONTROL_CPU": str(cpu)} if cpu is not None else {}
     # A data folder of its own per run: none starts with memories another run taught.
     run_folder = folder / f"{control}-cpu{'any' if cpu is None else cpu}-{wait}-{rate:g}"
-    server = start_server(run_folder, environment=pinned, LCP_CONTROL_RATE_HZ=str(rate),
-                          LCP_CONTROL_PROCESS=str(control == "process").lower(),
-                          LCP_CONTROL_WAIT=wait,
-                          LCP_CONTROL_REALTIME_PRIORITY=str(priority))
+    server = start_server(
+        run_folder,
+        environment=pinned,
+        LCP_CONTROL_RATE_HZ=str(rate),
+        LCP_CONTROL_PROCESS=str(control == "process").lower(),
+        LCP_CONTROL_WAIT=wait,
+        LCP_CONTROL_REALTIME_PRIORITY=str(priority),
+    )
     try:
         token = server.login()
         operator = ConsoleClient(server.ws, token=token)
@@ -93,12 +115,16 @@ def _measure(rate: float, seconds: float, folder: Path, control: str, wait: str,
         while (elapsed := time.monotonic() - start) < seconds:
             phase = 2 * math.pi * elapsed / 8.0
             zoom = -1.0 if int(elapsed) % 6 == 0 else (1.0 if int(elapsed) % 6 == 3 else 0.0)
-            operator.set_input(deadman=True, x=0.4 * math.cos(phase), y=0.4 * math.sin(phase),
-                               zoom=zoom)
+            operator.set_input(deadman=True, x=0.4 * math.cos(phase), y=0.4 * math.sin(phase), zoom=zoom)
             time.sleep(0.02)
         timing = httpx.get(server.http + "/api/diagnostics/loop", headers=auth).json()
-        rtt = np.array([(t - operator.sent_at[seq]) * 1000.0
-                        for seq, t in operator.acks[first_ack:] if seq in operator.sent_at])
+        rtt = np.array(
+            [
+                (t - operator.sent_at[seq]) * 1000.0
+                for seq, t in operator.acks[first_ack:]
+                if seq in operator.sent_at
+            ]
+        )
         pings = []
         for _ in range(200):
             began = time.perf_counter()
@@ -137,49 +163,84 @@ def run(args: argparse.Namespace) -> int:
         pin_process(others)
     floor = percentiles_ms(time_steps(FLOOR_STEPS, max(args.rates))[0])
     with tempfile.TemporaryDirectory() as folder:
-        runs = [_measure(rate, args.seconds, Path(folder), control, wait, args.realtime_priority,
-                         cpu)
-                for rate in args.rates for control in args.control for cpu in args.control_cpu
-                for wait in args.wait
-                if (control == "process" or cpu is None) and (wait == "sleep" or cpu is not None)]
+        runs = [
+            _measure(rate, args.seconds, Path(folder), control, wait, args.realtime_priority, cpu)
+            for rate in args.rates
+            for control in args.control
+            for cpu in args.control_cpu
+            for wait in args.wait
+            if (control == "process" or cpu is None) and (wait == "sleep" or cpu is not None)
+        ]
     if args.json:
-        print(json.dumps({"runs": runs, "floor_step_p50_ms": floor["p50"],
-                          "floor_step_p99_ms": floor["p99"]}))
+        print(
+            json.dumps({"runs": runs, "floor_step_p50_ms": floor["p50"], "floor_step_p99_ms": floor["p99"]})
+        )
         return 0
     from rich.console import Console
     from rich.table import Table
 
     table = Table(title=f"Service: one operator at 50 Hz and one observer, {args.seconds:g} s each")
-    columns = ("core", "pinned", "wait", "Hz", "ticks", "tick p50", "tick p99", "on-CPU p50",
-               "on-CPU p99", "late", "RTT p50", "RTT p99", "p99/period", "ping p50", "ping p99")
+    columns = (
+        "core",
+        "pinned",
+        "wait",
+        "Hz",
+        "ticks",
+        "tick p50",
+        "tick p99",
+        "on-CPU p50",
+        "on-CPU p99",
+        "late",
+        "RTT p50",
+        "RTT p99",
+        "p99/period",
+        "ping p50",
+        "ping p99",
+    )
     for column in columns:
         table.add_column(column, justify="right")
     for r in runs:
         period = 1000.0 / r["rate_hz"]
         pinned = "no" if r["control_cpu"] is None else f"CPU {r['control_cpu']}"
         table.add_row(
-            r["control"], pinned, r["wait"], f"{r['rate_hz']:g}", str(r["ticks"]),
-            f"{r['tick_p50_ms']:.3f}", f"{r['tick_p99_ms']:.3f}", f"{r['tick_cpu_p50_ms']:.3f}",
-            f"{r['tick_cpu_p99_ms']:.3f}", f"{100 * r['late_ratio']:.2f}%",
-            f"{r['rtt_p50_ms']:.2f}", f"{r['rtt_p99_ms']:.2f}", f"{r['rtt_p99_ms'] / period:.2f}",
-            f"{r['ping_p50_ms']:.2f}", f"{r['ping_p99_ms']:.2f}",
+            r["control"],
+            pinned,
+            r["wait"],
+            f"{r['rate_hz']:g}",
+            str(r["ticks"]),
+            f"{r['tick_p50_ms']:.3f}",
+            f"{r['tick_p99_ms']:.3f}",
+            f"{r['tick_cpu_p50_ms']:.3f}",
+            f"{r['tick_cpu_p99_ms']:.3f}",
+            f"{100 * r['late_ratio']:.2f}%",
+            f"{r['rtt_p50_ms']:.2f}",
+            f"{r['rtt_p99_ms']:.2f}",
+            f"{r['rtt_p99_ms'] / period:.2f}",
+            f"{r['ping_p50_ms']:.2f}",
+            f"{r['ping_p99_ms']:.2f}",
         )
     Console(width=170).print(table)
-    print("times in ms; on-CPU: the loop thread's own CPU time per tick (tick minus waits for "
-          "the GIL or the CPU); RTT: input seq → its ack; ping: websocket ping → pong "
-          "(baseline); core: the control core in its own process or in a thread of the web "
-          "server; wait: sleep or spin between ticks (LCP_CONTROL_WAIT)")
+    print(
+        "times in ms; on-CPU: the loop thread's own CPU time per tick (tick minus waits for "
+        "the GIL or the CPU); RTT: input seq → its ack; ping: websocket ping → pong "
+        "(baseline); core: the control core in its own process or in a thread of the web "
+        "server; wait: sleep or spin between ticks (LCP_CONTROL_WAIT)"
+    )
     for rate in args.rates:
         same_rate = [r for r in runs if r["rate_hz"] == rate]
         baseline = same_rate[0]
         for r in same_rate[1:]:
-            print(f"{rate:g} Hz, {_arrangement(r)} against {_arrangement(baseline)}: tick p99 "
-                  f"{r['tick_p99_ms'] / baseline['tick_p99_ms']:.2f}×, RTT p99 "
-                  f"{r['rtt_p99_ms'] / baseline['rtt_p99_ms']:.2f}×, late "
-                  f"{r['late_ratio'] * 100:.2f}% against {baseline['late_ratio'] * 100:.2f}%")
-    print(f"floor, the same control step run back to back in this process "
-          f"({FLOOR_STEPS} steps, before the runs): p50 {floor['p50']:.3f} ms, "
-          f"p99 {floor['p99']:.3f} ms; no wait between ticks makes a tick faster than this")
+            print(
+                f"{rate:g} Hz, {_arrangement(r)} against {_arrangement(baseline)}: tick p99 "
+                f"{r['tick_p99_ms'] / baseline['tick_p99_ms']:.2f}×, RTT p99 "
+                f"{r['rtt_p99_ms'] / baseline['rtt_p99_ms']:.2f}×, late "
+                f"{r['late_ratio'] * 100:.2f}% against {baseline['late_ratio'] * 100:.2f}%"
+            )
+    print(
+        f"floor, the same control step run back to back in this process "
+        f"({FLOOR_STEPS} steps, before the runs): p50 {floor['p50']:.3f} ms, "
+        f"p99 {floor['p99']:.3f} ms; no wait between ticks makes a tick faster than this"
+    )
     best = min(r["tick_p99_ms"] for r in runs)
     print(f"best tick p99 / floor p99: {best / floor['p99']:.2f}×")
     return 0

@@ -60,21 +60,30 @@ class CameraController:
             damping_threshold=p.damping_threshold,
             max_damping=p.max_damping,
             sight=SightAvoidanceLevel(
-                p.sight_margin, p.sight_activation, p.sight_influence, p.sight_repulsion_speed,
+                p.sight_margin,
+                p.sight_activation,
+                p.sight_influence,
+                p.sight_repulsion_speed,
                 p.sight_approach_speed,
-            ) if p.sight_avoidance else None,
+            )
+            if p.sight_avoidance
+            else None,
             viewpoint=ViewpointTask(p.viewpoint_gain, p.viewpoint_speed),
-        )  # fmt: skip
+        )
         robot = cell.fr
         self.weighting = JointLimitWeighting(robot.lower, robot.upper)
         self.limits = VelocityLimits(
-            robot.lower, robot.upper, robot.velocity_limit, margin=p.joint_margin,
-            cartesian_speed_cap=p.camera_speed_cap, max_increment=p.max_increment,
+            robot.lower,
+            robot.upper,
+            robot.velocity_limit,
+            margin=p.joint_margin,
+            cartesian_speed_cap=p.camera_speed_cap,
+            max_increment=p.max_increment,
         )
         self.monitor = ClearanceMonitor(p.stop_distance, p.slow_distance, p.camera_speed_cap)
-        self.target_frame = {
-            "tool": cell.tool_frame, "wrist": cell.wrist_frame, "flange": cell.flange_frame
-        }[p.target_point]
+        self.target_frame = {"tool": cell.tool_frame, "wrist": cell.wrist_frame, "flange": cell.flange_frame}[
+            p.target_point
+        ]
         self._previous_velocity = np.zeros(robot.dof)
         self._viewpoint_offset = np.zeros(2)  # (α, β) [rad], see app.control.viewpoint_task
 
@@ -125,9 +134,20 @@ class CameraController:
         if not self.parameters.target_feed_forward:
             target_velocity = None
         view_error = self._viewpoint_error(viewpoint)
+
         def solve(w_inv: np.ndarray) -> tuple[np.ndarray, np.ndarray, CameraSolution]:
-            solution = solve_camera(configuration, self.tasks, jacobian, target, target_velocity,
-                                    distance_command, rows, w_inv, sight_rows, view_error)
+            solution = solve_camera(
+                configuration,
+                self.tasks,
+                jacobian,
+                target,
+                target_velocity,
+                distance_command,
+                rows,
+                w_inv,
+                sight_rows,
+                view_error,
+            )
             return solution.primary, solution.secondary, solution
 
         w_inv = 1.0 / self.weighting.weights(q, self._previous_velocity)
@@ -136,8 +156,9 @@ class CameraController:
         velocity = limited * scale
         self._previous_velocity = velocity
         if solution.viewpoint_rates is not None:
-            self._viewpoint_offset += dt * _secondary_share(solution, limited, scale) \
-                * solution.viewpoint_rates
+            self._viewpoint_offset += (
+                dt * _secondary_share(solution, limited, scale) * solution.viewpoint_rates
+            )
         return CameraCommand(velocity, solution, scale, self.viewpoint_offset)
 
 

@@ -88,21 +88,24 @@ class CameraControlParameters:
 
     def __post_init__(self) -> None:
         if not (
-            self.influence_distance > self.constraint_distance > self.slow_distance
-            > self.stop_distance >= 0.0
+            self.influence_distance
+            > self.constraint_distance
+            > self.slow_distance
+            > self.stop_distance
+            >= 0.0
         ):
-            raise ControlError(
-                "collision distances must nest: influence > constraint > slow > stop >= 0"
-            )
+            raise ControlError("collision distances must nest: influence > constraint > slow > stop >= 0")
         if not self.sight_influence > self.sight_activation > self.sight_margin > 0.0:
-            raise ControlError(
-                "line-of-sight distances must nest: influence > activation > margin > 0"
-            )
-        for name in ("pointing_gain", "zoom_gain", "camera_speed_cap", "max_increment",
-                     "viewpoint_gain", "viewpoint_speed"):
+            raise ControlError("line-of-sight distances must nest: influence > activation > margin > 0")
+        for name in (
+            "pointing_gain",
+            "zoom_gain",
+            "camera_speed_cap",
+            "max_increment",
+            "viewpoint_gain",
+            "viewpoint_speed",
+        ):
             if not getattr(self, name) > 0.0:
                 raise ControlError(f"{name} must be positive")
         if self.target_point not in ("tool", "wrist", "flange"):
-            raise ControlError(
-                f"unknown target point {self.target_point!r}; choose tool, wrist or flange"
-            )
+            raise ControlError(f"unknown target point {self.target_point!r}; choose tool, wrist or flange")

@@ -140,14 +140,13 @@ def solve_camera(
     first = pinv_d @ rate_d
     null_d = np.eye(dof) - pinv_d @ j_d
     j_t_projected = j_t @ null_d
-    pinv_t = damped_weighted_pinv(
-        j_t_projected, w_inv, tasks.damping_threshold, tasks.max_damping
-    )
+    pinv_t = damped_weighted_pinv(j_t_projected, w_inv, tasks.damping_threshold, tasks.max_damping)
     second = first + pinv_t @ (sigma_rate - j_t @ first)
     null_dt = null_d - pinv_t @ j_t_projected
     if avoid:
-        return _with_rates(_clear_sight(tasks, near_sight, second, null_dt, w_inv, secondary,
-                                        sight, j_d.shape[0]), rates)  # fmt: skip
+        return _with_rates(
+            _clear_sight(tasks, near_sight, second, null_dt, w_inv, secondary, sight, j_d.shape[0]), rates
+        )
     solution = CameraSolution(second, null_dt @ (w_inv * secondary), sight, j_d.shape[0])
     return _with_rates(solution, rates)
 

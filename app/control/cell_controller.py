@@ -78,14 +78,21 @@ def _visibility_fields(visibility: Visibility | None) -> dict:
     """
     if visibility is None:
         return {}
-    return {"los_measured": True, "visible": visibility.visible,
-            "los_in_view": visibility.in_view, "los_clearance_m": visibility.clearance,
-            "los_blockers": visibility.blockers, "los_nearest": visibility.nearest}  # fmt: skip
+    return {
+        "los_measured": True,
+        "visible": visibility.visible,
+        "los_in_view": visibility.in_view,
+        "los_clearance_m": visibility.clearance,
+        "los_blockers": visibility.blockers,
+        "los_nearest": visibility.nearest,
+    }
 
 
-def simulated_drivers(cell: CellModel, dt: float,
-                      start: tuple[np.ndarray, np.ndarray] | None = None,
-                      ) -> tuple[SimulatedServo, SimulatedServo]:
+def simulated_drivers(
+    cell: CellModel,
+    dt: float,
+    start: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[SimulatedServo, SimulatedServo]:
     """Simulated FR and GR servos, at rest at ``start`` (the FR's and the GR's joint
     positions) or else at the cell's ready and home poses."""
     q = cell.neutral()
@@ -95,8 +102,9 @@ def simulated_drivers(cell: CellModel, dt: float,
             if q_robot.shape != (robot.dof,) or not np.all(np.isfinite(q_robot)):
                 raise ValueError(f"a start pose of {robot.dof} finite joint positions is needed")
             q[robot.q_slice] = np.clip(q_robot, robot.lower, robot.upper)
-    fr, gr = (SimulatedServo(r.lower, r.upper, r.velocity_limit, dt, q[r.q_slice])
-              for r in (cell.fr, cell.gr))
+    fr, gr = (
+        SimulatedServo(r.lower, r.upper, r.velocity_limit, dt, q[r.q_slice]) for r in (cell.fr, cell.gr)
+    )
     return fr, gr
 
 
@@ -190,8 +198,9 @@ class CellController:
             configuration, cell.gr, gr_near_b, False
         )
         fr_rows = proximity_rows(configuration, cell.fr, fr_near, True)
-        visibility = (self.sight.measure(configuration, self._sight_cutoff)
-                      if self.measure_visibility else None)  # fmt: skip
+        visibility = (
+            self.sight.measure(configuration, self._sight_cutoff) if self.measure_visibility else None
+        )
 
         gr_q = configuration.robot_q(cell.gr)
         fr_q = configuration.robot_q(cell.fr)
@@ -214,8 +223,14 @@ class CellController:
                 target_velocity = target_jacobian[:3] @ gr_velocity
             near_sight = []
             if self.camera.tasks.sight is not None and visibility is not None:
-                near_sight = sight_rows(configuration, cell, visibility, gr_velocity,
-                                        tool_velocity, self.camera.parameters.sight_influence)
+                near_sight = sight_rows(
+                    configuration,
+                    cell,
+                    visibility,
+                    gr_velocity,
+                    tool_velocity,
+                    self.camera.parameters.sight_influence,
+                )
             camera: CameraCommand = self.camera.command(
                 configuration, zoom_distance, target_velocity, fr_rows, dt, near_sight, viewpoint
             )
@@ -241,9 +256,7 @@ class CellController:
             pointing_error_deg=math.degrees(sight.pointing_error),
             zoom_distance=sight.distance,
             fr_clearance=min((p.distance for p in fr_near), default=self._cutoffs["fr-gr"]),
-            gr_clearance=min(
-                (p.distance for p in gr_near_a + gr_near_b), default=self._cutoffs["fr-gr"]
-            ),
+            gr_clearance=min((p.distance for p in gr_near_a + gr_near_b), default=self._cutoffs["fr-gr"]),
             fr_velocity=fr_velocity,
             gr_velocity=gr_velocity,
             active_constraints=active,

@@ -25,15 +25,12 @@ class DistanceConstraintLevel:
         """The smallest allowed ḋ [m/s] at ``distance``."""
         return self.push_speed * max(0.0, self.activation - distance) / self.activation
 
-    def violated(
-        self, rows: list[ProximityRow], velocity: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def violated(self, rows: list[ProximityRow], velocity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rows (k×dof) and rates (k,) of the constraints ``velocity`` breaks, nearest first."""
         chosen = [
             (near.row, self.minimum_rate(near.distance))
             for near in rows
-            if near.distance < self.activation
-            and near.row @ velocity < self.minimum_rate(near.distance)
+            if near.distance < self.activation and near.row @ velocity < self.minimum_rate(near.distance)
         ][: self.max_active]
         if not chosen:
             return np.zeros((0, velocity.shape[0])), np.zeros(0)

@@ -69,8 +69,12 @@ class GantryJog:
         self.parameters = p = parameters or JogParameters()
         robot = cell.gr
         self.limits = VelocityLimits(
-            robot.lower, robot.upper, robot.velocity_limit, margin=p.joint_margin,
-            cartesian_speed_cap=p.max_speed, max_increment=p.max_increment,
+            robot.lower,
+            robot.upper,
+            robot.velocity_limit,
+            margin=p.joint_margin,
+            cartesian_speed_cap=p.max_speed,
+            max_increment=p.max_increment,
         )
         self.monitor = ClearanceMonitor(p.stop_distance, p.slow_distance, p.max_speed)
         self.weights = np.array([1.0] * 3 + [p.arm_weight] * 6)
@@ -116,6 +120,7 @@ class GantryJog:
         q = configuration.robot_q(robot)
         posture = np.zeros(robot.dof)
         posture[3:] = p.posture_gain * (self.home[3:] - q[3:])
+
         def solve(w_inv: np.ndarray) -> tuple[np.ndarray, np.ndarray, None]:
             pinv = damped_weighted_pinv(jacobian, w_inv, threshold=0.05, max_damping=0.05)
             weighted = w_inv * posture

@@ -24,9 +24,7 @@ class JointLimitWeighting:
         """∂H/∂q: grows without bound toward either limit, zero at mid-range."""
         to_upper = np.maximum(self.upper - q, 1e-6)
         to_lower = np.maximum(q - self.lower, 1e-6)
-        return self._range_sq * (2.0 * q - self.upper - self.lower) / (
-            4.0 * to_upper**2 * to_lower**2
-        )
+        return self._range_sq * (2.0 * q - self.upper - self.lower) / (4.0 * to_upper**2 * to_lower**2)
 
     def weights(self, q: np.ndarray, previous_velocity: np.ndarray) -> np.ndarray:
         """Diagonal of W: 1 + |∂H/∂q_i| for joints moving toward their nearer limit, else 1."""

@@ -56,9 +56,7 @@ class SightAvoidanceLevel:
         """The smallest allowed ċ [m/s] at ``clearance`` [m] (positive under the margin)."""
         return -self.approach_speed * (clearance - self.margin) / (self.activation - self.margin)
 
-    def violated(
-        self, rows: list[SightRow], velocity: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def violated(self, rows: list[SightRow], velocity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rows (k×dof) and the FR's share of the rates (k,) of the inequalities that
         ``velocity`` breaks, nearest first: row · q̇ ≥ ċ_min − ċ_ff.
 

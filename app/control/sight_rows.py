@@ -58,10 +58,11 @@ def sight_rows(
         s, normal = contact.fraction, contact.normal
         body_velocity = np.zeros(3)
         if contact.joint != 0:  # a GR body (structure bodies never move)
-            body_velocity = configuration.point_jacobian(
-                contact.joint, contact.point_body, cell.gr
-            ) @ gr_velocity
+            body_velocity = (
+                configuration.point_jacobian(contact.joint, contact.point_body, cell.gr) @ gr_velocity
+            )
         feed_forward = float(normal @ (s * tool_velocity - body_velocity))
-        rows.append(SightRow(contact.body, contact.distance,
-                             (1.0 - s) * (normal @ start_jacobian), feed_forward))  # fmt: skip
+        rows.append(
+            SightRow(contact.body, contact.distance, (1.0 - s) * (normal @ start_jacobian), feed_forward)
+        )
     return rows

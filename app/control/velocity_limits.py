@@ -138,11 +138,9 @@ class VelocityLimits:
         alpha = 1.0
         rising, falling = secondary > 0.0, secondary < 0.0
         if rising.any():
-            alpha = min(alpha, float(np.min((speed_limit[rising] - primary[rising])
-                                            / secondary[rising])))
+            alpha = min(alpha, float(np.min((speed_limit[rising] - primary[rising]) / secondary[rising])))
         if falling.any():
-            alpha = min(alpha, float(np.min((speed_limit[falling] + primary[falling])
-                                            / -secondary[falling])))
+            alpha = min(alpha, float(np.min((speed_limit[falling] + primary[falling]) / -secondary[falling])))
         if linear_jacobian is not None:
             # ‖a + α b‖ ≤ c: the larger root of |b|²α² + 2a·bα + |a|² − c² = 0.
             a, b = linear_jacobian @ primary, linear_jacobian @ secondary

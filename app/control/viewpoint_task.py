@@ -100,8 +100,9 @@ class ViewpointTask:
         w = -sight.u_world  # from the target to the camera
         horizontal = math.hypot(w[0], w[1])
         cos_el = horizontal
-        t_az = (np.array([-w[1], w[0], 0.0]) / horizontal if horizontal > 1e-9
-                else np.array([0.0, 1.0, 0.0]))  # straight above or below: any horizontal
+        t_az = (
+            np.array([-w[1], w[0], 0.0]) / horizontal if horizontal > 1e-9 else np.array([0.0, 1.0, 0.0])
+        )  # straight above or below: any horizontal
         t_el = np.cross(w, t_az)  # (−sin el cos az, −sin el sin az, cos el)
         basis = np.stack([t_az, t_el, w])
         return basis @ camera_jacobian[:3], cos_el if cos_el >= _MIN_COS_ELEVATION else 0.0
@@ -129,6 +130,7 @@ class ViewpointTask:
         values, vectors = np.linalg.eigh(gram)
         y = vectors @ ((vectors.T @ speeds) / np.maximum(values, _MIN_EIGENVALUE))
         given = gram @ y  # the speeds F_v gives, less than asked along a weak direction
-        rates = np.array([given[0] / (sight.distance * cos_el) if cos_el else 0.0,
-                          given[1] / max(sight.distance, 1e-6)])
+        rates = np.array(
+            [given[0] / (sight.distance * cos_el) if cos_el else 0.0, given[1] / max(sight.distance, 1e-6)]
+        )
         return ViewpointDemand(a.T @ y, rates)

@@ -153,8 +153,14 @@ class RsiDriver:
         # An unanswered session stops by the controller's Timeout: after this long without
         # a packet, whatever comes is a new session (margin for a slow controller).
         self.quiet_for_new_session_s = 1.5 * rsi_timeout * self.cycle_s
-        self._trajectory = SetpointTrajectory(self.cycle_s, self.max_velocity, self.max_acceleration,
-                                              self.max_jerk, self._rsi_low, self._rsi_high)
+        self._trajectory = SetpointTrajectory(
+            self.cycle_s,
+            self.max_velocity,
+            self.max_acceleration,
+            self.max_jerk,
+            self._rsi_low,
+            self._rsi_high,
+        )
         self._realtime_priority = realtime_priority
         self.robot_host = robot_host  # when set, only this controller address may start a session
         self._external = mapping.external_axes
@@ -301,8 +307,11 @@ class RsiDriver:
         with self._lock:
             if self._session_address is None or self._fault is not None or self._stop_requested:
                 return  # no session, or a fault latched: keep ramping down / resting
-            rate = np.zeros(dof) if velocity is None else (
-                self.mapping.sign * velocity * self.mapping.unit_scale)
+            rate = (
+                np.zeros(dof)
+                if velocity is None
+                else (self.mapping.sign * velocity * self.mapping.unit_scale)
+            )
             self._command_position = position
             self._command_velocity = np.clip(rate, -self.max_velocity, self.max_velocity)
             self._command_time = now
@@ -449,7 +458,8 @@ class RsiDriver:
     def _handle(self, data: bytes, flags: int, sender: tuple[str, int], rx_ns: int) -> None:
         session = self._session_address
         if (session is not None and sender != session) or (
-                self.robot_host is not None and sender[0] != self.robot_host):
+            self.robot_host is not None and sender[0] != self.robot_host
+        ):
             self.dropped_foreign += 1
             return
         if flags & socket.MSG_TRUNC or len(data) > MAX_DATAGRAM_BYTES:
@@ -469,8 +479,13 @@ class RsiDriver:
                 self.ignored_old_session += 1
                 if now - self._refusal_logged >= 1.0:  # a log line a second at most
                     self._refusal_logged = now
-                    log.warning("%s robot: a packet from %s:%d cannot start an RSI session: %s",
-                                self.label, sender[0], sender[1], refusal)
+                    log.warning(
+                        "%s robot: a packet from %s:%d cannot start an RSI session: %s",
+                        self.label,
+                        sender[0],
+                        sender[1],
+                        refusal,
+                    )
                 self.session_refused = refusal
                 return
             self._begin_session(sender, packet.setpoint)
@@ -495,8 +510,9 @@ class RsiDriver:
         correction = setpoint - self._start
         self._correction = correction
         stop = self._stop_requested and self._trajectory.at_rest
-        answer = build_sensor_answer(self.sen_type, packet.ipoc, self.mapping.values_by_axis(correction),
-                                     stop=stop)
+        answer = build_sensor_answer(
+            self.sen_type, packet.ipoc, self.mapping.values_by_axis(correction), stop=stop
+        )
         self._socket.sendto(answer, sender)
         self._account(rx_ns, time.time_ns())
         if stop:
@@ -531,8 +547,10 @@ class RsiDriver:
         outside = (start < self._rsi_low - _PLAUSIBLE_MARGIN) | (start > self._rsi_high + _PLAUSIBLE_MARGIN)
         if outside.any():
             i = int(np.argmax(outside))
-            return (f"start pose {self.mapping.axes[i]} = {start[i]:g} is outside the joint range "
-                    f"[{self._rsi_low[i]:g}, {self._rsi_high[i]:g}]")
+            return (
+                f"start pose {self.mapping.axes[i]} = {start[i]:g} is outside the joint range "
+                f"[{self._rsi_low[i]:g}, {self._rsi_high[i]:g}]"
+            )
         if packet.delay == 0:
             return None
         quiet = now - max(self._last_rx, self._started_at)
@@ -540,8 +558,10 @@ class RsiDriver:
             return None
         # A session that began before us (or before a loss) may still be running: a zero answer
         # would jump to its old start pose. It cannot outlive its Timeout unanswered.
-        return (f"Delay {packet.delay} within {self.quiet_for_new_session_s:.2g} s of the last packet: "
-                f"maybe the last session's; waiting for a fresh RSI_ON or a quiet link")
+        return (
+            f"Delay {packet.delay} within {self.quiet_for_new_session_s:.2g} s of the last packet: "
+            f"maybe the last session's; waiting for a fresh RSI_ON or a quiet link"
+        )
 
     def _implausible(self, measured: np.ndarray, rx_ns: int) -> str | None:
         """Why a measured pose cannot be the robot's, or None."""
@@ -549,16 +569,20 @@ class RsiDriver:
         outside = (measured < self._rsi_low - margin) | (measured > self._rsi_high + margin)
         if outside.any():
             i = int(np.argmax(outside))
-            return (f"implausible measurement: {self.mapping.axes[i]} = {measured[i]:g} is outside "
-                    f"the joint range [{self._rsi_low[i]:g}, {self._rsi_high[i]:g}]")
+            return (
+                f"implausible measurement: {self.mapping.axes[i]} = {measured[i]:g} is outside "
+                f"the joint range [{self._rsi_low[i]:g}, {self._rsi_high[i]:g}]"
+            )
         if self._previous_rx_ns is not None:
             elapsed = max((rx_ns - self._previous_rx_ns) / 1e9, self.cycle_s)
             reach = 2.0 * self.max_velocity / self.speed_scale * elapsed + _PLAUSIBLE_MARGIN
             jump = np.abs(measured - self._measured) > reach
             if jump.any():
                 i = int(np.argmax(jump))
-                return (f"implausible measurement: {self.mapping.axes[i]} jumped "
-                        f"{measured[i] - self._measured[i]:+g} in {elapsed * 1e3:.0f} ms")
+                return (
+                    f"implausible measurement: {self.mapping.axes[i]} jumped "
+                    f"{measured[i] - self._measured[i]:+g} in {elapsed * 1e3:.0f} ms"
+                )
         return None
 
     def _begin_session(self, sender: tuple[str, int], setpoint: dict[str, float]) -> None:
@@ -589,8 +613,10 @@ class RsiDriver:
         if measured_s < 0.75 * self.cycle_s:
             with self._lock:
                 if self._fault is None:
-                    self._fault = (f"{self.label} RSI cycle is {measured_s * 1e3:.1f} ms but the driver is "
-                                   f"set for {self.cycle_s * 1e3:g} ms (its speed limit would be exceeded)")
+                    self._fault = (
+                        f"{self.label} RSI cycle is {measured_s * 1e3:.1f} ms but the driver is "
+                        f"set for {self.cycle_s * 1e3:g} ms (its speed limit would be exceeded)"
+                    )
                 self._holding = True
 
     def _lose_link(self) -> None:
@@ -598,8 +624,9 @@ class RsiDriver:
             self._session_address = None
             self._holding = True
             self._command_position = None
-            self._fault = (f"{self.label} robot link lost: no RSI packet for "
-                           f"{self.link_timeout_s * 1e3:.0f} ms")
+            self._fault = (
+                f"{self.label} robot link lost: no RSI packet for {self.link_timeout_s * 1e3:.0f} ms"
+            )
         self._connected_event.clear()
 
     def _drop(self, reason: str) -> None:
@@ -621,8 +648,16 @@ class RsiDriver:
         self._previous_rx_ns = rx_ns
 
 
-def build_rsi_driver(cell: CellModel, robot: str, host: str, port: int, *, sen_type: str = "ImFree",
-                     cycle_s: float = 0.004, **options: Any) -> RsiDriver:
+def build_rsi_driver(
+    cell: CellModel,
+    robot: str,
+    host: str,
+    port: int,
+    *,
+    sen_type: str = "ImFree",
+    cycle_s: float = 0.004,
+    **options: Any,
+) -> RsiDriver:
     """The (not started) RSI driver of ``robot`` ("fr" or "gr") with the cell's mapping and limits.
 
     Before its first packet it reports the cell's ready (FR) or home (GR) pose; ``options``
@@ -630,7 +665,15 @@ def build_rsi_driver(cell: CellModel, robot: str, host: str, port: int, *, sen_t
     """
     index = cell.fr if robot == "fr" else cell.gr
     return RsiDriver(
-        robot, host, port, robot_mapping(cell, robot), index.lower, index.upper,
-        index.velocity_limit, cell.neutral()[index.q_slice], sen_type=sen_type, cycle_s=cycle_s,
+        robot,
+        host,
+        port,
+        robot_mapping(cell, robot),
+        index.lower,
+        index.upper,
+        index.velocity_limit,
+        cell.neutral()[index.q_slice],
+        sen_type=sen_type,
+        cycle_s=cycle_s,
         **options,
     )

@@ -123,12 +123,18 @@ def _serve(arguments: dict, cpus: set[int] | None, shared: Any, connection: Conn
                     case CommandPositions(q, velocity):
                         driver.command_positions(
                             np.asarray(q, dtype=float),
-                            None if velocity is None else np.asarray(velocity, dtype=float))
+                            None if velocity is None else np.asarray(velocity, dtype=float),
+                        )
                     case Hold():
                         driver.hold()
                     case ReadStatus():
-                        connection.send({**driver.link_status(), "process": os.getpid(),
-                                         "cpus": sorted(os.sched_getaffinity(0))})
+                        connection.send(
+                            {
+                                **driver.link_status(),
+                                "process": os.getpid(),
+                                "cpus": sorted(os.sched_getaffinity(0)),
+                            }
+                        )
                     case ReadFault():
                         connection.send(driver.fault)
                     case ClearFault():
@@ -160,9 +166,20 @@ class RsiDriverProcess:
     #: The robot follows the setpoints some cycles late: command it from the last command.
     lags_commands = True
 
-    def __init__(self, robot: str, host: str, port: int, mapping: AxisMapping, lower: np.ndarray,
-                 upper: np.ndarray, velocity_limit: np.ndarray, initial_positions: np.ndarray, *,
-                 cpus: set[int] | None = None, **options: Any) -> None:
+    def __init__(
+        self,
+        robot: str,
+        host: str,
+        port: int,
+        mapping: AxisMapping,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        velocity_limit: np.ndarray,
+        initial_positions: np.ndarray,
+        *,
+        cpus: set[int] | None = None,
+        **options: Any,
+    ) -> None:
         self.robot = robot
         self.label = robot.upper()
         self.mapping = mapping
@@ -170,10 +187,20 @@ class RsiDriverProcess:
         self._shared = context.RawArray("d", _HEADER + mapping.dof)
         self._shared[_HEADER:] = np.asarray(initial_positions, dtype=float).tolist()
         self._connection, child = context.Pipe()
-        arguments = dict(robot=robot, host=host, port=port, mapping=mapping, lower=lower, upper=upper,
-                         velocity_limit=velocity_limit, initial_positions=initial_positions, **options)
-        self._process = context.Process(target=_serve, args=(arguments, cpus, self._shared, child),
-                                        name=f"rsi-{robot}", daemon=True)
+        arguments = dict(
+            robot=robot,
+            host=host,
+            port=port,
+            mapping=mapping,
+            lower=lower,
+            upper=upper,
+            velocity_limit=velocity_limit,
+            initial_positions=initial_positions,
+            **options,
+        )
+        self._process = context.Process(
+            target=_serve, args=(arguments, cpus, self._shared, child), name=f"rsi-{robot}", daemon=True
+        )
         self._process.start()
         self._lock = threading.Lock()  # one request at a time over the pipe
         if not self._connection.poll(60.0):
@@ -201,9 +228,12 @@ class RsiDriverProcess:
 
     def command_positions(self, q: np.ndarray, velocity: np.ndarray | None = None) -> None:
         """Send the target to the child (checked there, as :meth:`RsiDriver.command_positions`)."""
-        self._send(CommandPositions(
-            tuple(np.asarray(q, dtype=float).tolist()),
-            None if velocity is None else tuple(np.asarray(velocity, dtype=float).tolist())))
+        self._send(
+            CommandPositions(
+                tuple(np.asarray(q, dtype=float).tolist()),
+                None if velocity is None else tuple(np.asarray(velocity, dtype=float).tolist()),
+            )
+        )
 
     def hold(self) -> None:
         """Ramp to standstill from the child's next answer on."""
@@ -334,13 +364,31 @@ class RsiDriverProcess:
             self._lock.release()
 
 
-def build_rsi_driver_process(cell: CellModel, robot: str, host: str, port: int, *,
-                             sen_type: str = "ImFree", cycle_s: float = 0.004,
-                             cpus: set[int] | None = None, **options: Any) -> RsiDriverProcess:
+def build_rsi_driver_process(
+    cell: CellModel,
+    robot: str,
+    host: str,
+    port: int,
+    *,
+    sen_type: str = "ImFree",
+    cycle_s: float = 0.004,
+    cpus: set[int] | None = None,
+    **options: Any,
+) -> RsiDriverProcess:
     """The RSI driver of ``robot`` ("fr" or "gr") answering from its own process (started),
     on ``cpus`` (None: those of the calling thread)."""
     index = cell.fr if robot == "fr" else cell.gr
     return RsiDriverProcess(
-        robot, host, port, robot_mapping(cell, robot), index.lower, index.upper, index.velocity_limit,
-        cell.neutral()[index.q_slice], cpus=cpus, sen_type=sen_type, cycle_s=cycle_s, **options,
+        robot,
+        host,
+        port,
+        robot_mapping(cell, robot),
+        index.lower,
+        index.upper,
+        index.velocity_limit,
+        cell.neutral()[index.q_slice],
+        cpus=cpus,
+        sen_type=sen_type,
+        cycle_s=cycle_s,
+        **options,
     )

@@ -193,7 +193,7 @@ class RsiRobotSimulator:
 
     def window_records(self) -> list[CycleRecord]:
         """The cycles recorded since :meth:`start_window` (all of them before one)."""
-        return list(self.history)[getattr(self, "window_start_cycle", 0):]
+        return list(self.history)[getattr(self, "window_start_cycle", 0) :]
 
     # -- state ---------------------------------------------------------------------------
     def setpoint(self) -> dict[str, float]:
@@ -212,8 +212,9 @@ class RsiRobotSimulator:
             self.stopped.set()
 
     def _cycle_loop(self) -> None:
-        lagging: deque[np.ndarray] = deque([self._setpoint.copy()] * (self.lag_cycles + 1),
-                                           maxlen=self.lag_cycles + 1)
+        lagging: deque[np.ndarray] = deque(
+            [self._setpoint.copy()] * (self.lag_cycles + 1), maxlen=self.lag_cycles + 1
+        )
         judged: deque[np.ndarray] = deque(maxlen=3)  # setpoints of consecutive on-time cycles
         next_cycle = time.perf_counter()
         consecutive_late = 0
@@ -223,8 +224,10 @@ class RsiRobotSimulator:
             setpoint = self._setpoint.copy()
             actual = lagging[0]
             packet = build_robot_packet(
-                ipoc, dict(zip(self.axes, actual, strict=True)),
-                dict(zip(self.axes, setpoint, strict=True)), self.late_answers,
+                ipoc,
+                dict(zip(self.axes, actual, strict=True)),
+                dict(zip(self.axes, setpoint, strict=True)),
+                self.late_answers,
             )
             try:
                 self._socket.sendto(packet, self.driver_address)
@@ -253,11 +256,14 @@ class RsiRobotSimulator:
                 consecutive_late = 0
                 corrections, stop_flag = answer
                 self._correction = np.clip(corrections, self.corr_min, self.corr_max)
-            self.history.append(CycleRecord(ipoc, answer is not None, tuple(self._correction),
-                                            tuple(setpoint)))
+            self.history.append(
+                CycleRecord(ipoc, answer is not None, tuple(self._correction), tuple(setpoint))
+            )
             if self.late_answers >= self.timeout:
-                self._halt(f"RSI execution error - RSI stopped: {self.late_answers} late answers "
-                           f"(Ethernet Timeout {self.timeout})")
+                self._halt(
+                    f"RSI execution error - RSI stopped: {self.late_answers} late answers "
+                    f"(Ethernet Timeout {self.timeout})"
+                )
                 return
             over = np.abs(self._correction) > self.monitor_max
             if over.any():
@@ -294,8 +300,10 @@ class RsiRobotSimulator:
                 k += missed
                 next_cycle += missed * self.cycle_s
                 if self.late_answers >= self.timeout:
-                    self._halt(f"RSI execution error - RSI stopped: {self.late_answers} late answers "
-                               f"(Ethernet Timeout {self.timeout})")
+                    self._halt(
+                        f"RSI execution error - RSI stopped: {self.late_answers} late answers "
+                        f"(Ethernet Timeout {self.timeout})"
+                    )
                     return
 
     def _monitor(self, judged: deque[np.ndarray]) -> str | None:
@@ -309,8 +317,10 @@ class RsiRobotSimulator:
         fast = speed > self.speed_limit * slack + 1e-3
         if fast.any():
             i = int(np.argmax(fast))
-            return (f"RSI stopped by velocity monitoring: {self.axes[i]} setpoint speed "
-                    f"{speed[i]:.1f}/s beyond its limit {self.speed_limit[i]:g}/s")
+            return (
+                f"RSI stopped by velocity monitoring: {self.axes[i]} setpoint speed "
+                f"{speed[i]:.1f}/s beyond its limit {self.speed_limit[i]:g}/s"
+            )
         if len(judged) < 3:
             return None
         acceleration = np.abs(judged[-1] - 2.0 * judged[-2] + judged[-3]) / dt**2
@@ -319,12 +329,13 @@ class RsiRobotSimulator:
         hard = acceleration > self.acceleration_limit * slack + 2e-6 / dt**2
         if hard.any():
             i = int(np.argmax(hard))
-            return (f"RSI stopped by acceleration monitoring: {self.axes[i]} setpoint acceleration "
-                    f"{acceleration[i]:.0f}/s² beyond its limit {self.acceleration_limit[i]:g}/s²")
+            return (
+                f"RSI stopped by acceleration monitoring: {self.axes[i]} setpoint acceleration "
+                f"{acceleration[i]:.0f}/s² beyond its limit {self.acceleration_limit[i]:g}/s²"
+            )
         return None
 
-    def _await_answer(self, ipoc: str, deadline: float,
-                      sent_ns: int) -> tuple[np.ndarray, bool] | None:
+    def _await_answer(self, ipoc: str, deadline: float, sent_ns: int) -> tuple[np.ndarray, bool] | None:
         """The corrections and Stop flag of the answer to ``ipoc`` if it comes before ``deadline``."""
         answer = None
         while True:
@@ -427,24 +438,43 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``learning-camera rsi-robot``."""
     parser.add_argument("--port", type=int, required=True, help="the driver's RSI port")
     parser.add_argument("--host", default="127.0.0.1", help="the driver's address")
-    parser.add_argument("--cycle-ms", type=int, choices=(4, 12), default=4,
-                        help="RSI cycle: 4 (#IPO_FAST) or 12 (#IPO)")
-    parser.add_argument("--external-axes", type=int, choices=(0, 3), default=0,
-                        help="3: the GR with its gantry as E1..E3 (start and limits of the GR)")
-    parser.add_argument("--start", type=lambda text: [float(v) for v in text.split(",")],
-                        help="start pose A1..A6[,E1..E3] [deg, mm] (default: the cell's ready/home)")
+    parser.add_argument(
+        "--cycle-ms", type=int, choices=(4, 12), default=4, help="RSI cycle: 4 (#IPO_FAST) or 12 (#IPO)"
+    )
+    parser.add_argument(
+        "--external-axes",
+        type=int,
+        choices=(0, 3),
+        default=0,
+        help="3: the GR with its gantry as E1..E3 (start and limits of the GR)",
+    )
+    parser.add_argument(
+        "--start",
+        type=lambda text: [float(v) for v in text.split(",")],
+        help="start pose A1..A6[,E1..E3] [deg, mm] (default: the cell's ready/home)",
+    )
     parser.add_argument("--ipoc-start", type=int, default=0, help="first IPOC")
     parser.add_argument("--timeout", type=int, default=100, help="late answers before RSI stops")
     parser.add_argument("--sen-type", default="ImFree", help="SENTYPE the answers must carry")
     parser.add_argument("--seconds", type=float, default=0.0, help="stop after this long (0: never)")
-    parser.add_argument("--lag-cycles", type=int, default=3,
-                        help="cycles the actual position (AIPos) lags the setpoint")
-    parser.add_argument("--no-monitoring", action="store_true",
-                        help="do not stop RSI on setpoint speed or acceleration beyond the cell's limits")
+    parser.add_argument(
+        "--lag-cycles", type=int, default=3, help="cycles the actual position (AIPos) lags the setpoint"
+    )
+    parser.add_argument(
+        "--no-monitoring",
+        action="store_true",
+        help="do not stop RSI on setpoint speed or acceleration beyond the cell's limits",
+    )
 
 
-def simulator_for_cell(robot: str, driver_address: tuple[str, int], *, cycle_s: float,
-                       start: list[float] | None = None, **options: Any) -> RsiRobotSimulator:
+def simulator_for_cell(
+    robot: str,
+    driver_address: tuple[str, int],
+    *,
+    cycle_s: float,
+    start: list[float] | None = None,
+    **options: Any,
+) -> RsiRobotSimulator:
     """A simulator of the cell's FR or GR: its start pose, AXISCORR limits, and the speed
     (URDF) and acceleration (``robots/cell.toml``) limits it monitors."""
     from app.drivers.rsi_mapping import robot_mapping
@@ -468,7 +498,9 @@ def simulator_for_cell(robot: str, driver_address: tuple[str, int], *, cycle_s: 
     low, high = mapping.limits_to_rsi(index.lower, index.upper)
     start_pose = mapping.from_axis_values(home)
     return RsiRobotSimulator(
-        driver_address, home, cycle_s=cycle_s,
+        driver_address,
+        home,
+        cycle_s=cycle_s,
         corr_min=mapping.values_by_axis(low - start_pose),
         corr_max=mapping.values_by_axis(high - start_pose),
         **options,
@@ -480,16 +512,24 @@ def run(args: argparse.Namespace) -> int:
     robot = "gr" if args.external_axes == 3 else "fr"
     try:
         simulator = simulator_for_cell(
-            robot, (args.host, args.port), cycle_s=args.cycle_ms / 1000.0, start=args.start,
-            ipoc_start=args.ipoc_start, timeout=args.timeout, sen_type=args.sen_type,
+            robot,
+            (args.host, args.port),
+            cycle_s=args.cycle_ms / 1000.0,
+            start=args.start,
+            ipoc_start=args.ipoc_start,
+            timeout=args.timeout,
+            sen_type=args.sen_type,
             lag_cycles=args.lag_cycles,
             **({"speed_limit": None, "acceleration_limit": None} if args.no_monitoring else {}),
         )
     except ValueError as error:
         print(f"rsi-robot: {error}")
         return 2
-    print(f"rsi-robot: {robot.upper()} controller sending every {args.cycle_ms} ms to "
-          f"{args.host}:{args.port} from {simulator.address[0]}:{simulator.address[1]}", flush=True)
+    print(
+        f"rsi-robot: {robot.upper()} controller sending every {args.cycle_ms} ms to "
+        f"{args.host}:{args.port} from {simulator.address[0]}:{simulator.address[1]}",
+        flush=True,
+    )
     simulator.start()
     end = time.monotonic() + args.seconds if args.seconds > 0 else float("inf")
     try:
@@ -498,7 +538,9 @@ def run(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         pass
     simulator.stop()
-    print(f"rsi-robot: {simulator.cycles} cycles, {simulator.late_answers} late answers, "
-          f"{'stopped by the sensor' if simulator.clean_stop else simulator.stop_reason or 'running'}",
-          flush=True)
+    print(
+        f"rsi-robot: {simulator.cycles} cycles, {simulator.late_answers} late answers, "
+        f"{'stopped by the sensor' if simulator.clean_stop else simulator.stop_reason or 'running'}",
+        flush=True,
+    )
     return 1 if simulator.stop_reason else 0

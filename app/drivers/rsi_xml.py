@@ -150,8 +150,9 @@ def _attributes(values: dict[str, float]) -> str:
     return " ".join(f'{name}="{value:.6f}"' for name, value in values.items())
 
 
-def build_sensor_answer(sen_type: str, ipoc: str, corrections: dict[str, float], *,
-                        stop: bool = False) -> bytes:
+def build_sensor_answer(
+    sen_type: str, ipoc: str, corrections: dict[str, float], *, stop: bool = False
+) -> bytes:
     """The ``<Sen>`` datagram: ``AK`` A1..A6 [deg], ``EK`` with the E axes present [mm], in
     axis order, the ``Stop`` flag, and the IPOC text echoed as given.
     """
@@ -180,17 +181,20 @@ def parse_sensor_answer(datagram: bytes, external_axes: Sequence[str] = ()) -> S
     stop_text = (stop.text or "").strip() if stop is not None else "0"
     if stop_text not in ("0", "1"):
         raise RsiPacketError("Stop is not 0 or 1")
-    return SensorAnswer(sen_type=root.get("Type", ""), ipoc=ipoc, corrections=corrections,
-                        stop=stop_text == "1")
+    return SensorAnswer(
+        sen_type=root.get("Type", ""), ipoc=ipoc, corrections=corrections, stop=stop_text == "1"
+    )
 
 
-def build_robot_packet(ipoc: int, actual: dict[str, float], setpoint: dict[str, float],
-                       delay: int, type_attribute: str = "KUKA") -> bytes:
+def build_robot_packet(
+    ipoc: int, actual: dict[str, float], setpoint: dict[str, float], delay: int, type_attribute: str = "KUKA"
+) -> bytes:
     """A ``<Rob>`` datagram as a controller sends it (for the simulator and the tests).
 
     ``actual`` and ``setpoint`` hold A1..A6 and any external axes E1..E6 [deg] or [mm];
     the Cartesian elements carry zeros (the drivers do not use them).
     """
+
     def split(values: dict[str, float]) -> tuple[dict[str, float], dict[str, float]]:
         arm = {a: values[a] for a in ARM_AXES}
         external = {e: values[e] for e in EXTERNAL_AXES if e in values}
@@ -199,8 +203,10 @@ def build_robot_packet(ipoc: int, actual: dict[str, float], setpoint: dict[str, 
     arm_actual, external_actual = split(actual)
     arm_setpoint, external_setpoint = split(setpoint)
     frame = 'X="0.0" Y="0.0" Z="0.0" A="0.0" B="0.0" C="0.0"'
-    body = (f"<RIst {frame}/><RSol {frame}/><AIPos {_attributes(arm_actual)}/>"
-            f"<ASPos {_attributes(arm_setpoint)}/>")
+    body = (
+        f"<RIst {frame}/><RSol {frame}/><AIPos {_attributes(arm_actual)}/>"
+        f"<ASPos {_attributes(arm_setpoint)}/>"
+    )
     if external_actual:
         body += f"<EIPos {_attributes(external_actual)}/><ESPos {_attributes(external_setpoint)}/>"
     body += f'<Delay D="{delay}"/><IPOC>{ipoc}</IPOC>'

@@ -42,8 +42,15 @@ class SetpointTrajectory:
     range the setpoints never leave (a last-resort clip, counted in :attr:`clipped`).
     """
 
-    def __init__(self, cycle_s: float, max_velocity: np.ndarray, max_acceleration: np.ndarray,
-                 max_jerk: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
+    def __init__(
+        self,
+        cycle_s: float,
+        max_velocity: np.ndarray,
+        max_acceleration: np.ndarray,
+        max_jerk: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+    ) -> None:
         limits = [np.asarray(v, dtype=float) for v in (max_velocity, max_acceleration, max_jerk)]
         dof = limits[0].shape[0]
         if any(v.shape != (dof,) or not np.all(np.isfinite(v)) or np.any(v <= 0.0) for v in limits):
@@ -81,8 +88,10 @@ class SetpointTrajectory:
     @property
     def at_rest(self) -> bool:
         """Whether every axis stands still."""
-        return bool(np.all(np.abs(self.velocity) < _REST_VELOCITY)
-                    and np.all(np.abs(self.acceleration) < _REST_ACCELERATION))
+        return bool(
+            np.all(np.abs(self.velocity) < _REST_VELOCITY)
+            and np.all(np.abs(self.acceleration) < _REST_ACCELERATION)
+        )
 
     def track(self, reference_position: np.ndarray, reference_velocity: np.ndarray) -> np.ndarray:
         """Advance one cycle toward a reference now at ``reference_position`` and moving at
@@ -102,8 +111,9 @@ class SetpointTrajectory:
         relative = self._advance(self.position - position, self.velocity - velocity)
         if relative is None:
             return self.position.copy()
-        return self._settle(relative[0] + position + velocity * self.cycle_s,
-                            relative[1] + velocity, relative[2])
+        return self._settle(
+            relative[0] + position + velocity * self.cycle_s, relative[1] + velocity, relative[2]
+        )
 
     def stop(self) -> np.ndarray:
         """Advance one cycle of a ramp to standstill; the new setpoint (a copy)."""
@@ -128,8 +138,9 @@ class SetpointTrajectory:
         ramp = self.max_acceleration / self.max_jerk  # [s] to reach full deceleration
         return v * ramp + v**2 / (2.0 * self.max_acceleration)
 
-    def _advance(self, position: np.ndarray,
-                 velocity: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    def _advance(
+        self, position: np.ndarray, velocity: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """One cycle of Ruckig from (``position``, ``velocity``, the acceleration): the new
         position, velocity and acceleration, or None if it refused (never expected with
         finite inputs inside the limits: the setpoint then stays, and ``errors`` counts it)."""
@@ -147,11 +158,13 @@ class SetpointTrajectory:
             self.acceleration[:] = 0.0
             return None
         output = self._output
-        return (np.array(output.new_position), np.array(output.new_velocity),
-                np.array(output.new_acceleration))
+        return (
+            np.array(output.new_position),
+            np.array(output.new_velocity),
+            np.array(output.new_acceleration),
+        )
 
-    def _settle(self, position: np.ndarray, velocity: np.ndarray,
-                acceleration: np.ndarray) -> np.ndarray:
+    def _settle(self, position: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
         """Take the new state, clipped to the range (an axis at its end stops there)."""
         clipped = np.clip(position, self.lower, self.upper)
         at_edge = clipped != position

@@ -32,13 +32,13 @@ def plot_transition(
     figure, axes = plt.subplots(figsize=(7.0, 3.6), dpi=120)
     _shade_still(axes, time, [learning.phase[i] for i in ticks])
     axes.plot(time, np.asarray(learning.zoom_distance)[ticks], color="C0", label="measured distance")
-    axes.plot(time, np.asarray(learning.commanded)[ticks], color="C1", ls="--",
-              label="zoomDist (memory)")  # fmt: skip
+    axes.plot(time, np.asarray(learning.commanded)[ticks], color="C1", ls="--", label="zoomDist (memory)")
     base = zero_state.indices(transition)
     if base.size:
         zero_time = zero_state.time[base] - zero_state.time[base[0]]
-        axes.plot(zero_time, np.asarray(zero_state.zoom_distance)[base], color="0.5", ls=":",
-                  label="0-state run")  # fmt: skip
+        axes.plot(
+            zero_time, np.asarray(zero_state.zoom_distance)[base], color="0.5", ls=":", label="0-state run"
+        )
     axes.set_xlabel("time in the transition [s] (grey: GR paused)")
     axes.set_ylabel("zoom distance [m]")
     axes.set_title(f"Transition {transition} ({label}), learning run")
@@ -53,8 +53,9 @@ def plot_transition(
 def plot_course(learning: TimeSeries, labels: Mapping[int, str], path: Path) -> Path:
     """The whole learning run: zoom distance, memory output and joystick against time."""
     time = learning.time
-    figure, (top, bottom) = plt.subplots(2, 1, figsize=(9.0, 4.8), dpi=120, sharex=True,
-                                         gridspec_kw={"height_ratios": [3, 1]})  # fmt: skip
+    figure, (top, bottom) = plt.subplots(
+        2, 1, figsize=(9.0, 4.8), dpi=120, sharex=True, gridspec_kw={"height_ratios": [3, 1]}
+    )
     top.plot(time, learning.zoom_distance, color="C0", label="measured distance")
     top.plot(time, learning.commanded, color="C1", ls="--", label="zoomDist (memory)")
     transitions = np.asarray(learning.transition)

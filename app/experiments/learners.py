@@ -42,8 +42,16 @@ class Memory(Protocol):
         """The learned viewpoint offsets [rad] at p [m]."""
         ...
 
-    def train(self, operator: str, tool: str, p: Sequence[float], err: float | None, *,
-              azimuth: float | None = None, elevation: float | None = None) -> None:
+    def train(
+        self,
+        operator: str,
+        tool: str,
+        p: Sequence[float],
+        err: float | None,
+        *,
+        azimuth: float | None = None,
+        elevation: float | None = None,
+    ) -> None:
         """Move the offset at p toward calc(p) + err [m]."""
         ...
 
@@ -73,8 +81,16 @@ class SharedMemory:
         """The shared networks' viewpoint offsets at p [rad], whoever asks."""
         return self.memory.calc_viewpoint(*SHARED_KEY, p)
 
-    def train(self, operator: str, tool: str, p: Sequence[float], err: float | None, *,
-              azimuth: float | None = None, elevation: float | None = None) -> None:
+    def train(
+        self,
+        operator: str,
+        tool: str,
+        p: Sequence[float],
+        err: float | None,
+        *,
+        azimuth: float | None = None,
+        elevation: float | None = None,
+    ) -> None:
         """Train the shared networks."""
         self.memory.train(*SHARED_KEY, p, err, azimuth=azimuth, elevation=elevation)
 
@@ -109,8 +125,16 @@ class KNNMemory:
         """The viewpoint offsets [rad]: the same k-NN, one per angle."""
         return self._calc(operator, tool, p, "azimuth"), self._calc(operator, tool, p, "elevation")
 
-    def train(self, operator: str, tool: str, p: Sequence[float], err: float | None, *,
-              azimuth: float | None = None, elevation: float | None = None) -> None:
+    def train(
+        self,
+        operator: str,
+        tool: str,
+        p: Sequence[float],
+        err: float | None,
+        *,
+        azimuth: float | None = None,
+        elevation: float | None = None,
+    ) -> None:
         """Store the sample (p, calc(p) + err) of each output given."""
         for output, error in (("zoom", err), ("azimuth", azimuth), ("elevation", elevation)):
             if error is None:
@@ -144,8 +168,16 @@ class NoLearning:
         """The current viewpoint adjustment [rad], wherever the GR is."""
         return self.view
 
-    def train(self, operator: str, tool: str, p: Sequence[float], err: float | None, *,
-              azimuth: float | None = None, elevation: float | None = None) -> None:
+    def train(
+        self,
+        operator: str,
+        tool: str,
+        p: Sequence[float],
+        err: float | None,
+        *,
+        azimuth: float | None = None,
+        elevation: float | None = None,
+    ) -> None:
         """The joystick moves the zoom and the viewpoint directly."""
         self.offset += err or 0.0
         self.view = (self.view[0] + (azimuth or 0.0), self.view[1] + (elevation or 0.0))

@@ -61,9 +61,14 @@ def make_world(config: StudyConfig) -> tuple[list[SimulatedOperator], list[Visit
     visits = schedule(pois, config.operators, config.sessions, config.visits, rng)
     if config.viewpoint:  # from a seed of their own: the zoom world stays the same
         limits = ViewpointParameters()
-        operators = with_viewpoints(operators, tools, low, high,
-                                    np.random.default_rng([config.seed, 2]),
-                                    (limits.max_azimuth, limits.max_elevation))
+        operators = with_viewpoints(
+            operators,
+            tools,
+            low,
+            high,
+            np.random.default_rng([config.seed, 2]),
+            (limits.max_azimuth, limits.max_elevation),
+        )
     return operators, visits
 
 
@@ -84,29 +89,33 @@ def summary(curves: dict[str, list[SessionFigures]]) -> list[dict[str, Any]]:
     rows = []
     for name, figures in curves.items():
         first, last = figures[0], figures[-1]
-        rows.append({
-            "learner": name,
-            "interventions_first": rounded(first.interventions, 2),
-            "interventions_last": rounded(last.interventions, 2),
-            "interventions_total": rounded(sum(f.interventions for f in figures), 2),
-            "correcting_s_first": rounded(first.correcting_time, 2),
-            "correcting_s_last": rounded(last.correcting_time, 2),
-            "arrival_error_m_first": rounded(first.arrival_error),
-            "arrival_error_m_last": rounded(last.arrival_error),
-            "gave_up_total": sum(f.gave_up for f in figures),
-            "view_interventions_first": rounded(first.view_interventions, 2),
-            "view_interventions_last": rounded(last.view_interventions, 2),
-            "view_arrival_error_deg_first": rounded(first.view_arrival_error_deg, 2),
-            "view_arrival_error_deg_last": rounded(last.view_arrival_error_deg, 2),
-        })  # fmt: skip
+        rows.append(
+            {
+                "learner": name,
+                "interventions_first": rounded(first.interventions, 2),
+                "interventions_last": rounded(last.interventions, 2),
+                "interventions_total": rounded(sum(f.interventions for f in figures), 2),
+                "correcting_s_first": rounded(first.correcting_time, 2),
+                "correcting_s_last": rounded(last.correcting_time, 2),
+                "arrival_error_m_first": rounded(first.arrival_error),
+                "arrival_error_m_last": rounded(last.arrival_error),
+                "gave_up_total": sum(f.gave_up for f in figures),
+                "view_interventions_first": rounded(first.view_interventions, 2),
+                "view_interventions_last": rounded(last.view_interventions, 2),
+                "view_arrival_error_deg_first": rounded(first.view_arrival_error_deg, 2),
+                "view_arrival_error_deg_last": rounded(last.view_arrival_error_deg, 2),
+            }
+        )
     return rows
 
 
 def session_rows(curves: dict[str, list[SessionFigures]]) -> list[dict[str, Any]]:
     """Every learner's every session, JSON-ready."""
-    return [{"learner": name, **{k: (rounded(v, 4) if isinstance(v, float) else v)
-                                 for k, v in asdict(f).items()}}
-            for name, figures in curves.items() for f in figures]  # fmt: skip
+    return [
+        {"learner": name, **{k: (rounded(v, 4) if isinstance(v, float) else v) for k, v in asdict(f).items()}}
+        for name, figures in curves.items()
+        for f in figures
+    ]
 
 
 def write_files(config: StudyConfig, curves: dict[str, list[SessionFigures]], folder: Path) -> list[str]:
@@ -117,9 +126,14 @@ def write_files(config: StudyConfig, curves: dict[str, list[SessionFigures]], fo
     if config.viewpoint:
         stem += "_viewpoint"
     figure = plot_learning_curves(curves, folder / f"{stem}_learning_curves.png")
-    data = write_json(folder / f"{stem}.json", {
-        "config": asdict(config), "table": summary(curves), "sessions": session_rows(curves),
-    })  # fmt: skip
+    data = write_json(
+        folder / f"{stem}.json",
+        {
+            "config": asdict(config),
+            "table": summary(curves),
+            "sessions": session_rows(curves),
+        },
+    )
     return [str(figure), str(data)]
 
 
@@ -133,12 +147,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--points", type=int, default=defaults.points, help="points of interest")
     parser.add_argument("--seed", type=int, default=defaults.seed, help="seed of operators and visits")
     parser.add_argument(
-        "--presets", default=",".join(defaults.presets),
+        "--presets",
+        default=",".join(defaults.presets),
         help=f"M-RAN presets to compare, comma separated ({', '.join(sorted(PRESETS))})",
-    )  # fmt: skip
-    parser.add_argument("--viewpoint", action="store_true",
-                        help="the operators also want a viewpoint per place (zoom and viewpoint "
-                        "interventions counted together)")
+    )
+    parser.add_argument(
+        "--viewpoint",
+        action="store_true",
+        help="the operators also want a viewpoint per place (zoom and viewpoint "
+        "interventions counted together)",
+    )
 
 
 def _config(args: argparse.Namespace) -> StudyConfig:
@@ -149,8 +167,9 @@ def _config(args: argparse.Namespace) -> StudyConfig:
     for name in ("operators", "sessions", "visits", "points"):
         if getattr(args, name) < 1:
             raise SystemExit(f"--{name} must be >= 1")
-    return StudyConfig(args.operators, args.sessions, args.visits, args.points, args.seed, presets,
-                       args.viewpoint)
+    return StudyConfig(
+        args.operators, args.sessions, args.visits, args.points, args.seed, presets, args.viewpoint
+    )
 
 
 def run(args: argparse.Namespace) -> int:

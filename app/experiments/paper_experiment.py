@@ -96,10 +96,13 @@ def end_offset(series: TimeSeries, transition: int) -> float:
 def table(series: TimeSeries, legs: list[Leg]) -> list[dict[str, Any]]:
     """Rows of Table 2 or 3: transition, location, zoom offset at its end [m]."""
     return [
-        {"transition": leg.transition, "location": leg.label,
-         "zoom": rounded(end_offset(series, leg.transition))}
+        {
+            "transition": leg.transition,
+            "location": leg.label,
+            "zoom": rounded(end_offset(series, leg.transition)),
+        }
         for leg in legs
-    ]  # fmt: skip
+    ]
 
 
 def retrievals(runs: PaperRuns) -> list[dict[str, Any]]:
@@ -110,11 +113,18 @@ def retrievals(runs: PaperRuns) -> list[dict[str, Any]]:
         retrieved = end_offset(series, back_in)
         where = series.tool_position[series.indices(taught_in)[-1]]
         kept = runs.memory.calc(OPERATOR, TOOL, where)
-        rows.append({
-            "place": place, "taught_in": taught_in, "taught": taught, "back_in": back_in,
-            "retrieved": retrieved, "retrieved_error": abs(retrieved - taught) / abs(taught),
-            "kept": kept, "kept_error": abs(kept - taught) / abs(taught),
-        })  # fmt: skip
+        rows.append(
+            {
+                "place": place,
+                "taught_in": taught_in,
+                "taught": taught,
+                "back_in": back_in,
+                "retrieved": retrieved,
+                "retrieved_error": abs(retrieved - taught) / abs(taught),
+                "kept": kept,
+                "kept_error": abs(kept - taught) / abs(taught),
+            }
+        )
     return rows
 
 
@@ -129,15 +139,27 @@ def write_files(runs: PaperRuns, folder: Path) -> list[str]:
 
     stem = f"paper_{runs.preset}_near{runs.near * 1000:g}mm"
     labels = {leg.transition: leg.label for leg in runs.legs}
-    series = write_json(folder / f"{stem}_time_series.json", {
-        "preset": runs.preset, "mran_params": preset_parameters(runs.preset), "near_m": runs.near,
-        "preferences_m": PAPER_PREFERENCES, "nominal_zoom_m": 1.0, "transitions": labels,
-        "fr_identical_to_plain_control": fr_identical(runs.zero_state, runs.plain),
-        "retrievals": retrievals(runs),
-        "runs": {"zero_state": runs.zero_state.to_json(), "learning": runs.learning.to_json()},
-    })  # fmt: skip
-    fig6 = plot_transition(runs.learning, runs.zero_state, FIGURE_TRANSITION,
-                           labels[FIGURE_TRANSITION], folder / f"{stem}_fig6.png")  # fmt: skip
+    series = write_json(
+        folder / f"{stem}_time_series.json",
+        {
+            "preset": runs.preset,
+            "mran_params": preset_parameters(runs.preset),
+            "near_m": runs.near,
+            "preferences_m": PAPER_PREFERENCES,
+            "nominal_zoom_m": 1.0,
+            "transitions": labels,
+            "fr_identical_to_plain_control": fr_identical(runs.zero_state, runs.plain),
+            "retrievals": retrievals(runs),
+            "runs": {"zero_state": runs.zero_state.to_json(), "learning": runs.learning.to_json()},
+        },
+    )
+    fig6 = plot_transition(
+        runs.learning,
+        runs.zero_state,
+        FIGURE_TRANSITION,
+        labels[FIGURE_TRANSITION],
+        folder / f"{stem}_fig6.png",
+    )
     course = plot_course(runs.learning, labels, folder / f"{stem}_course.png")
     return [str(path) for path in (series, fig6, course)]
 
@@ -154,7 +176,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--segments", type=int, default=3, help="GR moves per transition")
     parser.add_argument("--pause", type=float, default=1.0, help="pause after each move [s]")
-    parser.add_argument("--rate", type=float, default=100.0, help="control rate [Hz]")  # fmt: skip
+    parser.add_argument("--rate", type=float, default=100.0, help="control rate [Hz]")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -163,14 +185,26 @@ def run(args: argparse.Namespace) -> int:
     with progress_bar() as progress:
         task = progress.add_task("0-state, plain control, learning", total=21)
         runs = run_paper_experiment(
-            cell, preset=args.preset, near=args.near, segments=args.segments, pause=args.pause,
-            rate=args.rate, on_leg=lambda leg: progress.advance(task),
-        )  # fmt: skip
+            cell,
+            preset=args.preset,
+            near=args.near,
+            segments=args.segments,
+            pause=args.pause,
+            rate=args.rate,
+            on_leg=lambda leg: progress.advance(task),
+        )
     files = write_files(runs, results_folder(args.results))
     table2, table3 = table(runs.zero_state, runs.legs), table(runs.learning, runs.legs)
     if args.json:
         print(json.dumps({"table2": table2, "table3": table3, "files": files}))
         return 0
-    print_report(runs, table2, table3, retrievals(runs), fr_identical(runs.zero_state, runs.plain),
-                 files, width=None if sys.stdout.isatty() else 110)  # fmt: skip
+    print_report(
+        runs,
+        table2,
+        table3,
+        retrievals(runs),
+        fr_identical(runs.zero_state, runs.plain),
+        files,
+        width=None if sys.stdout.isatty() else 110,
+    )
     return 0

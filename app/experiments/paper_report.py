@@ -39,11 +39,13 @@ def print_report(
     console = Console(width=width, highlight=False)
     params = preset_parameters(runs.preset) or "Table 1"
     prefs = ", ".join(f"{place} {offset:+.1f}" for place, offset in PAPER_PREFERENCES.items())
-    console.print(escape(
-        f"Course A → B → C → B̃ → Ã → C̃ → Ã; X̃ is {runs.near * 1000:g} mm short of X. "
-        f"M-RAN preset {runs.preset!r} ({params}). Zoom: learned offset [m] from the 1.0 m "
-        "nominal distance at the end of each transition."
-    ))  # fmt: skip
+    console.print(
+        escape(
+            f"Course A → B → C → B̃ → Ã → C̃ → Ã; X̃ is {runs.near * 1000:g} mm short of X. "
+            f"M-RAN preset {runs.preset!r} ({params}). Zoom: learned offset [m] from the 1.0 m "
+            "nominal distance at the end of each transition."
+        )
+    )
     console.print("\nTable 2. 0-state experiment (no operator input)")
     console.print(_zoom_table(table2, PAPER_TABLE2))
     ticks = len(runs.zero_state)
@@ -56,15 +58,24 @@ def print_report(
     console.print(_zoom_table(table3, PAPER_TABLE3))
     console.print("\nRetrieved from memory (paper: −0.999 → −0.973, 0.531 → 0.529)")
     checks = Table()
-    for column in ("place", "taught [m]", "back near it [m]", "off by", "at the taught point, end [m]",
-                   "off by "):  # fmt: skip
+    for column in (
+        "place",
+        "taught [m]",
+        "back near it [m]",
+        "off by",
+        "at the taught point, end [m]",
+        "off by ",
+    ):
         checks.add_column(escape(column), justify="left" if column == "place" else "right")
     for row in retrieved:
         checks.add_row(
-            row["place"], f"{row['taught']:.4f} (t{row['taught_in']})",
-            f"{row['retrieved']:.4f} (t{row['back_in']})", f"{100 * row['retrieved_error']:.1f} %",
-            f"{row['kept']:.4f}", f"{100 * row['kept_error']:.1f} %",
-        )  # fmt: skip
+            row["place"],
+            f"{row['taught']:.4f} (t{row['taught_in']})",
+            f"{row['retrieved']:.4f} (t{row['back_in']})",
+            f"{100 * row['retrieved_error']:.1f} %",
+            f"{row['kept']:.4f}",
+            f"{100 * row['kept_error']:.1f} %",
+        )
     console.print(checks)
     units = runs.memory.network(OPERATOR, TOOL).units()
     widths = ", ".join(f"{w:.3f}" for w in units.widths[:, 0])

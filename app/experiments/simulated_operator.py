@@ -29,7 +29,10 @@ TOOL_BASE: dict[str, float] = {"laser_vibrometer": 0.25, "gripper": -0.3, "inspe
 #: Typical preferred viewpoint (azimuth, elevation) [rad] per tool, from the nominal view:
 #: the vibrometer's beam seen from the side, the gripper's fingers from above.
 TOOL_VIEW_BASE: dict[str, tuple[float, float]] = {
-    "laser_vibrometer": (0.35, 0.0), "gripper": (-0.2, 0.2), "inspection_probe": (0.1, -0.1)}
+    "laser_vibrometer": (0.35, 0.0),
+    "gripper": (-0.2, 0.2),
+    "inspection_probe": (0.1, -0.1),
+}
 
 
 @dataclass(frozen=True)
@@ -96,8 +99,11 @@ def make_operators(
 
 
 def view_preference_fields(
-    tools: Sequence[str], volume_min: np.ndarray, volume_max: np.ndarray,
-    rng: np.random.Generator, limits: tuple[float, float],
+    tools: Sequence[str],
+    volume_min: np.ndarray,
+    volume_max: np.ndarray,
+    rng: np.random.Generator,
+    limits: tuple[float, float],
 ) -> dict[str, tuple[PreferenceField, PreferenceField]]:
     """Random (azimuth, elevation) preference fields [rad] per tool for one operator, each
     held 0.05 rad inside the commanded limits ``limits`` [rad]."""
@@ -108,20 +114,30 @@ def view_preference_fields(
         pair = []
         for axis in range(2):
             span = limits[axis] - 0.05
-            field = PreferenceField.random(rng, volume_min, volume_max, float(base[axis]),
-                                           tilt=0.5 * span, bump_height=0.5 * span)
+            field = PreferenceField.random(
+                rng, volume_min, volume_max, float(base[axis]), tilt=0.5 * span, bump_height=0.5 * span
+            )
             pair.append(replace(field, low=-span, high=span))
         fields[tool] = (pair[0], pair[1])
     return fields
 
 
 def with_viewpoints(
-    operators: Sequence[SimulatedOperator], tools: Sequence[str], volume_min: np.ndarray,
-    volume_max: np.ndarray, rng: np.random.Generator, limits: tuple[float, float],
+    operators: Sequence[SimulatedOperator],
+    tools: Sequence[str],
+    volume_min: np.ndarray,
+    volume_max: np.ndarray,
+    rng: np.random.Generator,
+    limits: tuple[float, float],
     tolerance: tuple[float, float] = (0.06, 0.12),
 ) -> list[SimulatedOperator]:
     """The same operators who also want a viewpoint per place (tolerance 3.4-6.9°), drawn from
     ``rng`` alone so that their zoom preferences stay as they were."""
-    return [replace(o, view_preferences=view_preference_fields(tools, volume_min, volume_max,
-                                                                rng, limits),
-                    view_tolerance=float(rng.uniform(*tolerance))) for o in operators]
+    return [
+        replace(
+            o,
+            view_preferences=view_preference_fields(tools, volume_min, volume_max, rng, limits),
+            view_tolerance=float(rng.uniform(*tolerance)),
+        )
+        for o in operators
+    ]

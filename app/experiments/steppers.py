@@ -70,6 +70,12 @@ class PlainStepper:
         """One controller step, reported as a tick of Algorithm 1 with nothing learned."""
         step = self.controller.step(np.asarray(joystick.gr_axes()), self.zoom_distance)
         return TickReport(
-            step, step.target_position, 0.0, self.zoom_distance, self.zoom_distance,
-            False, 0.0, False,
-        )  # fmt: skip
+            step,
+            step.target_position,
+            0.0,
+            self.zoom_distance,
+            self.zoom_distance,
+            False,
+            0.0,
+            False,
+        )

@@ -106,8 +106,9 @@ def run_visits(
                     report = camera.tick(joystick, operator.name, visit.tool)
                     time += dt
                 gave_up = gave_up or not hand.satisfied
-        outcomes.append(VisitOutcome(visit.session, visit.operator, error, corrected, time,
-                                     gave_up, views, view_error))
+        outcomes.append(
+            VisitOutcome(visit.session, visit.operator, error, corrected, time, gave_up, views, view_error)
+        )
         if on_visit is not None:
             on_visit()
     return outcomes
@@ -129,8 +130,7 @@ def session_figures(outcomes: Sequence[VisitOutcome], operators: int) -> list[Se
                 arrival_error=float(np.mean([o.arrival_error for o in rows])),
                 gave_up=sum(o.gave_up for o in rows),
                 view_interventions=sum(o.view_corrections for o in rows) / operators,
-                view_arrival_error_deg=float(np.degrees(np.mean([o.view_arrival_error
-                                                                 for o in rows]))),
+                view_arrival_error_deg=float(np.degrees(np.mean([o.view_arrival_error for o in rows]))),
             )
         )
     return figures

@@ -23,25 +23,40 @@ def print_study(
     """Print the summary table, interventions per session, and the checks."""
     console = Console(width=width, highlight=False)
     s = config.sessions
-    console.print(escape(
-        f"{config.operators} operators × {config.sessions} sessions × {config.visits} visits to "
-        f"{config.points} points of interest (3 tools), seed {config.seed}. Per operator and "
-        "session: interventions (correction episodes), time correcting [s]; zoom error on "
-        "arrival [cm], mean over visits."
-    ))  # fmt: skip
+    console.print(
+        escape(
+            f"{config.operators} operators × {config.sessions} sessions × {config.visits} visits to "
+            f"{config.points} points of interest (3 tools), seed {config.seed}. Per operator and "
+            "session: interventions (correction episodes), time correcting [s]; zoom error on "
+            "arrival [cm], mean over visits."
+        )
+    )
     table = Table()
-    for column in ("learner", "interv. s1", f"s{s}", "total", "correcting s1 [s]", f"s{s} [s]",
-                   "arrival err. s1 [cm]", f"s{s} [cm]", "gave up"):  # fmt: skip
+    for column in (
+        "learner",
+        "interv. s1",
+        f"s{s}",
+        "total",
+        "correcting s1 [s]",
+        f"s{s} [s]",
+        "arrival err. s1 [cm]",
+        f"s{s} [cm]",
+        "gave up",
+    ):
         left = column == "learner"
         table.add_column(escape(column), justify="left" if left else "right", no_wrap=left)
     for row in rows:
         table.add_row(
-            escape(row["learner"]), f"{row['interventions_first']:.1f}",
-            f"{row['interventions_last']:.1f}", f"{row['interventions_total']:.1f}",
-            f"{row['correcting_s_first']:.1f}", f"{row['correcting_s_last']:.1f}",
-            f"{100 * row['arrival_error_m_first']:.1f}", f"{100 * row['arrival_error_m_last']:.1f}",
+            escape(row["learner"]),
+            f"{row['interventions_first']:.1f}",
+            f"{row['interventions_last']:.1f}",
+            f"{row['interventions_total']:.1f}",
+            f"{row['correcting_s_first']:.1f}",
+            f"{row['correcting_s_last']:.1f}",
+            f"{100 * row['arrival_error_m_first']:.1f}",
+            f"{100 * row['arrival_error_m_last']:.1f}",
             str(row["gave_up_total"]),
-        )  # fmt: skip
+        )
     console.print(table)
     console.print("\nInterventions per operator, by session")
     curve = Table()
@@ -61,11 +76,13 @@ def print_study(
             baselines["shared"] = last[f"shared M-RAN {preset}"]
         falls = figures[-1].interventions < figures[0].interventions
         below = all(last[name] < value for value in baselines.values())
-        console.print(escape(
-            f"{name}: interventions {figures[0].interventions:.1f} → {figures[-1].interventions:.1f} "
-            f"({'falling' if falls else 'NOT falling'}); last session "
-            f"{'below' if below else 'NOT below'} "
-            + ", ".join(f"{key} ({value:.1f})" for key, value in baselines.items())
-        ))  # fmt: skip
+        console.print(
+            escape(
+                f"{name}: interventions {figures[0].interventions:.1f} → {figures[-1].interventions:.1f} "
+                f"({'falling' if falls else 'NOT falling'}); last session "
+                f"{'below' if below else 'NOT below'} "
+                + ", ".join(f"{key} ({value:.1f})" for key, value in baselines.items())
+            )
+        )
     for path in files:
         console.print(escape(f"wrote {path}"))

@@ -71,21 +71,31 @@ def course_steps(name: str, locations: Mapping[str, np.ndarray]) -> list[Step]:
     if name == "yaw_turns":
         steps = []
         for place in "ABC":
-            steps += [MoveTo(tuple(locations[place]), f"to {place}"), Hold(PAUSE_S),
-                      Turn(1.0, 0.0, full_turn, f"full yaw at {place}"), Hold(PAUSE_S)]  # fmt: skip
+            steps += [
+                MoveTo(tuple(locations[place]), f"to {place}"),
+                Hold(PAUSE_S),
+                Turn(1.0, 0.0, full_turn, f"full yaw at {place}"),
+                Hold(PAUSE_S),
+            ]
         return steps
     if name == "crossing":
         c = np.asarray(locations["C"], dtype=float)
         turn = math.radians(85.0) / 0.5  # [s] 85° at the full 0.5 rad/s
         side = c + np.array([0.0, 0.3, 0.0])
         return [
-            MoveTo(tuple(side), "beside C"), Hold(PAUSE_S),
-            Turn(1.0, 0.0, turn, "arm toward the camera"), Hold(PAUSE_S),
-            MoveTo(tuple(side + np.array([0.0, 0.0, 0.25])), "up across the line of sight"), Hold(PAUSE_S),
-            MoveTo(tuple(side + np.array([-0.15, 0.0, -0.3])), "down across it"), Hold(PAUSE_S),
-            MoveTo(tuple(side), "and back"), Hold(PAUSE_S),
-            Turn(-1.0, 0.0, turn, "turned back"), Hold(PAUSE_S),
-        ]  # fmt: skip
+            MoveTo(tuple(side), "beside C"),
+            Hold(PAUSE_S),
+            Turn(1.0, 0.0, turn, "arm toward the camera"),
+            Hold(PAUSE_S),
+            MoveTo(tuple(side + np.array([0.0, 0.0, 0.25])), "up across the line of sight"),
+            Hold(PAUSE_S),
+            MoveTo(tuple(side + np.array([-0.15, 0.0, -0.3])), "down across it"),
+            Hold(PAUSE_S),
+            MoveTo(tuple(side), "and back"),
+            Hold(PAUSE_S),
+            Turn(-1.0, 0.0, turn, "turned back"),
+            Hold(PAUSE_S),
+        ]
     raise ValueError(f"unknown course {name!r}; choose from {COURSES}")
 
 

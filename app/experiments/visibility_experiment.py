@@ -26,8 +26,9 @@ from app.experiments.visibility_run import TOOL, VisibilityRun, run_course
 from app.kinematics import CellModel, load_cell_description
 
 
-def run_visibility_experiment(cell: CellModel, courses: tuple[str, ...] = COURSES,
-                              rate: float = 100.0, on_run=None) -> list[VisibilityRun]:  # fmt: skip
+def run_visibility_experiment(
+    cell: CellModel, courses: tuple[str, ...] = COURSES, rate: float = 100.0, on_run=None
+) -> list[VisibilityRun]:
     """Each course with avoidance off, then on; ``on_run(run)`` after each."""
     runs = []
     for course in courses:
@@ -43,11 +44,16 @@ def write_files(cell: CellModel, runs: list[VisibilityRun], folder: Path) -> lis
     from app.experiments.visibility_figures import plot_visibility
 
     margin = CameraControlParameters().sight_margin
-    series = write_json(folder / "visibility_time_series.json", {
-        "fr_joints": list(cell.fr.joint_names), "gr_joints": list(cell.gr.joint_names),
-        "tool": TOOL, "sight_margin_m": margin,
-        "runs": [run.to_json() for run in runs],
-    })  # fmt: skip
+    series = write_json(
+        folder / "visibility_time_series.json",
+        {
+            "fr_joints": list(cell.fr.joint_names),
+            "gr_joints": list(cell.gr.joint_names),
+            "tool": TOOL,
+            "sight_margin_m": margin,
+            "runs": [run.to_json() for run in runs],
+        },
+    )
     paths = [series]
     for course in dict.fromkeys(run.course for run in runs):
         mine = [run for run in runs if run.course == course]
@@ -58,8 +64,9 @@ def write_files(cell: CellModel, runs: list[VisibilityRun], folder: Path) -> lis
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``experiment visibility`` (``--json`` is added by the CLI)."""
     parser.add_argument("--results", type=Path, default=Path("results"), help="folder for the files")
-    parser.add_argument("--courses", nargs="+", choices=COURSES, default=list(COURSES),
-                        help="courses to run (default: all)")  # fmt: skip
+    parser.add_argument(
+        "--courses", nargs="+", choices=COURSES, default=list(COURSES), help="courses to run (default: all)"
+    )
     parser.add_argument("--rate", type=float, default=100.0, help="control rate [Hz]")
 
 
@@ -68,8 +75,9 @@ def run(args: argparse.Namespace) -> int:
     cell = CellModel(load_cell_description())
     with progress_bar() as progress:
         task = progress.add_task("courses × avoidance off/on", total=2 * len(args.courses))
-        runs = run_visibility_experiment(cell, tuple(args.courses), args.rate,
-                                         lambda _: progress.advance(task))  # fmt: skip
+        runs = run_visibility_experiment(
+            cell, tuple(args.courses), args.rate, lambda _: progress.advance(task)
+        )
     files = write_files(cell, runs, results_folder(args.results))
     rows: list[dict[str, Any]] = [run.summary() for run in runs]
     if args.json:
@@ -79,16 +87,31 @@ def run(args: argparse.Namespace) -> int:
     from rich.table import Table
 
     table = Table(title="Tool point in sight (visible: in the 60° view, line of sight clear)")
-    columns = ("course", "avoidance", "ticks", "visible", "occluded", "least LOS clearance",
-               "pointing p99", "least clearance", "stalled moves")  # fmt: skip
+    columns = (
+        "course",
+        "avoidance",
+        "ticks",
+        "visible",
+        "occluded",
+        "least LOS clearance",
+        "pointing p99",
+        "least clearance",
+        "stalled moves",
+    )
     for column in columns:
         table.add_column(column, justify="left" if column == "course" else "right")
     for row in rows:
-        table.add_row(row["course"], "on" if row["avoidance"] else "off", str(row["ticks"]),
-                      f"{100.0 * row['visible_ratio']:.2f} %", str(row["occluded_ticks"]),
-                      f"{100.0 * row['min_los_clearance_m']:.1f} cm",
-                      f"{row['pointing_error_p99_deg']:.2f}°",
-                      f"{100.0 * row['min_clearance_m']:.1f} cm", str(row["stalled_moves"]))  # fmt: skip
+        table.add_row(
+            row["course"],
+            "on" if row["avoidance"] else "off",
+            str(row["ticks"]),
+            f"{100.0 * row['visible_ratio']:.2f} %",
+            str(row["occluded_ticks"]),
+            f"{100.0 * row['min_los_clearance_m']:.1f} cm",
+            f"{row['pointing_error_p99_deg']:.2f}°",
+            f"{100.0 * row['min_clearance_m']:.1f} cm",
+            str(row["stalled_moves"]),
+        )
     console = Console()
     console.print(table)
     for path in files:

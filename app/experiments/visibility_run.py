@@ -64,14 +64,19 @@ class VisibilityRun:
             return np.round(np.asarray(values, dtype=float), digits).tolist()
 
         return {
-            "course": self.course, "avoidance": self.avoidance, "dt_s": self.dt,
-            "step": list(self.step), "fr_q_rad": rounded(self.fr_q), "gr_q": rounded(self.gr_q),
-            "visible": [bool(v) for v in self.visible], "in_view": [bool(v) for v in self.in_view],
+            "course": self.course,
+            "avoidance": self.avoidance,
+            "dt_s": self.dt,
+            "step": list(self.step),
+            "fr_q_rad": rounded(self.fr_q),
+            "gr_q": rounded(self.gr_q),
+            "visible": [bool(v) for v in self.visible],
+            "in_view": [bool(v) for v in self.in_view],
             "los_clearance_m": rounded(self.los_clearance),
             "blockers": [list(b) for b in self.blockers],
             "pointing_error_deg": rounded(self.pointing_error_deg),
             "clearance_m": rounded(self.clearance),
-        }  # fmt: skip
+        }
 
 
 def run_course(cell: CellModel, course: str, avoidance: bool, rate: float = 100.0) -> VisibilityRun:

@@ -29,9 +29,12 @@ class Visit:
 
 
 def points_of_interest(
-    count: int, tools: Sequence[str], volume_min: np.ndarray, volume_max: np.ndarray,
+    count: int,
+    tools: Sequence[str],
+    volume_min: np.ndarray,
+    volume_max: np.ndarray,
     rng: np.random.Generator,
-) -> list[tuple[np.ndarray, str]]:  # fmt: skip
+) -> list[tuple[np.ndarray, str]]:
     """``count`` random points [m] of the work volume, each with its tool."""
     points = rng.uniform(np.asarray(volume_min), np.asarray(volume_max), size=(count, 3))
     return [(points[i], tools[i % len(tools)]) for i in range(count)]

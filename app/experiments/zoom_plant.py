@@ -133,11 +133,21 @@ class ZoomPlant:
         if self.position_noise and self._ticks % self.noise_every == 0:
             self._measured = self.tool_position + self.rng.normal(0.0, self.position_noise, 3)
         return CellStep(
-            fr_q=self._zeros6, gr_q=self._zeros9,
-            camera_position=tool - measured * VIEW_DIRECTION, camera_direction=VIEW_DIRECTION,
-            target_position=tool, tool_position=tool, tool_velocity=np.zeros(3),
-            pointing_error_deg=0.0, zoom_distance=measured, fr_clearance=np.inf,
-            gr_clearance=np.inf, fr_velocity=self._zeros6, gr_velocity=self._zeros9,
-            active_constraints=0, fr_monitor_scale=1.0, gr_monitor_scale=1.0,
+            fr_q=self._zeros6,
+            gr_q=self._zeros9,
+            camera_position=tool - measured * VIEW_DIRECTION,
+            camera_direction=VIEW_DIRECTION,
+            target_position=tool,
+            tool_position=tool,
+            tool_velocity=np.zeros(3),
+            pointing_error_deg=0.0,
+            zoom_distance=measured,
+            fr_clearance=np.inf,
+            gr_clearance=np.inf,
+            fr_velocity=self._zeros6,
+            gr_velocity=self._zeros9,
+            active_constraints=0,
+            fr_monitor_scale=1.0,
+            gr_monitor_scale=1.0,
             viewpoint_offset=applied,
-        )  # fmt: skip
+        )

@@ -119,9 +119,7 @@ class CellDescription:
         try:
             return self.tools[name]
         except KeyError:
-            raise KinematicsError(
-                f"unknown tool {name!r}; available tools: {sorted(self.tools)}"
-            ) from None
+            raise KinematicsError(f"unknown tool {name!r}; available tools: {sorted(self.tools)}") from None
 
     def sample_work_points(self, count: int, rng: np.random.Generator) -> np.ndarray:
         """``count`` uniform random points of the work volume, shape (count, 3) [m]."""
@@ -157,8 +155,7 @@ def _rsi_axes(table: dict | None, what: str) -> RsiAxes | None:
     try:
         axes = tuple(str(a) for a in table["axes"])
         columns = {
-            key: tuple(float(v) for v in table[key])
-            for key in ("sign", "offset", "corr_min", "corr_max")
+            key: tuple(float(v) for v in table[key]) for key in ("sign", "offset", "corr_min", "corr_max")
         }
     except (KeyError, TypeError, ValueError) as error:
         raise KinematicsError(
@@ -182,11 +179,19 @@ def _rsi_axes(table: dict | None, what: str) -> RsiAxes | None:
             limits[key] = tuple(float(v) for v in table.get(key, ()))
         except (TypeError, ValueError) as error:
             raise KinematicsError(f"{what}.rsi: {key} takes numbers ({error!r})") from None
-        if limits[key] and (len(limits[key]) != len(axes)
-                            or not all(math.isfinite(v) and v > 0.0 for v in limits[key])):
+        if limits[key] and (
+            len(limits[key]) != len(axes) or not all(math.isfinite(v) and v > 0.0 for v in limits[key])
+        ):
             raise KinematicsError(f"{what}.rsi: {key} needs one finite positive number per axis")
-    return RsiAxes(axes, columns["sign"], columns["offset"], columns["corr_min"], columns["corr_max"],
-                   limits["max_acceleration"], limits["max_jerk"])
+    return RsiAxes(
+        axes,
+        columns["sign"],
+        columns["offset"],
+        columns["corr_min"],
+        columns["corr_max"],
+        limits["max_acceleration"],
+        limits["max_jerk"],
+    )
 
 
 def load_cell_description(path: Path | str | None = None) -> CellDescription:
@@ -203,8 +208,10 @@ def load_cell_description(path: Path | str | None = None) -> CellDescription:
         gr_home = tuple(float(v) for v in home[:3]) + tuple(math.radians(v) for v in home[3:])
         tools = {
             t["name"]: Tool(
-                t["name"], t["label"], _xyz(t["tcp_xyz"], f"tool {t['name']} tcp_xyz"),
-                float(t["body_radius"])
+                t["name"],
+                t["label"],
+                _xyz(t["tcp_xyz"], f"tool {t['name']} tcp_xyz"),
+                float(t["body_radius"]),
             )
             for t in data["tools"]
         }

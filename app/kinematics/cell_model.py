@@ -157,7 +157,10 @@ class CellModel:
         rotation = pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), axis).matrix()
         placement = self._tool_mount * pin.SE3(rotation, 0.5 * tcp)
         return pin.GeometryObject(
-            f"tool_{tool.name}", face.parentJoint, face.parentFrame, placement,
+            f"tool_{tool.name}",
+            face.parentJoint,
+            face.parentFrame,
+            placement,
             coal.Cylinder(tool.body_radius, length),
         )
 

@@ -111,8 +111,9 @@ class DistanceQuery:
         if key not in self._selections:
             unknown = set(groups) - set(self.cell.pairs)
             if unknown:
-                raise KinematicsError(f"unknown pair groups {sorted(unknown)}; "
-                                      f"available: {sorted(self.cell.pairs)}")
+                raise KinematicsError(
+                    f"unknown pair groups {sorted(unknown)}; available: {sorted(self.cell.pairs)}"
+                )
             excluded = np.isin(self._first, list(exclude)) | np.isin(self._second, list(exclude))
             chosen = np.flatnonzero(np.isin(self._group, groups) & ~excluded)
             limits = np.full(len(self._group), np.nan)  # only the chosen pairs' are read
@@ -172,8 +173,7 @@ class DistanceQuery:
         near_static = np.einsum("ij,ij->i", gap, gap) < cull.static_reach2
         gap = centres[cull.moving_first] - centres[cull.moving_second]
         near_moving = np.einsum("ij,ij->i", gap, gap) < cull.moving_reach2
-        candidates = [*cull.static_pairs[near_static].tolist(),
-                      *cull.moving_pairs[near_moving].tolist()]
+        candidates = [*cull.static_pairs[near_static].tolist(), *cull.moving_pairs[near_moving].tolist()]
         found: list[Proximity] = []
         geometry, data = self.cell.geometry, configuration.geometry_data
         for index in candidates:
@@ -189,15 +189,27 @@ class DistanceQuery:
                 point_1, point_2, normal = point_2, point_1, -normal
             found.append(
                 Proximity(
-                    str(self._group[index]), self._names[i], self._names[j], self._joints[i],
-                    self._joints[j], float(result.min_distance), point_1, point_2, -normal,
+                    str(self._group[index]),
+                    self._names[i],
+                    self._names[j],
+                    self._joints[i],
+                    self._joints[j],
+                    float(result.min_distance),
+                    point_1,
+                    point_2,
+                    -normal,
                 )
             )
         found.sort(key=lambda p: p.distance)
         return found
 
-    def min_distance(self, configuration: CellConfiguration, groups: tuple[str, ...],
-                     exclude: frozenset[int] = frozenset(), cutoff: float = 10.0) -> float:
+    def min_distance(
+        self,
+        configuration: CellConfiguration,
+        groups: tuple[str, ...],
+        exclude: frozenset[int] = frozenset(),
+        cutoff: float = 10.0,
+    ) -> float:
         """Smallest distance [m] over ``groups`` (``cutoff`` if nothing is nearer)."""
         near = self.near_pairs(configuration, groups, cutoff, exclude)
         return near[0].distance if near else cutoff

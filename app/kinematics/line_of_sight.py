@@ -167,8 +167,7 @@ class LineOfSightQuery:
         contacts = self._contacts(configuration, start, end, cutoff)
         clearance = contacts[0].distance if contacts else cutoff
         blockers = tuple(c.body for c in contacts if c.distance <= 0.0)
-        return Visibility(in_view and clearance > 0.0, in_view, clearance, blockers, start, end,
-                          contacts)  # fmt: skip
+        return Visibility(in_view and clearance > 0.0, in_view, clearance, blockers, start, end, contacts)
 
     def _moving_centres(self, configuration: CellConfiguration) -> np.ndarray:
         """World centres [m] of the moving bodies, (k, 3)."""
@@ -181,8 +180,9 @@ class LineOfSightQuery:
         self._centres[:] = self._views
         return self._centres
 
-    def _candidates(self, configuration: CellConfiguration, start: np.ndarray, axis: np.ndarray,
-                    cutoff: float) -> list[int]:  # fmt: skip
+    def _candidates(
+        self, configuration: CellConfiguration, start: np.ndarray, axis: np.ndarray, cutoff: float
+    ) -> list[int]:
         """Bodies that may be nearer than ``cutoff`` [m] to the capsule (a superset)."""
         reach = cutoff + self.radius
         centres = self._moving_centres(configuration)
@@ -214,8 +214,9 @@ class LineOfSightQuery:
         self._static_key = (start.copy(), end.copy(), reach)
         return self._static_near
 
-    def _contacts(self, configuration: CellConfiguration, start: np.ndarray, end: np.ndarray,
-                  cutoff: float) -> tuple[SightContact, ...]:  # fmt: skip
+    def _contacts(
+        self, configuration: CellConfiguration, start: np.ndarray, end: np.ndarray, cutoff: float
+    ) -> tuple[SightContact, ...]:
         axis = end - start
         candidates = self._candidates(configuration, start, axis, cutoff)
         if not candidates:
@@ -233,16 +234,29 @@ class LineOfSightQuery:
                 self._transforms[n].setRotation(placement.rotation)
                 self._transforms[n].setTranslation(placement.translation)
             self._result.clear()
-            distance = coal.distance(self._capsule, self._capsule_transform, self._shapes[n],
-                                     self._transforms[n], self._request, self._result)  # fmt: skip
+            distance = coal.distance(
+                self._capsule,
+                self._capsule_transform,
+                self._shapes[n],
+                self._transforms[n],
+                self._request,
+                self._result,
+            )
             if distance >= cutoff:
                 continue
             point_sight = np.array(self._result.getNearestPoint1())
             along = float((point_sight - start) @ direction) / length if length > 1e-9 else 0.0
-            found.append(SightContact(
-                self._names[n], int(self._index[n]), self._joints[n], float(distance), point_sight,
-                np.array(self._result.getNearestPoint2()), -np.array(self._result.normal),
-                min(1.0, max(0.0, along)),
-            ))  # fmt: skip
+            found.append(
+                SightContact(
+                    self._names[n],
+                    int(self._index[n]),
+                    self._joints[n],
+                    float(distance),
+                    point_sight,
+                    np.array(self._result.getNearestPoint2()),
+                    -np.array(self._result.normal),
+                    min(1.0, max(0.0, along)),
+                )
+            )
         found.sort(key=lambda c: c.distance)
         return tuple(found)

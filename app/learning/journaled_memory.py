@@ -42,8 +42,7 @@ class JournalEntry(NamedTuple):
 
     def replay(self, net: PreferenceNetworks) -> None:
         """Train ``net`` as this entry trained the live networks."""
-        net.learn_error(self.position, self.error, azimuth=self.azimuth,
-                        elevation=self.elevation)
+        net.learn_error(self.position, self.error, azimuth=self.azimuth, elevation=self.elevation)
 
 
 def _number(value: float | None) -> float | None:
@@ -53,23 +52,33 @@ def _number(value: float | None) -> float | None:
 class JournaledMemory(PreferenceMemory):
     """A :class:`PreferenceMemory` whose trainings are journaled until committed."""
 
-    def __init__(self, n_inputs: int = 3, params: dict | None = None, *,
-                 max_units: int | None = None) -> None:
+    def __init__(
+        self, n_inputs: int = 3, params: dict | None = None, *, max_units: int | None = None
+    ) -> None:
         """As :class:`PreferenceMemory`; the journal starts empty."""
         super().__init__(n_inputs, params, max_units=max_units)
         self._journal_lock = threading.RLock()  # train, install: one at a time per memory
         self._journal: dict[Key, list[JournalEntry]] = {}
 
-    def train(self, operator: str, tool: str, p: Sequence[float] | np.ndarray, err: float | None, *,
-              azimuth: float | None = None, elevation: float | None = None) -> None:
+    def train(
+        self,
+        operator: str,
+        tool: str,
+        p: Sequence[float] | np.ndarray,
+        err: float | None,
+        *,
+        azimuth: float | None = None,
+        elevation: float | None = None,
+    ) -> None:
         """As :meth:`PreferenceMemory.train`, and journal it with the revision it made."""
         key = self._key(operator, tool)
         with self._journal_lock:
             super().train(operator, tool, p, err, azimuth=azimuth, elevation=elevation)
             revision = self.revision(operator, tool)
             position = tuple(float(v) for v in np.asarray(p, dtype=float).reshape(-1))
-            self._journal.setdefault(key, []).append(JournalEntry(
-                revision, position, _number(err), _number(azimuth), _number(elevation)))
+            self._journal.setdefault(key, []).append(
+                JournalEntry(revision, position, _number(err), _number(azimuth), _number(elevation))
+            )
 
     def journal_after(self, operator: str, tool: str, revision: int) -> list[JournalEntry]:
         """The key's journaled trainings that made a revision after ``revision``, oldest first."""
@@ -91,8 +100,9 @@ class JournaledMemory(PreferenceMemory):
         """Empty networks with this memory's parameters (what a first training starts from)."""
         return PreferenceNetworks(self._empty.clone())
 
-    def install(self, operator: str, tool: str, net: PreferenceNetworks | MRAN | None,
-                replayed_through: int) -> int:
+    def install(
+        self, operator: str, tool: str, net: PreferenceNetworks | MRAN | None, replayed_through: int
+    ) -> int:
         """Make ``net`` the key's networks (a bare zoom network: no viewpoint); returns the
         key's new revision.
 

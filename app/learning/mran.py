@@ -183,9 +183,16 @@ class MRAN:
         self._idle = np.zeros(0, dtype=np.int64)
         filter_class = GlobalEKF if ekf == "global" else LocalEKF
         self._ekf = filter_class(
-            2 * n_inputs + 1, r=r, q=q, p0=p0, learn_bias=learn_bias, width_scaled=width_scaled,
-            min_width=min_width, n_active=n_active, active_response=active_response,
-        )  # fmt: skip
+            2 * n_inputs + 1,
+            r=r,
+            q=q,
+            p0=p0,
+            learn_bias=learn_bias,
+            width_scaled=width_scaled,
+            min_width=min_width,
+            n_active=n_active,
+            active_response=active_response,
+        )
 
     # ---------------------------------------------------------------- inspection
     @property

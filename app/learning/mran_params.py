@@ -63,8 +63,10 @@ _CHECKS: dict[str, _Check] = {
     "kappa": (lambda v: _is_number(v) and v > 0, f"a finite number > 0 and <= {LIMIT:g}"),
     "ekf": (lambda v: v in EKF_MODES, f"one of {list(EKF_MODES)}"),
     "window": (lambda v: _is_count(v, 1, MAX_WINDOW), f"an integer >= 1 and <= {MAX_WINDOW}"),
-    "first_width": (lambda v: v is None or (_is_number(v) and v > 0),
-                    f"None or a number > 0 and <= {LIMIT:g}"),
+    "first_width": (
+        lambda v: v is None or (_is_number(v) and v > 0),
+        f"None or a number > 0 and <= {LIMIT:g}",
+    ),
     "r": (lambda v: _is_number(v) and v > 0, f"a finite number > 0 and <= {LIMIT:g}"),
     "p0": (lambda v: _is_number(v) and v > 0, f"a finite number > 0 and <= {LIMIT:g}"),
     "epsilon_min": (lambda v: _is_number(v) and v >= 0, f"a finite number >= 0 and <= {LIMIT:g}"),
@@ -74,12 +76,18 @@ _CHECKS: dict[str, _Check] = {
     "bias": (_is_number, f"a number within ±{LIMIT:g}"),
     "prune": (lambda v: isinstance(v, bool), "True or False"),
     "prune_threshold": (lambda v: _is_number(v) and 0 <= v < 1, "a number in [0, 1)"),
-    "prune_window": (lambda v: _is_count(v, 1, MAX_PRUNE_WINDOW),
-                     f"an integer >= 1 and <= {MAX_PRUNE_WINDOW}"),
-    "max_units": (lambda v: v is None or _is_count(v, 0, MAX_UNITS_BOUND),
-                  f"None or an integer >= 0 and <= {MAX_UNITS_BOUND}"),
-    "min_width": (lambda v: _is_number(v) and v >= MIN_WIDTH_FLOOR,
-                  f"a finite number >= {MIN_WIDTH_FLOOR:g} and <= {LIMIT:g}"),
+    "prune_window": (
+        lambda v: _is_count(v, 1, MAX_PRUNE_WINDOW),
+        f"an integer >= 1 and <= {MAX_PRUNE_WINDOW}",
+    ),
+    "max_units": (
+        lambda v: v is None or _is_count(v, 0, MAX_UNITS_BOUND),
+        f"None or an integer >= 0 and <= {MAX_UNITS_BOUND}",
+    ),
+    "min_width": (
+        lambda v: _is_number(v) and v >= MIN_WIDTH_FLOOR,
+        f"a finite number >= {MIN_WIDTH_FLOOR:g} and <= {LIMIT:g}",
+    ),
     "n_active": (lambda v: _is_count(v, 1, MAX_ACTIVE), f"an integer >= 1 and <= {MAX_ACTIVE}"),
     "active_response": (lambda v: _is_number(v) and 0 <= v <= 1, "a number in [0, 1]"),
 }

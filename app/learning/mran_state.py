@@ -91,8 +91,10 @@ def _check_min_width(widths: np.ndarray, min_width: float) -> None:
     narrow = np.argwhere(widths < min_width)
     if narrow.size:
         unit, dim = (int(i) for i in narrow[0])
-        raise MRANError(f"state field 'widths' holds {widths[unit, dim]!r} (unit {unit}, input {dim}), "
-                        f"below min_width={min_width!r}: every width must be >= min_width")
+        raise MRANError(
+            f"state field 'widths' holds {widths[unit, dim]!r} (unit {unit}, input {dim}), "
+            f"below min_width={min_width!r}: every width must be >= min_width"
+        )
 
 
 def decode_state(state: Any) -> tuple[dict[str, Any], dict[str, Any]]:

@@ -99,11 +99,13 @@ class PreferenceMemory:
         (3, [('ada', 'vibrometer')])
     """
 
-    def __init__(self, n_inputs: int = 3, params: Mapping[str, Any] | None = None, *,
-                 max_units: int | None = None) -> None:
+    def __init__(
+        self, n_inputs: int = 3, params: Mapping[str, Any] | None = None, *, max_units: int | None = None
+    ) -> None:
         """Validate the network parameters once; the table starts empty."""
-        if max_units is not None and (isinstance(max_units, bool) or not isinstance(max_units, int)
-                                      or max_units < 0):
+        if max_units is not None and (
+            isinstance(max_units, bool) or not isinstance(max_units, int) or max_units < 0
+        ):
             raise MRANError(f"max_units must be None or an integer >= 0, got {max_units!r}")
         self.n_inputs = n_inputs
         self.max_units = max_units
@@ -137,8 +139,9 @@ class PreferenceMemory:
             nets = self._nets.get(key)
             return (self._empty if nets is None else nets.zoom).predict_one(p)
 
-    def calc_viewpoint(self, operator: str, tool: str,
-                       p: Sequence[float] | np.ndarray) -> tuple[float, float]:
+    def calc_viewpoint(
+        self, operator: str, tool: str, p: Sequence[float] | np.ndarray
+    ) -> tuple[float, float]:
         """The learned (azimuth, elevation) offsets [rad] at p [m]; exactly 0 without a network."""
         key = self._key(operator, tool)
         with self._lock:
@@ -149,8 +152,16 @@ class PreferenceMemory:
         with self._lock:
             return nets.predict_viewpoint(p)
 
-    def train(self, operator: str, tool: str, p: Sequence[float] | np.ndarray, err: float | None, *,
-              azimuth: float | None = None, elevation: float | None = None) -> None:
+    def train(
+        self,
+        operator: str,
+        tool: str,
+        p: Sequence[float] | np.ndarray,
+        err: float | None,
+        *,
+        azimuth: float | None = None,
+        elevation: float | None = None,
+    ) -> None:
         """Learn toward calc(p) + err [m] and the viewpoint offsets toward
         calc_viewpoint(p) + (azimuth, elevation) [rad], each only if not None; creates the
         key's networks on first use. One call is one revision.
@@ -170,8 +181,13 @@ class PreferenceMemory:
             full = net.is_full()
         if full and key not in self._full:
             self._full.add(key)
-            log.warning("the memory of %s for %s is full (%d units): it no longer grows; "
-                        "corrections adjust its existing units", operator, tool, net.n_units)
+            log.warning(
+                "the memory of %s for %s is full (%d units): it no longer grows; "
+                "corrections adjust its existing units",
+                operator,
+                tool,
+                net.n_units,
+            )
 
     def is_full(self, operator: str, tool: str) -> bool:
         """Whether the key's network has reached its unit bound (it grows no more)."""
@@ -230,9 +246,7 @@ class PreferenceMemory:
         key = self._key(operator, tool)
         net = PreferenceNetworks.from_state(state)
         if net.n_inputs != self.n_inputs:
-            raise MRANError(
-                f"state has n_inputs={net.n_inputs}, this memory takes {self.n_inputs}"
-            )
+            raise MRANError(f"state has n_inputs={net.n_inputs}, this memory takes {self.n_inputs}")
         net.max_units = self.unit_bound(net)
         with self._lock:
             current = self._revisions.get(key, 0)

@@ -51,13 +51,13 @@ VIEW_AXES = ("azimuth", "elevation")
 class PreferenceNetworks:
     """The zoom network of a key and its viewpoint networks (None until first trained)."""
 
-    def __init__(self, zoom: MRAN, azimuth: MRAN | None = None,
-                 elevation: MRAN | None = None) -> None:
+    def __init__(self, zoom: MRAN, azimuth: MRAN | None = None, elevation: MRAN | None = None) -> None:
         """Hold the networks; the viewpoint networks must take the zoom network's input."""
         for name, net in (("azimuth", azimuth), ("elevation", elevation)):
             if net is not None and net.n_inputs != zoom.n_inputs:
-                raise MRANError(f"the {name} network takes {net.n_inputs} inputs, "
-                                f"the zoom network {zoom.n_inputs}")
+                raise MRANError(
+                    f"the {name} network takes {net.n_inputs} inputs, the zoom network {zoom.n_inputs}"
+                )
         self.zoom = zoom
         self.azimuth = azimuth
         self.elevation = elevation
@@ -99,8 +99,7 @@ class PreferenceNetworks:
 
     def is_full(self) -> bool:
         """Whether some network has reached its unit bound."""
-        return any(n.max_units is not None and n.n_units >= n.max_units
-                   for n in self.all_networks())
+        return any(n.max_units is not None and n.n_units >= n.max_units for n in self.all_networks())
 
     def units(self) -> Units:
         """The zoom network's units (what the scene draws as the memory)."""
@@ -116,13 +115,20 @@ class PreferenceNetworks:
         if self.azimuth is None and self.elevation is None:
             as_input(x, self.n_inputs)  # the same refusal of bad input as the zoom's
             return 0.0, 0.0
-        azimuth, elevation = (0.0 if net is None else net.predict_one(x)
-                              for net in (self.azimuth, self.elevation))
+        azimuth, elevation = (
+            0.0 if net is None else net.predict_one(x) for net in (self.azimuth, self.elevation)
+        )
         return azimuth, elevation
 
     # ---------------------------------------------------------------------- learn
-    def learn_error(self, x: Sequence[float] | np.ndarray, error: float | None = None, *,
-                    azimuth: float | None = None, elevation: float | None = None) -> None:
+    def learn_error(
+        self,
+        x: Sequence[float] | np.ndarray,
+        error: float | None = None,
+        *,
+        azimuth: float | None = None,
+        elevation: float | None = None,
+    ) -> None:
         """Algorithm 1's ``Train(p, err)`` for each output given (None: not trained).
 
         ``error`` [m] trains the zoom, ``azimuth`` and ``elevation`` [rad] the viewpoint
@@ -130,9 +136,11 @@ class PreferenceNetworks:
         input is checked before anything changes; at least one error must be given.
         """
         as_input(x, self.n_inputs)
-        given = {name: as_finite_number(value, name) for name, value in
-                 (("error", error), ("azimuth", azimuth), ("elevation", elevation))
-                 if value is not None}
+        given = {
+            name: as_finite_number(value, name)
+            for name, value in (("error", error), ("azimuth", azimuth), ("elevation", elevation))
+            if value is not None
+        }
         if not given:
             raise MRANError("nothing to learn: give the zoom error or a viewpoint error")
         if "error" in given:
@@ -153,19 +161,26 @@ class PreferenceNetworks:
 
     def copy(self) -> PreferenceNetworks:
         """An independent copy of every network."""
-        return PreferenceNetworks(self.zoom.copy(),
-                                  None if self.azimuth is None else self.azimuth.copy(),
-                                  None if self.elevation is None else self.elevation.copy())
+        return PreferenceNetworks(
+            self.zoom.copy(),
+            None if self.azimuth is None else self.azimuth.copy(),
+            None if self.elevation is None else self.elevation.copy(),
+        )
 
     def to_state(self) -> dict[str, Any]:
         """The JSON-safe state: version 1 (the bare zoom state) without a viewpoint
         network, version 2 with one (module docstring)."""
         if not self.has_viewpoint:
             return self.zoom.to_state()
-        return {"format": DOCUMENT_FORMAT, "version": DOCUMENT_VERSION,
-                "zoom": self.zoom.to_state(),
-                "viewpoint": {name: None if getattr(self, name) is None
-                              else getattr(self, name).to_state() for name in VIEW_AXES}}
+        return {
+            "format": DOCUMENT_FORMAT,
+            "version": DOCUMENT_VERSION,
+            "zoom": self.zoom.to_state(),
+            "viewpoint": {
+                name: None if getattr(self, name) is None else getattr(self, name).to_state()
+                for name in VIEW_AXES
+            },
+        }
 
     @classmethod
     def from_state(cls, state: Any) -> PreferenceNetworks:
@@ -176,14 +191,19 @@ class PreferenceNetworks:
             return cls(MRAN.from_state(dict(state)))  # version 1: the zoom network alone
         require_keys(state, ("format", "version", "zoom", "viewpoint"), "state")
         if state["version"] != DOCUMENT_VERSION:
-            raise MRANError(f"unknown preference state version {state['version']!r}; "
-                            f"this library reads {DOCUMENT_VERSION}")
+            raise MRANError(
+                f"unknown preference state version {state['version']!r}; "
+                f"this library reads {DOCUMENT_VERSION}"
+            )
         zoom = MRAN.from_state(dict(require_mapping(state["zoom"], "zoom state")))
         view = require_mapping(state["viewpoint"], "viewpoint state")
         require_keys(view, VIEW_AXES, "viewpoint state")
-        nets = [None if view[name] is None
-                else MRAN.from_state(dict(require_mapping(view[name], f"{name} state")))
-                for name in VIEW_AXES]
+        nets = [
+            None
+            if view[name] is None
+            else MRAN.from_state(dict(require_mapping(view[name], f"{name} state")))
+            for name in VIEW_AXES
+        ]
         return cls(zoom, *nets)
 
 

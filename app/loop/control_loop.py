@@ -219,9 +219,9 @@ class ControlLoop:
         """Compute time of the latest ticks (up to 10 000) and the late-tick count."""
         kept = min(self.ticks, COMPUTE_HISTORY)
         recent = self._compute[:kept] * 1000.0
-        p50, p99, worst = (np.percentile(recent, [50, 99, 100]) if kept else (0.0, 0.0, 0.0))
+        p50, p99, worst = np.percentile(recent, [50, 99, 100]) if kept else (0.0, 0.0, 0.0)
         cpu = self._compute_cpu[:kept] * 1000.0
-        cpu_p50, cpu_p99 = (np.percentile(cpu, [50, 99]) if kept else (0.0, 0.0))
+        cpu_p50, cpu_p99 = np.percentile(cpu, [50, 99]) if kept else (0.0, 0.0)
         return {
             "ticks": self.ticks,
             "late_ticks": self.late_ticks,
@@ -296,8 +296,11 @@ class ControlLoop:
         try:  # on Linux, pid 0 is the calling thread
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.realtime_priority))
         except (AttributeError, OSError) as error:
-            log.warning("control loop: could not take real-time priority %d (%s); running "
-                        "with normal scheduling", self.realtime_priority, error)
+            log.warning(
+                "control loop: could not take real-time priority %d (%s); running with normal scheduling",
+                self.realtime_priority,
+                error,
+            )
         else:
             log.info("control loop: SCHED_FIFO priority %d", self.realtime_priority)
 
@@ -325,18 +328,22 @@ class ControlLoop:
         controller = self.camera.controller
         robot_fault = controller.fr_driver.fault or controller.gr_driver.fault
         decision = self.supervisor.evaluate(
-            now, latest, self._controller_connected, self.consecutive_misses, self._releases,
-            robot_fault, gap,
+            now,
+            latest,
+            self._controller_connected,
+            self.consecutive_misses,
+            self._releases,
+            robot_fault,
+            gap,
         )
         operator, tool = self.operator, self.tool
-        report = self.camera.tick(
-            decision.joystick, operator, tool, move=decision.move, learn=decision.move
-        )
+        report = self.camera.tick(decision.joystick, operator, tool, move=decision.move, learn=decision.move)
         if self.recorder is not None:
             trained = report.trained or any(report.view_trained)  # zoom or viewpoint
             revision = self.camera.memory.revision(operator, tool) if trained else 0
-            self.recorder.record(report, operator, tool, decision.joystick.zoom, revision, now,
-                                 halted=not decision.move)
+            self.recorder.record(
+                report, operator, tool, decision.joystick.zoom, revision, now, halted=not decision.move
+            )
         previous = self.snapshot
         seq_ack = latest.seq if latest is not None else (previous.seq_ack if previous else -1)
         tick = previous.tick + 1 if previous else 0

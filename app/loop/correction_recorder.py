@@ -24,8 +24,9 @@ from app.store.repository import CorrectionRecord
 class CorrectionRecorder:
     """Turns tick reports into :class:`CommitRequest` s for the writer thread."""
 
-    def __init__(self, requests: queue.Queue[CommitRequest | ReloadRequest],
-                 flush_interval: float = 0.25) -> None:
+    def __init__(
+        self, requests: queue.Queue[CommitRequest | ReloadRequest], flush_interval: float = 0.25
+    ) -> None:
         self.requests = requests
         self.flush_interval = flush_interval  # [s]
         self._pending: CommitRequest | None = None
@@ -53,11 +54,20 @@ class CorrectionRecorder:
                 self._opened_at = now
             x, y, z = (float(v) for v in report.position)
             view_error = getattr(report, "view_error", (0.0, 0.0))
-            azimuth, elevation = (e if t else None
-                                  for e, t in zip(view_error, view_trained, strict=True))
-            pending.corrections.append(CorrectionRecord(
-                datetime.now(UTC), operator, tool, (x, y, z), joystick_zoom,
-                report.error if report.trained else 0.0, revision, azimuth, elevation))
+            azimuth, elevation = (e if t else None for e, t in zip(view_error, view_trained, strict=True))
+            pending.corrections.append(
+                CorrectionRecord(
+                    datetime.now(UTC),
+                    operator,
+                    tool,
+                    (x, y, z),
+                    joystick_zoom,
+                    report.error if report.trained else 0.0,
+                    revision,
+                    azimuth,
+                    elevation,
+                )
+            )
             if now - self._opened_at >= self.flush_interval:
                 self.flush()
         elif pending is not None and (report.policy_tick or halted):

@@ -105,8 +105,10 @@ class ViewpointParameters:
 
     def clamp(self, azimuth: float, elevation: float) -> tuple[float, float]:
         """The offsets [rad] held within the limits."""
-        return (min(max(azimuth, -self.max_azimuth), self.max_azimuth),
-                min(max(elevation, -self.max_elevation), self.max_elevation))
+        return (
+            min(max(azimuth, -self.max_azimuth), self.max_azimuth),
+            min(max(elevation, -self.max_elevation), self.max_elevation),
+        )
 
 
 @dataclass(frozen=True)
@@ -173,19 +175,44 @@ class LearningCamera:
         commanded = view.clamp(*learned)
         view_desired, view_error, view_trained = commanded, (0.0, 0.0), (False, False)
         if policy_tick:
-            view_desired = view.clamp(commanded[0] + joystick.view_azimuth * view.max_change,
-                                      commanded[1] + joystick.view_elevation * view.max_change)
+            view_desired = view.clamp(
+                commanded[0] + joystick.view_azimuth * view.max_change,
+                commanded[1] + joystick.view_elevation * view.max_change,
+            )
             view_error = (view_desired[0] - commanded[0], view_desired[1] - commanded[1])
-            view_trained = (learn and abs(view_error[0]) > view.err_threshold,
-                            learn and abs(view_error[1]) > view.err_threshold)
+            view_trained = (
+                learn and abs(view_error[0]) > view.err_threshold,
+                learn and abs(view_error[1]) > view.err_threshold,
+            )
         if trained or view_trained[0] or view_trained[1]:
-            self.memory.train(operator, tool, p, error if trained else None,
-                              azimuth=view_error[0] if view_trained[0] else None,
-                              elevation=view_error[1] if view_trained[1] else None)
+            self.memory.train(
+                operator,
+                tool,
+                p,
+                error if trained else None,
+                azimuth=view_error[0] if view_trained[0] else None,
+                elevation=view_error[1] if view_trained[1] else None,
+            )
         step = self.controller.step(
-            np.asarray(joystick.gr_axes()), zoom_dist, move_gr=move, move_fr=move,
+            np.asarray(joystick.gr_axes()),
+            zoom_dist,
+            move_gr=move,
+            move_fr=move,
             configuration=configuration,
             viewpoint=None if commanded == (0.0, 0.0) else commanded,
         )
-        return TickReport(step, p, offset, zoom_dist, desired, trained, error, policy_tick,
-                          learned, commanded, view_desired, view_error, view_trained)
+        return TickReport(
+            step,
+            p,
+            offset,
+            zoom_dist,
+            desired,
+            trained,
+            error,
+            policy_tick,
+            learned,
+            commanded,
+            view_desired,
+            view_error,
+            view_trained,
+        )

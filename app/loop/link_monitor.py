@@ -15,9 +15,21 @@ from app.control.robot_driver import RobotDriver
 
 log = logging.getLogger(__name__)
 #: The figures of a link that the state carries (the drivers report more).
-STATE_KEYS = ("driver", "connected", "cycle_ms", "ipoc", "robot_delay", "late_answers",
-              "max_consecutive_late", "answer_p99_ms", "packets", "sessions", "dropped_malformed",
-              "dropped_foreign", "fault")
+STATE_KEYS = (
+    "driver",
+    "connected",
+    "cycle_ms",
+    "ipoc",
+    "robot_delay",
+    "late_answers",
+    "max_consecutive_late",
+    "answer_p99_ms",
+    "packets",
+    "sessions",
+    "dropped_malformed",
+    "dropped_foreign",
+    "fault",
+)
 
 
 def link_summary(status: Mapping[str, object]) -> dict[str, object]:
@@ -29,9 +41,12 @@ class LinkMonitor:
     """Reads each robot's link figures every ``interval`` [s] in a thread of its own and
     hands each reading, whole, to ``publish`` (the loop's ``links``)."""
 
-    def __init__(self, drivers: Mapping[str, RobotDriver],
-                 publish: Callable[[dict[str, dict[str, object]]], None],
-                 interval: float = 0.2) -> None:
+    def __init__(
+        self,
+        drivers: Mapping[str, RobotDriver],
+        publish: Callable[[dict[str, dict[str, object]]], None],
+        interval: float = 0.2,
+    ) -> None:
         self.drivers = dict(drivers)
         self.publish = publish
         self.interval = interval  # [s]

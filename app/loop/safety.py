@@ -65,8 +65,9 @@ class Decision:
 class SafetySupervisor:
     """Decides, every tick, between running, halted and e-stop."""
 
-    def __init__(self, input_timeout: float, deadline_misses_halt: int,
-                 stall_limit: float = float("inf")) -> None:
+    def __init__(
+        self, input_timeout: float, deadline_misses_halt: int, stall_limit: float = float("inf")
+    ) -> None:
         self.input_timeout = input_timeout  # [s]
         self.deadline_misses_halt = deadline_misses_halt
         self.stall_limit = stall_limit  # [s] a longer gap between ticks halts (inf: never)

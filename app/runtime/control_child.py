@@ -177,8 +177,9 @@ class SnapshotPublisher:
                 return
 
 
-def run(settings: Settings, resume: tuple[np.ndarray, np.ndarray] | None,
-        commands: Connection, events: Connection) -> None:
+def run(
+    settings: Settings, resume: tuple[np.ndarray, np.ndarray] | None, commands: Connection, events: Connection
+) -> None:
     """The child's entry point: build the core, run it, carry out the service's commands
     until it stops the child or goes away."""
     # Ctrl+C and SIGTERM reach the whole process group (a terminal, `timeout`, systemd):

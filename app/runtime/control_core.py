@@ -148,8 +148,12 @@ def resolved(answer: object, timeout: float) -> object:
         raise as_control_error(error) from None
 
 
-def build_control_core(settings: Settings, repository: Repository, cell: CellModel,
-                       resume: tuple[np.ndarray, np.ndarray] | None = None) -> ControlCore:
+def build_control_core(
+    settings: Settings,
+    repository: Repository,
+    cell: CellModel,
+    resume: tuple[np.ndarray, np.ndarray] | None = None,
+) -> ControlCore:
     """Load the stored memories, connect the robots and make the loop (not started).
 
     ``resume``: the FR's and the GR's joint positions where a previous core stopped; the
@@ -170,8 +174,13 @@ def build_control_core(settings: Settings, repository: Repository, cell: CellMod
             try:
                 memory.load(record.operator, record.tool, record.state, revision=record.revision)
             except MRANError as error:  # one bad row must not stop the cell
-                log.error("the stored memory of %r for %r (revision %d) is unusable and is "
-                          "not loaded: %s", record.operator, record.tool, record.revision, error)
+                log.error(
+                    "the stored memory of %r for %r (revision %d) is unusable and is not loaded: %s",
+                    record.operator,
+                    record.tool,
+                    record.revision,
+                    error,
+                )
         writer.loaded(record.operator, record.tool, record.revision)
 
     period = 1.0 / settings.control_rate_hz  # [s]
@@ -187,13 +196,19 @@ def build_control_core(settings: Settings, repository: Repository, cell: CellMod
         err_threshold=settings.err_threshold_m,
         train_every=settings.train_every,
     )
-    supervisor = SafetySupervisor(settings.input_timeout_ms / 1000.0, settings.deadline_misses_halt,
-                                  silence_limit_s(settings.control_rate_hz))
+    supervisor = SafetySupervisor(
+        settings.input_timeout_ms / 1000.0,
+        settings.deadline_misses_halt,
+        silence_limit_s(settings.control_rate_hz),
+    )
     # A row with a name the rule refuses (stored before it) never stops the service.
     operators = [o for o in repository.operators() if is_operator_name(o.name)]
     loop = ControlLoop(
-        LearningCamera(controller, memory, zoom), supervisor, settings.control_rate_hz,
-        operators[0].name if operators else "admin", settings.default_tool,
+        LearningCamera(controller, memory, zoom),
+        supervisor,
+        settings.control_rate_hz,
+        operators[0].name if operators else "admin",
+        settings.default_tool,
         recorder=CorrectionRecorder(writer.requests),
         realtime_priority=settings.control_realtime_priority,
         spin=settings.control_wait == "spin",

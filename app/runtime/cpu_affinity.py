@@ -37,8 +37,10 @@ def pin_process(cpus: set[int]) -> None:
         except ProcessLookupError:  # the thread ended meanwhile
             continue
         except OSError as error:
-            raise AffinityError(f"cannot pin to CPUs {sorted(cpus)} ({error.strerror}); this "
-                                f"machine has {os.cpu_count()} CPUs, from 0") from error
+            raise AffinityError(
+                f"cannot pin to CPUs {sorted(cpus)} ({error.strerror}); this "
+                f"machine has {os.cpu_count()} CPUs, from 0"
+            ) from error
 
 
 def _thread_ids() -> list[int]:

@@ -263,15 +263,17 @@ class ProcessControl:
             self.send(RequireRearm(NOT_RESPONDING))
 
     # -- life ---------------------------------------------------------------------------
-    def start(self, resume: tuple[np.ndarray, np.ndarray] | None = None,
-              timeout: float = START_TIMEOUT_S) -> None:
+    def start(
+        self, resume: tuple[np.ndarray, np.ndarray] | None = None, timeout: float = START_TIMEOUT_S
+    ) -> None:
         """Start the child and wait until its loop runs (``resume``: where the simulated
         robots start). It takes a CPU of its own when ``control_cpu`` is set (this process
         then keeps off it)."""
         commands_out, commands_in = self._context.Pipe(duplex=False)
         events_in, events_out = self._context.Pipe(duplex=False)
         process = self._context.Process(
-            target=control_child.run, args=(self.settings, resume, commands_out, events_out),
+            target=control_child.run,
+            args=(self.settings, resume, commands_out, events_out),
             name="learning-camera-control",
         )
         process.start()
@@ -286,8 +288,9 @@ class ProcessControl:
         if not isinstance(message, Ready):
             process.kill()
             process.join(2.0)
-            why = (message.message if isinstance(message, Failed)
-                   else f"it did not start within {timeout:.0f} s")
+            why = (
+                message.message if isinstance(message, Failed) else f"it did not start within {timeout:.0f} s"
+            )
             raise CoreError("unavailable", f"the control process could not start: {why}")
         self._accept(message.state)
         self._operator = message.state.snapshot.operator
@@ -298,8 +301,7 @@ class ProcessControl:
         self._alive = True
         self._threads = [
             threading.Thread(target=self._sender.run, name="control-commands", daemon=True),
-            threading.Thread(target=self._read_events, args=(events_in,), name="control-events",
-                             daemon=True),
+            threading.Thread(target=self._read_events, args=(events_in,), name="control-events", daemon=True),
         ]
         for thread in self._threads:
             thread.start()
@@ -381,8 +383,10 @@ class ProcessControl:
         try:
             value, tick = answer.result(timeout)
         except FutureTimeout:
-            raise CoreError("unavailable", f"the control process did not answer "
-                                              f"{type(question).__name__} within {timeout:g} s") from None
+            raise CoreError(
+                "unavailable",
+                f"the control process did not answer {type(question).__name__} within {timeout:g} s",
+            ) from None
         finally:
             with self._pending_lock:
                 self._pending.pop(asked.id, None)
@@ -437,8 +441,9 @@ class ProcessControl:
         # replaced this one.
         if latch.confirmed or self._latch is not latch or not self._alive or self._process is None:
             return
-        self._killed_because = (f"control process killed: it did not confirm the e-stop "
-                                f"within {ESTOP_CONFIRM_S * 1000:.0f} ms")
+        self._killed_because = (
+            f"control process killed: it did not confirm the e-stop within {ESTOP_CONFIRM_S * 1000:.0f} ms"
+        )
         log.error("%s (pid %s); an e-stop reset starts a new one", self._killed_because, self.pid)
         self._process.kill()
 
@@ -480,7 +485,8 @@ class ProcessControl:
             process.join(1.0)
         exitcode = process.exitcode if process is not None else None
         self.exit_reason = self._killed_because or "the control process stopped" + (
-            f" (exit code {exitcode})" if exitcode not in (None, 0) else "")
+            f" (exit code {exitcode})" if exitcode not in (None, 0) else ""
+        )
         self._alive = False
         if self._sender is not None:
             self._sender.close()

@@ -34,27 +34,27 @@ def rsi_cpus(settings: Settings) -> set[int] | None:
     return others or None
 
 
-def _driver_process(settings: Settings, cell: CellModel, robot: str, port: int,
-                    **options: Any) -> RsiDriverProcess:
+def _driver_process(
+    settings: Settings, cell: CellModel, robot: str, port: int, **options: Any
+) -> RsiDriverProcess:
     """``robot``'s driver process on :func:`rsi_cpus`; if the machine refuses the default
     CPUs, next to the loop with a warning (an ``rsi_cpu`` refused is an error)."""
     cpus = rsi_cpus(settings)
     try:
-        driver = build_rsi_driver_process(cell, robot, settings.rsi_host, port, cpus=cpus,
-                                          **options)
+        driver = build_rsi_driver_process(cell, robot, settings.rsi_host, port, cpus=cpus, **options)
     except RsiAffinityError as error:
         if settings.rsi_cpu is not None:
             raise
         log.warning("%s; it shares the control process's CPUs", error)
         cpus = None
-        driver = build_rsi_driver_process(cell, robot, settings.rsi_host, port, cpus=None,
-                                          **options)
+        driver = build_rsi_driver_process(cell, robot, settings.rsi_host, port, cpus=None, **options)
     log.info("%s: RSI answers on CPUs %s", robot.upper(), "any" if cpus is None else sorted(cpus))
     return driver
 
 
-def make_drivers(settings: Settings, cell: CellModel, period: float,
-                 resume: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[RobotDriver, RobotDriver]:
+def make_drivers(
+    settings: Settings, cell: CellModel, period: float, resume: tuple[np.ndarray, np.ndarray] | None = None
+) -> tuple[RobotDriver, RobotDriver]:
     """The FR's and the GR's drivers; each real one is answering its robot already.
 
     ``period`` [s] is the control loop's; ``resume``: where the simulated FR and GR start
@@ -71,25 +71,36 @@ def make_drivers(settings: Settings, cell: CellModel, period: float,
     ):
         if choice != "rsi":
             continue
-        options: dict[str, Any] = dict(sen_type=settings.rsi_sen_type, cycle_s=settings.rsi_cycle_ms / 1000.0,
-                       robot_host=robot_host, link_timeout_s=settings.rsi_link_timeout_ms / 1000.0,
-                       speed_scale=settings.rsi_speed_scale, rsi_timeout=settings.rsi_timeout)
+        options: dict[str, Any] = dict(
+            sen_type=settings.rsi_sen_type,
+            cycle_s=settings.rsi_cycle_ms / 1000.0,
+            robot_host=robot_host,
+            link_timeout_s=settings.rsi_link_timeout_ms / 1000.0,
+            speed_scale=settings.rsi_speed_scale,
+            rsi_timeout=settings.rsi_timeout,
+        )
         if settings.rsi_answer == "process":
             drivers[robot] = _driver_process(
-                settings, cell, robot, port, realtime_priority=settings.rsi_realtime_priority,
+                settings,
+                cell,
+                robot,
+                port,
+                realtime_priority=settings.rsi_realtime_priority,
                 **options,
             )
         else:
             drivers[robot] = build_rsi_driver(cell, robot, settings.rsi_host, port, **options).start()
-        log.info("%s: KUKA RSI on %s:%d (%s)", robot.upper(), settings.rsi_host, port,
-                 settings.rsi_answer)
-    _wait_for_robots([d for d in drivers.values() if isinstance(d, RsiDriver | RsiDriverProcess)],
-                     settings.rsi_connect_timeout_s)
+        log.info("%s: KUKA RSI on %s:%d (%s)", robot.upper(), settings.rsi_host, port, settings.rsi_answer)
+    _wait_for_robots(
+        [d for d in drivers.values() if isinstance(d, RsiDriver | RsiDriverProcess)],
+        settings.rsi_connect_timeout_s,
+    )
     return drivers["fr"], drivers["gr"]
 
 
 def _wait_for_robots(drivers: list[RsiDriver | RsiDriverProcess], timeout: float) -> None:
     """Wait for every real robot's first packet at once; log the ones that did not come."""
+
     def wait(driver: RsiDriver | RsiDriverProcess) -> None:
         try:
             driver.wait_connected(timeout)
@@ -122,5 +133,4 @@ def close_drivers(*drivers: RobotDriver) -> None:
         if stopped:
             log.info("%s: RSI stopped cleanly (ramped to standstill, Stop answered)", label)
         else:
-            log.warning("%s: no RSI session to stop cleanly; the controller stops RSI by its "
-                        "Timeout", label)
+            log.warning("%s: no RSI session to stop cleanly; the controller stops RSI by its Timeout", label)

@@ -40,12 +40,19 @@ class CameraView:
     def __init__(self, server: viser.ViserServer, name: str = "/camera"):
         self.frame = server.scene.add_frame(name, show_axes=False)
         server.scene.add_camera_frustum(
-            f"{name}/cone", fov=vertical_fov(), aspect=CAMERA_ASPECT,
+            f"{name}/cone",
+            fov=vertical_fov(),
+            aspect=CAMERA_ASPECT,
             scale=frustum_scale(FRUSTUM_DEPTH_M, vertical_fov()),
-            thickness=0.006, color=(30, 30, 200), cast_shadow=False, receive_shadow=False,
+            thickness=0.006,
+            color=(30, 30, 200),
+            cast_shadow=False,
+            receive_shadow=False,
         )
         self.axis = server.scene.add_line_segments(
-            f"{name}/zoom_axis", np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]]), ZOOM_RGB,
+            f"{name}/zoom_axis",
+            np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]]),
+            ZOOM_RGB,
             thickness=0.008,
         )
         self.label = server.scene.add_label(

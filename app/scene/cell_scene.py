@@ -116,12 +116,12 @@ class CellScene:
         self._thread = RateThread(self._step, rate_hz, name="cell-scene")
         self._viewers: dict[int, SceneViewer] = {}  # admitted, not yet connected to viser
         # Connects and disconnects arrive on viser's threads; the scene thread applies them.
-        self._arrivals: queue.SimpleQueue[tuple[viser.ClientHandle, SceneViewer] | int] = (
-            queue.SimpleQueue())
+        self._arrivals: queue.SimpleQueue[tuple[viser.ClientHandle, SceneViewer] | int] = queue.SimpleQueue()
         self._last_tick = -1
         self.memories = StoredMemories(
-            service.repository, {**preset_parameters(service.settings.mran_preset),
-                                 **service.settings.mran_params})
+            service.repository,
+            {**preset_parameters(service.settings.mran_preset), **service.settings.mran_params},
+        )
         self._followed: set[int] = set()
 
     # -- life cycle ------------------------------------------------------------------------
@@ -171,20 +171,26 @@ class CellScene:
         those internals the scene refuses to start rather than run unguarded.
         """
         door = getattr(server, "_websock_server", None)
-        if door is None or not isinstance(getattr(door, "_live_connections", None), dict) or (
-                not callable(getattr(door, "on_client_connect", None))):
+        if (
+            door is None
+            or not isinstance(getattr(door, "_live_connections", None), dict)
+            or (not callable(getattr(door, "on_client_connect", None)))
+        ):
             server.stop()
             self.server = None
-            raise SceneError("this viser version offers no connection hook: the scene would be "
-                             "open to every local process, so it does not start")
+            raise SceneError(
+                "this viser version offers no connection hook: the scene would be "
+                "open to every local process, so it does not start"
+            )
 
         async def check_admission(connection: Any) -> None:
             websocket = door._live_connections[connection.client_id]  # KeyError: refused
             viewer = self.admissions.take(websocket.request.headers.get(ADMISSION_HEADER))
             if viewer is None:
                 self.refused += 1
-                log.warning("scene: refused a websocket without an admission from %s",
-                            websocket.remote_address)
+                log.warning(
+                    "scene: refused a websocket without an admission from %s", websocket.remote_address
+                )
                 await websocket.close(REFUSED_CLOSE_CODE, "the scene is reached through the console")
                 return
             self._viewers[connection.client_id] = viewer
@@ -283,8 +289,10 @@ class CellScene:
         if tool is not None and (gr_moved or tool != self.tool_body.tool):
             self.tool_body.update(self.gr.world_transform("tool"), tool)
         self.camera.update(
-            self.fr.world_transform("camera"), cell.zoom_distance,
-            snapshot.report.learned_offset, cell.target_position,
+            self.fr.world_transform("camera"),
+            cell.zoom_distance,
+            snapshot.report.learned_offset,
+            cell.target_position,
         )
         self.trail.add(now, cell.tool_position)
         self.sight.follow(cell)
@@ -293,16 +301,18 @@ class CellScene:
         snapshot, memories = state.snapshot, self.memories
         live = (snapshot.operator, snapshot.tool)
         cell = snapshot.report.cell
-        reference = functools.partial(nominal_camera, cell.camera_position,
-                                      cell.target_position, cell.viewpoint_offset)
+        reference = functools.partial(
+            nominal_camera, cell.camera_position, cell.target_position, cell.viewpoint_offset
+        )
         for client_id, controls in list(self.controls.items()):
             key = controls.selected_key(*live)
             # The live key's committed revision comes with each state; the others' with
             # the last look at the database.
             revision = state.memory.committed_revision if key == live else memories.revision(key)
             networks = functools.cache(functools.partial(memories.networks, key))  # read once
-            picture = self.field.update(client_id, key, revision,
-                                        functools.partial(_zoom_network, networks), now)
+            picture = self.field.update(
+                client_id, key, revision, functools.partial(_zoom_network, networks), now
+            )
             if picture is not None:
                 controls.describe_field(picture.title, picture.legend)
             view = self.viewpoint.update(client_id, key, revision, networks, reference, now)
@@ -318,8 +328,7 @@ class CellScene:
         for client_id, controls in self.controls.items():
             points, units, _ = controls.shows()
             overview = client_id not in following
-            self.field.show(client_id, points=points and overview, units=units and overview,
-                            box=overview)
+            self.field.show(client_id, points=points and overview, units=units and overview, box=overview)
             self.sight.sync(client_id, controls.shows_sight() and overview)
             self.viewpoint.show(client_id, controls.shows_viewpoint() and overview)
         for client_id in self._followed - following:

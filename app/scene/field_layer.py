@@ -44,16 +44,20 @@ def field_title(key: FieldKey, revision: int, field: FieldSample, units: UnitsSa
         peak = f"peak {100.0 * field.peak_offset:+.1f} cm"
     else:
         peak = f"none drawn (all under {100.0 * DRAW_THRESHOLD_M:.1f} cm)"
-    return (f'<div style="{TITLE_STYLE}"><b>Learned zoom field</b> · rev {revision}<br>'
-            f"<code>{operator}</code> · <code>{tool}</code><br>{count} · {peak}</div>")
+    return (
+        f'<div style="{TITLE_STYLE}"><b>Learned zoom field</b> · rev {revision}<br>'
+        f"<code>{operator}</code> · <code>{tool}</code><br>{count} · {peak}</div>"
+    )
 
 
 def box_edges(low: np.ndarray, high: np.ndarray) -> np.ndarray:
     """The 12 edges of an axis-aligned box as line segments (12, 2, 3) [m]."""
-    corners = np.array([[x, y, z] for x in (low[0], high[0]) for y in (low[1], high[1])
-                        for z in (low[2], high[2])])
-    pairs = [(i, j) for i in range(8) for j in range(i + 1, 8)
-             if bin(i ^ j).count("1") == 1]  # corners differing in one coordinate
+    corners = np.array(
+        [[x, y, z] for x in (low[0], high[0]) for y in (low[1], high[1]) for z in (low[2], high[2])]
+    )
+    pairs = [
+        (i, j) for i in range(8) for j in range(i + 1, 8) if bin(i ^ j).count("1") == 1
+    ]  # corners differing in one coordinate
     return np.array([[corners[i], corners[j]] for i, j in pairs])
 
 
@@ -71,8 +75,7 @@ class FieldPicture:
     legend: str  # html
 
     @classmethod
-    def compute(cls, region: FieldRegion, network: MRAN, key: FieldKey,
-                revision: int) -> FieldPicture:
+    def compute(cls, region: FieldRegion, network: MRAN, key: FieldKey, revision: int) -> FieldPicture:
         """Evaluate ``network`` (the key's copy at ``revision``) on the region's grid around
         its units, and at the centres of the units drawn."""
         every = network.units()
@@ -80,8 +83,16 @@ class FieldPicture:
         units = units_to_draw(network)
         field = grid.evaluate(network, also_at=units.centres)
         limit = colour_limit(np.array([field.peak]))  # units beyond it saturate
-        return cls(key, revision, grid, field, units, limit,
-                   field_title(key, revision, field, units), legend_html(limit))
+        return cls(
+            key,
+            revision,
+            grid,
+            field,
+            units,
+            limit,
+            field_title(key, revision, field, units),
+            legend_html(limit),
+        )
 
 
 class _ClientNodes:
@@ -90,7 +101,9 @@ class _ClientNodes:
     def __init__(self, client: viser.ClientHandle, region: FieldRegion) -> None:
         self.scene = client.scene
         self.box = self.scene.add_line_segments(
-            "/field/work_volume", box_edges(region.work_low, region.work_high), (120, 120, 130),
+            "/field/work_volume",
+            box_edges(region.work_low, region.work_high),
+            (120, 120, 130),
             thickness=0.004,
         )
         self.points: viser.PointCloudHandle | None = None
@@ -104,9 +117,13 @@ class _ClientNodes:
         field, units, limit = picture.field, picture.units, picture.limit
         if field.points.shape[0]:
             self.points = self.scene.add_point_cloud(
-                "/field/points", field.points.astype(np.float32),
-                diverging_colours(field.offsets, limit), point_size=POINT_SIZE_M,
-                point_shape="circle", precision="float32", visible=points_on,
+                "/field/points",
+                field.points.astype(np.float32),
+                diverging_colours(field.offsets, limit),
+                point_size=POINT_SIZE_M,
+                point_shape="circle",
+                precision="float32",
+                visible=points_on,
             )
         elif self.points is not None:
             self.points.remove()
@@ -114,11 +131,17 @@ class _ClientNodes:
         count = units.weights.shape[0]
         if count:
             self.units = self.scene.add_batched_meshes_simple(
-                "/field/units", _SPHERE.vertices, _SPHERE.faces,
+                "/field/units",
+                _SPHERE.vertices,
+                _SPHERE.faces,
                 batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (count, 1)),
-                batched_positions=units.centres, batched_scales=units.widths,
+                batched_positions=units.centres,
+                batched_scales=units.widths,
                 batched_colors=diverging_colours(units.weights, limit),
-                opacity=UNIT_OPACITY, cast_shadow=False, receive_shadow=False, lod="off",
+                opacity=UNIT_OPACITY,
+                cast_shadow=False,
+                receive_shadow=False,
+                lod="off",
                 visible=units_on,
             )
         elif self.units is not None:
@@ -177,8 +200,9 @@ class FieldLayer:
         return None if nodes is None else nodes.picture
 
     # -- drawing ---------------------------------------------------------------------------
-    def update(self, client_id: int, key: FieldKey, revision: int,
-               network: Callable[[], MRAN], now: float) -> FieldPicture | None:
+    def update(
+        self, client_id: int, key: FieldKey, revision: int, network: Callable[[], MRAN], now: float
+    ) -> FieldPicture | None:
         """Draw ``key`` at ``revision`` for one browser, unless it shows that already or
         was redrawn less than ``interval_s`` ago; ``network()`` gives the key's copy and is
         called only when no other browser's picture of it can be reused. Returns the
@@ -189,7 +213,8 @@ class FieldLayer:
         if not redraw_due(nodes.picture, key, revision, nodes.drawn_at, now, self.interval_s):
             return nodes.picture
         picture, computed = self._pictures.get(
-            key, revision, lambda: FieldPicture.compute(self.region, network(), key, revision))
+            key, revision, lambda: FieldPicture.compute(self.region, network(), key, revision)
+        )
         if computed:
             self._record(picture)
         nodes.draw(picture)

@@ -37,9 +37,13 @@ class FieldRegion:
     shape: tuple[int, int, int] = GRID_SHAPE
 
     @classmethod
-    def around(cls, work_low: tuple[float, float, float], work_high: tuple[float, float, float],
-               reach_m: float = CELL_REACH_M, shape: tuple[int, int, int] = GRID_SHAPE,
-               ) -> FieldRegion:
+    def around(
+        cls,
+        work_low: tuple[float, float, float],
+        work_high: tuple[float, float, float],
+        reach_m: float = CELL_REACH_M,
+        shape: tuple[int, int, int] = GRID_SHAPE,
+    ) -> FieldRegion:
         """The region of a work volume, bounded ``reach_m`` [m] around it and above the floor."""
         low, high = np.asarray(work_low, dtype=float), np.asarray(work_high, dtype=float)
         if low.shape != (3,) or high.shape != (3,) or np.any(high <= low):
@@ -69,8 +73,7 @@ class FieldRegion:
             reach = MARGIN_WIDTHS * widths[outside]
             low = np.minimum(low, (centres[outside] - reach).min(axis=0))
             high = np.maximum(high, (centres[outside] + reach).max(axis=0))
-        return (np.clip(low, self.bound_low, self.bound_high),
-                np.clip(high, self.bound_low, self.bound_high))
+        return (np.clip(low, self.bound_low, self.bound_high), np.clip(high, self.bound_low, self.bound_high))
 
     def grid(self, centres: np.ndarray, widths: np.ndarray) -> FieldGrid:
         """The grid over :meth:`box` of these units, with :attr:`shape` points."""

@@ -32,8 +32,9 @@ class Picture(Protocol):
 P = TypeVar("P", bound=Picture)
 
 
-def redraw_due(current: Picture | None, key: Hashable, revision: int, drawn_at: float,
-               now: float, interval_s: float) -> bool:
+def redraw_due(
+    current: Picture | None, key: Hashable, revision: int, drawn_at: float, now: float, interval_s: float
+) -> bool:
     """Whether a browser that shows ``current`` (drawn at ``drawn_at`` [s]) is to be
     redrawn with ``key`` at ``revision``: it shows something else, and its last redraw
     is at least ``interval_s`` old."""

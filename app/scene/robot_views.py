@@ -45,7 +45,9 @@ class RobotView:
         self.world_from_base = placement_matrix(base)
         self.root = f"/{name}"
         server.scene.add_frame(
-            self.root, show_axes=False, position=base.xyz,
+            self.root,
+            show_axes=False,
+            position=base.xyz,
             wxyz=tf.SO3.from_rpy_radians(*base.rpy).wxyz,
         )
         self._view = ViserUrdf(server, self.urdf, root_node_name=self.root)
@@ -116,8 +118,13 @@ class ToolBody:
         # Rotate the cylinder's local z onto the changer→TCP direction.
         rotation = _rotation_from_z(axis)
         self.server.scene.add_cylinder(
-            f"{self.root}/body", radius=tool.body_radius, height=tool.length, color=TOOL_RGB,
-            wxyz=tf.SO3.from_matrix(rotation).wxyz, position=0.5 * tcp, cast_shadow=False,
+            f"{self.root}/body",
+            radius=tool.body_radius,
+            height=tool.length,
+            color=TOOL_RGB,
+            wxyz=tf.SO3.from_matrix(rotation).wxyz,
+            position=0.5 * tcp,
+            cast_shadow=False,
         )
         self.server.scene.add_icosphere(
             f"{self.root}/tcp", radius=0.012, color=(250, 200, 40), position=tcp, cast_shadow=False
@@ -139,7 +146,9 @@ def _rotation_from_z(axis: np.ndarray) -> np.ndarray:
 def add_structure(server: viser.ViserServer, urdf_path: Path, base: Placement) -> ViserUrdf:
     """The process structure, static: drawn once at its base placement."""
     server.scene.add_frame(
-        "/structure", show_axes=False, position=base.xyz,
+        "/structure",
+        show_axes=False,
+        position=base.xyz,
         wxyz=tf.SO3.from_rpy_radians(*base.rpy).wxyz,
     )
     view = ViserUrdf(server, load_urdf(urdf_path), root_node_name="/structure")

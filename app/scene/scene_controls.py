@@ -29,8 +29,9 @@ class ClientControls:
     """One browser's dropdowns for the field's operator and tool, its visibility
     checkboxes and its field legend."""
 
-    def __init__(self, client: viser.ClientHandle, tools: Sequence[str], viewer: SceneViewer,
-                 legend_limit: float) -> None:
+    def __init__(
+        self, client: viser.ClientHandle, tools: Sequence[str], viewer: SceneViewer, legend_limit: float
+    ) -> None:
         self.client_id = client.client_id
         self.viewer = viewer
         self._tools = frozenset(tools)
@@ -46,11 +47,15 @@ class ClientControls:
             self.viewpoint_legend = gui.add_html("")
         with gui.add_folder("Show field of", expand_by_default=False):
             self.operator = gui.add_dropdown(
-                "Operator", (LIVE, viewer.name), initial_value=LIVE,
+                "Operator",
+                (LIVE, viewer.name),
+                initial_value=LIVE,
                 hint="whose learned field to draw; (live): the operator in control",
             )
             self.tool = gui.add_dropdown(
-                "Tool", (LIVE, *tools), initial_value=LIVE,
+                "Tool",
+                (LIVE, *tools),
+                initial_value=LIVE,
                 hint="which tool's learned field to draw; (live): the mounted tool",
             )
         with gui.add_folder("Draw", expand_by_default=False):
@@ -58,11 +63,13 @@ class ClientControls:
             self.units = gui.add_checkbox("M-RAN units", True)
             self.trail = gui.add_checkbox("Tool trail", True)
             self.sight = gui.add_checkbox(
-                "Line of sight", True,
+                "Line of sight",
+                True,
                 hint="camera to tool point: green when clear, red when blocked, the blockers in red",
             )
             self.viewpoint = gui.add_checkbox(
-                "Viewpoint field", True,
+                "Viewpoint field",
+                True,
                 hint="arrows toward where the camera would look from, by the learned viewpoint",
             )
 
@@ -128,8 +135,7 @@ class CameraFollowers:
         self._following: dict[int, bool] = {}
         self._checkboxes: dict[int, viser.GuiCheckboxHandle] = {}
 
-    def add_client(self, client: viser.ClientHandle, follow: bool = False, *,
-                   toggle: bool = True) -> None:
+    def add_client(self, client: viser.ClientHandle, follow: bool = False, *, toggle: bool = True) -> None:
         """Track ``client``, initially ``follow``; ``toggle`` gives it its own checkbox."""
         if toggle:
             checkbox = client.gui.add_checkbox(

@@ -77,9 +77,7 @@ class RateThread:
     def stats(self) -> ThreadStats:
         """Steps, CPU and wall time since the start or the last :meth:`reset_stats`."""
         with self._lock:
-            return ThreadStats(
-                self._steps, self._cpu, time.perf_counter() - self._reset_wall, self._errors
-            )
+            return ThreadStats(self._steps, self._cpu, time.perf_counter() - self._reset_wall, self._errors)
 
     def reset_stats(self) -> None:
         """Start the figures afresh (takes effect at the thread's next step)."""

@@ -35,7 +35,8 @@ def collision_mesh(link: yourdfpy.Link, pad: float = HIGHLIGHT_PAD_M) -> trimesh
             part = trimesh.creation.box(extents=np.asarray(geometry.box.size) + 2.0 * pad)
         elif geometry.cylinder is not None:
             part = trimesh.creation.cylinder(
-                radius=geometry.cylinder.radius + pad, height=geometry.cylinder.length + 2.0 * pad,
+                radius=geometry.cylinder.radius + pad,
+                height=geometry.cylinder.length + 2.0 * pad,
                 sections=CYLINDER_SECTIONS,
             )
         elif geometry.sphere is not None:

@@ -122,8 +122,14 @@ class SightLine:
         colour = BLOCKED_RGB if self.blocked else CLEAR_RGB
         if nodes.line is None:
             nodes.line = nodes.scene.add_cylinder(
-                f"{ROOT}/line", radius=self.radius, height=1.0, color=colour, radial_segments=12,
-                opacity=LINE_OPACITY, cast_shadow=False, receive_shadow=False,
+                f"{ROOT}/line",
+                radius=self.radius,
+                height=1.0,
+                color=colour,
+                radial_segments=12,
+                opacity=LINE_OPACITY,
+                cast_shadow=False,
+                receive_shadow=False,
             )
             nodes.segment = None
             self.sends += 1
@@ -144,9 +150,15 @@ class SightLine:
             if drawn is None:
                 mesh = self.shapes.meshes[name]
                 handle = nodes.scene.add_mesh_simple(
-                    f"{ROOT}/blockers/{name}", mesh.vertices, mesh.faces, color=BLOCKED_RGB,
-                    opacity=BLOCKER_OPACITY, cast_shadow=False, receive_shadow=False,
-                    wxyz=tf.SO3.from_matrix(pose[:3, :3]).wxyz, position=pose[:3, 3],
+                    f"{ROOT}/blockers/{name}",
+                    mesh.vertices,
+                    mesh.faces,
+                    color=BLOCKED_RGB,
+                    opacity=BLOCKER_OPACITY,
+                    cast_shadow=False,
+                    receive_shadow=False,
+                    wxyz=tf.SO3.from_matrix(pose[:3, :3]).wxyz,
+                    position=pose[:3, 3],
                 )
                 nodes.blockers[name] = (handle, pose)
                 self.sends += 1

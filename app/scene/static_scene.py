@@ -18,11 +18,16 @@ def add_static_scene(server: viser.ViserServer, description: CellDescription) ->
     add_structure(server, description.structure_urdf, description.structure_base)
     for name, location in description.locations.items():
         server.scene.add_icosphere(
-            f"/locations/{name}/marker", radius=0.015, color=LOCATION_RGB,
-            position=location.position, cast_shadow=False,
+            f"/locations/{name}/marker",
+            radius=0.015,
+            color=LOCATION_RGB,
+            position=location.position,
+            cast_shadow=False,
         )
         server.scene.add_label(
-            f"/locations/{name}/label", location.label, position=location.position,
+            f"/locations/{name}/label",
+            location.label,
+            position=location.position,
             anchor="bottom-left",
         )
 

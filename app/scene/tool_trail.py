@@ -73,8 +73,9 @@ class ToolTrail:
         segments = self.segments()[-self.capacity :]
         padded = np.empty((self.capacity, 2, 3), dtype=np.float32)  # what viser sends
         pad = self.capacity - segments.shape[0]
-        first = segments[0, 0] if segments.shape[0] else (
-            self._samples[-1][1] if self._samples else np.zeros(3))
+        first = (
+            segments[0, 0] if segments.shape[0] else (self._samples[-1][1] if self._samples else np.zeros(3))
+        )
         padded[:pad] = first
         padded[pad:] = segments
         if self._handle is None:

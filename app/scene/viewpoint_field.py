@@ -41,15 +41,15 @@ def unit_directions(azimuth: np.ndarray, elevation: np.ndarray) -> np.ndarray:
     return np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], axis=-1)
 
 
-def nominal_camera(camera_position: np.ndarray, target: np.ndarray,
-                   applied_offset: tuple[float, float]) -> np.ndarray:
+def nominal_camera(
+    camera_position: np.ndarray, target: np.ndarray, applied_offset: tuple[float, float]
+) -> np.ndarray:
     """Where the camera would be without the applied viewpoint offset (α, β) [rad]: its
     position turned back about ``target`` at the same distance [m, world]."""
     camera, target = np.asarray(camera_position, float), np.asarray(target, float)
     azimuth, elevation = direction_angles(camera, target)
     distance = float(np.linalg.norm(camera - target))
-    back = unit_directions(np.array(azimuth - applied_offset[0]),
-                           np.array(elevation - applied_offset[1]))
+    back = unit_directions(np.array(azimuth - applied_offset[0]), np.array(elevation - applied_offset[1]))
     return target + distance * back
 
 
@@ -65,9 +65,12 @@ class ViewpointSample:
     reference_camera: np.ndarray  # (3,) [m] the nominal camera position used
 
 
-def sample_viewpoint(points: np.ndarray, networks: PreferenceNetworks,
-                     reference_camera: np.ndarray,
-                     threshold: float = DRAW_THRESHOLD_RAD) -> ViewpointSample:
+def sample_viewpoint(
+    points: np.ndarray,
+    networks: PreferenceNetworks,
+    reference_camera: np.ndarray,
+    threshold: float = DRAW_THRESHOLD_RAD,
+) -> ViewpointSample:
     """The learned directions at ``points`` (N, 3) [m], against ``reference_camera``."""
     points = np.asarray(points, dtype=float).reshape(-1, 3)
     reference_camera = np.asarray(reference_camera, dtype=float).reshape(3)
@@ -83,8 +86,7 @@ def sample_viewpoint(points: np.ndarray, networks: PreferenceNetworks,
     towards /= np.maximum(np.linalg.norm(towards, axis=1, keepdims=True), 1e-9)
     az0 = np.arctan2(towards[:, 1], towards[:, 0])
     el0 = np.arcsin(np.clip(towards[:, 2], -1.0, 1.0))
-    learned = unit_directions(az0 + offsets[:, 0],
-                              np.clip(el0 + offsets[:, 1], -math.pi / 2, math.pi / 2))
+    learned = unit_directions(az0 + offsets[:, 0], np.clip(el0 + offsets[:, 1], -math.pi / 2, math.pi / 2))
     return ViewpointSample(points, offsets, towards, learned, peak, reference_camera)
 
 
@@ -108,8 +110,10 @@ def magnitude_colours(offsets: np.ndarray, limit: float) -> np.ndarray:
 def viewpoint_legend_html(limit: float | None) -> str:
     """The legend line: the colour bar from 0 to ``limit`` [rad] (None: nothing learned)."""
     if limit is None:
-        return ('<div style="font-size:0.8em;padding:0 0.5em">learned viewpoint: none '
-                "(no viewpoint offset above 1°)</div>")
+        return (
+            '<div style="font-size:0.8em;padding:0 0.5em">learned viewpoint: none '
+            "(no viewpoint offset above 1°)</div>"
+        )
     gradient = f"linear-gradient(to right, rgb{SMALL_RGB}, rgb{LARGE_RGB})"
     return (
         '<div style="font-size:0.8em;padding:0 0.5em">'

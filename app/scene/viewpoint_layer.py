@@ -66,8 +66,7 @@ def viewpoint_units(networks: PreferenceNetworks) -> tuple[np.ndarray, np.ndarra
     """Every unit's centres and widths (K, 3) [m] of the viewpoint networks, and the
     distinct centres (L, 3) [m] of the units with the largest |weight| (at most
     :data:`~app.scene.field_grid.MAX_UNITS_DRAWN` in all), where arrows start too."""
-    nets: list[MRAN] = [n for n in (networks.azimuth, networks.elevation)
-                        if n is not None and n.n_units]
+    nets: list[MRAN] = [n for n in (networks.azimuth, networks.elevation) if n is not None and n.n_units]
     every = [n.units() for n in nets]
     centres = np.vstack([np.reshape(u.centres, (-1, 3)) for u in every] or [np.zeros((0, 3))])
     widths = np.vstack([np.reshape(u.widths, (-1, 3)) for u in every] or [np.zeros((0, 3))])
@@ -90,8 +89,14 @@ class ViewpointPicture:
     legend: str  # html
 
     @classmethod
-    def compute(cls, region: FieldRegion, networks: PreferenceNetworks, key: ViewKey,
-                revision: int, reference_camera: np.ndarray) -> ViewpointPicture:
+    def compute(
+        cls,
+        region: FieldRegion,
+        networks: PreferenceNetworks,
+        key: ViewKey,
+        revision: int,
+        reference_camera: np.ndarray,
+    ) -> ViewpointPicture:
         """Evaluate the key's viewpoint networks (a copy at ``revision``) on the region's
         grid around their units, and at the centres of their largest units."""
         centres, widths, starts = viewpoint_units(networks)
@@ -100,14 +105,16 @@ class ViewpointPicture:
         sample = sample_viewpoint(points, networks, reference_camera)
         count = sample.points.shape[0]
         limit = offset_limit(sample.peak)
-        arrows = np.stack([sample.points, sample.points + ARROW_LENGTH_M * sample.directions],
-                          axis=1)
+        arrows = np.stack([sample.points, sample.points + ARROW_LENGTH_M * sample.directions], axis=1)
         legend = viewpoint_legend_html(limit if count else None)
         if count:
-            legend += (f'<div style="font-size:0.8em;padding:0 0.5em">{count} points, '
-                       f"largest turn {math.degrees(sample.peak):.1f}°</div>")
-        return cls(key, revision, grid, points, sample, arrows,
-                   magnitude_colours(sample.offsets, limit), legend)
+            legend += (
+                f'<div style="font-size:0.8em;padding:0 0.5em">{count} points, '
+                f"largest turn {math.degrees(sample.peak):.1f}°</div>"
+            )
+        return cls(
+            key, revision, grid, points, sample, arrows, magnitude_colours(sample.offsets, limit), legend
+        )
 
 
 class _ClientArrows:
@@ -123,9 +130,13 @@ class _ClientArrows:
     def draw(self, picture: ViewpointPicture) -> None:
         if picture.arrows.shape[0]:
             self.arrows = self.scene.add_arrows(
-                NODE, picture.arrows.astype(np.float32), picture.colours,
-                shaft_radius=SHAFT_RADIUS_M, head_radius=HEAD_RADIUS_M,
-                head_length=HEAD_LENGTH_M, visible=self.shown,
+                NODE,
+                picture.arrows.astype(np.float32),
+                picture.colours,
+                shaft_radius=SHAFT_RADIUS_M,
+                head_radius=HEAD_RADIUS_M,
+                head_length=HEAD_LENGTH_M,
+                visible=self.shown,
             )
         elif self.arrows is not None:
             self.arrows.remove()
@@ -167,9 +178,15 @@ class ViewpointLayer:
         nodes = self._clients.get(client_id)
         return (None, None) if nodes is None else (nodes.arrows, nodes.picture)
 
-    def update(self, client_id: int, key: ViewKey, revision: int,
-               networks: Callable[[], PreferenceNetworks],
-               reference_camera: Callable[[], np.ndarray], now: float) -> ViewpointPicture | None:
+    def update(
+        self,
+        client_id: int,
+        key: ViewKey,
+        revision: int,
+        networks: Callable[[], PreferenceNetworks],
+        reference_camera: Callable[[], np.ndarray],
+        now: float,
+    ) -> ViewpointPicture | None:
         """Draw ``key`` at ``revision`` for one browser, unless it shows that already or
         was redrawn less than ``interval_s`` ago. ``networks()`` gives the key's copy and
         ``reference_camera()`` the nominal camera position [m, world]; both are called only
@@ -179,8 +196,11 @@ class ViewpointLayer:
             return None
         if not redraw_due(nodes.picture, key, revision, nodes.drawn_at, now, self.interval_s):
             return nodes.picture
-        picture, computed = self._pictures.get(key, revision, lambda: ViewpointPicture.compute(
-            self.region, networks(), key, revision, reference_camera()))
+        picture, computed = self._pictures.get(
+            key,
+            revision,
+            lambda: ViewpointPicture.compute(self.region, networks(), key, revision, reference_camera()),
+        )
         if computed:
             self.redraws += 1
         nodes.draw(picture)

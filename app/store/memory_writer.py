@@ -89,16 +89,22 @@ def _network(record: MemoryRecord | None) -> PreferenceNetworks | None:
     try:
         return PreferenceNetworks.from_state(record.state)
     except MRANError as error:
-        log.error("the stored memory of %r for %r (revision %d) is unusable; its next revision "
-                  "starts afresh: %s", record.operator, record.tool, record.revision, error)
+        log.error(
+            "the stored memory of %r for %r (revision %d) is unusable; its next revision starts afresh: %s",
+            record.operator,
+            record.tool,
+            record.revision,
+            error,
+        )
         return None
 
 
 class MemoryWriter:
     """Commits what the control loop hands over, and reloads, in its own thread."""
 
-    def __init__(self, repository: Repository, memory: JournaledMemory, preset: str,
-                 queue_size: int = 1024) -> None:
+    def __init__(
+        self, repository: Repository, memory: JournaledMemory, preset: str, queue_size: int = 1024
+    ) -> None:
         self.repository = repository
         self.memory = memory
         self.preset = preset
@@ -125,8 +131,12 @@ class MemoryWriter:
         it is full, read together: a reload installs a network and reports its revision
         in one step, so a state never shows one without the other."""
         with self._lock:
-            return (self.memory.n_units(operator, tool), self.memory.revision(operator, tool),
-                    self._committed.get((operator, tool), 0), self.memory.is_full(operator, tool))
+            return (
+                self.memory.n_units(operator, tool),
+                self.memory.revision(operator, tool),
+                self._committed.get((operator, tool), 0),
+                self.memory.is_full(operator, tool),
+            )
 
     def set_committed(self, operator: str, tool: str, revision: int) -> None:
         """Report ``revision`` as the committed one (a revision committed elsewhere)."""
@@ -137,7 +147,8 @@ class MemoryWriter:
         """Before :meth:`start`: the live memory holds the stored ``revision`` of the key
         (loaded at start-up)."""
         self._keys[(operator, tool)] = _KeyState(
-            revision=revision, included=self.memory.revision(operator, tool))
+            revision=revision, included=self.memory.revision(operator, tool)
+        )
         self.set_committed(operator, tool, revision)
 
     def request_reload(self, operator: str, tool: str) -> Future:
@@ -196,8 +207,7 @@ class MemoryWriter:
                 if state.pending and (key in commits or retry):
                     self._commit(key)
             if retry and not stopping:  # reloads the database refused: once more
-                reloads += [ReloadRequest(*key) for key, state in self._keys.items()
-                            if state.reload_failed]
+                reloads += [ReloadRequest(*key) for key, state in self._keys.items() if state.reload_failed]
             for request in reloads:
                 self._reload(request)
             if stopping and self.requests.empty():
@@ -228,21 +238,33 @@ class MemoryWriter:
                 if base is None:
                     base = self.memory.new_network()
                 for c in corrections:
-                    base.learn_error(c.position, c.zoom_error, azimuth=c.azimuth_error,
-                                     elevation=c.elevation_error)
+                    base.learn_error(
+                        c.position, c.zoom_error, azimuth=c.azimuth_error, elevation=c.elevation_error
+                    )
                 revision = stored + len(corrections)
-                logged = [dataclasses.replace(c, memory_revision=stored + i)
-                          for i, c in enumerate(corrections, start=1)]
+                logged = [
+                    dataclasses.replace(c, memory_revision=stored + i)
+                    for i, c in enumerate(corrections, start=1)
+                ]
                 network = base.to_state()
                 self.repository.save_memory(
-                    MemoryRecord(operator, tool, revision, base.n_units, base.zoom.params(), network,
-                                 self.preset, datetime.now(UTC)),
-                    logged, expected_revision=stored)
+                    MemoryRecord(
+                        operator,
+                        tool,
+                        revision,
+                        base.n_units,
+                        base.zoom.params(),
+                        network,
+                        self.preset,
+                        datetime.now(UTC),
+                    ),
+                    logged,
+                    expected_revision=stored,
+                )
             except MemoryConflictError:
                 continue  # another cell committed since: merge onto its revision
             except StoreError as error:  # the operator or the tool is gone: nothing to keep
-                log.error("dropping %d corrections of %s for %s: %s", len(corrections), operator,
-                          tool, error)
+                log.error("dropping %d corrections of %s for %s: %s", len(corrections), operator, tool, error)
                 state.pending = []
                 self.memory.drop_journal(operator, tool, corrections[-1].memory_revision)
                 return
@@ -259,8 +281,13 @@ class MemoryWriter:
             # Merged: the revision is reported with the merged network's install (or by the
             # reload after it), never before the live memory holds it.
             self.merges += 1
-            log.info("merged %d corrections of %s for %s onto another cell's revision %d",
-                     len(corrections), operator, tool, stored)
+            log.info(
+                "merged %d corrections of %s for %s onto another cell's revision %d",
+                len(corrections),
+                operator,
+                tool,
+                stored,
+            )
             state.live_behind = True
             try:
                 self._move_live(key)
@@ -269,8 +296,11 @@ class MemoryWriter:
                 self.request_reload(operator, tool)
             self.memory.drop_journal(operator, tool, state.included)
             return
-        self._failed(f"the memory of {operator} for {tool} changed {CONFLICT_ATTEMPTS} times "
-                     "in a row while committing", exc_info=False)
+        self._failed(
+            f"the memory of {operator} for {tool} changed {CONFLICT_ATTEMPTS} times "
+            "in a row while committing",
+            exc_info=False,
+        )
 
     def _failed(self, message: str, *, exc_info: bool = True) -> None:
         self.failures += 1
@@ -295,8 +325,12 @@ class MemoryWriter:
             else:
                 self.set_committed(*key, state.revision)
         except Exception as error:
-            log.warning("could not load the memory of %s for %s (tried again in %.0f s): %s",
-                        *key, RETRY_INTERVAL, error)
+            log.warning(
+                "could not load the memory of %s for %s (tried again in %.0f s): %s",
+                *key,
+                RETRY_INTERVAL,
+                error,
+            )
             state.reload_failed = True
             self._retry_at = time.monotonic() + RETRY_INTERVAL
             request.done.set_exception(error)
@@ -313,6 +347,7 @@ class MemoryWriter:
             net = net or self.memory.new_network()
             entry.replay(net)
             through = entry.revision
+
         def install() -> None:  # the network and its revision at once (see :meth:`facts`)
             with self._lock:
                 self.memory.install(*key, net, through)
@@ -325,8 +360,12 @@ class MemoryWriter:
         """At stop: say what could not be committed (it was never reported committed)."""
         for (operator, tool), state in self._keys.items():
             if state.pending:
-                log.error("stopping with %d corrections of %s for %s not committed",
-                          len(state.pending), operator, tool)
+                log.error(
+                    "stopping with %d corrections of %s for %s not committed",
+                    len(state.pending),
+                    operator,
+                    tool,
+                )
         with self._lock:
             left, self._overflow = self._overflow, []
         for request in left:

@@ -32,8 +32,7 @@ class MemoryConflictError(StoreError):
     """A memory write made from a revision that is no longer the stored one."""
 
     def __init__(self, operator: str, tool: str, expected: int, stored: int) -> None:
-        super().__init__(f"the memory of {operator} for {tool} is at revision {stored}, "
-                         f"not {expected}")
+        super().__init__(f"the memory of {operator} for {tool} is at revision {stored}, not {expected}")
         self.expected = expected
         self.stored = stored  # the revision in the database when the write was refused
 
@@ -158,8 +157,14 @@ class Repository:
         with self._session() as session:
             operator_id = self._operator_id(session, name)
             now = _now()
-            session.add(LoginSession(token_sha256=token_digest(token), operator_id=operator_id,
-                                     created_at=now, expires_at=now + lifetime))
+            session.add(
+                LoginSession(
+                    token_sha256=token_digest(token),
+                    operator_id=operator_id,
+                    created_at=now,
+                    expires_at=now + lifetime,
+                )
+            )
             session.commit()
 
     def session_operator(self, token: str) -> OperatorRecord | None:
@@ -186,8 +191,14 @@ class Repository:
         with self._session() as session:
             operator_id = self._operator_id(session, name)
             now = _now()
-            session.add(LoginLink(token_sha256=token_digest(token), operator_id=operator_id,
-                                  created_at=now, expires_at=now + lifetime))
+            session.add(
+                LoginLink(
+                    token_sha256=token_digest(token),
+                    operator_id=operator_id,
+                    created_at=now,
+                    expires_at=now + lifetime,
+                )
+            )
             session.commit()
 
     def use_login_link(self, token: str) -> OperatorRecord | None:
@@ -206,8 +217,9 @@ class Repository:
             ).first()
             if found is None:
                 return None
-            deleted = cast(CursorResult, session.execute(
-                delete(LoginLink).where(LoginLink.token_sha256 == digest)))
+            deleted = cast(
+                CursorResult, session.execute(delete(LoginLink).where(LoginLink.token_sha256 == digest))
+            )
             session.commit()
             if deleted.rowcount != 1 or _aware(found[0]) < _now():
                 return None
@@ -259,19 +271,33 @@ class Repository:
             raise StoreError(f"revision {record.revision} does not follow {expected_revision}")
         with self._session() as session:
             operator_id, tool_id = self._ids(session, record.operator, record.tool)
-            values = {"revision": record.revision, "units": record.units,
-                      "parameters": record.parameters, "state": record.state,
-                      "preset": record.preset, "updated_at": record.updated_at}
-            written = cast(CursorResult, session.execute(
-                update(Memory)
-                .where(Memory.operator_id == operator_id, Memory.tool_id == tool_id,
-                       Memory.revision == expected_revision)
-                .values(**values)
-                .execution_options(synchronize_session=False)
-            )).rowcount
+            values = {
+                "revision": record.revision,
+                "units": record.units,
+                "parameters": record.parameters,
+                "state": record.state,
+                "preset": record.preset,
+                "updated_at": record.updated_at,
+            }
+            written = cast(
+                CursorResult,
+                session.execute(
+                    update(Memory)
+                    .where(
+                        Memory.operator_id == operator_id,
+                        Memory.tool_id == tool_id,
+                        Memory.revision == expected_revision,
+                    )
+                    .values(**values)
+                    .execution_options(synchronize_session=False)
+                ),
+            ).rowcount
             if written != 1:
-                stored = session.scalar(select(Memory.revision).where(
-                    Memory.operator_id == operator_id, Memory.tool_id == tool_id))
+                stored = session.scalar(
+                    select(Memory.revision).where(
+                        Memory.operator_id == operator_id, Memory.tool_id == tool_id
+                    )
+                )
                 if stored is not None or expected_revision != 0:
                     session.rollback()
                     raise MemoryConflictError(record.operator, record.tool, expected_revision, stored or 0)
@@ -280,19 +306,38 @@ class Repository:
                     session.flush()  # a cell that inserted the same key first wins
                 except IntegrityError:
                     session.rollback()
-                    raise MemoryConflictError(record.operator, record.tool, 0,
-                                         self.memory_revision(record.operator, record.tool)) from None
+                    raise MemoryConflictError(
+                        record.operator, record.tool, 0, self.memory_revision(record.operator, record.tool)
+                    ) from None
             for c in corrections:
                 c_operator, c_tool = self._ids(session, c.operator, c.tool)
-                session.add(Correction(
-                    time=c.time, operator_id=c_operator, tool_id=c_tool, x=c.position[0],
-                    y=c.position[1], z=c.position[2], joystick=c.joystick, error=c.error,
-                    memory_revision=c.memory_revision, azimuth_error=c.azimuth_error,
-                    elevation_error=c.elevation_error))
+                session.add(
+                    Correction(
+                        time=c.time,
+                        operator_id=c_operator,
+                        tool_id=c_tool,
+                        x=c.position[0],
+                        y=c.position[1],
+                        z=c.position[2],
+                        joystick=c.joystick,
+                        error=c.error,
+                        memory_revision=c.memory_revision,
+                        azimuth_error=c.azimuth_error,
+                        elevation_error=c.elevation_error,
+                    )
+                )
             session.commit()
 
-    def replace_memory(self, operator: str, tool: str, *, state: dict[str, Any], units: int,
-                       parameters: dict[str, Any], preset: str | None) -> MemoryRecord:
+    def replace_memory(
+        self,
+        operator: str,
+        tool: str,
+        *,
+        state: dict[str, Any],
+        units: int,
+        parameters: dict[str, Any],
+        preset: str | None,
+    ) -> MemoryRecord:
         """Store ``state`` as the next revision of the memory, whatever the stored one is (an
         import; ``state`` ``{}`` forgets): compare-and-swap, retried while other cells write.
 
@@ -301,8 +346,7 @@ class Repository:
         """
         for _ in range(REPLACE_ATTEMPTS):
             expected = self.memory_revision(operator, tool)
-            record = MemoryRecord(operator, tool, expected + 1, units, parameters, state, preset,
-                                  _now())
+            record = MemoryRecord(operator, tool, expected + 1, units, parameters, state, preset, _now())
             try:
                 self.save_memory(record, expected_revision=expected)
             except MemoryConflictError:
@@ -321,8 +365,14 @@ class Repository:
         """The stored revision of the memory (0: none stored), without reading its state."""
         with self._session() as session:
             operator_id, tool_id = self._ids(session, operator, tool)
-            return session.scalar(select(Memory.revision).where(
-                Memory.operator_id == operator_id, Memory.tool_id == tool_id)) or 0
+            return (
+                session.scalar(
+                    select(Memory.revision).where(
+                        Memory.operator_id == operator_id, Memory.tool_id == tool_id
+                    )
+                )
+                or 0
+            )
 
     def memory(self, operator: str, tool: str) -> MemoryRecord | None:
         """The stored memory of ``operator`` for ``tool``."""
@@ -333,19 +383,23 @@ class Repository:
         """``(operator, tool, revision, units)`` of every stored memory, without reading or
         decoding the networks themselves (what a watcher of revisions needs)."""
         with self._session() as session:
-            query = (select(Operator.name, Tool.name, Memory.revision, Memory.units)
-                     .join(Operator, Operator.id == Memory.operator_id)
-                     .join(Tool, Tool.id == Memory.tool_id)
-                     .order_by(Operator.name, Tool.name))
+            query = (
+                select(Operator.name, Tool.name, Memory.revision, Memory.units)
+                .join(Operator, Operator.id == Memory.operator_id)
+                .join(Tool, Tool.id == Memory.tool_id)
+                .order_by(Operator.name, Tool.name)
+            )
             return [(o, t, revision, units) for o, t, revision, units in session.execute(query)]
 
     def memories(self, *, operator: str | None = None, tool: str | None = None) -> list[MemoryRecord]:
         """Stored memories, optionally of one operator and/or one tool."""
         with self._session() as session:
-            query = (select(Memory, Operator.name, Tool.name)
-                     .join(Operator, Operator.id == Memory.operator_id)
-                     .join(Tool, Tool.id == Memory.tool_id)
-                     .order_by(Operator.name, Tool.name))
+            query = (
+                select(Memory, Operator.name, Tool.name)
+                .join(Operator, Operator.id == Memory.operator_id)
+                .join(Tool, Tool.id == Memory.tool_id)
+                .order_by(Operator.name, Tool.name)
+            )
             if operator is not None:
                 query = query.where(Operator.name == operator)
             if tool is not None:
@@ -359,18 +413,29 @@ class Repository:
     def corrections(self, *, operator: str | None, offset: int, limit: int) -> tuple[int, list[dict]]:
         """A page of the correction log (newest first) and the total count."""
         with self._session() as session:
-            query = (select(Correction, Operator.name, Tool.name)
-                     .join(Operator, Operator.id == Correction.operator_id)
-                     .join(Tool, Tool.id == Correction.tool_id))
+            query = (
+                select(Correction, Operator.name, Tool.name)
+                .join(Operator, Operator.id == Correction.operator_id)
+                .join(Tool, Tool.id == Correction.tool_id)
+            )
             count = select(func.count(Correction.id)).join(Operator, Operator.id == Correction.operator_id)
             if operator is not None:
                 query = query.where(Operator.name == operator)
                 count = count.where(Operator.name == operator)
             rows = session.execute(query.order_by(Correction.id.desc()).offset(offset).limit(limit))
             page = [
-                {"id": c.id, "time": c.time, "operator": o, "tool": t, "position": [c.x, c.y, c.z],
-                 "joystick": c.joystick, "error": c.error, "memory_revision": c.memory_revision,
-                 "azimuth_error": c.azimuth_error, "elevation_error": c.elevation_error}
+                {
+                    "id": c.id,
+                    "time": c.time,
+                    "operator": o,
+                    "tool": t,
+                    "position": [c.x, c.y, c.z],
+                    "joystick": c.joystick,
+                    "error": c.error,
+                    "memory_revision": c.memory_revision,
+                    "azimuth_error": c.azimuth_error,
+                    "elevation_error": c.elevation_error,
+                }
                 for c, o, t in rows
             ]
             return session.scalar(count) or 0, page

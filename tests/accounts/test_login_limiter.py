@@ -25,8 +25,9 @@ def clock() -> Clock:
     return Clock()
 
 
-def _fail(limiter: LoginLimiter, name: str = "admin", address: str = "203.0.113.9",
-          device: str | None = None) -> float:
+def _fail(
+    limiter: LoginLimiter, name: str = "admin", address: str = "203.0.113.9", device: str | None = None
+) -> float:
     """One wrong password (if allowed): returns the wait, 0 if it was tried."""
     return limiter.attempt(name, address, device)
 

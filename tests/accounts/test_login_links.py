@@ -88,15 +88,26 @@ def test_the_migration_moves_pending_links_and_back(tmp_path):
     now = datetime.now(UTC)
     engine = make_engine(url)
     with engine.begin() as connection:
-        connection.execute(sa.text(
-            "INSERT INTO operators (id, name, password_hash, role, created_at) "
-            "VALUES (1, 'ada', 'hash', 'admin', :now)"), {"now": now})
+        connection.execute(
+            sa.text(
+                "INSERT INTO operators (id, name, password_hash, role, created_at) "
+                "VALUES (1, 'ada', 'hash', 'admin', :now)"
+            ),
+            {"now": now},
+        )
         for token, one_time in ((link, True), (session, False)):
-            connection.execute(sa.text(
-                "INSERT INTO sessions (token_sha256, operator_id, created_at, expires_at, one_time) "
-                "VALUES (:digest, 1, :now, :later, :one_time)"),
-                {"digest": token_digest(token), "now": now, "later": now + timedelta(hours=1),
-                 "one_time": one_time})
+            connection.execute(
+                sa.text(
+                    "INSERT INTO sessions (token_sha256, operator_id, created_at, expires_at, one_time) "
+                    "VALUES (:digest, 1, :now, :later, :one_time)"
+                ),
+                {
+                    "digest": token_digest(token),
+                    "now": now,
+                    "later": now + timedelta(hours=1),
+                    "one_time": one_time,
+                },
+            )
     engine.dispose()
     upgrade(url)
     repository = Repository(make_engine(url))
@@ -108,11 +119,14 @@ def test_the_migration_moves_pending_links_and_back(tmp_path):
     downgrade(url, "0002")
     engine = make_engine(url)
     with engine.connect() as connection:
-        rows = connection.execute(sa.text(
-            "SELECT token_sha256, one_time FROM sessions ORDER BY one_time")).all()
+        rows = connection.execute(
+            sa.text("SELECT token_sha256, one_time FROM sessions ORDER BY one_time")
+        ).all()
     engine.dispose()
     assert [(digest, bool(flag)) for digest, flag in rows] == [
-        (token_digest(session), False), (token_digest(link), True)]
+        (token_digest(session), False),
+        (token_digest(link), True),
+    ]
     upgrade(url)
     repository = Repository(make_engine(url))
     assert repository.use_login_link(link).name == "ada", "the pending link survived both ways"

@@ -15,8 +15,20 @@ from app.settings import Settings
 from app.store.database import make_engine, sqlite_url, upgrade
 
 PASSWORD = "test-admin-password"
-BAD_NAMES = ["", "admin\u200b", "\u202eadmin", "a/b", "x" * 300, "x" * 65, "admin\n", "..", ".",
-             "-x", "adm in", "ädmin"]
+BAD_NAMES = [
+    "",
+    "admin\u200b",
+    "\u202eadmin",
+    "a/b",
+    "x" * 300,
+    "x" * 65,
+    "admin\n",
+    "..",
+    ".",
+    "-x",
+    "adm in",
+    "ädmin",
+]
 GOOD_NAMES = ["bob", "a", "x" * 64, "ada.lovelace", "op_7-b", "7"]
 
 
@@ -49,15 +61,19 @@ def test_the_cli_accepts_what_the_api_accepts(tmp_path, monkeypatch, name):
 
 def test_the_api_uses_the_same_rule(tmp_path):
     with TestClient(create_app(Settings(data_dir=tmp_path, admin_password=PASSWORD))) as client:
-        headers = {"Authorization": "Bearer " + client.post(
-            "/api/login", json={"name": "admin", "password": PASSWORD}).json()["token"]}
+        headers = {
+            "Authorization": "Bearer "
+            + client.post("/api/login", json={"name": "admin", "password": PASSWORD}).json()["token"]
+        }
         for name in BAD_NAMES:
-            answer = client.post("/api/operators", headers=headers,
-                                 json={"name": name, "password": "a-long-password"})
+            answer = client.post(
+                "/api/operators", headers=headers, json={"name": name, "password": "a-long-password"}
+            )
             assert answer.status_code == 422, name
         for name in GOOD_NAMES:
-            answer = client.post("/api/operators", headers=headers,
-                                 json={"name": name, "password": "a-long-password"})
+            answer = client.post(
+                "/api/operators", headers=headers, json={"name": name, "password": "a-long-password"}
+            )
             assert answer.status_code == 201, (name, answer.text)
 
 
@@ -68,9 +84,13 @@ def test_a_bad_stored_name_does_not_stop_the_service(tmp_path, monkeypatch):
     engine = make_engine(url)
     with engine.begin() as connection:
         for name in ("", "zed"):
-            connection.execute(sa.text(
-                "INSERT INTO operators (name, password_hash, role, created_at) "
-                "VALUES (:name, 'hash', 'operator', :now)"), {"name": name, "now": datetime.now(UTC)})
+            connection.execute(
+                sa.text(
+                    "INSERT INTO operators (name, password_hash, role, created_at) "
+                    "VALUES (:name, 'hash', 'operator', :now)"
+                ),
+                {"name": name, "now": datetime.now(UTC)},
+            )
     engine.dispose()
     with TestClient(create_app(Settings(data_dir=tmp_path))) as client:
         assert client.get("/api/health").json()["loop_running"] is True

@@ -36,6 +36,13 @@ def network_with_units(count: int, seed: int = 4) -> MRAN:
 def memory_document(operator: str, tool: str, net: MRAN, revision: int = 1) -> dict:
     """An export document for ``net``."""
     state = net.to_state()
-    return {"format": MEMORY_FORMAT, "version": 1, "operator": operator, "tool": tool,
-            "revision": revision, "units": net.n_units, "parameters": state["params"],
-            "network": state}
+    return {
+        "format": MEMORY_FORMAT,
+        "version": 1,
+        "operator": operator,
+        "tool": tool,
+        "revision": revision,
+        "units": net.n_units,
+        "parameters": state["params"],
+        "network": state,
+    }

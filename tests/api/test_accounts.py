@@ -10,12 +10,22 @@ from app.main import create_app
 from app.settings import Settings
 
 PROTECTED = [
-    ("get", "/api/state"), ("get", "/api/tools"), ("get", "/api/session"),
-    ("put", "/api/session"), ("post", "/api/estop"), ("post", "/api/estop/reset"),
-    ("get", "/api/operators"), ("post", "/api/operators"), ("get", "/api/preferences"),
-    ("get", "/api/preferences/admin/gripper"), ("put", "/api/preferences/admin/gripper"),
-    ("delete", "/api/preferences/admin/gripper"), ("get", "/api/corrections"),
-    ("get", "/api/me"), ("post", "/api/logout"), ("get", "/api/diagnostics/loop"),
+    ("get", "/api/state"),
+    ("get", "/api/tools"),
+    ("get", "/api/session"),
+    ("put", "/api/session"),
+    ("post", "/api/estop"),
+    ("post", "/api/estop/reset"),
+    ("get", "/api/operators"),
+    ("post", "/api/operators"),
+    ("get", "/api/preferences"),
+    ("get", "/api/preferences/admin/gripper"),
+    ("put", "/api/preferences/admin/gripper"),
+    ("delete", "/api/preferences/admin/gripper"),
+    ("get", "/api/corrections"),
+    ("get", "/api/me"),
+    ("post", "/api/logout"),
+    ("get", "/api/diagnostics/loop"),
 ]
 
 
@@ -72,9 +82,16 @@ def test_logout_ends_the_token(app_client):
     assert app_client.get("/api/me", headers=bearer(token)).status_code == 401
 
 
-@pytest.mark.parametrize("body", [{"name": "admin"}, {"name": "", "password": "x"},
-                                  {"name": "admin", "password": 5}, [], {"name": "a" * 65,
-                                                                        "password": "x"}])
+@pytest.mark.parametrize(
+    "body",
+    [
+        {"name": "admin"},
+        {"name": "", "password": "x"},
+        {"name": "admin", "password": 5},
+        [],
+        {"name": "a" * 65, "password": "x"},
+    ],
+)
 def test_malformed_login_is_422(app_client, body):
     assert app_client.post("/api/login", json=body).status_code == 422
 
@@ -96,8 +113,9 @@ def test_first_start_with_a_password_says_so_and_a_second_start_says_nothing(tmp
     settings = Settings(data_dir=tmp_path, admin_password="chosen-before-the-first-start")
     with TestClient(create_app(settings)) as client:
         assert client.app.state.service.login_link is None
-        assert "account 'admin' was created with the password of LCP_ADMIN_PASSWORD" \
-            in capsys.readouterr().out
+        assert (
+            "account 'admin' was created with the password of LCP_ADMIN_PASSWORD" in capsys.readouterr().out
+        )
     with TestClient(create_app(settings)):
         assert "account 'admin'" not in capsys.readouterr().out
 
@@ -115,12 +133,15 @@ def test_admin_creates_operators_and_operators_see_only_themselves(app_client):
     assert refused.status_code == 403
 
 
-@pytest.mark.parametrize("body", [
-    {"name": "x y", "password": "long-enough"},
-    {"name": "carol", "password": "short"},
-    {"name": "carol", "password": "long-enough", "role": "root"},
-    {"name": "carol", "password": "long-enough", "extra": True},
-])
+@pytest.mark.parametrize(
+    "body",
+    [
+        {"name": "x y", "password": "long-enough"},
+        {"name": "carol", "password": "short"},
+        {"name": "carol", "password": "long-enough", "role": "root"},
+        {"name": "carol", "password": "long-enough", "extra": True},
+    ],
+)
 def test_bad_operator_bodies_are_422_and_create_nothing(app_client, body):
     login(app_client)
     assert app_client.post("/api/operators", json=body).status_code == 422

@@ -14,8 +14,10 @@ def test_pitch_and_yaw_turn_the_tool_about_its_point_and_the_state_shows_sight_a
     client = ConsoleSocket(server.ws, token=server.login())
     try:
         start = arm(client)
-        assert start["links"] == {"fr": {**start["links"]["fr"], "driver": "sim", "connected": True},
-                                  "gr": {**start["links"]["gr"], "driver": "sim", "connected": True}}
+        assert start["links"] == {
+            "fr": {**start["links"]["fr"], "driver": "sim", "connected": True},
+            "gr": {**start["links"]["gr"], "driver": "sim", "connected": True},
+        }
         sight = start["visibility"]
         assert sight["visible"] is True and sight["blockers"] == []
         assert sight["clearance_m"] > 0.0 and 0.0 < sight["share_last_minute"] <= 1.0

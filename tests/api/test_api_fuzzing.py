@@ -46,10 +46,13 @@ def test_no_request_gets_a_server_error(case, running_app):
 
 #: Routes that answered 500 to numbers JSON has no words for (issue 16): NaN and infinity
 #: (Python's JSON parser takes them), 1e400 and an integer of 401 digits.
-ROUTES_THAT_GAVE_500 = [("/api/session", "PUT"), ("/api/login", "POST"),
-                        ("/api/preferences/{operator}/{tool}", "PUT"), ("/api/operators", "POST")]
-NUMBERS_JSON_CANNOT_SAY = ["NaN", "Infinity", "-Infinity", "1e400", "-1e400", str(10**400),
-                           str(-(10**400))]
+ROUTES_THAT_GAVE_500 = [
+    ("/api/session", "PUT"),
+    ("/api/login", "POST"),
+    ("/api/preferences/{operator}/{tool}", "PUT"),
+    ("/api/operators", "POST"),
+]
+NUMBERS_JSON_CANNOT_SAY = ["NaN", "Infinity", "-Infinity", "1e400", "-1e400", str(10**400), str(-(10**400))]
 _SPLICE = "__spliced_number__"
 
 
@@ -81,8 +84,7 @@ def _spliced(body, path, number: str) -> str:
 def test_no_number_json_cannot_say_gets_a_server_error(api_schema, running_app, path, method):
     strategy = api_schema[path][method].as_strategy()
     client = TestClient(running_app)  # the module's service is already running
-    headers = {"Authorization": f"Bearer {running_app.state.fuzz_token}",
-               "content-type": "application/json"}
+    headers = {"Authorization": f"Bearer {running_app.state.fuzz_token}", "content-type": "application/json"}
 
     @given(case=strategy, data=st.data())
     @settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck))
@@ -92,8 +94,9 @@ def test_no_number_json_cannot_say_gets_a_server_error(api_schema, running_app, 
         number = data.draw(st.sampled_from(NUMBERS_JSON_CANNOT_SAY))
         text = _spliced(body, where, number)
         response = client.request(method, case.formatted_path, content=text, headers=headers)
-        assert response.status_code < 500, f"{method} {case.formatted_path} {text[:200]}: " \
-                                           f"{response.text[:300]}"
+        assert response.status_code < 500, (
+            f"{method} {case.formatted_path} {text[:200]}: {response.text[:300]}"
+        )
         assert response.status_code not in (200, 201), "a number out of range was accepted"
 
     check()

@@ -31,8 +31,11 @@ MAX_FRAMES = 10_000  # frames read while waiting for a close, before the test gi
 @pytest.fixture(scope="module")
 def client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
     """The app on its own data folder, without a cookie jar of its own in use."""
-    settings = Settings(data_dir=tmp_path_factory.mktemp("authentication"),
-                        admin_password=ADMIN_PASSWORD, control_process=False)
+    settings = Settings(
+        data_dir=tmp_path_factory.mktemp("authentication"),
+        admin_password=ADMIN_PASSWORD,
+        control_process=False,
+    )
     with TestClient(create_app(settings)) as test_client:
         yield test_client
 
@@ -88,10 +91,12 @@ def _refused_http(answer) -> None:
     assert answer.headers["www-authenticate"] == "Bearer"
 
 
-def _refused_websocket(client: TestClient, path: str, headers: dict[str, str],
-                       subprotocols: list[str] | None = None) -> WebSocketDisconnect:
-    with pytest.raises(WebSocketDisconnect) as refused, client.websocket_connect(
-        path, headers=headers, subprotocols=subprotocols
+def _refused_websocket(
+    client: TestClient, path: str, headers: dict[str, str], subprotocols: list[str] | None = None
+) -> WebSocketDisconnect:
+    with (
+        pytest.raises(WebSocketDisconnect) as refused,
+        client.websocket_connect(path, headers=headers, subprotocols=subprotocols),
     ):
         pass
     assert refused.value.code == 1008
@@ -120,8 +125,7 @@ def test_the_scene_page_refuses(client, kind, carrier):
 
 @pytest.mark.parametrize(("kind", "carrier"), _refused_credentials())
 def test_the_scene_websocket_refuses(client, kind, carrier):
-    refused = _refused_websocket(client, "/scene", _headers(client, kind, carrier),
-                                 [VISER_SUBPROTOCOL])
+    refused = _refused_websocket(client, "/scene", _headers(client, kind, carrier), [VISER_SUBPROTOCOL])
     assert refused.reason == "log in first"
 
 
@@ -135,8 +139,7 @@ def test_logout_refuses_and_login_status_says_logged_out(client, kind):
 
 @pytest.mark.parametrize(("path", "subprotocols"), [("/ws", None), ("/scene", [VISER_SUBPROTOCOL])])
 @pytest.mark.parametrize("with_token", [False, True])
-def test_a_foreign_origin_is_refused_before_the_session_is_looked_at(client, path, subprotocols,
-                                                                    with_token):
+def test_a_foreign_origin_is_refused_before_the_session_is_looked_at(client, path, subprotocols, with_token):
     headers = {"Origin": "https://evil.example"}
     if with_token:
         headers |= bearer(_fresh_token(client))
@@ -174,8 +177,7 @@ def test_the_scene_page_accepts_a_valid_session(client, carrier):
 @pytest.mark.parametrize("carrier", list(CARRIERS))
 def test_the_scene_websocket_accepts_a_valid_session(client, carrier):
     headers = CARRIERS[carrier](_fresh_token(client))
-    with client.websocket_connect("/scene", headers=headers,
-                                  subprotocols=[VISER_SUBPROTOCOL]) as socket:
+    with client.websocket_connect("/scene", headers=headers, subprotocols=[VISER_SUBPROTOCOL]) as socket:
         assert socket.accepted_subprotocol == VISER_SUBPROTOCOL
         frame = socket.receive_bytes()  # viser's scene, relayed
         assert len(frame) > 16
@@ -221,8 +223,9 @@ def test_an_open_console_websocket_closes_once_its_session_ends(client):
 
 def test_an_open_scene_websocket_closes_once_its_session_ends(client):
     token = _fresh_token(client)
-    with client.websocket_connect("/scene", headers=_cookie(token),
-                                  subprotocols=[VISER_SUBPROTOCOL]) as socket:
+    with client.websocket_connect(
+        "/scene", headers=_cookie(token), subprotocols=[VISER_SUBPROTOCOL]
+    ) as socket:
         socket.receive_bytes()
         client.app.state.service.repository.end_session(token)  # a logout elsewhere
         closed = _closed(socket.receive_bytes)
@@ -252,8 +255,9 @@ def test_no_session_lookup_runs_on_the_event_loop(client, monkeypatch):
     assert client.get("/scene/", headers=_cookie(token)).status_code == 200
     with client.websocket_connect("/ws", headers=bearer(token)) as socket:
         socket.receive_json()
-    with client.websocket_connect("/scene", headers=bearer(token),
-                                  subprotocols=[VISER_SUBPROTOCOL]) as socket:
+    with client.websocket_connect(
+        "/scene", headers=bearer(token), subprotocols=[VISER_SUBPROTOCOL]
+    ) as socket:
         socket.receive_bytes()
     _refused_websocket(client, "/ws", bearer("not-a-session-token"))
     assert len(on_the_loop) >= 5, "every way in looked the session up"

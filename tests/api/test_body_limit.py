@@ -32,20 +32,25 @@ def served(tmp_path_factory) -> Iterator[ServerProcess]:
 @pytest.fixture
 def admin(served) -> httpx.Client:
     """A client of the served app, logged in as the admin."""
-    with httpx.Client(base_url=served.http, timeout=30.0,
-                      headers={"Authorization": f"Bearer {served.login()}"}) as client:
+    with httpx.Client(
+        base_url=served.http, timeout=30.0, headers={"Authorization": f"Bearer {served.login()}"}
+    ) as client:
         yield client
 
 
 def _chunks(body: bytes) -> Iterator[bytes]:
     """``body`` in pieces; httpx sends a generator body with ``Transfer-Encoding: chunked``."""
     for start in range(0, len(body), CHUNK_BYTES):
-        yield body[start:start + CHUNK_BYTES]
+        yield body[start : start + CHUNK_BYTES]
 
 
 def _import_chunked(client: httpx.Client, body: bytes) -> httpx.Response:
-    request = client.build_request("PUT", f"/api/preferences/admin/{TOOL}", content=_chunks(body),
-                                   headers={"content-type": "application/json"})
+    request = client.build_request(
+        "PUT",
+        f"/api/preferences/admin/{TOOL}",
+        content=_chunks(body),
+        headers={"content-type": "application/json"},
+    )
     assert request.headers["transfer-encoding"] == "chunked"
     assert "content-length" not in request.headers
     return client.send(request)
@@ -83,9 +88,11 @@ def test_an_oversized_chunked_import_is_413_and_changes_nothing(admin):
 def test_an_oversized_declared_body_is_413_with_the_same_detail(admin):
     before = admin.get(f"/api/preferences/admin/{TOOL}")
     body = b"{" + b" " * (MAX_BODY_BYTES + 1) + b"}"
-    answer = admin.put(f"/api/preferences/admin/{TOOL}", content=body,
-                       headers={"content-type": "application/json"})
+    answer = admin.put(
+        f"/api/preferences/admin/{TOOL}", content=body, headers={"content-type": "application/json"}
+    )
     assert answer.status_code == 413 and answer.json() == {"detail": DETAIL}
     after = admin.get(f"/api/preferences/admin/{TOOL}")
-    assert after.status_code == before.status_code and after.json().get("revision") == \
-        before.json().get("revision")
+    assert after.status_code == before.status_code and after.json().get("revision") == before.json().get(
+        "revision"
+    )

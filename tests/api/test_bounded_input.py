@@ -20,8 +20,9 @@ CAP = 60  # a small cap, so that the documents stay small
 
 @pytest.fixture(scope="module")
 def client(tmp_path_factory):
-    settings = Settings(data_dir=tmp_path_factory.mktemp("bounded"), admin_password=ADMIN_PASSWORD,
-                        max_memory_units=CAP)
+    settings = Settings(
+        data_dir=tmp_path_factory.mktemp("bounded"), admin_password=ADMIN_PASSWORD, max_memory_units=CAP
+    )
     with TestClient(create_app(settings)) as test_client:
         test_client.headers.update(bearer(login(test_client)))
         yield test_client
@@ -29,13 +30,26 @@ def client(tmp_path_factory):
 
 def _network(units: int) -> MRAN:
     rng = np.random.default_rng(units)
-    return MRAN.from_units(rng.uniform([1.8, -0.55, 0.6], [2.05, 0.55, 1.45], (units, 3)),
-                           np.full((units, 3), 0.1), rng.uniform(-0.3, 0.3, units),
-                           epsilon=0.1, kappa=0.4, first_width=0.2)
+    return MRAN.from_units(
+        rng.uniform([1.8, -0.55, 0.6], [2.05, 0.55, 1.45], (units, 3)),
+        np.full((units, 3), 0.1),
+        rng.uniform(-0.3, 0.3, units),
+        epsilon=0.1,
+        kappa=0.4,
+        first_width=0.2,
+    )
 
 
-@pytest.mark.parametrize("body", ['{"tool": NaN}', '{"tool": Infinity}', '{"tool": -Infinity}',
-                                  '{"tool": 1e400}', '{"tool": ' + str(10**400) + "}"])
+@pytest.mark.parametrize(
+    "body",
+    [
+        '{"tool": NaN}',
+        '{"tool": Infinity}',
+        '{"tool": -Infinity}',
+        '{"tool": 1e400}',
+        '{"tool": ' + str(10**400) + "}",
+    ],
+)
 def test_put_session_with_a_non_finite_or_huge_number_is_422(client, body):
     before = client.get("/api/session").json()
     answer = client.put("/api/session", content=body, headers=JSON)
@@ -78,8 +92,7 @@ def test_a_huge_integer_in_the_network_is_422(client, where):
     assert client.get(f"/api/preferences/admin/{TOOL}").status_code == 404
 
 
-@pytest.mark.parametrize(("name", "value"), [("window", 10**9), ("n_active", 10**6),
-                                             ("max_units", 10**12)])
+@pytest.mark.parametrize(("name", "value"), [("window", 10**9), ("n_active", 10**6), ("max_units", 10**12)])
 def test_parameters_beyond_their_bounds_are_422(client, name, value):
     document = memory_document("admin", TOOL, _network(5))
     document["network"]["params"][name] = value

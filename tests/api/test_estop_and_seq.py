@@ -18,8 +18,11 @@ def cell(tmp_path_factory) -> Iterator[ServerProcess]:
     running = start_server(tmp_path_factory.mktemp("estop") / "data")
     admin = {"Authorization": f"Bearer {running.login()}"}
     for name in ("bob", "carol"):
-        created = httpx.post(running.http + "/api/operators", headers=admin,
-                             json={"name": name, "password": f"{name}s-password"})
+        created = httpx.post(
+            running.http + "/api/operators",
+            headers=admin,
+            json={"name": name, "password": f"{name}s-password"},
+        )
         assert created.status_code == 201
     yield running
     running.stop()
@@ -70,8 +73,14 @@ def test_only_the_operator_in_control_or_an_admin_resets_the_estop(cell):
 
 
 def _input(seq: int, deadman: bool = True, **axes: float) -> str:
-    return json.dumps({"type": "input", "seq": seq, "deadman": deadman,
-                       "axes": {"x": 0.0, "y": 0.0, "z": 0.0, "yaw": 0.0, "zoom": 0.0, **axes}})
+    return json.dumps(
+        {
+            "type": "input",
+            "seq": seq,
+            "deadman": deadman,
+            "axes": {"x": 0.0, "y": 0.0, "z": 0.0, "yaw": 0.0, "zoom": 0.0, **axes},
+        }
+    )
 
 
 def test_input_with_an_old_seq_is_refused_and_moves_nothing(cell):

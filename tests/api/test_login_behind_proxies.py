@@ -15,12 +15,16 @@ from served_app import ADMIN_PASSWORD, start_server
 WRONG = "not-the-password"
 
 
-def _login(server, name: str = "admin", password: str = WRONG, forwarded_for: str | None = None,
-           client: httpx.Client | None = None) -> httpx.Response:
+def _login(
+    server,
+    name: str = "admin",
+    password: str = WRONG,
+    forwarded_for: str | None = None,
+    client: httpx.Client | None = None,
+) -> httpx.Response:
     headers = {"X-Forwarded-For": forwarded_for} if forwarded_for else {}
     post = client.post if client is not None else httpx.post
-    return post(server.http + "/api/login", json={"name": name, "password": password},
-                headers=headers)
+    return post(server.http + "/api/login", json={"name": name, "password": password}, headers=headers)
 
 
 @pytest.fixture
@@ -73,8 +77,7 @@ def test_behind_a_trusted_proxy_each_client_has_its_own_address(behind_a_proxy):
     server = behind_a_proxy
     admin_browser = httpx.Client()
     try:
-        first = _login(server, password=ADMIN_PASSWORD, forwarded_for="203.0.113.7",
-                       client=admin_browser)
+        first = _login(server, password=ADMIN_PASSWORD, forwarded_for="203.0.113.7", client=admin_browser)
         assert first.status_code == 200 and "lcp_device" in admin_browser.cookies
         # A guesser through the same proxy keeps the admin account in back-off ...
         guesses = [_login(server, forwarded_for="198.51.100.66").status_code for _ in range(8)]
@@ -84,8 +87,7 @@ def test_behind_a_trusted_proxy_each_client_has_its_own_address(behind_a_proxy):
         assert _login(server, forwarded_for="10.9.9.9, 198.51.100.66").status_code == 429
         # A fresh browser of the admin waits too, but the admin's own browser does not.
         assert _login(server, password=ADMIN_PASSWORD, forwarded_for="203.0.113.7").status_code == 429
-        again = _login(server, password=ADMIN_PASSWORD, forwarded_for="203.0.113.7",
-                       client=admin_browser)
+        again = _login(server, password=ADMIN_PASSWORD, forwarded_for="203.0.113.7", client=admin_browser)
         assert again.status_code == 200
     finally:
         admin_browser.close()
@@ -99,6 +101,7 @@ def test_behind_a_trusted_proxy_one_address_spraying_names_is_capped(behind_a_pr
     codes = [_login(server, f"user{i}", forwarded_for="198.51.100.66").status_code for i in range(21)]
     assert codes[:20] == [401] * 20 and codes[20] == 429
     assert _login(server, "someone", forwarded_for="198.51.100.66").status_code == 429
-    assert _login(server, "someone", forwarded_for="203.0.113.8").status_code == 401, \
+    assert _login(server, "someone", forwarded_for="203.0.113.8").status_code == 401, (
         "another client behind the same proxy is not held"
+    )
     assert _login(server, password=ADMIN_PASSWORD, forwarded_for="203.0.113.8").status_code == 200

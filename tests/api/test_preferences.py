@@ -85,11 +85,14 @@ def test_operators_see_and_change_only_their_own_memories(client):
     assert client.get(f"/api/preferences/bob/{TOOL}").status_code == 200
 
 
-@pytest.mark.parametrize(("path", "status"), [
-    (f"/api/preferences/nobody/{TOOL}", 404),
-    ("/api/preferences/admin/welding_torch", 404),
-    ("/api/preferences/admin/gripper", 404),  # exists, but has no memory yet
-])
+@pytest.mark.parametrize(
+    ("path", "status"),
+    [
+        (f"/api/preferences/nobody/{TOOL}", 404),
+        ("/api/preferences/admin/welding_torch", 404),
+        ("/api/preferences/admin/gripper", 404),  # exists, but has no memory yet
+    ],
+)
 def test_unknown_operator_tool_or_memory_is_404(client, path, status):
     answer = client.get(path)
     assert answer.status_code == status and answer.json()["detail"]
@@ -121,8 +124,19 @@ def _corrupt(kind: str) -> dict:
     return document
 
 
-@pytest.mark.parametrize("kind", ["missing field", "wrong shape", "negative width", "tiny width",
-                                  "no covariance", "wrong format", "other key", "not a network"])
+@pytest.mark.parametrize(
+    "kind",
+    [
+        "missing field",
+        "wrong shape",
+        "negative width",
+        "tiny width",
+        "no covariance",
+        "wrong format",
+        "other key",
+        "not a network",
+    ],
+)
 def test_corrupt_imports_are_422_and_change_nothing(client, kind):
     good = network_with_units(6)
     client.put(f"/api/preferences/bob/{TOOL}", json=memory_document("bob", TOOL, good))
@@ -149,16 +163,18 @@ def test_non_finite_numbers_in_an_import_are_422(client, bad):
     start = text.index(key) + len(key)
     end = start + next(i for i, ch in enumerate(text[start:]) if ch in ",}")
     broken = text[:start] + bad + text[end:]
-    answer = client.put(f"/api/preferences/bob/{TOOL}", content=broken,
-                        headers={"content-type": "application/json"})
+    answer = client.put(
+        f"/api/preferences/bob/{TOOL}", content=broken, headers={"content-type": "application/json"}
+    )
     assert answer.status_code == 422
     assert client.get(f"/api/preferences/bob/{TOOL}").status_code == 404
 
 
 def test_oversize_import_is_413(client):
     huge = b'{"pad": "' + b"x" * (3 * 1024 * 1024) + b'"}'
-    answer = client.put(f"/api/preferences/bob/{TOOL}", content=huge,
-                        headers={"content-type": "application/json"})
+    answer = client.put(
+        f"/api/preferences/bob/{TOOL}", content=huge, headers={"content-type": "application/json"}
+    )
     assert answer.status_code == 413
 
 
@@ -178,8 +194,9 @@ def test_corrections_are_paged_and_private(client):
     from app.store.repository import CorrectionRecord, MemoryRecord
 
     record = MemoryRecord("bob", TOOL, 1, 0, {}, {}, None, datetime.now(UTC))
-    rows = [CorrectionRecord(datetime.now(UTC), "bob", TOOL, (2.0, 0.0, 1.0), -1.0, -0.02, i)
-            for i in range(1, 8)]
+    rows = [
+        CorrectionRecord(datetime.now(UTC), "bob", TOOL, (2.0, 0.0, 1.0), -1.0, -0.02, i) for i in range(1, 8)
+    ]
     service.repository.save_memory(record, rows)
     page = client.get("/api/corrections?limit=3&offset=2").json()
     assert page["total"] == 7 and len(page["items"]) == 3
@@ -205,14 +222,17 @@ def test_revisions_only_grow_through_a_forget_and_a_restart(tmp_path):
 
 def test_an_import_at_one_cell_is_never_hidden_by_another_cells_newer_revision(tmp_path):
     shared = {"database_url": f"sqlite:///{tmp_path / 'site.sqlite3'}"}
-    settings = [Settings(data_dir=tmp_path / name, admin_password=ADMIN_PASSWORD, **shared)
-                for name in ("a", "b")]
+    settings = [
+        Settings(data_dir=tmp_path / name, admin_password=ADMIN_PASSWORD, **shared) for name in ("a", "b")
+    ]
     with TestClient(create_app(settings[0])) as a, TestClient(create_app(settings[1])) as b:
         login(a)
         login(b)
         for units in (3, 4):  # B's two imports: revisions 1 and 2, unseen by A
-            b.put(f"/api/preferences/admin/{TOOL}",
-                  json=memory_document("admin", TOOL, network_with_units(units)))
+            b.put(
+                f"/api/preferences/admin/{TOOL}",
+                json=memory_document("admin", TOOL, network_with_units(units)),
+            )
         ours = network_with_units(6)
         answer = a.put(f"/api/preferences/admin/{TOOL}", json=memory_document("admin", TOOL, ours))
         assert answer.status_code == 200 and answer.json()["revision"] == 3

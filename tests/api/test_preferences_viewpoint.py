@@ -53,9 +53,16 @@ def _networks() -> PreferenceNetworks:
 
 def _document(nets: PreferenceNetworks) -> dict:
     state = nets.to_state()
-    return {"format": MEMORY_FORMAT, "version": 2, "operator": "admin", "tool": TOOL,
-            "revision": 1, "units": nets.n_units, "parameters": nets.zoom.params(),
-            "network": state}
+    return {
+        "format": MEMORY_FORMAT,
+        "version": 2,
+        "operator": "admin",
+        "tool": TOOL,
+        "revision": 1,
+        "units": nets.n_units,
+        "parameters": nets.zoom.params(),
+        "network": state,
+    }
 
 
 def test_a_version_2_memory_round_trips_into_the_live_memory_and_a_fresh_database(client, tmp_path):
@@ -102,16 +109,19 @@ def _nan_in_azimuth(document: dict) -> None:
     document["network"]["viewpoint"]["azimuth"]["state"]["weights"][0] = math.nan
 
 
-@pytest.mark.parametrize("damage", [
-    lambda d: d.update(version=1),  # a version 1 document cannot hold viewpoint networks
-    lambda d: d.update(version=3),
-    lambda d: d["network"].update(version=3),
-    lambda d: d["network"]["viewpoint"].pop("elevation"),
-    lambda d: d["network"]["viewpoint"].update(azimuth={"hello": "world"}),
-    lambda d: d["network"]["viewpoint"]["azimuth"]["params"].update(n_inputs=2),
-    lambda d: d["network"]["viewpoint"]["azimuth"]["state"]["widths"].__setitem__(0, [1e-300] * 3),
-    lambda d: d["network"]["zoom"]["state"]["widths"].__setitem__(0, [1e-300] * 3),
-])
+@pytest.mark.parametrize(
+    "damage",
+    [
+        lambda d: d.update(version=1),  # a version 1 document cannot hold viewpoint networks
+        lambda d: d.update(version=3),
+        lambda d: d["network"].update(version=3),
+        lambda d: d["network"]["viewpoint"].pop("elevation"),
+        lambda d: d["network"]["viewpoint"].update(azimuth={"hello": "world"}),
+        lambda d: d["network"]["viewpoint"]["azimuth"]["params"].update(n_inputs=2),
+        lambda d: d["network"]["viewpoint"]["azimuth"]["state"]["widths"].__setitem__(0, [1e-300] * 3),
+        lambda d: d["network"]["zoom"]["state"]["widths"].__setitem__(0, [1e-300] * 3),
+    ],
+)
 def test_a_bad_version_2_document_is_refused_and_changes_nothing(client, damage):
     first = _networks()
     assert client.put(f"/api/preferences/admin/{TOOL}", json=_document(first)).status_code == 200
@@ -128,8 +138,9 @@ def test_a_bad_version_2_document_is_refused_and_changes_nothing(client, damage)
 def test_a_non_finite_viewpoint_weight_is_refused(client):
     document = _document(_networks())
     text = _json_with_nan(document)
-    answer = client.put(f"/api/preferences/admin/{TOOL}", content=text,
-                        headers={"content-type": "application/json"})
+    answer = client.put(
+        f"/api/preferences/admin/{TOOL}", content=text, headers={"content-type": "application/json"}
+    )
     assert answer.status_code == 422
     assert client.get(f"/api/preferences/admin/{TOOL}").status_code == 404
 

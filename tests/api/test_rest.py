@@ -80,8 +80,11 @@ def test_estop_latches_and_reset_releases(client):
 
 
 def test_oversize_body_is_refused_with_413(client):
-    answer = client.put("/api/session", content=b"{" + b" " * (3 * 1024 * 1024) + b"}",
-                        headers={"content-type": "application/json"})
+    answer = client.put(
+        "/api/session",
+        content=b"{" + b" " * (3 * 1024 * 1024) + b"}",
+        headers={"content-type": "application/json"},
+    )
     assert answer.status_code == 413
 
 
@@ -113,14 +116,19 @@ def test_settings_refuse_nonsense(monkeypatch):
         Settings()
 
 
-@pytest.mark.parametrize(("environment", "complaint"), [
-    ({"LCP_CONTROL_WAIT": "spin", "LCP_CONTROL_CPU": "1",
-      "LCP_CONTROL_REALTIME_PRIORITY": "10"}, "starve"),
-    ({"LCP_CONTROL_WAIT": "spin"}, "needs control_cpu"),
-    ({"LCP_CONTROL_CPU": "1", "LCP_CONTROL_PROCESS": "false"}, "needs control_process=true"),
-    ({"LCP_CONTROL_CPU": "-1"}, "greater than or equal to 0"),
-    ({"LCP_CONTROL_WAIT": "poll"}, "'sleep' or 'spin'"),
-])
+@pytest.mark.parametrize(
+    ("environment", "complaint"),
+    [
+        (
+            {"LCP_CONTROL_WAIT": "spin", "LCP_CONTROL_CPU": "1", "LCP_CONTROL_REALTIME_PRIORITY": "10"},
+            "starve",
+        ),
+        ({"LCP_CONTROL_WAIT": "spin"}, "needs control_cpu"),
+        ({"LCP_CONTROL_CPU": "1", "LCP_CONTROL_PROCESS": "false"}, "needs control_process=true"),
+        ({"LCP_CONTROL_CPU": "-1"}, "greater than or equal to 0"),
+        ({"LCP_CONTROL_WAIT": "poll"}, "'sleep' or 'spin'"),
+    ],
+)
 def test_settings_refuse_control_scheduling_that_cannot_work(monkeypatch, environment, complaint):
     for name, value in environment.items():
         monkeypatch.setenv(name, value)
@@ -129,9 +137,22 @@ def test_settings_refuse_control_scheduling_that_cannot_work(monkeypatch, enviro
 
 
 def test_serve_help_lists_the_settings():
-    out = subprocess.run([sys.executable, "-m", "app", "serve", "--help"], capture_output=True,
-                         text=True, check=True).stdout
-    for name in ("--host", "--port", "LCP_HOST", "LCP_PORT", "LCP_DATA_DIR", "LCP_CONTROL_RATE_HZ",
-                 "LCP_NOMINAL_ZOOM_M", "LCP_MAX_CHANGE_M", "LCP_ERR_THRESHOLD_M",
-                 "LCP_INPUT_TIMEOUT_MS", "LCP_MRAN_PRESET", "LCP_CONTROL_WAIT", "LCP_CONTROL_CPU"):
+    out = subprocess.run(
+        [sys.executable, "-m", "app", "serve", "--help"], capture_output=True, text=True, check=True
+    ).stdout
+    for name in (
+        "--host",
+        "--port",
+        "LCP_HOST",
+        "LCP_PORT",
+        "LCP_DATA_DIR",
+        "LCP_CONTROL_RATE_HZ",
+        "LCP_NOMINAL_ZOOM_M",
+        "LCP_MAX_CHANGE_M",
+        "LCP_ERR_THRESHOLD_M",
+        "LCP_INPUT_TIMEOUT_MS",
+        "LCP_MRAN_PRESET",
+        "LCP_CONTROL_WAIT",
+        "LCP_CONTROL_CPU",
+    ):
         assert name in out

@@ -25,8 +25,12 @@ def test_websocket_with_a_bad_token_is_refused(server):
 def test_websocket_from_a_foreign_origin_is_refused(server):
     token = server.login()
     with pytest.raises(InvalidStatus) as refused:
-        connect(server.ws, open_timeout=5, origin="https://evil.example",
-                additional_headers={"Authorization": f"Bearer {token}"})
+        connect(
+            server.ws,
+            open_timeout=5,
+            origin="https://evil.example",
+            additional_headers={"Authorization": f"Bearer {token}"},
+        )
     assert refused.value.response.status_code == 403
 
 
@@ -40,8 +44,9 @@ def test_websocket_from_the_services_own_origin_is_accepted(server):
 
 def _add_operator(server, name: str, password: str) -> None:
     admin = {"Authorization": f"Bearer {server.login()}"}
-    answer = httpx.post(server.http + "/api/operators", headers=admin,
-                        json={"name": name, "password": password})
+    answer = httpx.post(
+        server.http + "/api/operators", headers=admin, json={"name": name, "password": password}
+    )
     assert answer.status_code == 201
 
 
@@ -82,8 +87,8 @@ def test_second_operator_sees_only_their_own_memories(server):
         client.set_input(deadman=True)
     finally:
         client.close()
-    assert [p["operator"] for p in httpx.get(server.http + "/api/preferences", headers=admin).json()] \
-        == ["admin"]
+    assert [p["operator"] for p in httpx.get(server.http + "/api/preferences", headers=admin).json()] == [
+        "admin"
+    ]
     assert httpx.get(server.http + "/api/preferences", headers=bob).json() == []
-    assert httpx.get(server.http + "/api/preferences/admin/laser_vibrometer",
-                     headers=bob).status_code == 403
+    assert httpx.get(server.http + "/api/preferences/admin/laser_vibrometer", headers=bob).status_code == 403

@@ -100,8 +100,11 @@ def test_removing_the_operator_closes_their_console(shared_server, monkeypatch):
     from app.cli import main
 
     admin = _auth(shared_server.login())
-    created = httpx.post(shared_server.http + "/api/operators", headers=admin,
-                         json={"name": "carol", "password": "carols-password"})
+    created = httpx.post(
+        shared_server.http + "/api/operators",
+        headers=admin,
+        json={"name": "carol", "password": "carols-password"},
+    )
     assert created.status_code == 201
     client = _jogging(shared_server, shared_server.login("carol", "carols-password"))
     try:
@@ -123,8 +126,9 @@ def test_logout_of_an_observer_leaves_the_controller_driving(shared_server):
     observer = ConsoleSocket(shared_server.ws, token=observer_token)
     try:
         observer.wait_for(lambda s: not s["controller"])
-        assert httpx.post(shared_server.http + "/api/logout",
-                          headers=_auth(observer_token)).status_code == 204
+        assert (
+            httpx.post(shared_server.http + "/api/logout", headers=_auth(observer_token)).status_code == 204
+        )
         _closed_within(observer, time.monotonic(), CLOSE_WITHIN)
         assert observer.closed[0] == 1008
         assert driver.closed is None

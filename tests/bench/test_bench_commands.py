@@ -9,13 +9,20 @@ import sys
 
 import pytest
 
-SERVICE_FIGURES = {"rate_hz", "tick_p50_ms", "tick_p99_ms", "late_ratio", "rtt_p50_ms",
-                   "rtt_p99_ms"}  # the issue's --json contract
+SERVICE_FIGURES = {
+    "rate_hz",
+    "tick_p50_ms",
+    "tick_p99_ms",
+    "late_ratio",
+    "rtt_p50_ms",
+    "rtt_p99_ms",
+}  # the issue's --json contract
 
 
 def _bench(*args: str) -> dict:
-    done = subprocess.run([sys.executable, "-m", "app", "bench", *args, "--json"],
-                          capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [sys.executable, "-m", "app", "bench", *args, "--json"], capture_output=True, text=True, timeout=300
+    )
     assert done.returncode == 0, done.stderr
     return json.loads(done.stdout)
 
@@ -30,9 +37,11 @@ def test_bench_control_times_the_step_and_its_kinematics_baseline() -> None:
     # The same step without the line of sight, timed alternately with it on the same course.
     assert 0 < figures["without_sight_p50_ms"] <= figures["without_sight_p99_ms"]
     assert figures["sight_p50_ratio"] == pytest.approx(
-        figures["step_p50_ms"] / figures["without_sight_p50_ms"])
+        figures["step_p50_ms"] / figures["without_sight_p50_ms"]
+    )
     assert figures["sight_p99_ratio"] == pytest.approx(
-        figures["step_p99_ms"] / figures["without_sight_p99_ms"])
+        figures["step_p99_ms"] / figures["without_sight_p99_ms"]
+    )
 
 
 def test_bench_control_times_algorithm_1_with_a_small_and_the_largest_memory() -> None:
@@ -59,6 +68,10 @@ def test_bench_service_measures_a_real_server_under_an_operator() -> None:
 
 
 def test_bench_service_refuses_a_cpu_that_is_not_a_number() -> None:
-    done = subprocess.run([sys.executable, "-m", "app", "bench", "service", "--control-cpu", "x"],
-                          capture_output=True, text=True, timeout=60)
+    done = subprocess.run(
+        [sys.executable, "-m", "app", "bench", "service", "--control-cpu", "x"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert done.returncode == 2 and "a CPU number or 'any'" in done.stderr

@@ -9,16 +9,26 @@ import sys
 
 import pytest
 
-LINK_FIGURES = {"robot", "packets", "answer_p50_ms", "answer_p99_ms", "late_answers",
-                "max_consecutive_late", "setpoint_accel_max_deg_s2", "setpoint_jerk_p99_deg_s3",
-                "stalled_cycles"}  # the issues' --json contract
+LINK_FIGURES = {
+    "robot",
+    "packets",
+    "answer_p50_ms",
+    "answer_p99_ms",
+    "late_answers",
+    "max_consecutive_late",
+    "setpoint_accel_max_deg_s2",
+    "setpoint_jerk_p99_deg_s3",
+    "stalled_cycles",
+}  # the issues' --json contract
 
 
 @pytest.mark.slow
 def test_bench_rsi_serves_the_cell_and_measures_both_links_at_the_robot() -> None:
     done = subprocess.run(
         [sys.executable, "-m", "app", "bench", "rsi", "--seconds", "2", "--cycle-ms", "12", "--json"],
-        capture_output=True, text=True, timeout=300,
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert done.returncode == 0, done.stderr
     figures = json.loads(done.stdout)
@@ -38,9 +48,23 @@ def test_bench_rsi_serves_the_cell_and_measures_both_links_at_the_robot() -> Non
 @pytest.mark.slow
 def test_bench_rsi_driver_level_measures_both_links() -> None:
     done = subprocess.run(
-        [sys.executable, "-m", "app", "bench", "rsi", "--level", "driver", "--seconds", "1",
-         "--cycle-ms", "12", "--json"],
-        capture_output=True, text=True, timeout=300,
+        [
+            sys.executable,
+            "-m",
+            "app",
+            "bench",
+            "rsi",
+            "--level",
+            "driver",
+            "--seconds",
+            "1",
+            "--cycle-ms",
+            "12",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert done.returncode == 0, done.stderr
     figures = json.loads(done.stdout)

@@ -79,11 +79,11 @@ def _wait_for_views(page) -> tuple:
     cell.get_by_text("Connected").first.wait_for(timeout=60000)
     cell.locator("canvas").first.wait_for(timeout=60000)
     page.frame_locator("#camera-frame").locator("canvas").first.wait_for(timeout=60000)
-    frames = tuple(page.locator(f"#{name}").element_handle().content_frame()
-                   for name in ("scene-frame", "camera-frame"))
+    frames = tuple(
+        page.locator(f"#{name}").element_handle().content_frame() for name in ("scene-frame", "camera-frame")
+    )
     for frame in frames:
-        frame.wait_for_function("() => window.lcpSceneFrames && window.lcpSceneFrames() > 0",
-                                timeout=60000)
+        frame.wait_for_function("() => window.lcpSceneFrames && window.lcpSceneFrames() > 0", timeout=60000)
     return frames
 
 
@@ -95,7 +95,8 @@ def test_the_3d_views_connect_through_the_relay_in_their_own_process(browser, li
             assert frame.url.startswith(f"http://localhost:{live_server.port}/scene/t/")
         # The camera view is a clean image: no viser panel, no viser notice.
         assert page.frame_locator("#camera-frame").get_by_text("Connected").count() == 0 or (
-            not page.frame_locator("#camera-frame").get_by_text("Connected").first.is_visible())
+            not page.frame_locator("#camera-frame").get_by_text("Connected").first.is_visible()
+        )
         for frame in ("#scene-frame", "#camera-frame"):
             notice = page.frame_locator(frame).get_by_text("Software WebGL rendering detected")
             assert notice.count() == 0
@@ -114,15 +115,20 @@ def test_gamepad_drives_the_gr_teaches_the_zoom_and_the_deadman_stops_it(browser
         page.locator("#gamepad-prompt").wait_for(state="hidden")
         # The pad's first samples (deadman released) reach the service: an operator presses
         # LB after the page says so; pressed sooner, it would need releasing and pressing again.
-        _wait(lambda: _state(live_server)["halt_reason"] == "deadman released",
-              what="the pad's input at the service")
+        _wait(
+            lambda: _state(live_server)["halt_reason"] == "deadman released",
+            what="the pad's input at the service",
+        )
         _pad(page, buttons=[4])  # LB held: the deadman
-        _wait(lambda: _state(live_server)["mode"] == "running",
-              what=f"running after LB ({_state(live_server)['halt_reason']})")
+        _wait(
+            lambda: _state(live_server)["mode"] == "running",
+            what=f"running after LB ({_state(live_server)['halt_reason']})",
+        )
         start = _state(live_server)["gr"]["tool_position"]
         # Left stick left: the tool moves to +y.
-        _keep_driving(page, live_server, (-1, 0, 0, 0),
-                      lambda s: s["gr"]["tool_position"][1] > start[1] + 0.05)
+        _keep_driving(
+            page, live_server, (-1, 0, 0, 0), lambda s: s["gr"]["tool_position"][1] > start[1] + 0.05
+        )
         # Right stick left: closer, and the memory learns it.
         _keep_driving(page, live_server, (0, 0, -1, 0), lambda s: s["zoom"]["learned_offset"] < -0.05)
         page.locator("#notices", has_text="added a unit").wait_for(timeout=5000)
@@ -159,11 +165,15 @@ def test_a_stop_the_operator_did_not_ask_for_stays_in_the_notices(browser, live_
     context, page, problems = _open_console(browser, live_server)
     try:
         _pad(page)
-        _wait(lambda: _state(live_server)["halt_reason"] == "deadman released",
-              what="the pad's input at the service")
+        _wait(
+            lambda: _state(live_server)["halt_reason"] == "deadman released",
+            what="the pad's input at the service",
+        )
         _pad(page, buttons=[4])  # LB held: the deadman
-        _wait(lambda: _state(live_server)["mode"] == "running",
-              what=f"running after LB ({_state(live_server)['halt_reason']})")
+        _wait(
+            lambda: _state(live_server)["mode"] == "running",
+            what=f"running after LB ({_state(live_server)['halt_reason']})",
+        )
         _pad(page)  # a release the operator chose: no notice for it
         _wait(lambda: _state(live_server)["halt_reason"] == "deadman released")
         _pad(page, buttons=[4])
@@ -192,8 +202,10 @@ def test_keyboard_fallback_moves_the_gr(browser, live_server):
     context, page, problems = _open_console(browser, live_server)
     try:
         # The page streams input with the deadman released; once the service has it, Shift.
-        _wait(lambda: _state(live_server)["halt_reason"] == "deadman released",
-              what="the page's input at the service")
+        _wait(
+            lambda: _state(live_server)["halt_reason"] == "deadman released",
+            what="the page's input at the service",
+        )
         page.keyboard.down("Shift")  # held: the deadman
         _wait(lambda: _state(live_server)["mode"] == "running")
         start = _state(live_server)["gr"]["tool_position"]
@@ -209,11 +221,11 @@ def test_keyboard_fallback_moves_the_gr(browser, live_server):
 
 def test_second_operator_observes_takes_control_and_the_first_is_told(browser, live_server):
     admin = {"Authorization": f"Bearer {live_server.login()}"}
-    httpx.post(live_server.http + "/api/operators", headers=admin,
-               json={"name": "bob", "password": "bobs-password"}).raise_for_status()
+    httpx.post(
+        live_server.http + "/api/operators", headers=admin, json={"name": "bob", "password": "bobs-password"}
+    ).raise_for_status()
     first_context, first, first_problems = _open_console(browser, live_server)
-    second_context, second, second_problems = _open_console(browser, live_server, "bob",
-                                                            "bobs-password")
+    second_context, second, second_problems = _open_console(browser, live_server, "bob", "bobs-password")
     try:
         second.locator("#st-control", has_text="admin").wait_for(timeout=5000)
         assert second.get_by_role("button", name="Take control").is_enabled()

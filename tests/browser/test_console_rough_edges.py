@@ -64,9 +64,11 @@ def test_a_bad_frame_does_not_kill_the_page(browser, live_server):
         route.send('{"type": "state"}')  # parses, but is not a state
         page.locator("#notices", has_text="ignored").first.wait_for(timeout=5000)
         tick = page.locator("#st-late").inner_text()
-        page.wait_for_function(f"() => document.getElementById('st-late').textContent !== '{tick}'"
-                               " || document.getElementById('st-zoom').textContent !== ''",
-                               timeout=5000)
+        page.wait_for_function(
+            f"() => document.getElementById('st-late').textContent !== '{tick}'"
+            " || document.getElementById('st-zoom').textContent !== ''",
+            timeout=5000,
+        )
         assert page.locator("#st-connection").inner_text() == "connected"  # still streaming
         assert errors == []
     finally:

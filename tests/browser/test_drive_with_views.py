@@ -105,8 +105,7 @@ def _percentile(values: list[float], share: float) -> float:
     return ordered[min(len(ordered) - 1, math.ceil(share * len(ordered)) - 1)]
 
 
-def test_the_default_console_is_drivable_for_60_s_with_both_views_updating(
-        browser, live_server, tmp_path):
+def test_the_default_console_is_drivable_for_60_s_with_both_views_updating(browser, live_server, tmp_path):
     # Both logins (an argon2 hash each, on the server) before the page opens.
     token = live_server.login()
     _state(live_server)
@@ -116,8 +115,10 @@ def test_the_default_console_is_drivable_for_60_s_with_both_views_updating(
         cell, camera = _wait_for_views(page)
         page.wait_for_timeout(SETTLE_MS)  # the views' first seconds: scene, shaders, field
         _pad(page)
-        _wait(lambda: _state(live_server)["halt_reason"] == "deadman released",
-              what="the pad's input at the service")  # then LB, as an operator would
+        _wait(
+            lambda: _state(live_server)["halt_reason"] == "deadman released",
+            what="the pad's input at the service",
+        )  # then LB, as an operator would
         _pad(page, buttons=[4])  # LB: the deadman
         _wait(lambda: _state(live_server)["mode"] == "running", what="running after LB")
         start = _state(live_server)
@@ -133,7 +134,7 @@ def test_the_default_console_is_drivable_for_60_s_with_both_views_updating(
             zoom = -1.0 if elapsed < 10.0 else 0.0
             if observer.states and observer.states[-1]["mode"] != "running":
                 _pad(page, axes=(y, 0, zoom, -z))  # after a halt: release, then press again,
-                time.sleep(0.1)                    # so the figures still cover the whole drive
+                time.sleep(0.1)  # so the figures still cover the whole drive
             _pad(page, axes=(y, 0, zoom, -z), buttons=[4])
             time.sleep(0.25)
         drove_s = time.monotonic() - began
@@ -158,19 +159,27 @@ def test_the_default_console_is_drivable_for_60_s_with_both_views_updating(
         moved = math.dist(start["gr"]["tool_position"], end["gr"]["tool_position"])
         travelled = sum(
             math.dist(a["gr"]["tool_position"], b["gr"]["tool_position"])
-            for a, b in itertools.pairwise(states))
+            for a, b in itertools.pairwise(states)
+        )
         figures = {
-            "drive_s": round(drove_s, 1), "states": len(states),
+            "drive_s": round(drove_s, 1),
+            "states": len(states),
             "input_age_p50_ms": round(_percentile(ages, 0.5), 1),
             "input_age_p99_ms": round(_percentile(ages, 0.99), 1),
             "input_age_max_ms": round(max(ages), 1),
-            "halts": halts, "first_halt_at_s": None if first_halt is None else first_halt / 50,
-            "cell_view_fps": round(fps[0], 1), "camera_view_fps": round(fps[1], 1),
-            "gr_travelled_m": round(travelled, 3), "gr_end_to_end_m": round(moved, 3),
-            "learned_offset_m": end["zoom"]["learned_offset"], "units": end["memory"]["units"],
+            "halts": halts,
+            "first_halt_at_s": None if first_halt is None else first_halt / 50,
+            "cell_view_fps": round(fps[0], 1),
+            "camera_view_fps": round(fps[1], 1),
+            "gr_travelled_m": round(travelled, 3),
+            "gr_end_to_end_m": round(moved, 3),
+            "learned_offset_m": end["zoom"]["learned_offset"],
+            "units": end["memory"]["units"],
             "load_average": os.getloadavg(),
-            "cpu_share": {role: round((cpu_after[role] - cpu_before.get(role, 0.0)) / drove_s, 2)
-                          for role in sorted(cpu_after)},
+            "cpu_share": {
+                role: round((cpu_after[role] - cpu_before.get(role, 0.0)) / drove_s, 2)
+                for role in sorted(cpu_after)
+            },
         }
         print("drive figures:", json.dumps(figures))
         (tmp_path / "drive-figures.json").write_text(json.dumps(figures, indent=2))
@@ -185,13 +194,19 @@ def test_the_default_console_is_drivable_for_60_s_with_both_views_updating(
         # The issue's targets. Where this machine cannot meet them (software WebGL and the
         # service on 2 cores), the test says so with the figures, as an expected failure
         # (pytest -rx lists it), rather than pass or hide them.
-        missed = [name for name, met in (
-            ("no stale-input halt", not [r for r in halts if r and "input older than" in r]),
-            ("running all along", halts == {}),
-            (f"input age p99 <= {MAX_INPUT_AGE_P99_MS} ms",
-             figures["input_age_p99_ms"] <= MAX_INPUT_AGE_P99_MS),
-            (f"views >= {MIN_VIEW_FPS} fps", min(fps) >= MIN_VIEW_FPS),
-        ) if not met]
+        missed = [
+            name
+            for name, met in (
+                ("no stale-input halt", not [r for r in halts if r and "input older than" in r]),
+                ("running all along", halts == {}),
+                (
+                    f"input age p99 <= {MAX_INPUT_AGE_P99_MS} ms",
+                    figures["input_age_p99_ms"] <= MAX_INPUT_AGE_P99_MS,
+                ),
+                (f"views >= {MIN_VIEW_FPS} fps", min(fps) >= MIN_VIEW_FPS),
+            )
+            if not met
+        ]
         if missed:
             pytest.xfail(f"issue 15 targets not met here ({', '.join(missed)}): {json.dumps(figures)}")
     finally:

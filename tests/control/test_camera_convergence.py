@@ -51,8 +51,14 @@ def test_camera_converges_from_random_starts_on_200_tool_positions(controller):
             assert np.all(step.fr_q >= margin_low) and np.all(step.fr_q <= margin_high)
         final = controller.step(np.zeros(4), ZOOM, move_gr=False, move_fr=False)
         if final.pointing_error_deg >= 0.5 or abs(final.zoom_distance - ZOOM) > 0.005:
-            failures.append((index, goal.round(3).tolist(), round(final.pointing_error_deg, 3),
-                             round(final.zoom_distance, 4)))
+            failures.append(
+                (
+                    index,
+                    goal.round(3).tolist(),
+                    round(final.pointing_error_deg, 3),
+                    round(final.zoom_distance, 4),
+                )
+            )
         assert least_clearance >= stop, f"clearance {least_clearance:.3f} m under level (c)"
     assert controller.fr_driver.limited_steps == 0, "the servo had to cut a command"
     assert not failures, f"{len(failures)} of 200 did not converge in 3 s: {failures}"

@@ -32,9 +32,7 @@ def _numeric_jacobian(function, q, columns):
         plus, minus = q.copy(), q.copy()
         plus[i] += STEP
         minus[i] -= STEP
-        result[:, k] = (np.asarray(function(plus)) - np.asarray(function(minus))).ravel() / (
-            2 * STEP
-        )
+        result[:, k] = (np.asarray(function(plus)) - np.asarray(function(minus))).ravel() / (2 * STEP)
     return result
 
 
@@ -53,9 +51,7 @@ def test_frame_jacobians_are_local_world_aligned(cell, frame):
             probe.update(qq)
             placement = probe.frame_pose(frame_id)
             # Small world-frame rotation from the reference: log3(R R0ᵀ).
-            return np.concatenate(
-                [placement.translation, pin.log3(placement.rotation @ rotation0.T)]
-            )
+            return np.concatenate([placement.translation, pin.log3(placement.rotation @ rotation0.T)])
 
         numeric = _numeric_jacobian(pose, q, robot.q_slice)
         np.testing.assert_allclose(analytic, numeric, atol=TOLERANCE)
@@ -143,7 +139,8 @@ def test_proximity_rows_give_the_distance_rate(cell):
     for q in _perturbed_poses(cell, count=6):
         configuration.update(q)
         near = [
-            p for p in query.near_pairs(configuration, ("fr-structure",), 3.0)
+            p
+            for p in query.near_pairs(configuration, ("fr-structure",), 3.0)
             if p.a == "fr_link_5_0" and p.b.startswith(("pipe", "column"))
         ]
         rows = proximity_rows(configuration, cell.fr, near, robot_is_a=True)

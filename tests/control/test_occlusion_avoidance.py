@@ -26,8 +26,7 @@ def turn_at(cell, place: str, avoidance: bool) -> dict[str, np.ndarray]:
     """Drive the tool to ``place``, settle, then yaw at full deflection; per-tick figures."""
     cell.select_tool("laser_vibrometer")
     fr, gr = simulated_drivers(cell, PERIOD)
-    controller = CellController(cell, fr, gr, PERIOD,
-                                CameraControlParameters(sight_avoidance=avoidance))  # fmt: skip
+    controller = CellController(cell, fr, gr, PERIOD, CameraControlParameters(sight_avoidance=avoidance))
     goal = np.array(cell.description.locations[place].position)
     assert drive_tool_to(controller, goal, move_fr=True) < 1e-3
     for _ in range(300):
@@ -39,9 +38,10 @@ def turn_at(cell, place: str, avoidance: bool) -> dict[str, np.ndarray]:
         "pointing": np.array([s.pointing_error_deg for s in steps]),
         "fr": np.array([s.fr_clearance for s in steps]),
         "gr": np.array([s.gr_clearance for s in steps]),
-        "stop": np.array([controller.camera.parameters.stop_distance,
-                          controller.jog.parameters.stop_distance]),
-    }  # fmt: skip
+        "stop": np.array(
+            [controller.camera.parameters.stop_distance, controller.jog.parameters.stop_distance]
+        ),
+    }
 
 
 @pytest.mark.slow
@@ -85,15 +85,13 @@ def test_clearance_rate_rows_predict_the_measured_change(cell):
 
 
 def test_the_rate_bound_lets_the_margin_be_approached_but_not_crossed():
-    level = SightAvoidanceLevel(margin=0.03, activation=0.06, influence=0.15, gain=0.2,
-                                approach_speed=0.1)  # fmt: skip
+    level = SightAvoidanceLevel(margin=0.03, activation=0.06, influence=0.15, gain=0.2, approach_speed=0.1)
     assert level.minimum_rate(0.06) == pytest.approx(-0.1)
     assert level.minimum_rate(0.045) == pytest.approx(-0.05)
     assert level.minimum_rate(0.03) == pytest.approx(0.0)
     assert level.minimum_rate(0.0) > 0.0  # pushed back out from under the margin
     with pytest.raises(ValueError):
-        SightAvoidanceLevel(margin=0.06, activation=0.03, influence=0.15, gain=0.2,
-                            approach_speed=0.1)  # fmt: skip
+        SightAvoidanceLevel(margin=0.06, activation=0.03, influence=0.15, gain=0.2, approach_speed=0.1)
 
 
 def test_switched_off_the_controller_has_no_sight_level(cell):
@@ -122,5 +120,6 @@ def test_a_step_reports_the_nearest_body_of_the_line_of_sight(cell):
     assert nearest.body == "tool_changer"
     assert nearest.distance == step.los_clearance_m and 0.0 < step.los_clearance_m < 0.05
     assert np.linalg.norm(nearest.point_sight - nearest.point_body) == pytest.approx(
-        nearest.distance, abs=1e-6)
+        nearest.distance, abs=1e-6
+    )
     assert step.los_blockers == ()

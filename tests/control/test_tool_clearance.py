@@ -37,8 +37,9 @@ def tool_clearance(controller: CellController, tool: str, robot: str) -> float:
     return min(distance(body, other) for other in collision_bodies(robot, joints))
 
 
-def jog(controller: CellController, axes, ticks: int, tool: str, robot: str,
-        move_fr: bool = True) -> tuple[float, float]:
+def jog(
+    controller: CellController, axes, ticks: int, tool: str, robot: str, move_fr: bool = True
+) -> tuple[float, float]:
     """Jog ``ticks`` ticks; the least real clearance [m] and the last tool speed [m/s]."""
     least, speed = np.inf, np.inf
     for _ in range(ticks):
@@ -76,8 +77,9 @@ def test_jog_into_the_fr_camera_stops_before_the_real_tool_touches(controller, t
         controller.select_tool(tool)
         jog(controller, (-1.0, 0.0, 0.0, 0.0), 100, tool, "floor_robot", move_fr=False)  # 0.25 m
         jog(controller, (0.0, 0.0, 0.0, -1.0), 380, tool, "floor_robot", move_fr=False)  # 109°
-        camera = next(b for b in collision_bodies("floor_robot", fr_joints(controller))
-                      if b.link == "camera_body")
+        camera = next(
+            b for b in collision_bodies("floor_robot", fr_joints(controller)) if b.link == "camera_body"
+        )
         _, point = tool_ends(tool, gr_joints(controller))
         toward = camera.world[:3, 3] - point
         toward /= np.linalg.norm(toward)

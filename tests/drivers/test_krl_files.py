@@ -74,9 +74,16 @@ def test_the_krl_program_starts_where_the_robot_stands_and_ends_cleanly(cell: Ce
         assert float(start[axis]) == pytest.approx(value, abs=1e-9)
     src = (KRL / f"lcp_rsi_{robot}.src").read_text()
     assert "PTP XSTART" not in src  # never a move to a fixed pose: the robot may stand anywhere
-    steps = ["start = $AXIS_ACT_MEAS", "PTP $AXIS_ACT_MEAS", f'RSI_CREATE("lcp_rsi_{robot}", contId, FALSE)',
-             "RSI_SETPUBLICPAR", "RSI_ON(#ABSOLUTE, #IPO_FAST)", "RSI_MOVECORR()", "RSI_OFF()",
-             "RSI_DELETE(contId)"]
+    steps = [
+        "start = $AXIS_ACT_MEAS",
+        "PTP $AXIS_ACT_MEAS",
+        f'RSI_CREATE("lcp_rsi_{robot}", contId, FALSE)',
+        "RSI_SETPUBLICPAR",
+        "RSI_ON(#ABSOLUTE, #IPO_FAST)",
+        "RSI_MOVECORR()",
+        "RSI_OFF()",
+        "RSI_DELETE(contId)",
+    ]
     positions = [src.index(step) for step in steps]
     assert positions == sorted(positions)
     # Every correction limit is set around the measured start from the software limits.

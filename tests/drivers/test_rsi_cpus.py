@@ -33,9 +33,16 @@ def _free_udp_port() -> int:
 
 def _rsi_settings(tmp_path: Path, **values: object) -> Settings:
     """Both robots on RSI on loopback; no controller is started (the wait is short)."""
-    return Settings(data_dir=tmp_path, fr_driver="rsi", gr_driver="rsi", rsi_host="127.0.0.1",
-                    fr_rsi_port=_free_udp_port(), gr_rsi_port=_free_udp_port(),
-                    rsi_connect_timeout_s=0.1, **values)
+    return Settings(
+        data_dir=tmp_path,
+        fr_driver="rsi",
+        gr_driver="rsi",
+        rsi_host="127.0.0.1",
+        fr_rsi_port=_free_udp_port(),
+        gr_rsi_port=_free_udp_port(),
+        rsi_connect_timeout_s=0.1,
+        **values,
+    )
 
 
 @contextmanager
@@ -55,8 +62,7 @@ def _thread_cpus(pid: int) -> list[set[int]]:
 
 
 @needs_two_cpus
-def test_with_a_control_cpu_the_rsi_processes_run_on_the_other_cpus(tmp_path: Path,
-                                                                     cell: CellModel) -> None:
+def test_with_a_control_cpu_the_rsi_processes_run_on_the_other_cpus(tmp_path: Path, cell: CellModel) -> None:
     loop_cpu = min(USABLE)
     settings = _rsi_settings(tmp_path, control_cpu=loop_cpu)
     with _pinned({loop_cpu}):
@@ -74,8 +80,7 @@ def test_with_a_control_cpu_the_rsi_processes_run_on_the_other_cpus(tmp_path: Pa
 
 
 @needs_two_cpus
-def test_an_rsi_cpu_pins_them_there_whatever_the_parent_runs_on(tmp_path: Path,
-                                                                cell: CellModel) -> None:
+def test_an_rsi_cpu_pins_them_there_whatever_the_parent_runs_on(tmp_path: Path, cell: CellModel) -> None:
     loop_cpu, other = sorted(USABLE)[:2]
     settings = _rsi_settings(tmp_path, control_cpu=loop_cpu, rsi_cpu=loop_cpu)  # next to the loop
     with _pinned({other}):
@@ -99,11 +104,16 @@ def test_without_a_control_cpu_they_are_not_pinned(tmp_path: Path, cell: CellMod
         close_drivers(fr, gr)
 
 
-def test_an_rsi_cpu_the_machine_lacks_is_an_error_not_the_loops_cpu(tmp_path: Path,
-                                                                   cell: CellModel) -> None:
+def test_an_rsi_cpu_the_machine_lacks_is_an_error_not_the_loops_cpu(tmp_path: Path, cell: CellModel) -> None:
     missing = (os.cpu_count() or 1) + 64
-    settings = Settings(data_dir=tmp_path, fr_driver="rsi", rsi_host="127.0.0.1",
-                        fr_rsi_port=_free_udp_port(), rsi_cpu=missing, rsi_connect_timeout_s=0.1)
+    settings = Settings(
+        data_dir=tmp_path,
+        fr_driver="rsi",
+        rsi_host="127.0.0.1",
+        fr_rsi_port=_free_udp_port(),
+        rsi_cpu=missing,
+        rsi_connect_timeout_s=0.1,
+    )
     with pytest.raises(RsiAffinityError, match=f"cannot run on CPUs \\[{missing}\\]"):
         make_drivers(settings, cell, 0.004)
 

@@ -125,7 +125,7 @@ def test_hold_ramps_to_standstill_within_the_limits_then_stays(fr: RsiDriver) ->
         rested_at = robot.cycles
         wait_until(lambda: robot.cycles > rested_at + 60)
         after_hold = [r for r in _records(robot)[held_at:] if r.on_time]
-        rested = [r for r in _records(robot)[rested_at + 2:] if r.on_time]
+        rested = [r for r in _records(robot)[rested_at + 2 :] if r.on_time]
     assert robot.stop_reason is None  # the monitoring saw no step: a ramp, not a freeze
     a6 = [r.correction[5] for r in after_hold]
     assert a6[-1] - a6[0] > 1.0  # it ramped down over a distance, not on the spot
@@ -150,8 +150,9 @@ def test_a_command_beyond_the_joint_limits_is_never_sent(fr: RsiDriver, cell: Ce
         wait_until(lambda: robot.correction()["A1"] > 0.99)
 
 
-def test_the_correction_limits_are_the_joint_range_around_the_sessions_start(fr: RsiDriver,
-                                                                             cell: CellModel) -> None:
+def test_the_correction_limits_are_the_joint_range_around_the_sessions_start(
+    fr: RsiDriver, cell: CellModel
+) -> None:
     # A session started away from the KRL start pose (PTP $AXIS_ACT_MEAS): A2 at -100°, 32°
     # above the ready pose. The cell file's static AXISCORR (-23° below the ready pose) would
     # refuse A2 = -150°; the session's own limit is the joint range, -155°.
@@ -178,9 +179,12 @@ def test_malformed_and_foreign_packets_are_dropped_and_counted(fr: RsiDriver) ->
         fr.command_positions(q0 + np.radians([2.0, 0, 0, 0, 0, 0]))
         wait_until(lambda: abs(robot.correction()["A1"] - 2.0) < 1e-6)
         before = robot.cycles
-        for datagram in (b"garbage", b"<Rob><IPOC>1</IPOC></Rob>", b"<Sen/>" * 1000,
-                         build_robot_packet(9, dict.fromkeys(ARM_AXES, math.nan),
-                                            dict.fromkeys(ARM_AXES, 0.0), 0)):
+        for datagram in (
+            b"garbage",
+            b"<Rob><IPOC>1</IPOC></Rob>",
+            b"<Sen/>" * 1000,
+            build_robot_packet(9, dict.fromkeys(ARM_AXES, math.nan), dict.fromkeys(ARM_AXES, 0.0), 0),
+        ):
             robot.send_raw(datagram)  # from the robot's own address
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as stranger:
             stranger.bind(("127.0.0.1", 0))
@@ -272,8 +276,10 @@ def test_no_packet_means_a_clear_error_and_a_fault(fr: RsiDriver) -> None:
 
 
 def test_a_silent_robot_loses_the_link_after_100_ms(cell: CellModel) -> None:
-    with build_rsi_driver(cell, "gr", "127.0.0.1", 0) as gr, \
-            socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as controller:
+    with (
+        build_rsi_driver(cell, "gr", "127.0.0.1", 0) as gr,
+        socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as controller,
+    ):
         controller.bind(("127.0.0.1", 0))
         controller.settimeout(2.0)
         pose = {**dict.fromkeys(ARM_AXES, 0.0), "E1": 600.0, "E2": 0.0, "E3": 1000.0}
@@ -342,26 +348,35 @@ def test_the_simulator_keeps_the_last_correction_then_stops_rsi_after_timeout() 
         sensor.bind(("127.0.0.1", 0))
         sensor.settimeout(2.0)
         start = dict(zip(ARM_AXES, (0.0, -90.0, 90.0, 0.0, 0.0, 0.0), strict=True))
-        robot = RsiRobotSimulator(sensor.getsockname(), start, cycle_s=0.012, timeout=10,
-                                  corr_min=dict.fromkeys(ARM_AXES, -5.0),
-                                  corr_max=dict.fromkeys(ARM_AXES, 5.0))
+        robot = RsiRobotSimulator(
+            sensor.getsockname(),
+            start,
+            cycle_s=0.012,
+            timeout=10,
+            corr_min=dict.fromkeys(ARM_AXES, -5.0),
+            corr_max=dict.fromkeys(ARM_AXES, 5.0),
+        )
         with robot:
             for a1 in (1.0, 2.0, 50.0):  # 50° is clamped to AXISCORR's 5°
                 data, address = sensor.recvfrom(4096)
                 ipoc = data.split(b"<IPOC>")[1].split(b"</IPOC>")[0].decode()
-                sensor.sendto(f'<Sen Type="ImFree"><AK A1="{a1}" A2="0" A3="0" A4="0" A5="0" A6="0"/>'
-                              f"<IPOC>{ipoc}</IPOC></Sen>".encode(), address)
+                sensor.sendto(
+                    f'<Sen Type="ImFree"><AK A1="{a1}" A2="0" A3="0" A4="0" A5="0" A6="0"/>'
+                    f"<IPOC>{ipoc}</IPOC></Sen>".encode(),
+                    address,
+                )
             assert robot.stopped.wait(3.0)  # then silence: 10 late answers stop RSI
     records = _records(robot)
-    assert robot.stop_reason == (f"RSI execution error - RSI stopped: {robot.late_answers} late answers "
-                                 "(Ethernet Timeout 10)")
+    assert robot.stop_reason == (
+        f"RSI execution error - RSI stopped: {robot.late_answers} late answers (Ethernet Timeout 10)"
+    )
     answered = [i for i, r in enumerate(records) if r.on_time]
     # A starved simulator counts the cycles it could not send as late, as a controller would.
     late = sum(not r.on_time for r in records) + robot.missed_cycles
     assert answered and late == robot.late_answers and robot.late_answers >= 10
     assert all(abs(records[i].correction[0]) <= 5.0 for i in answered)  # AXISCORR clamps 50° to 5°
     held = records[answered[-1]].correction
-    assert all(r.correction == held for r in records[answered[-1]:])  # HOLDON=1 keeps it
+    assert all(r.correction == held for r in records[answered[-1] :])  # HOLDON=1 keeps it
     assert robot.setpoint()["A1"] == pytest.approx(held[0])
 
 
@@ -371,9 +386,23 @@ def test_the_rsi_robot_command_drives_a_driver(fr: RsiDriver) -> None:
     import sys
 
     done = subprocess.run(
-        [sys.executable, "-m", "app", "rsi-robot", "--port", str(fr.address[1]), "--cycle-ms", "12",
-         "--ipoc-start", str(2**62), "--seconds", "1"],
-        capture_output=True, text=True, timeout=60,
+        [
+            sys.executable,
+            "-m",
+            "app",
+            "rsi-robot",
+            "--port",
+            str(fr.address[1]),
+            "--cycle-ms",
+            "12",
+            "--ipoc-start",
+            str(2**62),
+            "--seconds",
+            "1",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
     )
     assert done.returncode == 0, done.stderr
     assert "FR controller sending every 12 ms" in done.stdout
@@ -384,9 +413,10 @@ def test_the_rsi_robot_command_drives_a_driver(fr: RsiDriver) -> None:
 def test_a_robot_cycle_shorter_than_the_drivers_is_a_fault(cell: CellModel) -> None:
     # Set for 12 ms (#IPO) but the controller runs 4 ms: a trajectory sampled for 12 ms would
     # triple the speed.
-    with build_rsi_driver(cell, "fr", "127.0.0.1", 0, cycle_s=0.012,
-                          link_timeout_s=STALL_PROOF_S) as driver, \
-            _simulator("fr", driver, speed_limit=None, acceleration_limit=None) as robot:
+    with (
+        build_rsi_driver(cell, "fr", "127.0.0.1", 0, cycle_s=0.012, link_timeout_s=STALL_PROOF_S) as driver,
+        _simulator("fr", driver, speed_limit=None, acceleration_limit=None) as robot,
+    ):
         driver.wait_connected(5.0)
         driver.command_positions(driver.read_positions() + np.radians([20.0, 0, 0, 0, 0, 0]))
         wait_until(lambda: driver.fault is not None, timeout=10.0)
@@ -421,8 +451,10 @@ def test_a_burst_of_packets_advances_the_setpoints_one_cycle_each(fr: RsiDriver)
 
 
 def test_with_a_robot_host_set_no_other_address_starts_a_session(cell: CellModel) -> None:
-    with build_rsi_driver(cell, "fr", "127.0.0.1", 0, robot_host="127.0.0.2") as driver, \
-            socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as stranger:
+    with (
+        build_rsi_driver(cell, "fr", "127.0.0.1", 0, robot_host="127.0.0.2") as driver,
+        socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as stranger,
+    ):
         stranger.bind(("127.0.0.1", 0))
         stranger.settimeout(0.3)
         pose = dict.fromkeys(ARM_AXES, 0.0)
@@ -455,8 +487,10 @@ class _SendFails:
 
 
 def test_answers_of_another_sentype_count_as_late_and_stop_rsi(cell: CellModel) -> None:
-    with build_rsi_driver(cell, "fr", "127.0.0.1", 0, sen_type="Other") as driver, \
-            _simulator("fr", driver, timeout=20) as robot:
+    with (
+        build_rsi_driver(cell, "fr", "127.0.0.1", 0, sen_type="Other") as driver,
+        _simulator("fr", driver, timeout=20) as robot,
+    ):
         assert robot.stopped.wait(5.0)
     assert robot.stop_reason is not None and "late answers (Ethernet Timeout 20)" in robot.stop_reason
     assert robot.late_answers >= 20 and not any(r.on_time for r in robot.history)

@@ -14,8 +14,13 @@ from app.kinematics import CellModel, KinematicsError, RsiAxes, load_cell_descri
 
 
 def _mapping() -> AxisMapping:
-    table = RsiAxes(axes=("E1", "A1", "A2"), sign=(1.0, -1.0, 1.0), offset=(-300.0, 10.0, 0.0),
-                    corr_min=(-1.0, -2.0, -3.0), corr_max=(1.0, 2.0, 3.0))
+    table = RsiAxes(
+        axes=("E1", "A1", "A2"),
+        sign=(1.0, -1.0, 1.0),
+        offset=(-300.0, 10.0, 0.0),
+        corr_min=(-1.0, -2.0, -3.0),
+        corr_max=(1.0, 2.0, 3.0),
+    )
     return AxisMapping.from_table(table, prismatic=(True, False, False))
 
 
@@ -102,10 +107,14 @@ def test_a_cell_file_without_rsi_tables_still_loads(tmp_path) -> None:
     ("change", "reason"),
     [
         (("sign = [1, 1, 1, 1, 1, 1]", "sign = [1, 1, 1, 1, 1, 2]"), "sign is 1 or -1"),
-        (('axes = ["A1", "A2", "A3", "A4", "A5", "A6"]', 'axes = ["A1", "A1", "A3", "A4", "A5", "A6"]'),
-         "distinct"),
-        (('axes = ["A1", "A2", "A3", "A4", "A5", "A6"]', 'axes = ["A1", "A2", "A3", "A4", "A5"]'),
-         "differ in length"),
+        (
+            ('axes = ["A1", "A2", "A3", "A4", "A5", "A6"]', 'axes = ["A1", "A1", "A3", "A4", "A5", "A6"]'),
+            "distinct",
+        ),
+        (
+            ('axes = ["A1", "A2", "A3", "A4", "A5", "A6"]', 'axes = ["A1", "A2", "A3", "A4", "A5"]'),
+            "differ in length",
+        ),
         (("corr_min = [-185.0, -23.0,", "corr_min = [5.0, -23.0,"), "corr_min <= 0"),
     ],
 )

@@ -33,8 +33,9 @@ def _simulator(robot: str, driver: RsiDriver, **options) -> RsiRobotSimulator:
     return simulator_for_cell(robot, driver.address, cycle_s=CYCLE_S, **options)
 
 
-def _drive_like_the_loop(driver: RsiDriver, velocity: np.ndarray, seconds: float,
-                         period: float = 0.01) -> None:
+def _drive_like_the_loop(
+    driver: RsiDriver, velocity: np.ndarray, seconds: float, period: float = 0.01
+) -> None:
     """Command as the control loop does: from its own last command, at its period, with the
     velocity (a constant joystick)."""
     commanded = driver.read_positions()
@@ -47,14 +48,18 @@ def _drive_like_the_loop(driver: RsiDriver, velocity: np.ndarray, seconds: float
         time.sleep(max(next_tick - now, 0.0))
 
 
-def _setpoints(robot: RsiRobotSimulator, axis: str,
-               since: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _setpoints(
+    robot: RsiRobotSimulator, axis: str, since: int = 0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The setpoints of ``axis`` per recorded cycle since cycle ``since``, whether each was
     answered on time, and its IPOC [ms] (a starved simulator skips cycles)."""
     records = list(robot.history)[since:]
     i = robot.axes.index(axis)
-    return (np.array([r.setpoint[i] for r in records]), np.array([r.on_time for r in records]),
-            np.array([r.ipoc for r in records], dtype=float))
+    return (
+        np.array([r.setpoint[i] for r in records]),
+        np.array([r.on_time for r in records]),
+        np.array([r.ipoc for r in records], dtype=float),
+    )
 
 
 def test_a_staircase_of_setpoints_stops_the_simulated_controller() -> None:
@@ -63,9 +68,14 @@ def test_a_staircase_of_setpoints_stops_the_simulated_controller() -> None:
         sensor.bind(("127.0.0.1", 0))
         sensor.settimeout(2.0)
         start = dict(zip(ARM_AXES, (0.0, -90.0, 90.0, 0.0, 0.0, 0.0), strict=True))
-        robot = RsiRobotSimulator(sensor.getsockname(), start, cycle_s=0.012, timeout=10**6,
-                                  speed_limit=dict.fromkeys(ARM_AXES, 156.0),
-                                  acceleration_limit=dict.fromkeys(ARM_AXES, 1000.0))
+        robot = RsiRobotSimulator(
+            sensor.getsockname(),
+            start,
+            cycle_s=0.012,
+            timeout=10**6,
+            speed_limit=dict.fromkeys(ARM_AXES, 156.0),
+            acceleration_limit=dict.fromkeys(ARM_AXES, 1000.0),
+        )
         a1 = 0.0
         with robot:
             for k in range(40):
@@ -76,8 +86,11 @@ def test_a_staircase_of_setpoints_stops_the_simulated_controller() -> None:
                 if k % 3 != 2:
                     a1 += 0.3  # 75 °/s for a cycle, then 0: a staircase at 30 °/s on average
                 ipoc = data.split(b"<IPOC>")[1].split(b"</IPOC>")[0].decode()
-                sensor.sendto(f'<Sen Type="ImFree"><AK A1="{a1}" A2="0" A3="0" A4="0" A5="0" A6="0"/>'
-                              f"<IPOC>{ipoc}</IPOC></Sen>".encode(), address)
+                sensor.sendto(
+                    f'<Sen Type="ImFree"><AK A1="{a1}" A2="0" A3="0" A4="0" A5="0" A6="0"/>'
+                    f"<IPOC>{ipoc}</IPOC></Sen>".encode(),
+                    address,
+                )
             assert robot.stopped.wait(2.0)
     assert robot.stop_reason is not None
     assert robot.stop_reason.startswith("RSI stopped by acceleration monitoring: A1 setpoint acceleration")
@@ -136,8 +149,10 @@ def test_every_stop_of_a_moving_robot_is_a_ramp(gr: RsiDriver, cell: CellModel) 
 
 
 def test_the_speed_scale_slows_every_axis(cell: CellModel) -> None:
-    with build_rsi_driver(cell, "gr", "127.0.0.1", 0, link_timeout_s=1.0, speed_scale=0.1) as gr, \
-            _simulator("gr", gr) as robot:
+    with (
+        build_rsi_driver(cell, "gr", "127.0.0.1", 0, link_timeout_s=1.0, speed_scale=0.1) as gr,
+        _simulator("gr", gr) as robot,
+    ):
         gr.wait_connected(5.0)
         velocity = np.zeros(cell.gr.dof)
         velocity[0] = 0.6  # the full gantry speed asked for
@@ -200,8 +215,7 @@ def test_a_start_pose_outside_the_joint_range_never_starts_a_session(cell: CellM
 
 
 def test_ipoc_backwards_implausible_poses_and_duplicates_are_faults_or_drops(cell: CellModel) -> None:
-    with build_rsi_driver(cell, "fr", "127.0.0.1", 0, link_timeout_s=1.0) as fr, \
-            _controller() as controller:
+    with build_rsi_driver(cell, "fr", "127.0.0.1", 0, link_timeout_s=1.0) as fr, _controller() as controller:
         controller.sendto(build_robot_packet(1000, FR_POSE, FR_POSE, 0), fr.address)
         controller.recv(4096)
         time.sleep(CYCLE_S)
@@ -213,8 +227,7 @@ def test_ipoc_backwards_implausible_poses_and_duplicates_are_faults_or_drops(cel
         controller.sendto(build_robot_packet(1004, far, FR_POSE, 0), fr.address)
         answer = parse_sensor_answer(controller.recv(4096))  # answered: the setpoints ramp down
         assert answer.corrections == dict.fromkeys(ARM_AXES, 0.0)
-        assert fr.fault == ("FR implausible measurement: A1 = 99999 is outside the joint range "
-                            "[-185, 185]")
+        assert fr.fault == ("FR implausible measurement: A1 = 99999 is outside the joint range [-185, 185]")
         assert fr.read_positions()[0] == pytest.approx(0.0)  # not taken as data
         assert fr.link_status()["last_drop_reason"].startswith("implausible measurement: A1")
         assert fr.clear_fault()
@@ -227,8 +240,10 @@ def test_ipoc_backwards_implausible_poses_and_duplicates_are_faults_or_drops(cel
 
 def _records_of(a1: list[float], on_time: list[bool] | None = None) -> list[CycleRecord]:
     on_time = on_time or [True] * len(a1)
-    return [CycleRecord(4 * k, ok, (0.0,) * 6, (a, -90.0, 90.0, 0.0, 0.0, 0.0))
-            for k, (a, ok) in enumerate(zip(a1, on_time, strict=True))]
+    return [
+        CycleRecord(4 * k, ok, (0.0,) * 6, (a, -90.0, 90.0, 0.0, 0.0, 0.0))
+        for k, (a, ok) in enumerate(zip(a1, on_time, strict=True))
+    ]
 
 
 def test_the_setpoint_figures_find_a_staircase_and_pass_a_smooth_reversal() -> None:

@@ -49,8 +49,10 @@ def test_the_child_answers_follows_commands_and_holds(fr: RsiDriverProcess, cell
         records = [r for r in robot.history if r.on_time]
         status = fr.link_status()
     assert robot.history[0].ipoc == 2**62 and robot.history[0].correction == (0.0,) * 6
-    steps = [np.abs(np.subtract(b.correction, a.correction)) / ((b.ipoc - a.ipoc) // 4)
-             for a, b in itertools.pairwise(records)]
+    steps = [
+        np.abs(np.subtract(b.correction, a.correction)) / ((b.ipoc - a.ipoc) // 4)
+        for a, b in itertools.pairwise(records)
+    ]
     assert (np.max(steps, axis=0) <= fr_max_step(cell) + 1e-5).all()
     assert status["driver"] == "rsi" and status["connected"] and status["process"] > 0
     assert status["ipoc"] > 2**62

@@ -33,9 +33,11 @@ def test_robot_packet_round_trip_with_external_axes_and_a_large_ipoc() -> None:
 
 
 def test_ipoc_text_is_kept_verbatim_and_echoed_verbatim() -> None:
-    datagram = (b'<Rob Type="KUKA"><AIPos A1="0" A2="0" A3="0" A4="0" A5="0" A6="0"/>'
-                b'<ASPos A1="0" A2="0" A3="0" A4="0" A5="0" A6="0"/><Delay D="0"/>'
-                b"<IPOC> 000184467440737095516 </IPOC></Rob>")
+    datagram = (
+        b'<Rob Type="KUKA"><AIPos A1="0" A2="0" A3="0" A4="0" A5="0" A6="0"/>'
+        b'<ASPos A1="0" A2="0" A3="0" A4="0" A5="0" A6="0"/><Delay D="0"/>'
+        b"<IPOC> 000184467440737095516 </IPOC></Rob>"
+    )
     with pytest.raises(RsiPacketError, match="IPOC"):  # 21 digits: beyond what a controller counts
         parse_robot_packet(datagram)
     packet = parse_robot_packet(datagram.replace(b"000184467440737095516", b"00184467440737095516"))
@@ -45,8 +47,17 @@ def test_ipoc_text_is_kept_verbatim_and_echoed_verbatim() -> None:
 
 
 def test_sensor_answer_round_trip_orders_axes_and_carries_ek() -> None:
-    corrections = {"E3": -3.0, "A6": 6.0, "E1": 1.0, "A1": -1.0, "A2": 2.0, "A3": 3.0, "A4": 4.0,
-                   "A5": 5.0, "E2": 2.5}
+    corrections = {
+        "E3": -3.0,
+        "A6": 6.0,
+        "E1": 1.0,
+        "A1": -1.0,
+        "A2": 2.0,
+        "A3": 3.0,
+        "A4": 4.0,
+        "A5": 5.0,
+        "E2": 2.5,
+    }
     datagram = build_sensor_answer("ImFree", "42", corrections)
     assert datagram.startswith(b'<Sen Type="ImFree"><AK A1="-1.000000" A2=')
     assert b'<EK E1="1.000000" E2="2.500000" E3="-3.000000"/>' in datagram
@@ -88,8 +99,10 @@ def _valid() -> bytes:
         (_valid().replace(b'<Delay D="0"/>', b'<Delay D="x"/>'), "Delay"),
         (_valid().replace(b'<Delay D="0"/>', b'<Delay D="\xc2\xb2"/>'), "Delay"),  # a superscript 2
         (_valid() + b" " * MAX_DATAGRAM_BYTES, "exceeds"),
-        (b'<?xml version="1.0"?><!DOCTYPE r [<!ENTITY a "aaaa"><!ENTITY b "&a;&a;&a;">]>'
-         b"<Rob>&b;</Rob>", "well-formed"),
+        (
+            b'<?xml version="1.0"?><!DOCTYPE r [<!ENTITY a "aaaa"><!ENTITY b "&a;&a;&a;">]><Rob>&b;</Rob>',
+            "well-formed",
+        ),
     ],
 )
 def test_bad_robot_packets_are_refused(datagram: bytes, reason: str) -> None:
@@ -101,7 +114,8 @@ def test_external_axes_are_required_when_the_robot_has_them() -> None:
     with pytest.raises(RsiPacketError, match="EIPos"):
         parse_robot_packet(_valid(), ("E1", "E2", "E3"))
     only_actual = build_robot_packet(5, {**POSE, **GANTRY}, {**POSE, **GANTRY}, 0).replace(
-        b"<ESPos", b"<XSPos")
+        b"<ESPos", b"<XSPos"
+    )
     packet = parse_robot_packet(only_actual, ("E1", "E2", "E3"))
     assert packet.setpoint["E2"] == -1200.0  # no ESPos: the actual external positions
 
@@ -121,12 +135,16 @@ def test_random_bytes_only_ever_raise_the_refusal(datagram: bytes) -> None:
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.integers(min_value=0, max_value=len(_valid())), st.binary(max_size=12),
-       st.integers(min_value=0, max_value=8))
-def test_mutated_packets_parse_to_finite_values_or_are_refused(position: int, insert: bytes,
-                                                               cut: int) -> None:
+@given(
+    st.integers(min_value=0, max_value=len(_valid())),
+    st.binary(max_size=12),
+    st.integers(min_value=0, max_value=8),
+)
+def test_mutated_packets_parse_to_finite_values_or_are_refused(
+    position: int, insert: bytes, cut: int
+) -> None:
     original = _valid()
-    datagram = original[:position] + insert + original[position + cut:]
+    datagram = original[:position] + insert + original[position + cut :]
     try:
         packet = parse_robot_packet(datagram)
     except RsiPacketError:

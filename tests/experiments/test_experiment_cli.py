@@ -12,8 +12,7 @@ from app.cli import main
 
 @pytest.mark.slow
 def test_experiment_paper_json_has_both_tables_and_the_files(tmp_path, capsys):
-    argv = ["experiment", "paper", "--json", "--results", str(tmp_path), "--segments", "1",
-            "--pause", "0.2"]  # fmt: skip
+    argv = ["experiment", "paper", "--json", "--results", str(tmp_path), "--segments", "1", "--pause", "0.2"]
     assert main(argv) == 0
     out = json.loads(capsys.readouterr().out)  # stdout holds the JSON alone
     assert list(out) == ["table2", "table3", "files"]
@@ -34,14 +33,34 @@ def test_experiment_paper_json_has_both_tables_and_the_files(tmp_path, capsys):
 
 
 def test_experiment_operators_json_prints_the_table(tmp_path, capsys):
-    argv = ["experiment", "operators", "--json", "--results", str(tmp_path), "--operators", "1",
-            "--sessions", "2", "--visits", "3", "--points", "3", "--presets", "product"]  # fmt: skip
+    argv = [
+        "experiment",
+        "operators",
+        "--json",
+        "--results",
+        str(tmp_path),
+        "--operators",
+        "1",
+        "--sessions",
+        "2",
+        "--visits",
+        "3",
+        "--points",
+        "3",
+        "--presets",
+        "product",
+    ]
     assert main(argv) == 0
     out = json.loads(capsys.readouterr().out)
     assert list(out) == ["table", "files"]
     learners = [row["learner"] for row in out["table"]]
-    assert learners == ["M-RAN local [product]", "M-RAN global [product]", "shared M-RAN [product]",
-                        "k-NN table (river)", "no learning"]  # fmt: skip
+    assert learners == [
+        "M-RAN local [product]",
+        "M-RAN global [product]",
+        "shared M-RAN [product]",
+        "k-NN table (river)",
+        "no learning",
+    ]
     assert all(Path(f).is_file() for f in out["files"])
 
 

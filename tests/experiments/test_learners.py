@@ -62,8 +62,13 @@ def test_no_learning_keeps_the_adjustment_only_while_the_gr_stays():
 def test_every_preset_gives_both_ekf_modes_a_shared_memory_and_the_baselines():
     names = list(learner_factories(["paper", "product"]))
     assert names == [
-        "M-RAN local [paper]", "M-RAN global [paper]", "shared M-RAN [paper]",
-        "M-RAN local [product]", "M-RAN global [product]", "shared M-RAN [product]",
-        "k-NN table (river)", "no learning",
-    ]  # fmt: skip
+        "M-RAN local [paper]",
+        "M-RAN global [paper]",
+        "shared M-RAN [paper]",
+        "M-RAN local [product]",
+        "M-RAN global [product]",
+        "shared M-RAN [product]",
+        "k-NN table (river)",
+        "no learning",
+    ]
     assert learner_factories(["product"])["M-RAN global [product]"]().network("a", "b").ekf == "global"

@@ -12,8 +12,9 @@ from app.experiments.operator_study import StudyConfig, make_world
 from app.experiments.study import run_visits, session_figures
 from app.learning.presets import preset_parameters
 
-CONFIG = StudyConfig(operators=3, sessions=5, visits=8, points=9, seed=3, presets=("product",),
-                     viewpoint=True)
+CONFIG = StudyConfig(
+    operators=3, sessions=5, visits=8, points=9, seed=3, presets=("product",), viewpoint=True
+)
 
 
 def test_the_viewpoint_leaves_the_zoom_world_as_it_was():
@@ -31,10 +32,12 @@ def test_the_viewpoint_leaves_the_zoom_world_as_it_was():
 def test_the_memory_learns_the_viewpoint_and_the_baseline_does_not():
     operators, visits = make_world(CONFIG)
     params = {**preset_parameters("product"), "ekf": "local"}
-    learned = session_figures(run_visits(TableMemory(3, params), operators, visits,
-                                         seed=CONFIG.seed), CONFIG.operators)
-    baseline = session_figures(run_visits(NoLearning(), operators, visits, seed=CONFIG.seed),
-                               CONFIG.operators)
+    learned = session_figures(
+        run_visits(TableMemory(3, params), operators, visits, seed=CONFIG.seed), CONFIG.operators
+    )
+    baseline = session_figures(
+        run_visits(NoLearning(), operators, visits, seed=CONFIG.seed), CONFIG.operators
+    )
     assert learned[0].view_interventions > 2.0, "the operators do want another viewpoint"
     assert learned[0].interventions >= learned[0].view_interventions
     assert learned[-1].interventions < 0.5 * learned[0].interventions

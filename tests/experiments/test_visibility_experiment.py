@@ -19,8 +19,17 @@ from app.kinematics import CellConfiguration
 from app.kinematics.line_of_sight import LineOfSightQuery
 
 pytestmark = pytest.mark.slow
-KEYS = ["course", "avoidance", "ticks", "visible_ratio", "min_los_clearance_m", "occluded_ticks",
-        "pointing_error_p99_deg", "min_clearance_m", "stalled_moves"]  # fmt: skip
+KEYS = [
+    "course",
+    "avoidance",
+    "ticks",
+    "visible_ratio",
+    "min_los_clearance_m",
+    "occluded_ticks",
+    "pointing_error_p99_deg",
+    "min_clearance_m",
+    "stalled_moves",
+]
 
 
 @pytest.fixture(scope="module")
@@ -32,8 +41,10 @@ def output(tmp_path_factory):
 
     buffer = io.StringIO()
     with contextlib.redirect_stdout(buffer):
-        assert main(["experiment", "visibility", "--json", "--results", str(folder),
-                     "--courses", "crossing"]) == 0  # fmt: skip
+        assert (
+            main(["experiment", "visibility", "--json", "--results", str(folder), "--courses", "crossing"])
+            == 0
+        )
     return json.loads(buffer.getvalue())
 
 

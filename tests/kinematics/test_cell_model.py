@@ -81,8 +81,7 @@ def test_pinocchio_and_yourdfpy_agree_on_forward_kinematics(name):
         robot.update_cfg(dict(zip(robot.actuated_joint_names, q, strict=True)))
         for frame in frames:
             expected = robot.get_transform(frame)
-            np.testing.assert_allclose(data.oMf[model.getFrameId(frame)].homogeneous, expected,
-                                       atol=1e-9)
+            np.testing.assert_allclose(data.oMf[model.getFrameId(frame)].homogeneous, expected, atol=1e-9)
 
 
 def test_robots_are_placed_as_the_cell_file_says(cell):
@@ -153,9 +152,12 @@ def test_near_pairs_match_coal_over_all_pairs(cell):
                 a, b = cell.geometry.geometryObjects[i], cell.geometry.geometryObjects[j]
                 pose_a, pose_b = (configuration.geometry_data.oMg[k] for k in (i, j))
                 result = coal.distance(
-                    a.geometry, coal.Transform3s(pose_a.rotation, pose_a.translation),
-                    b.geometry, coal.Transform3s(pose_b.rotation, pose_b.translation),
-                    coal.DistanceRequest(), coal.DistanceResult(),
+                    a.geometry,
+                    coal.Transform3s(pose_a.rotation, pose_a.translation),
+                    b.geometry,
+                    coal.Transform3s(pose_b.rotation, pose_b.translation),
+                    coal.DistanceRequest(),
+                    coal.DistanceResult(),
                 )
                 if result < cutoff:
                     expected[(a.name, b.name)] = result

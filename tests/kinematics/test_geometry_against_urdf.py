@@ -32,8 +32,9 @@ ROBOTS = ("floor_robot", "gantry_robot", "structure")
 def random_configurations(cell: CellModel, count: int, seed: int) -> np.ndarray:
     """``count`` configurations uniform within the URDF limits, shape (count, nq)."""
     rng = np.random.default_rng(seed)
-    return rng.uniform(cell.model.lowerPositionLimit, cell.model.upperPositionLimit,
-                       size=(count, cell.model.nq))
+    return rng.uniform(
+        cell.model.lowerPositionLimit, cell.model.upperPositionLimit, size=(count, cell.model.nq)
+    )
 
 
 def joints_of(cell: CellModel, q: np.ndarray) -> dict[str, dict[str, float]]:
@@ -55,8 +56,7 @@ def probe(position: np.ndarray) -> Body:
 def model_body(cell: CellModel, configuration: CellConfiguration, index: int) -> Body:
     """Geometry object ``index`` of the cell model at its placement in ``configuration``."""
     obj = cell.geometry.geometryObjects[index]
-    return Body("cell", obj.name, 0, configuration.geometry_data.oMg[index].homogeneous,
-                obj.geometry)
+    return Body("cell", obj.name, 0, configuration.geometry_data.oMg[index].homogeneous, obj.geometry)
 
 
 def test_every_tool_of_the_cell_file_has_a_collision_body(cell):
@@ -65,8 +65,7 @@ def test_every_tool_of_the_cell_file_has_a_collision_body(cell):
         shape = cell.geometry.geometryObjects[index].geometry
         assert isinstance(shape, coal.Cylinder)
         assert shape.radius == tools()[name]["body_radius"]
-        assert 2 * shape.halfLength == pytest.approx(np.linalg.norm(tools()[name]["tcp_xyz"]),
-                                                     abs=1e-12)
+        assert 2 * shape.halfLength == pytest.approx(np.linalg.norm(tools()[name]["tcp_xyz"]), abs=1e-12)
 
 
 @pytest.mark.slow
@@ -123,7 +122,8 @@ def test_every_urdf_collision_body_is_placed_as_yourdfpy_places_it(cell):
         configuration.update(q)
         joints = joints_of(cell, q)
         expected = {
-            f"{body.link}_{body.index}": body for robot in ROBOTS
+            f"{body.link}_{body.index}": body
+            for robot in ROBOTS
             for body in collision_bodies(robot, joints[robot])
         }
         found = set()
@@ -131,8 +131,9 @@ def test_every_urdf_collision_body_is_placed_as_yourdfpy_places_it(cell):
             if index in tool_indices:
                 continue
             body = expected[obj.name]
-            np.testing.assert_allclose(configuration.geometry_data.oMg[index].homogeneous,
-                                       body.world, atol=1e-9, err_msg=obj.name)
+            np.testing.assert_allclose(
+                configuration.geometry_data.oMg[index].homogeneous, body.world, atol=1e-9, err_msg=obj.name
+            )
             found.add(obj.name)
         assert found == set(expected), "a URDF collision body is missing from the cell model"
 

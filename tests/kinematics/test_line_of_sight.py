@@ -49,8 +49,12 @@ def reference(cell: CellModel, q: np.ndarray) -> tuple[float, dict[str, float], 
         least = math.inf
         for point in np.linspace(start, tool_point, count):
             where = coal.Transform3s(np.eye(3), point)
-            least = min(least, coal.distance(sphere, where, body.shape, body.transform,
-                                             coal.DistanceRequest(), coal.DistanceResult()))
+            least = min(
+                least,
+                coal.distance(
+                    sphere, where, body.shape, body.transform, coal.DistanceRequest(), coal.DistanceResult()
+                ),
+            )
         by_link[body.link] = min(by_link.get(body.link, math.inf), least)
     local = camera[:3, :3].T @ (tool_point - camera[:3, 3])
     half = math.tan(math.radians(30.0))

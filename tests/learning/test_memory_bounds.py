@@ -15,18 +15,39 @@ from app.learning.preference_memory import GLOBAL_EKF_MAX_UNITS
 HUGE = 10**400  # math.isfinite(10**400) raises OverflowError
 
 
-@pytest.mark.parametrize("name", ["epsilon", "e_min", "q", "kappa", "r", "p0", "bias", "first_width",
-                                  "min_width", "epsilon_decay", "active_response"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "epsilon",
+        "e_min",
+        "q",
+        "kappa",
+        "r",
+        "p0",
+        "bias",
+        "first_width",
+        "min_width",
+        "epsilon_decay",
+        "active_response",
+    ],
+)
 @pytest.mark.parametrize("value", [HUGE, -HUGE, 1e101])
 def test_huge_numbers_as_parameters_are_refused_not_overflowed(name, value):
     with pytest.raises(MRANError, match=name):
         MRAN(3, **{name: value})
 
 
-@pytest.mark.parametrize(("name", "value"), [
-    ("window", HUGE), ("window", 10_001), ("n_active", 65), ("prune_window", HUGE),
-    ("max_units", HUGE), ("n_inputs", 1001),
-])
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [
+        ("window", HUGE),
+        ("window", 10_001),
+        ("n_active", 65),
+        ("prune_window", HUGE),
+        ("max_units", HUGE),
+        ("n_inputs", 1001),
+    ],
+)
 def test_counts_that_set_the_cost_of_a_step_are_bounded(name, value):
     with pytest.raises(MRANError, match=name):
         MRAN(**{"n_inputs": 3, name: value})
@@ -44,10 +65,17 @@ def _trained_state() -> dict:
     return net.to_state()
 
 
-@pytest.mark.parametrize(("field", "value"), [
-    ("weights", HUGE), ("centres", HUGE), ("widths", HUGE), ("weights", 1e300), ("n_seen", HUGE),
-    ("n_seen", 2**63),
-])
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("weights", HUGE),
+        ("centres", HUGE),
+        ("widths", HUGE),
+        ("weights", 1e300),
+        ("n_seen", HUGE),
+        ("n_seen", 2**63),
+    ],
+)
 def test_huge_numbers_in_a_state_are_refused_with_an_mran_error(field, value):
     state = _trained_state()
     learned = state["state"]
@@ -107,8 +135,9 @@ def test_a_loaded_network_gets_the_cap_of_the_memory():
 
 
 def test_a_loaded_network_above_the_cap_keeps_its_units_but_never_grows():
-    big = MRAN.from_units(np.random.default_rng(0).uniform(0, 2, (20, 3)), np.full((20, 3), 0.1),
-                          np.zeros(20), epsilon=0.01)
+    big = MRAN.from_units(
+        np.random.default_rng(0).uniform(0, 2, (20, 3)), np.full((20, 3), 0.1), np.zeros(20), epsilon=0.01
+    )
     memory = PreferenceMemory(3, {"epsilon": 0.01}, max_units=12)
     memory.load("ada", "gripper", big.to_state())
     _teach_everywhere(memory, 100)

@@ -226,8 +226,7 @@ def test_a_covariance_that_is_not_positive_semi_definite_is_refused(mode):
     net = trained(mode)
     state = net.to_state()
     # Entry 1 of a packed upper triangle is P[0, 1] (of unit 0's block, or of the whole P).
-    at = ("state", "covariance", "blocks", 0, 1) if mode == "local" else (
-        "state", "covariance", "packed", 1)
+    at = ("state", "covariance", "blocks", 0, 1) if mode == "local" else ("state", "covariance", "packed", 1)
     with pytest.raises(MRANError, match="not positive semi-definite"):
         MRAN.from_state(corrupt(state, at, 1e6))
     again = MRAN.from_state(state)  # the state as learnt: a covariance up to round-off
@@ -240,8 +239,9 @@ def test_a_step_along_a_direction_where_p_is_no_covariance_is_not_taken(mode):
     """A covariance within the import check's round-off jitter, yet indefinite along the
     gradient at one input (a huge variance, a tiny R): the square root of R + aᵀPa would
     fail in a control tick. The step is not taken; the network stays as it was."""
-    net = MRAN.from_units(np.array([[1.9, 0.0, 1.0]]), np.full((1, 3), 0.1), np.array([0.2]),
-                          ekf=mode, r=1e-12, q=0.0)
+    net = MRAN.from_units(
+        np.array([[1.9, 0.0, 1.0]]), np.full((1, 3), 0.1), np.array([0.2]), ekf=mode, r=1e-12, q=0.0
+    )
     x = np.array([1.95, 0.05, 1.05])
     _, d, phi = net._layer.responses(x)
     along = net._layer.gradient(0, d, phi)

@@ -62,16 +62,19 @@ def test_one_axis_only_is_a_null_network():
     assert PreferenceNetworks.from_state(state).predict_viewpoint(C)[0] == 0.0
 
 
-@pytest.mark.parametrize("damage", [
-    lambda s: s.update(version=3),
-    lambda s: s.pop("zoom"),
-    lambda s: s.update(extra=1),
-    lambda s: s["viewpoint"].pop("azimuth"),
-    lambda s: s["viewpoint"].update(roll=None),
-    lambda s: s["viewpoint"].update(azimuth=[]),
-    lambda s: s["viewpoint"]["elevation"]["state"]["weights"].__setitem__(0, math.nan),
-    lambda s: s["viewpoint"]["elevation"]["params"].update(n_inputs=2),
-])
+@pytest.mark.parametrize(
+    "damage",
+    [
+        lambda s: s.update(version=3),
+        lambda s: s.pop("zoom"),
+        lambda s: s.update(extra=1),
+        lambda s: s["viewpoint"].pop("azimuth"),
+        lambda s: s["viewpoint"].update(roll=None),
+        lambda s: s["viewpoint"].update(azimuth=[]),
+        lambda s: s["viewpoint"]["elevation"]["state"]["weights"].__setitem__(0, math.nan),
+        lambda s: s["viewpoint"]["elevation"]["params"].update(n_inputs=2),
+    ],
+)
 def test_a_malformed_version_2_state_is_refused_and_changes_nothing(damage):
     memory = _taught()
     state = json.loads(json.dumps(memory.snapshot(*KEY)["state"]))
@@ -89,8 +92,7 @@ def test_the_journal_replays_viewpoint_corrections_onto_a_newer_network():
     live.train(*KEY, C, None, azimuth=0.02)
     live.train(*KEY, C, 0.01, elevation=-0.02)
     entries = live.journal_after(*KEY, through)
-    assert [(e.error, e.azimuth, e.elevation) for e in entries] == [
-        (None, 0.02, None), (0.01, None, -0.02)]
+    assert [(e.error, e.azimuth, e.elevation) for e in entries] == [(None, 0.02, None), (0.01, None, -0.02)]
     # Another cell's newer network (holding the first correction), then the replay.
     newer = PreferenceNetworks(MRAN(3))
     newer.learn_error(B, -0.02)

@@ -39,8 +39,15 @@ def _fifo_allowed() -> bool:
 def _loop(cell, priority: int = 0, spin: bool = False) -> ControlLoop:
     fr, gr = simulated_drivers(cell, 0.01)
     camera = LearningCamera(CellController(cell, fr, gr, 0.01), PreferenceMemory(), ZoomParameters())
-    return ControlLoop(camera, SafetySupervisor(0.1, 100), 100.0, "admin", "laser_vibrometer",
-                       realtime_priority=priority, spin=spin)
+    return ControlLoop(
+        camera,
+        SafetySupervisor(0.1, 100),
+        100.0,
+        "admin",
+        "laser_vibrometer",
+        realtime_priority=priority,
+        spin=spin,
+    )
 
 
 def _policy_of_loop_thread(loop: ControlLoop) -> int:

@@ -11,8 +11,12 @@ from app.loop.correction_recorder import CorrectionRecorder
 
 
 def _report(trained: bool, policy_tick: bool = True):
-    return SimpleNamespace(trained=trained, policy_tick=policy_tick, error=-0.02 if trained else 0.0,
-                           position=np.array([2.0, 0.0, 1.0]))
+    return SimpleNamespace(
+        trained=trained,
+        policy_tick=policy_tick,
+        error=-0.02 if trained else 0.0,
+        position=np.array([2.0, 0.0, 1.0]),
+    )
 
 
 def test_an_episode_is_handed_on_when_the_zoom_axis_is_back_in_its_dead_band():

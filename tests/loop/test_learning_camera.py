@@ -52,14 +52,14 @@ def test_the_desired_zoom_never_leaves_the_limits(camera):
 def test_no_learning_and_no_motion_when_not_allowed(camera):
     before = camera.controller.read_state().q.copy()
     for _ in range(30):
-        camera.tick(JoystickInput(x=1.0, zoom=-1.0, deadman=True), "ada", TOOL, move=False,
-                    learn=False)
+        camera.tick(JoystickInput(x=1.0, zoom=-1.0, deadman=True), "ada", TOOL, move=False, learn=False)
     assert camera.memory.keys() == []
     np.testing.assert_allclose(camera.controller.read_state().q, before, atol=1e-12)
 
 
-@pytest.mark.parametrize("bad", [{"x": float("nan")}, {"zoom": 1.5}, {"y": float("inf")},
-                                 {"z": "1"}, {"yaw": True}])
+@pytest.mark.parametrize(
+    "bad", [{"x": float("nan")}, {"zoom": 1.5}, {"y": float("inf")}, {"z": "1"}, {"yaw": True}]
+)
 def test_joystick_input_outside_its_range_is_refused(bad):
     with pytest.raises(JoystickError):
         JoystickInput(**bad)

@@ -24,8 +24,9 @@ PLACE_C = np.array([1.9, -0.35, 0.8])
 def _camera(cell, memory=None) -> LearningCamera:
     cell.select_tool(TOOL)
     fr, gr = simulated_drivers(cell, 0.01)
-    return LearningCamera(CellController(cell, fr, gr, 0.01),
-                          memory or PreferenceMemory(params=preset_parameters("product")))
+    return LearningCamera(
+        CellController(cell, fr, gr, 0.01), memory or PreferenceMemory(params=preset_parameters("product"))
+    )
 
 
 def _drive(camera: LearningCamera, goal: np.ndarray, ticks: int = 400, **axes) -> list:

@@ -16,8 +16,9 @@ from app.loop.safety import InputSample, SafetySupervisor
 def _loop(cell) -> ControlLoop:
     cell.select_tool("laser_vibrometer")
     fr, gr = simulated_drivers(cell, 0.01)
-    camera = LearningCamera(CellController(cell, fr, gr, 0.01), PreferenceMemory(3),
-                            ZoomParameters(train_every=10))
+    camera = LearningCamera(
+        CellController(cell, fr, gr, 0.01), PreferenceMemory(3), ZoomParameters(train_every=10)
+    )
     return ControlLoop(camera, SafetySupervisor(0.1, 100), 100.0, "ada", "laser_vibrometer")
 
 

@@ -46,8 +46,7 @@ class _Operator:
 
 def test_a_stall_halts_without_a_jump_and_needs_the_deadman_re_pressed(cell) -> None:
     fr, gr = simulated_drivers(cell, 1.0 / RATE_HZ)
-    camera = LearningCamera(CellController(cell, fr, gr, 1.0 / RATE_HZ), PreferenceMemory(),
-                            ZoomParameters())
+    camera = LearningCamera(CellController(cell, fr, gr, 1.0 / RATE_HZ), PreferenceMemory(), ZoomParameters())
     supervisor = SafetySupervisor(0.1, 100, stall_limit=silence_limit_s(RATE_HZ))
     loop = ControlLoop(camera, supervisor, RATE_HZ, "admin", "laser_vibrometer")
     snapshots: list[LoopSnapshot] = []
@@ -68,8 +67,10 @@ def test_a_stall_halts_without_a_jump_and_needs_the_deadman_re_pressed(cell) -> 
             time.sleep(0.3)  # fresh input with the deadman held all along
             held = loop.snapshot.decision
 
-            steps = [np.abs(b.report.cell.gr_q - a.report.cell.gr_q).max()
-                     for a, b in zip(snapshots[before - 30:], snapshots[before - 29:], strict=False)]
+            steps = [
+                np.abs(b.report.cell.gr_q - a.report.cell.gr_q).max()
+                for a, b in zip(snapshots[before - 30 :], snapshots[before - 29 :], strict=False)
+            ]
             largest_running = max(steps[:29])
             assert largest_running > 1e-4, "the robot was moving before the stall"
             assert max(steps[29:]) <= largest_running * 1.01, "a jump after the stall"

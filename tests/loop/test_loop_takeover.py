@@ -14,8 +14,7 @@ from app.loop.safety import InputSample, SafetySupervisor
 
 
 def _input(seq: int, deadman: bool) -> InputSample:
-    return InputSample(seq, JoystickInput(y=1.0 if deadman else 0.0, deadman=deadman),
-                       time.monotonic())
+    return InputSample(seq, JoystickInput(y=1.0 if deadman else 0.0, deadman=deadman), time.monotonic())
 
 
 def test_a_hand_over_between_two_ticks_does_not_let_the_new_holder_move(cell) -> None:
@@ -36,8 +35,9 @@ def test_a_hand_over_between_two_ticks_does_not_let_the_new_holder_move(cell) ->
     loop.submit_input(_input(0, deadman=True))
     loop._tick()
     held = loop.snapshot.decision
-    assert not held.move and held.halt_reason == "release and press the deadman to resume", \
+    assert not held.move and held.halt_reason == "release and press the deadman to resume", (
         "no fault of ada's session is named to bob"
+    )
     loop.submit_input(_input(1, deadman=False))
     loop._tick()
     loop.submit_input(_input(2, deadman=True))

@@ -27,8 +27,7 @@ def _armed_with_stall_limit(limit: float) -> SafetySupervisor:
 def _re_armed(supervisor: SafetySupervisor, at: float, releases: int) -> bool:
     """Release then press the deadman at ``at`` [s]: whether the press moves."""
     supervisor.evaluate(at, _sample(at, False), True, 0, releases + 1, gap=0.01)
-    return supervisor.evaluate(at + 0.01, _sample(at + 0.01, True), True, 0, releases + 1,
-                               gap=0.01).move
+    return supervisor.evaluate(at + 0.01, _sample(at + 0.01, True), True, 0, releases + 1, gap=0.01).move
 
 
 def test_nothing_moves_before_any_input_or_controller():
@@ -72,13 +71,13 @@ def test_a_stalled_loop_halts_even_on_fresh_input_and_needs_a_fresh_press():
     limit = silence_limit_s(100.0)
     assert limit == 0.08
     supervisor = _armed_with_stall_limit(limit)
-    assert supervisor.evaluate(0.01, _sample(0.01, True), True, 0, 1, gap=limit).move, \
+    assert supervisor.evaluate(0.01, _sample(0.01, True), True, 0, 1, gap=limit).move, (
         "a gap of the limit itself is no stall"
+    )
     stalled = supervisor.evaluate(0.5, _sample(0.5, True), True, 0, 1, gap=0.49)
     assert not stalled.move and stalled.halt_reason == "control loop stalled for 490 ms"
     held = supervisor.evaluate(0.51, _sample(0.51, True), True, 0, 1, gap=0.01)
-    assert held.halt_reason == ("control loop stalled for 490 ms; release and press the "
-                                "deadman to resume")
+    assert held.halt_reason == ("control loop stalled for 490 ms; release and press the deadman to resume")
     assert _re_armed(supervisor, 0.52, releases=1)
 
 
@@ -97,8 +96,9 @@ def test_the_fault_that_halted_stays_in_the_reason_until_re_armed():
     assert supervisor.evaluate(0.27, _sample(0.27, True), True, 0, releases + 1).move
     supervisor.evaluate(0.28, _sample(0.28, True), True, 0, releases + 1, robot_fault="link lost")
     after = supervisor.evaluate(0.29, _sample(0.29, True), True, 0, releases + 1)
-    assert after.halt_reason == "link lost; release and press the deadman to resume", \
+    assert after.halt_reason == "link lost; release and press the deadman to resume", (
         "only the faults since the last re-arm are shown"
+    )
     supervisor.evaluate(0.30, _sample(0.30, False), True, 0, releases + 2)
     supervisor.evaluate(0.31, _sample(0.31, True), True, 0, releases + 2)
     supervisor.evaluate(0.32, _sample(0.32, False), True, 0, releases + 2)
@@ -114,8 +114,10 @@ def test_the_reason_names_the_first_fault_and_the_latest_until_re_armed():
     late = supervisor.evaluate(0.32, _sample(0.01, True), True, 0, 1, gap=0.01)
     assert late.halt_reason == "input older than 100 ms", "a halting tick says what halts it now"
     held = supervisor.evaluate(0.33, _sample(0.33, True), True, 0, 1, gap=0.01)
-    assert held.halt_reason == ("control loop stalled for 300 ms, then input older than "
-                                "100 ms; release and press the deadman to resume")
+    assert held.halt_reason == (
+        "control loop stalled for 300 ms, then input older than "
+        "100 ms; release and press the deadman to resume"
+    )
     assert _re_armed(supervisor, 0.34, releases=1)
 
 
@@ -126,8 +128,9 @@ def test_a_stall_is_named_before_the_robot_fault_it_caused():
     assert first.halt_reason == "control loop stalled for 300 ms", "the stall lasts one tick"
     assert supervisor.evaluate(0.32, _sample(0.32, True), True, 0, 1, fault).halt_reason == fault
     held = supervisor.evaluate(0.33, _sample(0.33, True), True, 0, 1)
-    assert held.halt_reason == ("control loop stalled for 300 ms, then FR robot link lost; "
-                                "release and press the deadman to resume")
+    assert held.halt_reason == (
+        "control loop stalled for 300 ms, then FR robot link lost; release and press the deadman to resume"
+    )
 
 
 def test_a_re_arm_required_from_another_thread_halts_at_the_next_tick_naming_its_cause():
@@ -136,8 +139,7 @@ def test_a_re_arm_required_from_another_thread_halts_at_the_next_tick_naming_its
     supervisor.require_rearm("control process not responding", releases)
     held = supervisor.evaluate(0.02, _sample(0.02, True), True, 0, releases)
     assert not held.move
-    assert held.halt_reason == ("control process not responding; release and press the "
-                                "deadman to resume")
+    assert held.halt_reason == ("control process not responding; release and press the deadman to resume")
     supervisor.evaluate(0.03, _sample(0.03, False), True, 0, releases + 1)
     assert supervisor.evaluate(0.04, _sample(0.04, True), True, 0, releases + 1).move
 
@@ -149,8 +151,9 @@ def test_a_re_arm_for_a_new_controller_names_no_fault_and_forgets_the_last_ones(
     held = supervisor.evaluate(0.21, _sample(0.21, True), True, 0, releases + 5)
     assert held.halt_reason == "release and press the deadman to resume"
     supervisor.evaluate(0.22, _sample(0.22, True), True, 0, releases + 5)
-    assert not supervisor.evaluate(0.23, _sample(0.23, True), True, 0, releases + 5).move, \
+    assert not supervisor.evaluate(0.23, _sample(0.23, True), True, 0, releases + 5).move, (
         "releases counted before the hand-over do not re-arm"
+    )
     supervisor.evaluate(0.24, _sample(0.24, False), True, 0, releases + 6)
     assert supervisor.evaluate(0.25, _sample(0.25, True), True, 0, releases + 6).move
 

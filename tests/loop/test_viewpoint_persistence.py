@@ -47,8 +47,9 @@ def test_viewpoint_corrections_are_committed_and_a_fresh_cell_retrieves_them(cel
                 report = camera.tick(JoystickInput(deadman=True, **axes), "ada", TOOL)
                 trained = report.trained or any(report.view_trained)
                 revision = memory.revision("ada", TOOL) if trained else 0
-                recorder.record(report, "ada", TOOL, axes.get("zoom", 0.0), revision,
-                                time.monotonic(), halted=False)
+                recorder.record(
+                    report, "ada", TOOL, axes.get("zoom", 0.0), revision, time.monotonic(), halted=False
+                )
         recorder.flush()
         live_revision = memory.revision("ada", TOOL)
         assert live_revision == 12, "6 policy ticks of each correction, one revision each"

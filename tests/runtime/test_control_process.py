@@ -115,11 +115,16 @@ def test_a_tool_change_while_the_robots_move_is_refused(service: Service) -> Non
 
 
 def test_a_stored_memory_shows_in_the_next_states(service: Service) -> None:
-    net = MRAN.from_units(np.array([[2.0, 0.0, 1.0]]), np.full((1, 3), 0.3), np.array([0.2]),
-                          **preset_parameters(service.settings.mran_preset))
+    net = MRAN.from_units(
+        np.array([[2.0, 0.0, 1.0]]),
+        np.full((1, 3), 0.3),
+        np.array([0.2]),
+        **preset_parameters(service.settings.mran_preset),
+    )
     state = net.to_state()
-    record = service.repository.replace_memory("admin", TOOL, state=state, units=1,
-                                               parameters=state["params"], preset="test")
+    record = service.repository.replace_memory(
+        "admin", TOOL, state=state, units=1, parameters=state["params"], preset="test"
+    )
     assert service.control.ask(ReloadMemory("admin", TOOL), timeout=5.0) == record.revision
     facts = _state(service).memory  # never an older state's
     assert facts.units == 1 and facts.committed_revision == record.revision
@@ -183,8 +188,7 @@ def test_a_stopped_core_reads_as_halted_and_an_estop_kills_it(service: Service) 
     child = service.control.pid
     os.kill(child, signal.SIGSTOP)
     try:
-        wait_until(lambda: _state(service).snapshot.decision.halt_reason == NOT_RESPONDING,
-                   timeout=0.5)
+        wait_until(lambda: _state(service).snapshot.decision.halt_reason == NOT_RESPONDING, timeout=0.5)
         assert _state(service).snapshot.decision.mode == "halted"
         assert not service.control.running
         with pytest.raises(CoreError, match="not responding"):
@@ -247,14 +251,16 @@ def test_a_core_stopped_for_a_moment_resumes_halted_without_a_jump(service: Serv
         while len(running) < 20:  # the GR's largest step per tick while at speed
             time.sleep(0.02)
             running.append(_state(service).snapshot)
-        step = max(np.abs(b.report.cell.gr_q - a.report.cell.gr_q).max() / (b.tick - a.tick)
-                   for a, b in itertools.pairwise(running[5:]) if b.tick > a.tick)
+        step = max(
+            np.abs(b.report.cell.gr_q - a.report.cell.gr_q).max() / (b.tick - a.tick)
+            for a, b in itertools.pairwise(running[5:])
+            if b.tick > a.tick
+        )
         assert step > 1e-5, "the robot was moving"
 
         os.kill(control.pid, signal.SIGSTOP)
         try:
-            wait_until(lambda: _state(service).snapshot.decision.halt_reason == NOT_RESPONDING,
-                       timeout=1.0)
+            wait_until(lambda: _state(service).snapshot.decision.halt_reason == NOT_RESPONDING, timeout=1.0)
             last = _state(service).snapshot  # the child's last word before it stopped
             time.sleep(0.3)
         finally:
@@ -267,8 +273,10 @@ def test_a_core_stopped_for_a_moment_resumes_halted_without_a_jump(service: Serv
         while (halted := _state(service).snapshot).decision.mode != "halted":
             assert time.monotonic() < deadline, "not halted within 1 s of resuming"
             time.sleep(0.002)
-        assert np.abs(halted.report.cell.gr_q - last.report.cell.gr_q).max() <= \
-            step * (halted.tick - last.tick) * 1.01 + 1e-9, "a jump before the halt"
+        assert (
+            np.abs(halted.report.cell.gr_q - last.report.cell.gr_q).max()
+            <= step * (halted.tick - last.tick) * 1.01 + 1e-9
+        ), "a jump before the halt"
 
         time.sleep(0.3)  # fresh input, the deadman held all along
         still = _state(service).snapshot.decision
@@ -329,15 +337,12 @@ def test_a_core_shown_as_not_responding_halts_although_it_ran_on(service: Servic
         _re_arm(service, held)
         control._accept = held_accept
         assert reading.wait(1.0)
-        wait_until(lambda: _state(service).snapshot.decision.halt_reason == NOT_RESPONDING,
-                   timeout=3.0)
+        wait_until(lambda: _state(service).snapshot.decision.halt_reason == NOT_RESPONDING, timeout=3.0)
         gate.set()
         control._accept = accept
-        wait_until(lambda: "release and press" in (_state(service).snapshot.decision.halt_reason
-                                                    or ""))
+        wait_until(lambda: "release and press" in (_state(service).snapshot.decision.halt_reason or ""))
         halted = _state(service).snapshot
-        assert halted.decision.halt_reason == (f"{NOT_RESPONDING}; release and press the "
-                                               "deadman to resume")
+        assert halted.decision.halt_reason == (f"{NOT_RESPONDING}; release and press the deadman to resume")
         time.sleep(0.2)  # the halt ramp (0.1 s) is over
         stopped = _state(service).snapshot
         time.sleep(0.3)  # fresh input, the deadman held all along: nothing moves
@@ -374,8 +379,11 @@ def _alive(pid: int) -> bool:
 
 def _control_children(pid: int) -> list[int]:
     """The server's control process (its RSI driver processes would be its children)."""
-    return [child for child in _children(pid)
-            if "spawn_main" in (Path("/proc") / str(child) / "cmdline").read_text()]
+    return [
+        child
+        for child in _children(pid)
+        if "spawn_main" in (Path("/proc") / str(child) / "cmdline").read_text()
+    ]
 
 
 @pytest.mark.slow
@@ -408,8 +416,9 @@ def test_the_api_says_when_the_control_process_is_gone(tmp_path: Path) -> None:
         reset = httpx.post(f"{server.http}/api/estop/reset", headers=auth)
         assert reset.status_code == 200 and "restarted" in reset.json()["halt_reason"]
         assert httpx.get(f"{server.http}/api/health").json()["loop_running"] is True
-        assert httpx.put(f"{server.http}/api/session", json={"tool": "gripper"},
-                         headers=auth).status_code == 200
+        assert (
+            httpx.put(f"{server.http}/api/session", json={"tool": "gripper"}, headers=auth).status_code == 200
+        )
     finally:
         server.stop()
 
@@ -445,8 +454,10 @@ def test_a_hung_core_stalls_nothing_on_the_web_side(tmp_path: Path) -> None:
     token = server.login()
     auth = {"Authorization": f"Bearer {token}"}
     try:
-        with connect(server.ws, additional_headers=auth, open_timeout=10) as console, \
-                connect(server.ws, additional_headers=auth, open_timeout=10) as observer:
+        with (
+            connect(server.ws, additional_headers=auth, open_timeout=10) as console,
+            connect(server.ws, additional_headers=auth, open_timeout=10) as observer,
+        ):
             console.send(json.dumps({"type": "take_control"}))
             before = _next_state(console)
             os.kill(child, signal.SIGSTOP)
@@ -465,7 +476,8 @@ def test_a_hung_core_stalls_nothing_on_the_web_side(tmp_path: Path) -> None:
                 pass
             answered = time.monotonic() - sent
             assert _alive(child) and answered < ESTOP_CONFIRM_S, (
-                "the e-stop was answered while the core still hung, before its kill")
+                "the e-stop was answered while the core still hung, before its kill"
+            )
             assert "e-stop from admin's console" in state["halt_reason"]
             posted = httpx.post(f"{server.http}/api/estop", headers=auth, timeout=2.0)
             assert posted.status_code == 200 and posted.json()["mode"] == "estop"
@@ -489,7 +501,8 @@ def test_a_hung_core_stalls_nothing_on_the_web_side(tmp_path: Path) -> None:
 
 
 def test_a_restarted_control_process_keeps_the_session_and_needs_a_new_deadman_press(
-        service: Service) -> None:
+    service: Service,
+) -> None:
     service.control.send(SetOperator("admin"))
     service.control.ask(SelectTool("gripper"))
     service.control.send(SetControllerConnected(True))
@@ -528,8 +541,7 @@ def test_a_service_stops_its_child(tmp_path: Path) -> None:
 def _cpus_allowed(pid: int, thread_id: int | None = None) -> set[int]:
     """CPUs a process (or one of its threads) may run on, from /proc."""
     path = f"/proc/{pid}/task/{thread_id}/status" if thread_id else f"/proc/{pid}/status"
-    line = next(row for row in Path(path).read_text().splitlines()
-                if row.startswith("Cpus_allowed_list:"))
+    line = next(row for row in Path(path).read_text().splitlines() if row.startswith("Cpus_allowed_list:"))
     cpus: set[int] = set()
     for part in line.split(":", 1)[1].strip().split(","):
         low, _, high = part.partition("-")
@@ -559,9 +571,15 @@ def test_a_pinned_control_process_has_its_cpu_and_the_web_server_keeps_off_it(
 ) -> None:
     ours = os.sched_getaffinity(0)
     cpu = max(ours)
-    running = Service.build(Settings(data_dir=tmp_path, admin_password="control-process-tests",
-                                     control_cpu=cpu, control_wait="spin",
-                                     control_rate_hz=250.0))
+    running = Service.build(
+        Settings(
+            data_dir=tmp_path,
+            admin_password="control-process-tests",
+            control_cpu=cpu,
+            control_wait="spin",
+            control_rate_hz=250.0,
+        )
+    )
     running.start()
     try:
         child = running.control.pid
@@ -585,8 +603,9 @@ def test_a_pinned_control_process_has_its_cpu_and_the_web_server_keeps_off_it(
 def test_a_cpu_the_machine_does_not_have_stops_the_start_with_the_reason(tmp_path: Path) -> None:
     ours = os.sched_getaffinity(0)
     missing = (os.cpu_count() or 1) + 64
-    failing = Service.build(Settings(data_dir=tmp_path, admin_password="control-process-tests",
-                                     control_cpu=missing))
+    failing = Service.build(
+        Settings(data_dir=tmp_path, admin_password="control-process-tests", control_cpu=missing)
+    )
     with pytest.raises(CoreError, match=f"cannot pin to CPUs \\[{missing}\\]"):
         failing.start()
     assert os.sched_getaffinity(0) == ours and not failing.control.running

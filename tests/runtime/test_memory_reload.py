@@ -21,16 +21,18 @@ TOOL = "laser_vibrometer"
 
 
 def _network(weight: float, **params) -> MRAN:
-    return MRAN.from_units(np.array([[1.95, 0.0, 1.0]]), np.full((1, 3), 0.2), np.array([weight]),
-                           **params)
+    return MRAN.from_units(np.array([[1.95, 0.0, 1.0]]), np.full((1, 3), 0.2), np.array([weight]), **params)
 
 
 @pytest.fixture
 def cell(tmp_path: Path) -> Iterator[Service]:
     """A started service (the core in its own process) on a database that another cell
     shares."""
-    settings = Settings(data_dir=tmp_path / "cell", database_url=sqlite_url(tmp_path / "site.sqlite3"),
-                        admin_password="reload-tests")
+    settings = Settings(
+        data_dir=tmp_path / "cell",
+        database_url=sqlite_url(tmp_path / "site.sqlite3"),
+        admin_password="reload-tests",
+    )
     service = Service.build(settings)
     service.start()
     yield service
@@ -41,8 +43,9 @@ def _taught_elsewhere(service: Service, tool: str, weight: float) -> int:
     """Another cell's commit of admin's memory for ``tool``; returns its revision."""
     net = _network(weight, **preset_parameters(service.settings.mran_preset))
     state = net.to_state()
-    return service.repository.replace_memory("admin", tool, state=state, units=net.n_units,
-                                             parameters=state["params"], preset="product").revision
+    return service.repository.replace_memory(
+        "admin", tool, state=state, units=net.n_units, parameters=state["params"], preset="product"
+    ).revision
 
 
 def _state(service: Service) -> CoreState:

@@ -58,8 +58,9 @@ class Robots:
         while not _bound(port):
             assert time.monotonic() < deadline, f"the service never bound the {robot} RSI port"
             time.sleep(0.02)
-        simulator = simulator_for_cell(robot, ("127.0.0.1", port), cycle_s=CYCLE_S, start=start,
-                                       ipoc_start=IPOC_START, timeout=timeout).start()
+        simulator = simulator_for_cell(
+            robot, ("127.0.0.1", port), cycle_s=CYCLE_S, start=start, ipoc_start=IPOC_START, timeout=timeout
+        ).start()
         setattr(self, robot, simulator)
         return simulator
 
@@ -70,19 +71,26 @@ class Robots:
                 simulator.stop()
 
 
-def _serve(tmp_path, robots: Robots, poses: dict[str, list[float]] | None = None,
-           own_group: bool = False) -> ServerProcess:
+def _serve(
+    tmp_path, robots: Robots, poses: dict[str, list[float]] | None = None, own_group: bool = False
+) -> ServerProcess:
     """``serve`` on RSI for both robots, the controllers starting their sessions meanwhile
     (at ``poses`` [deg]/[mm], A1..A6 then E1..E3; default: the cell's ready and home)."""
     poses = poses or {}
-    starters = [threading.Thread(target=robots.start, args=(robot, poses.get(robot)), daemon=True)
-                for robot in ("fr", "gr")]
+    starters = [
+        threading.Thread(target=robots.start, args=(robot, poses.get(robot)), daemon=True)
+        for robot in ("fr", "gr")
+    ]
     for starter in starters:
         starter.start()
     server = start_server(
-        tmp_path / "data", own_group=own_group, LCP_FR_DRIVER="rsi", LCP_GR_DRIVER="rsi",
+        tmp_path / "data",
+        own_group=own_group,
+        LCP_FR_DRIVER="rsi",
+        LCP_GR_DRIVER="rsi",
         LCP_RSI_HOST="127.0.0.1",
-        LCP_FR_RSI_PORT=str(robots.fr_port), LCP_GR_RSI_PORT=str(robots.gr_port),
+        LCP_FR_RSI_PORT=str(robots.fr_port),
+        LCP_GR_RSI_PORT=str(robots.gr_port),
         LCP_RSI_CYCLE_MS="4",
         # A link is lost after 1 s of silence here, not the default 100 ms: a stall of this
         # shared test machine must not end the session mid-test (the 100 ms watch has a
@@ -117,8 +125,7 @@ def test_two_real_robots_track_learn_hold_and_survive_a_lost_link(tmp_path, robo
     server = _serve(tmp_path, robots)
     client = ConsoleSocket(server.ws, token=server.login())
     try:
-        state = client.wait_for(lambda s: all(link["connected"] for link in s["links"].values()),
-                                timeout=15)
+        state = client.wait_for(lambda s: all(link["connected"] for link in s["links"].values()), timeout=15)
         for name in ("fr", "gr"):
             link = state["links"][name]
             assert link["driver"] == "rsi" and link["ipoc"] >= IPOC_START
@@ -144,8 +151,9 @@ def test_two_real_robots_track_learn_hold_and_survive_a_lost_link(tmp_path, robo
         time.sleep(1.5)
         client.set_input(deadman=True)
         # Committed, and the offset taught (the first commits may come while it still grows).
-        taught = client.wait_for(lambda s: s["memory"]["revision"] > 0
-                                 and s["zoom"]["learned_offset"] < -0.05, timeout=10)
+        taught = client.wait_for(
+            lambda s: s["memory"]["revision"] > 0 and s["zoom"]["learned_offset"] < -0.05, timeout=10
+        )
         assert taught["memory"]["units"] >= 1
 
         # Deadman released, then an e-stop: the robots hold (the corrections stay constant).
@@ -178,9 +186,11 @@ def test_two_real_robots_track_learn_hold_and_survive_a_lost_link(tmp_path, robo
         held = client.state
         assert held["mode"] == "halted", "motion resumed without the deadman re-pressed"
         assert held["halt_reason"].endswith("; release and press the deadman to resume")
-        assert re.fullmatch(r"(.+, then )?FR robot link lost[^;]*(, then .+)?; release and press "
-                            r"the deadman to resume", held["halt_reason"]), \
-            f"the cause of the halt is kept: {held['halt_reason']}"
+        assert re.fullmatch(
+            r"(.+, then )?FR robot link lost[^;]*(, then .+)?; release and press "
+            r"the deadman to resume",
+            held["halt_reason"],
+        ), f"the cause of the halt is kept: {held['halt_reason']}"
         arm(client, timeout=15)
         client.set_input(deadman=True, x=-1.0)
         time.sleep(0.8)
@@ -217,8 +227,9 @@ def test_a_killed_service_stops_rsi_and_a_restart_resumes_without_a_jump(tmp_pat
     server.kill()
     for simulator in (robots.fr, robots.gr):
         assert simulator.stopped.wait(10.0), "the controller kept RSI on without answers"
-        assert simulator.clean_stop or "RSI execution error - RSI stopped" in (simulator.stop_reason or ""), \
+        assert simulator.clean_stop or "RSI execution error - RSI stopped" in (simulator.stop_reason or ""), (
             simulator.stop_reason
+        )
     poses = {robot: list(getattr(robots, robot).setpoint().values()) for robot in ("fr", "gr")}
     # The killed service's control process halts, commits and closes its drivers on its
     # own: a restart before its ports are free would start the new sessions against it.
@@ -228,8 +239,7 @@ def test_a_killed_service_stops_rsi_and_a_restart_resumes_without_a_jump(tmp_pat
     server = _serve(tmp_path, robots, poses)
     client = ConsoleSocket(server.ws, token=server.login())
     try:
-        after = client.wait_for(lambda s: all(link["connected"] for link in s["links"].values()),
-                                timeout=15)
+        after = client.wait_for(lambda s: all(link["connected"] for link in s["links"].values()), timeout=15)
         time.sleep(0.3)
         assert np.abs(_values(robots.fr.correction())).max() < 1e-9
         assert np.abs(_values(robots.gr.correction())).max() < 1e-9
@@ -247,8 +257,12 @@ def _accepted_throughout(simulator: RsiRobotSimulator) -> None:
     assert simulator.stop_reason is None, simulator.stop_reason
     figures = setpoint_figures(list(simulator.history), simulator.axes, CYCLE_S)
     assert figures["stalled_cycles"] == 0, figures
-    limits = {kind: max(v for a, v in zip(simulator.axes, simulator.acceleration_limit, strict=True)
-                        if a.startswith(kind)) for kind in {a[0] for a in simulator.axes}}
+    limits = {
+        kind: max(
+            v for a, v in zip(simulator.axes, simulator.acceleration_limit, strict=True) if a.startswith(kind)
+        )
+        for kind in {a[0] for a in simulator.axes}
+    }
     assert figures["setpoint_accel_max_deg_s2"] <= limits["A"] * 1.02 + 1.0, figures
     if "E" in limits:
         assert figures["setpoint_accel_max_mm_s2"] <= limits["E"] * 1.02 + 1.0, figures

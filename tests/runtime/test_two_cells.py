@@ -56,8 +56,9 @@ def _switch_tool(server: ServerProcess, client: ConsoleSocket, tool: str) -> Non
 def _log(server: ServerProcess) -> list[dict]:
     items, offset, auth = [], 0, _auth(server)
     while True:
-        page = httpx.get(f"{server.http}/api/corrections", params={"offset": offset, "limit": 1000},
-                         headers=auth).json()
+        page = httpx.get(
+            f"{server.http}/api/corrections", params={"offset": offset, "limit": 1000}, headers=auth
+        ).json()
         items += page["items"]
         offset += len(page["items"])
         if offset >= page["total"]:
@@ -70,7 +71,8 @@ def _check_everything_is_kept(server: ServerProcess, taught: dict[str, Taught]) 
     net = MRAN.from_state(exported["network"])
     for place, correction in taught.items():
         assert net.predict_one(correction.position) == pytest.approx(
-            correction.offset, rel=0.05, abs=0.003), f"the correction at {place} is gone"
+            correction.offset, rel=0.05, abs=0.003
+        ), f"the correction at {place} is gone"
     assert exported["units"] >= len(taught)
     revisions = sorted(item["memory_revision"] for item in _log(server))
     assert revisions == list(range(1, exported["revision"] + 1)), "each correction is one revision"
@@ -91,8 +93,9 @@ def test_interleaved_corrections_at_two_cells_are_all_kept(tmp_path: Path, postg
         at_b, at_a = _console(b), _console(a)
         taught["P1"] = teach(at_a, P1, zoom=-1.0, seconds=1.5)
         taught["P2"] = teach(at_b, P2, zoom=1.0, seconds=0.8)
-        assert taught["P2"].committed_revision > taught["P1"].committed_revision, \
+        assert taught["P2"].committed_revision > taught["P1"].committed_revision, (
             "B's commit came after A's: its revision is the newer one"
+        )
         at_a.close()
         at_b.close()
         a, b = _restart(a, data_a, postgres_url), _restart(b, data_b, postgres_url)
@@ -113,8 +116,7 @@ def test_interleaved_corrections_at_two_cells_are_all_kept(tmp_path: Path, postg
 
 
 @pytest.mark.slow
-def test_taking_control_or_switching_tools_loads_the_latest_memory(
-        tmp_path: Path, postgres_url: str) -> None:
+def test_taking_control_or_switching_tools_loads_the_latest_memory(tmp_path: Path, postgres_url: str) -> None:
     a = start_server(tmp_path / "a", LCP_DATABASE_URL=postgres_url)
     b = start_server(tmp_path / "b", LCP_DATABASE_URL=postgres_url)  # running, empty memories
     try:
@@ -133,9 +135,10 @@ def test_taking_control_or_switching_tools_loads_the_latest_memory(
             at_p1 = wait_committed(at_b)
             assert at_p1["zoom"]["learned_offset"] == pytest.approx(taught.offset, abs=0.003)
             _switch_tool(b, at_b, "gripper")
-            switched = at_b.wait_for(lambda s: s["tool"] == "gripper"
-                                     and s["memory"]["revision"] == gripper.committed_revision,
-                                     timeout=5.0)
+            switched = at_b.wait_for(
+                lambda s: s["tool"] == "gripper" and s["memory"]["revision"] == gripper.committed_revision,
+                timeout=5.0,
+            )
             assert switched["memory"]["units"] > 0
         finally:
             at_b.close()

@@ -26,8 +26,9 @@ class RelayServer:
         with socket.socket() as probe:
             probe.bind(("127.0.0.1", 0))
             self.port = probe.getsockname()[1]
-        config = uvicorn.Config(app, host="127.0.0.1", port=self.port, log_level="warning",
-                                ws_max_size=65536)  # the service's default 16 × 4096 bytes
+        config = uvicorn.Config(
+            app, host="127.0.0.1", port=self.port, log_level="warning", ws_max_size=65536
+        )  # the service's default 16 × 4096 bytes
         self.server = uvicorn.Server(config)
         self.thread = threading.Thread(target=self.server.run, daemon=True)
         self.thread.start()
@@ -49,8 +50,15 @@ def client_message(kind: str, **fields: object) -> bytes:
 
 
 CAMERA = client_message(
-    "ViewerCameraMessage", wxyz=(1.0, 0.0, 0.0, 0.0), position=(3.0, 3.0, 3.0), fov=1.0,
-    near=0.01, far=100.0, image_height=480, image_width=640, look_at=(0.0, 0.0, 0.0),
+    "ViewerCameraMessage",
+    wxyz=(1.0, 0.0, 0.0, 0.0),
+    position=(3.0, 3.0, 3.0),
+    fov=1.0,
+    near=0.01,
+    far=100.0,
+    image_height=480,
+    image_width=640,
+    look_at=(0.0, 0.0, 0.0),
     up_direction=(0.0, 0.0, 1.0),
 )
 
@@ -61,8 +69,13 @@ class ViserTestClient:
     camera message) and reads whatever comes back in a thread."""
 
     def __init__(self, url: str, headers: dict[str, str] | None = None) -> None:
-        self.ws = connect(url, subprotocols=[VISER_SUBPROTOCOL], additional_headers=headers or {},
-                          open_timeout=10, max_size=2**26)
+        self.ws = connect(
+            url,
+            subprotocols=[VISER_SUBPROTOCOL],
+            additional_headers=headers or {},
+            open_timeout=10,
+            max_size=2**26,
+        )
         self.received = 0  # messages from viser
         self.closed: tuple[int | None, str | None] | None = None
         self._thread = threading.Thread(target=self._read, daemon=True)
@@ -91,8 +104,7 @@ class ViserTestClient:
 def admitted_client(scene: CellScene, viewer: SceneViewer) -> tuple[ViserTestClient, int]:
     """A client let in by an admission as ``viewer``, and its id once the scene has it."""
     before = set(scene.server.get_clients())
-    client = ViserTestClient(f"ws://127.0.0.1:{scene.port}/",
-                             {ADMISSION_HEADER: scene.admit(viewer)})
+    client = ViserTestClient(f"ws://127.0.0.1:{scene.port}/", {ADMISSION_HEADER: scene.admit(viewer)})
     wait_until(lambda: set(scene.server.get_clients()) - before, timeout=10)
     (client_id,) = set(scene.server.get_clients()) - before
     if viewer.view == "cell":
@@ -102,16 +114,27 @@ def admitted_client(scene: CellScene, viewer: SceneViewer) -> tuple[ViserTestCli
 
 # -- in a browser ------------------------------------------------------------------------------
 CHROMIUM_ARGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
 ]
 #: viser keeps the canvas translucent until its environment map has faded in.
 CANVAS_OPAQUE = "() => [...document.querySelectorAll('canvas')].some(c => c.style.opacity === '1')"
 
 
 @contextlib.contextmanager
-def scene_in_browser(relay_http: str, scene: CellScene, chromium: str,
-                     position: tuple[float, float, float], look_at: tuple[float, float, float]):
+def scene_in_browser(
+    relay_http: str,
+    scene: CellScene,
+    chromium: str,
+    position: tuple[float, float, float],
+    look_at: tuple[float, float, float],
+):
     """Headless Chromium showing the relayed scene, its viewport at ``position`` looking at
     ``look_at`` [m, world]; yields ``(page, client_id)`` once the canvas is drawn."""
     import tempfile
@@ -120,7 +143,10 @@ def scene_in_browser(relay_http: str, scene: CellScene, chromium: str,
 
     with sync_playwright() as playwright, tempfile.TemporaryDirectory() as profile:
         context = playwright.chromium.launch_persistent_context(
-            profile, executable_path=str(chromium), args=CHROMIUM_ARGS, headless=True,
+            profile,
+            executable_path=str(chromium),
+            args=CHROMIUM_ARGS,
+            headless=True,
             viewport={"width": 1280, "height": 720},
         )
         try:

@@ -24,8 +24,9 @@ def store_memory(service: Service, key: tuple[str, str], network: MRAN | Prefere
         service.repository.create_operator(operator, "not-a-usable-hash", "operator")
     state = network.to_state()
     zoom = network.zoom if isinstance(network, PreferenceNetworks) else network
-    record = service.repository.replace_memory(operator, tool, state=state, units=network.n_units,
-                                               parameters=zoom.params(), preset="test")
+    record = service.repository.replace_memory(
+        operator, tool, state=state, units=network.n_units, parameters=zoom.params(), preset="test"
+    )
     if key == live_key(service):  # the core serves it: it loads it, as a reload would
         core = service.control.core
         core.memory.load(operator, tool, state, revision=record.revision)

@@ -23,8 +23,13 @@ from app.scene.scene_viewer import SceneViewer
 from app.service import Service
 
 
-def publish(service: Service, *, fr_q: np.ndarray | None = None, gr_q: np.ndarray | None = None,
-            tool: str | None = None) -> None:
+def publish(
+    service: Service,
+    *,
+    fr_q: np.ndarray | None = None,
+    gr_q: np.ndarray | None = None,
+    tool: str | None = None,
+) -> None:
     """Replace the loop's snapshot by the next tick with these joints (as the loop does)."""
     loop = service.control.core.loop
     snapshot = loop.snapshot
@@ -70,8 +75,9 @@ def test_robots_follow_changing_snapshots(service: Service, scene: CellScene) ->
     fr_q = cell.fr_q + np.deg2rad([10.0, -5.0, 5.0, 0.0, 10.0, 0.0])
     gr_q = cell.gr_q + np.array([0.1, -0.05, 0.05, 0.0, 0.0, 0.0, 0.0, 0.1, 0.0])
     publish(service, fr_q=fr_q, gr_q=gr_q)
-    wait_until(lambda: scene.gr.q is not None and np.allclose(scene.gr.q, gr_q)
-               and np.allclose(scene.fr.q, fr_q))
+    wait_until(
+        lambda: scene.gr.q is not None and np.allclose(scene.gr.q, gr_q) and np.allclose(scene.fr.q, fr_q)
+    )
     steps_pass(scene)
     camera = world_pose(service, fr_q, gr_q, service.cell.camera_frame)
     np.testing.assert_allclose(scene.camera.world_from_camera, camera, atol=1e-9)
@@ -97,20 +103,30 @@ def overview(scene: CellScene):
     client.close()
 
 
-def test_field_redraws_only_when_the_revision_changes(service: Service, scene: CellScene,
-                                                      overview: int) -> None:
+def test_field_redraws_only_when_the_revision_changes(
+    service: Service, scene: CellScene, overview: int
+) -> None:
     snapshot = service.control.state().snapshot
     key = live_key(service)
     steps_pass(scene)
-    wait_until(lambda: scene.field.key == key
-               and scene.field.revision == service.control.state().memory.committed_revision)
+    wait_until(
+        lambda: (
+            scene.field.key == key
+            and scene.field.revision == service.control.state().memory.committed_revision
+        )
+    )
     drawn = scene.field.redraws
     steps_pass(scene, 10)
     assert scene.field.redraws == drawn  # ten updates, no new revision: no redraw
 
     tool = snapshot.report.cell.tool_position
-    revision = store_memory(service, key, MRAN.from_units(  # a 5 cm offset at the tool
-        np.array([tool]), np.full((1, 3), 0.1), np.array([0.05])))
+    revision = store_memory(
+        service,
+        key,
+        MRAN.from_units(  # a 5 cm offset at the tool
+            np.array([tool]), np.full((1, 3), 0.1), np.array([0.05])
+        ),
+    )
     wait_until(lambda: scene.field.revision == revision)
     assert scene.field.redraws == drawn + 1
     assert scene.field.total_units == 1
@@ -118,12 +134,18 @@ def test_field_redraws_only_when_the_revision_changes(service: Service, scene: C
 
 
 def test_a_field_taught_outside_the_work_volume_shows_where_and_how_much(
-        service: Service, scene: CellScene, overview: int) -> None:
+    service: Service, scene: CellScene, overview: int
+) -> None:
     taught = np.array([1.2, -0.95, 0.9])  # [m] the tool jogged off the work volume's side
-    revision = store_memory(service, live_key(service), MRAN.from_units(
-        taught[None], np.full((1, 3), 0.08), np.array([-0.4])))
-    wait_until(lambda: scene.field.picture_of(overview) is not None
-               and scene.field.picture_of(overview).revision == revision)
+    revision = store_memory(
+        service, live_key(service), MRAN.from_units(taught[None], np.full((1, 3), 0.08), np.array([-0.4]))
+    )
+    wait_until(
+        lambda: (
+            scene.field.picture_of(overview) is not None
+            and scene.field.picture_of(overview).revision == revision
+        )
+    )
     field = scene.field.picture_of(overview).field
     assert field.peak == pytest.approx(0.4, abs=0.005)  # what the memory holds, drawn
     assert np.min(np.linalg.norm(field.points - taught, axis=1)) < 0.02
@@ -141,31 +163,39 @@ def _load_units(service: Service, key: tuple[str, str], count: int, seed: int) -
 
 
 @pytest.mark.parametrize("count", [7, MAX_UNITS_DRAWN + 50])
-def test_units_are_drawn_with_their_count_capped(service: Service, scene: CellScene,
-                                                 overview: int, count: int) -> None:
+def test_units_are_drawn_with_their_count_capped(
+    service: Service, scene: CellScene, overview: int, count: int
+) -> None:
     key = (live_key(service)[0], "gripper")
     _load_units(service, key, count, seed=count)
     controls = scene.controls[overview]
     controls.tool.value = "gripper"
     try:
-        wait_until(lambda: scene.field.key == key
-                   and scene.field.revision == service.repository.memory(*key).revision)
+        wait_until(
+            lambda: (
+                scene.field.key == key and scene.field.revision == service.repository.memory(*key).revision
+            )
+        )
         assert scene.field.total_units == count
         assert scene.field.shown_units == min(count, MAX_UNITS_DRAWN)
     finally:
         controls.tool.value = LIVE
 
 
-def test_an_admin_may_choose_another_operators_field(service: Service, scene: CellScene,
-                                                     overview: int) -> None:
+def test_an_admin_may_choose_another_operators_field(
+    service: Service, scene: CellScene, overview: int
+) -> None:
     key = ("someone_else", live_key(service)[1])
     _load_units(service, key, 3, seed=1)
     controls = scene.controls[overview]
     wait_until(lambda: "someone_else" in controls.operator.options)
     controls.operator.value = "someone_else"
     try:
-        wait_until(lambda: scene.field.picture_of(overview) is not None
-                   and scene.field.picture_of(overview).key == key)
+        wait_until(
+            lambda: (
+                scene.field.picture_of(overview) is not None and scene.field.picture_of(overview).key == key
+            )
+        )
         assert scene.field.picture_of(overview).units.total == 3
         assert "someone_else" in controls.title.content  # the browser's own legend says whose
     finally:
@@ -184,8 +214,7 @@ def test_an_operator_is_offered_only_their_own_field(service: Service, scene: Ce
         client.close()
 
 
-def test_each_browser_chooses_its_own_field(service: Service, scene: CellScene,
-                                            overview: int) -> None:
+def test_each_browser_chooses_its_own_field(service: Service, scene: CellScene, overview: int) -> None:
     key = ("someone_else", live_key(service)[1])
     _load_units(service, key, 4, seed=3)
     other, other_id = admitted_client(scene, SceneViewer("admin", True, "cell"))
@@ -193,8 +222,11 @@ def test_each_browser_chooses_its_own_field(service: Service, scene: CellScene,
     try:
         wait_until(lambda: "someone_else" in controls.operator.options)
         controls.operator.value = "someone_else"
-        wait_until(lambda: scene.field.picture_of(other_id) is not None
-                   and scene.field.picture_of(other_id).key == key)
+        wait_until(
+            lambda: (
+                scene.field.picture_of(other_id) is not None and scene.field.picture_of(other_id).key == key
+            )
+        )
         steps_pass(scene, 3)
         live = live_key(service)
         assert scene.field.picture_of(overview).key == live  # the first browser kept its own
@@ -209,8 +241,9 @@ def _gui_update(handle, value: object) -> bytes:
 
 
 @pytest.mark.parametrize("value", ["bob", "", "x" * 20_000_000])
-def test_a_field_the_viewer_may_not_choose_is_never_drawn(service: Service, scene: CellScene,
-                                                           value: str) -> None:
+def test_a_field_the_viewer_may_not_choose_is_never_drawn(
+    service: Service, scene: CellScene, value: str
+) -> None:
     _load_units(service, ("bob", live_key(service)[1]), 3, seed=4)
     client, client_id = admitted_client(scene, SceneViewer("ada", False, "cell"))
     try:
@@ -226,7 +259,8 @@ def test_a_field_the_viewer_may_not_choose_is_never_drawn(service: Service, scen
 
 
 def test_a_websocket_without_an_admission_is_closed_before_viser_reads_it(
-        service: Service, scene: CellScene, overview: int) -> None:
+    service: Service, scene: CellScene, overview: int
+) -> None:
     refused = scene.refused
     controls = scene.controls[overview]
     intruder = ViserTestClient(f"ws://127.0.0.1:{scene.port}/")
@@ -258,8 +292,9 @@ def test_an_admission_lets_one_websocket_in_once(scene: CellScene) -> None:
 def test_tool_change_rebuilds_the_tool_body(service: Service, scene: CellScene) -> None:
     publish(service, tool="inspection_probe")
     try:
-        wait_until(lambda: scene.tool_body.tool is not None
-                   and scene.tool_body.tool.name == "inspection_probe")
+        wait_until(
+            lambda: scene.tool_body.tool is not None and scene.tool_body.tool.name == "inspection_probe"
+        )
     finally:
         publish(service, tool="laser_vibrometer")
     wait_until(lambda: scene.tool_body.tool.name == "laser_vibrometer")

@@ -18,8 +18,9 @@ from app.api.scene_relay import MAX_BROWSER_MESSAGE_BYTES
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServerProcess]:
-    running = start_server(Path(tmp_path_factory.mktemp("relay-sessions")) / "data",
-                           LCP_CONTROL_PROCESS="false")
+    running = start_server(
+        Path(tmp_path_factory.mktemp("relay-sessions")) / "data", LCP_CONTROL_PROCESS="false"
+    )
     yield running
     running.stop()
 
@@ -53,12 +54,15 @@ def test_logout_closes_the_relay_websocket_within_a_second(server: ServerProcess
     if how == "ticket":
         client = ViserTestClient(server.ws.removesuffix("/ws") + page.rstrip("/"))
     else:
-        client = ViserTestClient(server.ws.removesuffix("/ws") + "/scene",
-                                 {"Authorization": f"Bearer {token}"})
+        client = ViserTestClient(
+            server.ws.removesuffix("/ws") + "/scene", {"Authorization": f"Bearer {token}"}
+        )
     try:
         wait_until(lambda: client.received > 0)  # the scene streams
-        assert httpx.post(server.http + "/api/logout",
-                          headers={"Authorization": f"Bearer {token}"}).status_code < 300
+        assert (
+            httpx.post(server.http + "/api/logout", headers={"Authorization": f"Bearer {token}"}).status_code
+            < 300
+        )
         logged_out = time.monotonic()
         wait_until(lambda: client.closed is not None, timeout=5)
         closed_after = time.monotonic() - logged_out
@@ -71,8 +75,9 @@ def test_logout_closes_the_relay_websocket_within_a_second(server: ServerProcess
 
 
 def test_a_browser_frame_over_the_limit_closes_the_relay_with_1009(server: ServerProcess) -> None:
-    client = ViserTestClient(server.ws.removesuffix("/ws") + _ticket(server, server.login())["cell"]
-                             .rstrip("/"))
+    client = ViserTestClient(
+        server.ws.removesuffix("/ws") + _ticket(server, server.login())["cell"].rstrip("/")
+    )
     try:
         wait_until(lambda: client.received > 0)
         client.send(b"\x00" * (MAX_BROWSER_MESSAGE_BYTES + 1))

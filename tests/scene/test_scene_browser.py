@@ -38,7 +38,10 @@ def browser_context(chromium: Path) -> Iterator:
 
     with sync_playwright() as playwright, tempfile.TemporaryDirectory() as profile:
         context = playwright.chromium.launch_persistent_context(
-            profile, executable_path=str(chromium), args=CHROMIUM_ARGS, headless=True,
+            profile,
+            executable_path=str(chromium),
+            args=CHROMIUM_ARGS,
+            headless=True,
             viewport={"width": 960, "height": 600},  # SwiftShader draws on the CPU
         )
         yield context
@@ -148,11 +151,13 @@ PANEL_BOX_JS = """() => {
 }"""
 
 
-def test_the_field_panel_text_fits_the_panel(relay: RelayServer, service: Service, scene: CellScene,
-                                             browser_context) -> None:
+def test_the_field_panel_text_fits_the_panel(
+    relay: RelayServer, service: Service, scene: CellScene, browser_context
+) -> None:
     key = (live_key(service)[0], "inspection_probe")  # the longest tool name
-    store_memory(service, key, MRAN.from_units(np.array([[1.2, -0.95, 0.9]]), np.full((1, 3), 0.08),
-                                               np.array([-0.4])))
+    store_memory(
+        service, key, MRAN.from_units(np.array([[1.2, -0.95, 0.9]]), np.full((1, 3), 0.08), np.array([-0.4]))
+    )
     before = set(scene.server.get_clients())
     page, _ = _open(browser_context, relay.http + "/scene/")
     page.set_viewport_size(CONSOLE_FRAME)
@@ -160,8 +165,12 @@ def test_the_field_panel_text_fits_the_panel(relay: RelayServer, service: Servic
     (client_id,) = set(scene.server.get_clients()) - before
     wait_until(lambda: client_id in scene.controls, timeout=20)
     scene.controls[client_id].tool.value = "inspection_probe"
-    wait_until(lambda: scene.field.picture_of(client_id) is not None
-               and scene.field.picture_of(client_id).key == key, timeout=20)
+    wait_until(
+        lambda: (
+            scene.field.picture_of(client_id) is not None and scene.field.picture_of(client_id).key == key
+        ),
+        timeout=20,
+    )
     page.get_by_text("inspection_probe").first.wait_for(timeout=20_000)
     assert page.evaluate(CUT_OFF_JS) == []
     # The whole panel (small, its choices folded) leaves most of the cell in view, and ends

@@ -50,8 +50,7 @@ def test_field_points_gather_around_a_taught_unit() -> None:
     assert sample.points.shape[0] > 0
     assert np.all(sample.offsets < 0.0)  # the operator wanted the camera closer here
     assert np.max(np.linalg.norm(sample.points - centre, axis=1)) < 0.3
-    assert sample.peak == pytest.approx(np.max(np.abs(network.predict_many(
-        FieldGrid(LOW, HIGH).points))))
+    assert sample.peak == pytest.approx(np.max(np.abs(network.predict_many(FieldGrid(LOW, HIGH).points))))
 
 
 def test_units_beyond_the_cap_keep_the_largest_weights() -> None:
@@ -144,8 +143,7 @@ def test_a_narrow_unit_between_grid_points_shows_its_full_peak() -> None:
 @pytest.mark.parametrize("width_m", [0.05, 0.2])  # 0.2 m: the product preset's first width
 def test_units_within_the_work_volume_keep_the_grid_on_it(width_m: float) -> None:
     """Also a unit wider than the work volume's depth: the grid keeps its fine spacing."""
-    network = MRAN.from_units(np.array([[1.92, 0.0, 1.0]]), np.full((1, 3), width_m),
-                              np.array([0.05]))
+    network = MRAN.from_units(np.array([[1.92, 0.0, 1.0]]), np.full((1, 3), width_m), np.array([0.05]))
     grid = FieldPicture.compute(FieldRegion.around(LOW, HIGH), network, ("ada", "gripper"), 1).grid
     np.testing.assert_allclose(grid.low, LOW)
     np.testing.assert_allclose(grid.high, HIGH)

@@ -45,8 +45,9 @@ def settled_step(cell: CellModel, gr_a1_deg: float) -> CellStep:
     cell.select_tool(TOOL)
     q = cell.neutral()
     q[cell.gr.q_slice.start + 3] = math.radians(gr_a1_deg)
-    fr, gr = (SimulatedServo(r.lower, r.upper, r.velocity_limit, DT, q[r.q_slice])
-              for r in (cell.fr, cell.gr))
+    fr, gr = (
+        SimulatedServo(r.lower, r.upper, r.velocity_limit, DT, q[r.q_slice]) for r in (cell.fr, cell.gr)
+    )
     controller = CellController(cell, fr, gr, DT, CameraControlParameters(sight_avoidance=False))
     for _ in range(SETTLE_TICKS):
         step = controller.step(np.zeros(4), 1.0)
@@ -75,8 +76,7 @@ def publish(service: Service, step: CellStep) -> None:
     loop = service.control.core.loop
     snapshot = loop.snapshot
     report = dataclasses.replace(snapshot.report, cell=step)
-    loop.snapshot = dataclasses.replace(snapshot, tick=snapshot.tick + 1, report=report,
-                                tool=TOOL)
+    loop.snapshot = dataclasses.replace(snapshot, tick=snapshot.tick + 1, report=report, tool=TOOL)
 
 
 def steps_pass(scene: CellScene, count: int = 3) -> None:
@@ -128,11 +128,15 @@ def overview(scene: CellScene) -> Iterator[int]:
 
 
 def test_a_blocked_line_is_red_its_blockers_highlighted_and_restored_when_clear(
-        service: Service, scene: CellScene, overview: int, cell: CellModel,
-        blocked: CellStep, clear: CellStep) -> None:
+    service: Service, scene: CellScene, overview: int, cell: CellModel, blocked: CellStep, clear: CellStep
+) -> None:
     publish(service, blocked)
-    wait_until(lambda: line_colour(scene, overview) == BLOCKED_RGB
-               and blockers_drawn(scene, overview) == set(blocked.los_blockers))
+    wait_until(
+        lambda: (
+            line_colour(scene, overview) == BLOCKED_RGB
+            and blockers_drawn(scene, overview) == set(blocked.los_blockers)
+        )
+    )
     _, highlights = scene.sight.drawn_in(overview)
     np.testing.assert_allclose(line_ends(scene, overview), expected_segment(cell, blocked), atol=1e-5)
     configuration = world(cell, blocked)
@@ -156,11 +160,16 @@ def _wxyz(rotation: np.ndarray) -> tuple[float, ...]:
     return tuple(tf.SO3.from_matrix(rotation).wxyz)
 
 
-def test_nothing_is_sent_while_the_cell_stands_still(service: Service, scene: CellScene,
-                                                     overview: int, blocked: CellStep) -> None:
+def test_nothing_is_sent_while_the_cell_stands_still(
+    service: Service, scene: CellScene, overview: int, blocked: CellStep
+) -> None:
     publish(service, blocked)
-    wait_until(lambda: line_colour(scene, overview) == BLOCKED_RGB
-               and blockers_drawn(scene, overview) == set(blocked.los_blockers))
+    wait_until(
+        lambda: (
+            line_colour(scene, overview) == BLOCKED_RGB
+            and blockers_drawn(scene, overview) == set(blocked.los_blockers)
+        )
+    )
     steps_pass(scene)
     sends = scene.sight.sends
     for _ in range(5):
@@ -170,13 +179,18 @@ def test_nothing_is_sent_while_the_cell_stands_still(service: Service, scene: Ce
 
 
 def test_each_browser_switches_the_line_and_highlights_on_and_off(
-        service: Service, scene: CellScene, overview: int, blocked: CellStep) -> None:
+    service: Service, scene: CellScene, overview: int, blocked: CellStep
+) -> None:
     other, other_id = admitted_client(scene, SceneViewer("ada", False, "cell"))
     try:
         publish(service, blocked)
         for client_id in (overview, other_id):
-            wait_until(lambda c=client_id: line_colour(scene, c) == BLOCKED_RGB
-                       and blockers_drawn(scene, c) == set(blocked.los_blockers))
+            wait_until(
+                lambda c=client_id: (
+                    line_colour(scene, c) == BLOCKED_RGB
+                    and blockers_drawn(scene, c) == set(blocked.los_blockers)
+                )
+            )
         checkbox = scene.controls[other_id].sight
         checkbox.value = False
         wait_until(lambda: line_colour(scene, other_id) is None and not blockers_drawn(scene, other_id))
@@ -184,14 +198,19 @@ def test_each_browser_switches_the_line_and_highlights_on_and_off(
         assert line_colour(scene, overview) == BLOCKED_RGB  # the first browser keeps its own
         assert blockers_drawn(scene, overview) == set(blocked.los_blockers)
         checkbox.value = True
-        wait_until(lambda: line_colour(scene, other_id) == BLOCKED_RGB
-                   and blockers_drawn(scene, other_id) == set(blocked.los_blockers))
+        wait_until(
+            lambda: (
+                line_colour(scene, other_id) == BLOCKED_RGB
+                and blockers_drawn(scene, other_id) == set(blocked.los_blockers)
+            )
+        )
     finally:
         other.close()
 
 
 def test_a_viewport_looking_through_the_camera_shows_no_line(
-        service: Service, scene: CellScene, overview: int, blocked: CellStep) -> None:
+    service: Service, scene: CellScene, overview: int, blocked: CellStep
+) -> None:
     publish(service, blocked)
     wait_until(lambda: line_colour(scene, overview) == BLOCKED_RGB)
     scene.followers.set(overview, True)  # what the browser's "look through" toggle does
@@ -199,12 +218,15 @@ def test_a_viewport_looking_through_the_camera_shows_no_line(
         wait_until(lambda: line_colour(scene, overview) is None and not blockers_drawn(scene, overview))
     finally:
         scene.followers.set(overview, False)
-    wait_until(lambda: line_colour(scene, overview) == BLOCKED_RGB
-               and blockers_drawn(scene, overview) == set(blocked.los_blockers))
+    wait_until(
+        lambda: (
+            line_colour(scene, overview) == BLOCKED_RGB
+            and blockers_drawn(scene, overview) == set(blocked.los_blockers)
+        )
+    )
 
 
-def test_the_camera_view_never_draws_the_line(service: Service, scene: CellScene,
-                                              blocked: CellStep) -> None:
+def test_the_camera_view_never_draws_the_line(service: Service, scene: CellScene, blocked: CellStep) -> None:
     client, client_id = admitted_client(scene, SceneViewer("ada", False, "camera"))
     try:
         publish(service, blocked)
@@ -215,11 +237,13 @@ def test_the_camera_view_never_draws_the_line(service: Service, scene: CellScene
 
 
 def test_a_step_without_a_measured_line_of_sight_draws_none(
-        service: Service, scene: CellScene, overview: int, blocked: CellStep) -> None:
+    service: Service, scene: CellScene, overview: int, blocked: CellStep
+) -> None:
     publish(service, blocked)
     wait_until(lambda: line_colour(scene, overview) == BLOCKED_RGB)
-    unmeasured = dataclasses.replace(blocked, los_measured=False, visible=True,
-                                     los_clearance_m=math.inf, los_blockers=())
+    unmeasured = dataclasses.replace(
+        blocked, los_measured=False, visible=True, los_clearance_m=math.inf, los_blockers=()
+    )
     publish(service, unmeasured)
     wait_until(lambda: line_colour(scene, overview) is None and not blockers_drawn(scene, overview))
     publish(service, blocked)
@@ -243,8 +267,9 @@ def red_pixels(png: bytes) -> int:
 
 @pytest.mark.browser
 @pytest.mark.slow
-def test_the_red_line_shows_in_the_browser(relay: RelayServer, service: Service, scene: CellScene,
-                                           blocked: CellStep, clear: CellStep, chromium: Path) -> None:
+def test_the_red_line_shows_in_the_browser(
+    relay: RelayServer, service: Service, scene: CellScene, blocked: CellStep, clear: CellStep, chromium: Path
+) -> None:
     folder = Path(os.environ.get("SCENE_SCREENSHOT_DIR", tempfile.mkdtemp()))
     folder.mkdir(parents=True, exist_ok=True)
     with scene_in_browser(relay.http, scene, chromium, SHOT_POSITION, SHOT_LOOK_AT) as (page, client_id):
@@ -253,8 +278,13 @@ def test_the_red_line_shows_in_the_browser(relay: RelayServer, service: Service,
         page.wait_for_timeout(1500)  # a few frames drawn
         without = red_pixels(page.screenshot())
         publish(service, blocked)
-        wait_until(lambda: line_colour(scene, client_id) == BLOCKED_RGB
-                   and blockers_drawn(scene, client_id) == set(blocked.los_blockers), timeout=20)
+        wait_until(
+            lambda: (
+                line_colour(scene, client_id) == BLOCKED_RGB
+                and blockers_drawn(scene, client_id) == set(blocked.los_blockers)
+            ),
+            timeout=20,
+        )
         page.wait_for_timeout(1500)
         shot = page.screenshot(path=str(folder / "line-of-sight.png"))
     assert red_pixels(shot) > without + 500  # the red line and highlights are on the screen

@@ -46,9 +46,13 @@ def mran_params(service: Service) -> dict[str, object]:
     return {**preset_parameters(service.settings.mran_preset), **service.settings.mran_params}
 
 
-def viewpoint_networks(service: Service, azimuth: tuple[float, float],
-                       elevation: tuple[float, float], places: np.ndarray | None = None,
-                       width: float = WIDTH_M) -> PreferenceNetworks:
+def viewpoint_networks(
+    service: Service,
+    azimuth: tuple[float, float],
+    elevation: tuple[float, float],
+    places: np.ndarray | None = None,
+    width: float = WIDTH_M,
+) -> PreferenceNetworks:
     """A key's networks as a version 2 state holds them: an empty zoom network and one unit
     per taught place (B and C unless given) in each angle network (weights [rad])."""
     params = mran_params(service)
@@ -65,8 +69,9 @@ def publish(service: Service, **cell_fields: object) -> None:
     """Replace the loop's snapshot by the next tick, its control step changed as given."""
     loop = service.control.core.loop
     snapshot = loop.snapshot
-    report = dataclasses.replace(snapshot.report,
-                                 cell=dataclasses.replace(snapshot.report.cell, **cell_fields))
+    report = dataclasses.replace(
+        snapshot.report, cell=dataclasses.replace(snapshot.report.cell, **cell_fields)
+    )
     loop.snapshot = dataclasses.replace(snapshot, tick=snapshot.tick + 1, report=report)
 
 
@@ -104,8 +109,9 @@ def overview(scene: CellScene) -> Iterator[int]:
 def test_the_stored_memories_decode_a_version_2_state(service: Service) -> None:
     key = ("vera", "gripper")
     networks = viewpoint_networks(service, (0.3, -0.2), (-0.1, 0.25))
-    networks.zoom = MRAN.from_units(taught_places(service)[:1], np.full((1, 3), 0.1),
-                                    np.array([0.05]), **mran_params(service))
+    networks.zoom = MRAN.from_units(
+        taught_places(service)[:1], np.full((1, 3), 0.1), np.array([0.05]), **mran_params(service)
+    )
     state = networks.to_state()
     assert state["version"] == 2
     store_memory(service, key, networks)
@@ -120,15 +126,19 @@ def test_the_stored_memories_decode_a_version_2_state(service: Service) -> None:
 
 
 def test_nothing_is_drawn_for_an_empty_or_a_zoom_only_memory(
-        service: Service, scene: CellScene, overview: int) -> None:
-    wait_until(lambda: drawn_revision(scene, overview)
-               == service.control.state().memory.committed_revision)
+    service: Service, scene: CellScene, overview: int
+) -> None:
+    wait_until(lambda: drawn_revision(scene, overview) == service.control.state().memory.committed_revision)
     assert scene.viewpoint.drawn_in(overview)[0] is None
     place = taught_places(service)[0]
-    revision = store_memory(service, live_key(service), MRAN.from_units(  # 5 cm of zoom at B
-        place[None], np.full((1, 3), 0.1), np.array([0.05])))
-    wait_until(lambda: drawn_revision(scene, overview) == revision
-               and scene.field.revision == revision)
+    revision = store_memory(
+        service,
+        live_key(service),
+        MRAN.from_units(  # 5 cm of zoom at B
+            place[None], np.full((1, 3), 0.1), np.array([0.05])
+        ),
+    )
+    wait_until(lambda: drawn_revision(scene, overview) == revision and scene.field.revision == revision)
     assert scene.field.shown_points > 0  # the zoom field shows, the viewpoint field not
     handle, picture = scene.viewpoint.drawn_in(overview)
     assert handle is None and picture.arrows.shape[0] == 0
@@ -136,7 +146,8 @@ def test_nothing_is_drawn_for_an_empty_or_a_zoom_only_memory(
 
 
 def test_arrows_start_at_the_taught_places_and_point_as_the_networks_turn_the_view(
-        service: Service, scene: CellScene, overview: int) -> None:
+    service: Service, scene: CellScene, overview: int
+) -> None:
     cell = service.control.state().snapshot.report.cell
     applied = (0.2, -0.1)  # [rad] the controller has turned the camera by this
     publish(service, viewpoint_offset=applied)
@@ -152,7 +163,7 @@ def test_arrows_start_at_the_taught_places_and_point_as_the_networks_turn_the_vi
     planes = arrow_points(picture.grid)  # every few grid planes along x
     assert set(np.round(planes[:, 0], 6)) < set(np.round(picture.grid.points[:, 0], 6))
     grid = picture.points
-    np.testing.assert_array_equal(grid[:len(planes)], planes)  # then the units' centres
+    np.testing.assert_array_equal(grid[: len(planes)], planes)  # then the units' centres
     offsets = np.array([networks.predict_viewpoint(p) for p in grid])
     expected = grid[np.hypot(offsets[:, 0], offsets[:, 1]) >= DRAW_THRESHOLD_RAD]
     assert 0 < len(expected) < len(grid) // 4
@@ -166,11 +177,14 @@ def test_arrows_start_at_the_taught_places_and_point_as_the_networks_turn_the_vi
 
     # The reference: the camera turned back about the target point by the applied offset.
     reference = nominal_camera(cell.camera_position, cell.target_position, applied)
-    camera_angles = np.subtract(direction_angles(cell.camera_position, cell.target_position),
-                                direction_angles(reference, cell.target_position))
+    camera_angles = np.subtract(
+        direction_angles(cell.camera_position, cell.target_position),
+        direction_angles(reference, cell.target_position),
+    )
     np.testing.assert_allclose(camera_angles, applied, atol=1e-9)
     assert np.linalg.norm(reference - cell.target_position) == pytest.approx(
-        np.linalg.norm(cell.camera_position - cell.target_position))
+        np.linalg.norm(cell.camera_position - cell.target_position)
+    )
 
     # Each arrow: the direction toward that camera, turned by predict_viewpoint at its start.
     az, el = angles(directions.astype(float))
@@ -184,10 +198,10 @@ def test_arrows_start_at_the_taught_places_and_point_as_the_networks_turn_the_vi
 
 
 def test_a_viewpoint_taught_outside_the_work_volume_is_drawn_there(
-        service: Service, scene: CellScene, overview: int) -> None:
+    service: Service, scene: CellScene, overview: int
+) -> None:
     taught = np.array([[1.2, -0.95, 0.9]])  # [m] the tool jogged off the work volume's side
-    revision = store_memory(service, live_key(service),
-                            viewpoint_networks(service, (0.3,), (-0.4,), taught))
+    revision = store_memory(service, live_key(service), viewpoint_networks(service, (0.3,), (-0.4,), taught))
     wait_until(lambda: drawn_revision(scene, overview) == revision)
     starts = arrows_of(scene, overview)[:, 0]
     assert np.min(np.linalg.norm(starts - taught, axis=1)) < 1e-5  # an arrow at the place
@@ -198,32 +212,34 @@ def test_a_viewpoint_taught_outside_the_work_volume_is_drawn_there(
 
 
 def test_the_field_is_redrawn_only_on_a_new_revision(
-        service: Service, scene: CellScene, overview: int) -> None:
-    revision = store_memory(service, live_key(service),
-                            viewpoint_networks(service, (0.3, 0.0), (0.0, 0.2)))
+    service: Service, scene: CellScene, overview: int
+) -> None:
+    revision = store_memory(service, live_key(service), viewpoint_networks(service, (0.3, 0.0), (0.0, 0.2)))
     wait_until(lambda: drawn_revision(scene, overview) == revision)
     handle, _ = scene.viewpoint.drawn_in(overview)
     before, redraws = arrows_of(scene, overview), scene.viewpoint.redraws
     cell = service.control.state().snapshot.report.cell
     for shift in (0.05, 0.10, 0.15):  # the camera moves, ticks pass: no new revision
-        publish(service, camera_position=cell.camera_position + np.array([0.0, shift, 0.0]),
-                viewpoint_offset=(shift, 0.0))
+        publish(
+            service,
+            camera_position=cell.camera_position + np.array([0.0, shift, 0.0]),
+            viewpoint_offset=(shift, 0.0),
+        )
         steps_pass(scene, 2)
     assert scene.viewpoint.drawn_in(overview)[0] is handle
     assert scene.viewpoint.redraws == redraws
     np.testing.assert_array_equal(arrows_of(scene, overview), before)
 
-    newer = store_memory(service, live_key(service),
-                         viewpoint_networks(service, (-0.3, 0.0), (0.0, 0.2)))
+    newer = store_memory(service, live_key(service), viewpoint_networks(service, (-0.3, 0.0), (0.0, 0.2)))
     wait_until(lambda: drawn_revision(scene, overview) == newer)
     assert scene.viewpoint.redraws == redraws + 1
     assert scene.viewpoint.drawn_in(overview)[0] is not handle
 
 
 def test_each_browser_switches_the_arrows_off_and_on(
-        service: Service, scene: CellScene, overview: int) -> None:
-    revision = store_memory(service, live_key(service),
-                            viewpoint_networks(service, (0.3, 0.1), (0.1, 0.2)))
+    service: Service, scene: CellScene, overview: int
+) -> None:
+    revision = store_memory(service, live_key(service), viewpoint_networks(service, (0.3, 0.1), (0.1, 0.2)))
     other, other_id = admitted_client(scene, SceneViewer("ada", False, "cell"))
     try:
         for client_id in (overview, other_id):
@@ -241,11 +257,12 @@ def test_each_browser_switches_the_arrows_off_and_on(
 
 
 def test_looking_through_the_camera_hides_the_arrows(
-        service: Service, scene: CellScene, overview: int) -> None:
-    revision = store_memory(service, live_key(service),
-                            viewpoint_networks(service, (0.3, 0.1), (0.1, 0.2)))
-    wait_until(lambda: drawn_revision(scene, overview) == revision
-               and scene.viewpoint.drawn_in(overview)[0].visible)
+    service: Service, scene: CellScene, overview: int
+) -> None:
+    revision = store_memory(service, live_key(service), viewpoint_networks(service, (0.3, 0.1), (0.1, 0.2)))
+    wait_until(
+        lambda: drawn_revision(scene, overview) == revision and scene.viewpoint.drawn_in(overview)[0].visible
+    )
     scene.followers.set(overview, True)
     try:
         wait_until(lambda: not scene.viewpoint.drawn_in(overview)[0].visible)
@@ -254,10 +271,8 @@ def test_looking_through_the_camera_hides_the_arrows(
     wait_until(lambda: scene.viewpoint.drawn_in(overview)[0].visible)
 
 
-def test_the_camera_view_never_gets_the_arrows(service: Service, scene: CellScene,
-                                               overview: int) -> None:
-    revision = store_memory(service, live_key(service),
-                            viewpoint_networks(service, (0.3, 0.1), (0.1, 0.2)))
+def test_the_camera_view_never_gets_the_arrows(service: Service, scene: CellScene, overview: int) -> None:
+    revision = store_memory(service, live_key(service), viewpoint_networks(service, (0.3, 0.1), (0.1, 0.2)))
     client, client_id = admitted_client(scene, SceneViewer("ada", False, "camera"))
     try:
         wait_until(lambda: drawn_revision(scene, overview) == revision)
@@ -287,8 +302,9 @@ def magenta_pixels(png: bytes) -> int:
 
 @pytest.mark.browser
 @pytest.mark.slow
-def test_the_arrows_show_in_the_browser(relay: RelayServer, service: Service, scene: CellScene,
-                                        chromium: Path) -> None:
+def test_the_arrows_show_in_the_browser(
+    relay: RelayServer, service: Service, scene: CellScene, chromium: Path
+) -> None:
     folder = Path(os.environ.get("SCENE_SCREENSHOT_DIR", tempfile.mkdtemp()))
     folder.mkdir(parents=True, exist_ok=True)
     store_memory(service, live_key(service), MRAN(3))  # nothing learned yet
@@ -296,9 +312,11 @@ def test_the_arrows_show_in_the_browser(relay: RelayServer, service: Service, sc
         wait_until(lambda: client_id in scene.controls, timeout=20)
         page.wait_for_timeout(1500)  # a few frames drawn
         without = magenta_pixels(page.screenshot())
-        revision = store_memory(service, live_key(service),
-                                viewpoint_networks(service, (0.6, -0.5), (-0.3, 0.45),
-                                                   SHOT_PLACES, width=0.1))
+        revision = store_memory(
+            service,
+            live_key(service),
+            viewpoint_networks(service, (0.6, -0.5), (-0.3, 0.45), SHOT_PLACES, width=0.1),
+        )
         wait_until(lambda: drawn_revision(scene, client_id) == revision, timeout=20)
         page.wait_for_timeout(1500)
         shot = page.screenshot(path=str(folder / "viewpoint-field.png"))

@@ -27,8 +27,9 @@ def test_a_committed_correction_survives_sigkill(tmp_path):
     server = start_server(data)
     client = ConsoleSocket(server.ws, token=server.login())
     _teach(client, 1.0)
-    committed = client.wait_for(lambda s: s["memory"]["revision"] > 0 and s["memory"]["units"] > 0,
-                                timeout=2.0)
+    committed = client.wait_for(
+        lambda s: s["memory"]["revision"] > 0 and s["memory"]["units"] > 0, timeout=2.0
+    )
     # The episode ended (zoom back to neutral): wait for the commit that ends it.
     client.wait_for(lambda s: s["zoom"]["desired"] == s["zoom"]["commanded"], timeout=2)
     time.sleep(0.6)

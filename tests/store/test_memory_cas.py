@@ -37,8 +37,10 @@ def _record(revision: int, marker: float) -> MemoryRecord:
 
 
 def _corrections(first: int, count: int) -> list[CorrectionRecord]:
-    return [CorrectionRecord(datetime.now(UTC), "ada", TOOL, (2.0, 0.0, 1.0), -1.0, -0.02, first + i)
-            for i in range(count)]
+    return [
+        CorrectionRecord(datetime.now(UTC), "ada", TOOL, (2.0, 0.0, 1.0), -1.0, -0.02, first + i)
+        for i in range(count)
+    ]
 
 
 def test_a_write_from_the_stored_revision_is_committed(repository: Repository) -> None:
@@ -52,12 +54,14 @@ def test_a_write_from_the_stored_revision_is_committed(repository: Repository) -
 
 
 @pytest.mark.parametrize("expected", [0, 1, 4])
-def test_a_write_from_another_revision_is_refused_and_changes_nothing(repository: Repository,
-                                                                       expected: int) -> None:
+def test_a_write_from_another_revision_is_refused_and_changes_nothing(
+    repository: Repository, expected: int
+) -> None:
     repository.save_memory(_record(3, 1.0), _corrections(1, 3))
     with pytest.raises(MemoryConflictError) as conflict:
-        repository.save_memory(_record(expected + 8, 2.0), _corrections(expected + 1, 8),
-                               expected_revision=expected)
+        repository.save_memory(
+            _record(expected + 8, 2.0), _corrections(expected + 1, 8), expected_revision=expected
+        )
     assert conflict.value.stored == 3 and conflict.value.expected == expected
     stored = repository.memory("ada", TOOL)
     assert stored.revision == 3 and stored.state["marker"] == 1.0
@@ -74,8 +78,9 @@ def test_a_revision_never_goes_back_nor_repeats(repository: Repository) -> None:
 
 def test_an_import_and_a_forget_are_next_revisions(repository: Repository) -> None:
     repository.save_memory(_record(4, 1.0), _corrections(1, 4))
-    imported = repository.replace_memory("ada", TOOL, state={"format": "mran", "marker": 5.0}, units=7,
-                                         parameters={}, preset="import")
+    imported = repository.replace_memory(
+        "ada", TOOL, state={"format": "mran", "marker": 5.0}, units=7, parameters={}, preset="import"
+    )
     assert imported.revision == 5
     forgotten = repository.forget_memory("ada", TOOL)
     assert forgotten.revision == 6
@@ -83,8 +88,9 @@ def test_an_import_and_a_forget_are_next_revisions(repository: Repository) -> No
     assert stored.revision == 6 and stored.units == 0 and stored.state == {}
     with pytest.raises(MemoryConflictError):  # a cell that saw revision 4 must merge
         repository.save_memory(_record(5, 2.0), _corrections(5, 1), expected_revision=4)
-    again = repository.replace_memory("ada", TOOL, state={"marker": 6.0}, units=1, parameters={},
-                                      preset="import")
+    again = repository.replace_memory(
+        "ada", TOOL, state={"marker": 6.0}, units=1, parameters={}, preset="import"
+    )
     assert again.revision == 7
 
 
@@ -113,8 +119,11 @@ def test_concurrent_writers_lose_no_revision(repository: Repository, url: str) -
                 while True:
                     stored = own.memory_revision("ada", TOOL)
                     try:
-                        own.save_memory(_record(stored + 1, float(name)), _corrections(stored + 1, 1),
-                                        expected_revision=stored)
+                        own.save_memory(
+                            _record(stored + 1, float(name)),
+                            _corrections(stored + 1, 1),
+                            expected_revision=stored,
+                        )
                         break
                     except MemoryConflictError:
                         continue
@@ -136,12 +145,15 @@ def test_concurrent_writers_lose_no_revision(repository: Repository, url: str) -
 
 def test_memory_revisions_list_every_key_without_its_network(repository: Repository) -> None:
     assert repository.memory_revisions() == []
-    repository.replace_memory("ada", TOOL, state={"format": "mran", "marker": 1.0}, units=3,
-                              parameters={}, preset="test")
+    repository.replace_memory(
+        "ada", TOOL, state={"format": "mran", "marker": 1.0}, units=3, parameters={}, preset="test"
+    )
     repository.forget_memory("ada", TOOL)
     repository.create_operator("bea", "hash", "operator")
-    repository.replace_memory("bea", TOOL, state={"format": "mran", "marker": 2.0}, units=5,
-                              parameters={}, preset="test")
+    repository.replace_memory(
+        "bea", TOOL, state={"format": "mran", "marker": 2.0}, units=5, parameters={}, preset="test"
+    )
     assert repository.memory_revisions() == [("ada", TOOL, 2, 0), ("bea", TOOL, 1, 5)]
-    assert [(r.operator, r.tool, r.revision, r.units) for r in repository.memories()] == \
-        repository.memory_revisions()
+    assert [
+        (r.operator, r.tool, r.revision, r.units) for r in repository.memories()
+    ] == repository.memory_revisions()

@@ -23,8 +23,9 @@ from app.store.repository import CorrectionRecord, Repository
 TOOL = "laser_vibrometer"
 P1 = np.array([1.948, 0.0, 0.98])  # [m] places 0.5 m apart: their units do not mix
 P2 = np.array([1.90, -0.45, 0.70])
-GRID = np.stack(np.meshgrid(np.linspace(1.8, 2.05, 5), np.linspace(-0.55, 0.55, 7),
-                            np.linspace(0.6, 1.45, 6)), axis=-1).reshape(-1, 3)
+GRID = np.stack(
+    np.meshgrid(np.linspace(1.8, 2.05, 5), np.linspace(-0.55, 0.55, 7), np.linspace(0.6, 1.45, 6)), axis=-1
+).reshape(-1, 3)
 
 
 class Cell:
@@ -47,12 +48,25 @@ class Cell:
         corrections = []
         for _ in range(count):
             self.memory.train("admin", TOOL, place, error)
-            corrections.append(CorrectionRecord(datetime.now(UTC), "admin", TOOL, tuple(place),
-                                                error / 0.02, error, self.memory.revision("admin", TOOL)))
+            corrections.append(
+                CorrectionRecord(
+                    datetime.now(UTC),
+                    "admin",
+                    TOOL,
+                    tuple(place),
+                    error / 0.02,
+                    error,
+                    self.memory.revision("admin", TOOL),
+                )
+            )
         before = self.writer.failures
         self.writer.requests.put(CommitRequest("admin", TOOL, corrections))
-        wait_until(lambda: self.memory.journal_after("admin", TOOL, 0) == []  # all committed
-                   or self.writer.failures > before)
+        wait_until(
+            lambda: (
+                self.memory.journal_after("admin", TOOL, 0) == []  # all committed
+                or self.writer.failures > before
+            )
+        )
         return self.writer.committed_revision("admin", TOOL)
 
     def stop(self) -> None:
@@ -107,20 +121,22 @@ def test_the_older_cell_merges_instead_of_overwriting_or_being_dropped(cells: tu
     for _ in range(8):
         replayed.learn_error(P2, 0.02)
         b_alone.learn_error(P2, 0.02)
-    np.testing.assert_array_equal(stored.predict_many(GRID), replayed.predict_many(GRID),
-                                  "B's corrections replayed after A's")
+    np.testing.assert_array_equal(
+        stored.predict_many(GRID), replayed.predict_many(GRID), "B's corrections replayed after A's"
+    )
     # M-RAN's growth depends on what the network learned before: about what B had alone.
     assert stored.predict_one(P2) == pytest.approx(b_alone.predict_one(P2), rel=0.15)
-    np.testing.assert_array_equal(b.memory.network("admin", TOOL).predict_many(GRID),
-                                  stored.predict_many(GRID))  # B's live memory moved onto it
+    np.testing.assert_array_equal(
+        b.memory.network("admin", TOOL).predict_many(GRID), stored.predict_many(GRID)
+    )  # B's live memory moved onto it
     assert a.writer.reload("admin", TOOL) == 23
-    np.testing.assert_array_equal(a.memory.network("admin", TOOL).predict_many(GRID),
-                                  stored.predict_many(GRID))
+    np.testing.assert_array_equal(
+        a.memory.network("admin", TOOL).predict_many(GRID), stored.predict_many(GRID)
+    )
     assert a.teach(P1, -0.02, 2) == 25 and a.writer.merges == 0, "A now commits from 23"
 
 
-def test_corrections_trained_while_a_newer_memory_is_installed_are_kept(
-        cells: tuple[Cell, Cell]) -> None:
+def test_corrections_trained_while_a_newer_memory_is_installed_are_kept(cells: tuple[Cell, Cell]) -> None:
     a, b = cells
     a.teach(P1, -0.02, 10)
     b.memory.train("admin", TOOL, P2, 0.02)  # trained, not handed to the writer yet
@@ -129,13 +145,17 @@ def test_corrections_trained_while_a_newer_memory_is_installed_are_kept(
     expected = a.memory.network("admin", TOOL)
     expected.learn_error(P2, 0.02)
     expected.learn_error(P2, 0.02)
-    np.testing.assert_array_equal(b.memory.network("admin", TOOL).predict_many(GRID),
-                                  expected.predict_many(GRID), "A's memory with B's two on top")
+    np.testing.assert_array_equal(
+        b.memory.network("admin", TOOL).predict_many(GRID),
+        expected.predict_many(GRID),
+        "A's memory with B's two on top",
+    )
     assert b.memory.calc("admin", TOOL, P2) > 0.02
 
 
 def test_a_reload_reports_the_new_revision_only_once_the_live_memory_holds_it(
-        cells: tuple[Cell, Cell]) -> None:
+    cells: tuple[Cell, Cell],
+) -> None:
     """A state reads the committed revision and the live memory's units apart: between the
     two, it must never say the new revision with the old (here: empty) network."""
     a, b = cells
@@ -155,8 +175,7 @@ def test_a_reload_reports_the_new_revision_only_once_the_live_memory_holds_it(
     assert b.writer.committed_revision("admin", TOOL) == 10
 
 
-def test_a_merged_commit_reports_its_revision_only_with_the_merged_network(
-        cells: tuple[Cell, Cell]) -> None:
+def test_a_merged_commit_reports_its_revision_only_with_the_merged_network(cells: tuple[Cell, Cell]) -> None:
     a, b = cells
     assert a.teach(P1, -0.02, 10) == 10
     seen: list[int] = []  # the committed revision B reports when it installs the merge
@@ -171,8 +190,9 @@ def test_a_merged_commit_reports_its_revision_only_with_the_merged_network(
     assert seen == [0], "the merged revision reported before the merged network was installed"
 
 
-def test_a_commit_the_database_refuses_is_kept_and_committed_later(cells: tuple[Cell, Cell],
-                                                                   url: str) -> None:
+def test_a_commit_the_database_refuses_is_kept_and_committed_later(
+    cells: tuple[Cell, Cell], url: str
+) -> None:
     a, _ = cells
     a.teach(P1, -0.02, 5)
     other = make_engine(url)  # an operator's mistake: the table is away for a while
@@ -197,6 +217,7 @@ def test_a_stored_state_that_cannot_be_decoded_is_built_on_afresh():
     from app.store.memory_writer import _network
     from app.store.repository import MemoryRecord
 
-    broken = MemoryRecord("admin", TOOL, 7, 1, {}, {"format": "not an M-RAN state"}, "import",
-                          datetime.now(UTC))
+    broken = MemoryRecord(
+        "admin", TOOL, 7, 1, {}, {"format": "not an M-RAN state"}, "import", datetime.now(UTC)
+    )
     assert _network(broken) is None

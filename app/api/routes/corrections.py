@@ -24,5 +24,6 @@ def read_corrections(
             raise HTTPException(403, "an operator may only read their own corrections")
         operator = caller.name
     total, rows = service.repository.corrections(operator=operator, offset=offset, limit=limit)
-    return CorrectionPage(total=total, offset=offset, limit=limit,
-                          items=[CorrectionItem(**row) for row in rows])
+    return CorrectionPage(
+        total=total, offset=offset, limit=limit, items=[CorrectionItem(**row) for row in rows]
+    )

@@ -38,7 +38,9 @@ def reset_estop(request: Request, caller: CurrentOperator, service: ServiceDep) 
         holder = f"{in_control}, who is in control," if in_control else "the operator in control"
         raise HTTPException(403, f"only {holder} or an admin may reset the e-stop")
     if service.control.reset_estop(by=caller.name):
-        return EstopState(mode="halted", halt_reason="control process restarted: release and "
-                                                     "press the deadman to resume", by=caller.name)
-    return EstopState(mode="halted", halt_reason="release and press the deadman to resume",
-                      by=caller.name)
+        return EstopState(
+            mode="halted",
+            halt_reason="control process restarted: release and press the deadman to resume",
+            by=caller.name,
+        )
+    return EstopState(mode="halted", halt_reason="release and press the deadman to resume", by=caller.name)

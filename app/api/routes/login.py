@@ -24,8 +24,13 @@ DEVICE_COOKIE_DAYS = 30
 
 def _set_cookie(response: Response, service, token: str) -> None:
     response.set_cookie(
-        SESSION_COOKIE, token, max_age=int(service.settings.session_hours * 3600), httponly=True,
-        samesite="strict", secure=service.settings.secure_cookies, path="/",
+        SESSION_COOKIE,
+        token,
+        max_age=int(service.settings.session_hours * 3600),
+        httponly=True,
+        samesite="strict",
+        secure=service.settings.secure_cookies,
+        path="/",
     )
 
 
@@ -46,8 +51,9 @@ def read_login(request: Request, service: ServiceDep) -> LoginStatus:
 
 
 @router.post("/login", response_model=LoginAnswer)
-def create_login(body: LoginRequest, request: Request, response: Response,
-                 service: ServiceDep) -> LoginAnswer:
+def create_login(
+    body: LoginRequest, request: Request, response: Response, service: ServiceDep
+) -> LoginAnswer:
     """Log in: answers a token and sets an HttpOnly, SameSite=Strict session cookie.
 
     Failed logins are throttled (``app/accounts/login_limiter.py``): 429 with
@@ -61,8 +67,11 @@ def create_login(body: LoginRequest, request: Request, response: Response,
     wait = limiter.attempt(body.name, address, device)
     if wait > 0:
         log.warning("login for %r from %r refused: in back-off for %.1f s", body.name, address, wait)
-        raise HTTPException(429, f"too many failed logins; try again in {math.ceil(wait)} s",
-                            headers={"Retry-After": str(math.ceil(wait))})
+        raise HTTPException(
+            429,
+            f"too many failed logins; try again in {math.ceil(wait)} s",
+            headers={"Retry-After": str(math.ceil(wait))},
+        )
     stored = service.repository.password_hash(body.name)
     if not verify_password(body.password, stored):
         log.warning("failed login for %r from %r", body.name, address)
@@ -73,8 +82,13 @@ def create_login(body: LoginRequest, request: Request, response: Response,
     token = _open_session(service, operator.name)
     _set_cookie(response, service, token)
     response.set_cookie(
-        DEVICE_COOKIE, device, max_age=DEVICE_COOKIE_DAYS * 86400, httponly=True,
-        samesite="strict", secure=service.settings.secure_cookies, path="/api/login",
+        DEVICE_COOKIE,
+        device,
+        max_age=DEVICE_COOKIE_DAYS * 86400,
+        httponly=True,
+        samesite="strict",
+        secure=service.settings.secure_cookies,
+        path="/api/login",
     )
     return LoginAnswer(token=token, operator=operator.name, role=operator.role)
 

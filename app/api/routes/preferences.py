@@ -68,8 +68,9 @@ def _use_now(service, operator: str, tool: str) -> None:
     try:
         service.control.ask(ReloadMemory(operator, tool), timeout=RELOAD_TIMEOUT_S)
     except Exception as error:
-        log.warning("the memory of %s for %s is stored; the loop will load it later: %s",
-                    operator, tool, error)
+        log.warning(
+            "the memory of %s for %s is stored; the loop will load it later: %s", operator, tool, error
+        )
 
 
 @router.get("", response_model=list[PreferenceSummary])
@@ -77,41 +78,51 @@ def read_preferences(caller: CurrentOperator, service: ServiceDep) -> list[Prefe
     """The memories the caller may see, with unit counts and revisions."""
     operator = None if caller.role == "admin" else caller.name
     return [
-        PreferenceSummary(operator=r.operator, tool=r.tool, units=r.units, revision=r.revision,
-                          updated_at=r.updated_at)
+        PreferenceSummary(
+            operator=r.operator, tool=r.tool, units=r.units, revision=r.revision, updated_at=r.updated_at
+        )
         for r in service.repository.memories(operator=operator)
         if r.units > 0
     ]
 
 
 @router.get("/{operator}/{tool}", response_model=MemoryDocument)
-def read_preference(operator: str, tool: str, caller: CurrentOperator,
-                    service: ServiceDep) -> MemoryDocument:
+def read_preference(operator: str, tool: str, caller: CurrentOperator, service: ServiceDep) -> MemoryDocument:
     """Export one memory as a versioned document (as committed to the database)."""
     _check_access(service, caller, operator, tool)
     record = service.repository.memory(operator, tool)
     if record is None or record.units == 0:
         raise HTTPException(404, f"{operator} has no memory for {tool}")
     version = 2 if record.state.get("format") == DOCUMENT_FORMAT else 1
-    return MemoryDocument(version=version, operator=operator, tool=tool, revision=record.revision,
-                          units=record.units, parameters=record.parameters, network=record.state,
-                          exported_at=datetime.now(UTC))
+    return MemoryDocument(
+        version=version,
+        operator=operator,
+        tool=tool,
+        revision=record.revision,
+        units=record.units,
+        parameters=record.parameters,
+        network=record.state,
+        exported_at=datetime.now(UTC),
+    )
 
 
 @router.put("/{operator}/{tool}", response_model=PreferenceSummary)
-def update_preference(operator: str, tool: str, document: MemoryDocument, caller: CurrentOperator,
-                      service: ServiceDep) -> PreferenceSummary:
+def update_preference(
+    operator: str, tool: str, document: MemoryDocument, caller: CurrentOperator, service: ServiceDep
+) -> PreferenceSummary:
     """Import a memory: validated and atomic; replaces the memory of ``operator`` for ``tool``."""
     _check_access(service, caller, operator, tool)
     if (document.operator, document.tool) != (operator, tool):
-        raise HTTPException(422, f"the document is for {document.operator}/{document.tool}, "
-                                 f"not {operator}/{tool}")
+        raise HTTPException(
+            422, f"the document is for {document.operator}/{document.tool}, not {operator}/{tool}"
+        )
     bad = _first_non_finite(document.network) or _first_non_finite(document.parameters, "parameters")
     if bad:
         raise HTTPException(422, f"{bad} is not a finite number")
     if document.version == 1 and document.network.get("format") == DOCUMENT_FORMAT:
-        raise HTTPException(422, "a version 1 document holds the zoom network's state only; "
-                                 "viewpoint networks need version 2")
+        raise HTTPException(
+            422, "a version 1 document holds the zoom network's state only; viewpoint networks need version 2"
+        )
     try:
         network = PreferenceNetworks.from_state(document.network)
     except MRANError as error:
@@ -121,24 +132,37 @@ def update_preference(operator: str, tool: str, document: MemoryDocument, caller
     for net in network.all_networks():
         most = unit_bound(net, service.settings.max_memory_units)
         if most is not None and net.n_units > most:
-            raise HTTPException(422, f"a network has {net.n_units} units; a memory holds at "
-                                     f"most {most} (LCP_MAX_MEMORY_UNITS; {GLOBAL_EKF_MAX_UNITS} "
-                                     "with the global EKF)")
+            raise HTTPException(
+                422,
+                f"a network has {net.n_units} units; a memory holds at "
+                f"most {most} (LCP_MAX_MEMORY_UNITS; {GLOBAL_EKF_MAX_UNITS} "
+                "with the global EKF)",
+            )
         net.max_units = most  # as the memory will hold it: it never grows past the cap
     state = network.to_state()
     try:  # the next revision, whatever another cell wrote meanwhile (compare-and-swap)
-        record = service.repository.replace_memory(operator, tool, state=state, units=network.n_units,
-                                                   parameters=network.zoom.params(), preset="import")
+        record = service.repository.replace_memory(
+            operator,
+            tool,
+            state=state,
+            units=network.n_units,
+            parameters=network.zoom.params(),
+            preset="import",
+        )
     except StoreError as error:
         raise HTTPException(409, str(error)) from None
     _use_now(service, operator, tool)
-    return PreferenceSummary(operator=operator, tool=tool, units=network.n_units,
-                             revision=record.revision, updated_at=record.updated_at)
+    return PreferenceSummary(
+        operator=operator,
+        tool=tool,
+        units=network.n_units,
+        revision=record.revision,
+        updated_at=record.updated_at,
+    )
 
 
 @router.delete("/{operator}/{tool}", status_code=204)
-def delete_preference(operator: str, tool: str, caller: CurrentOperator,
-                      service: ServiceDep) -> Response:
+def delete_preference(operator: str, tool: str, caller: CurrentOperator, service: ServiceDep) -> Response:
     """Forget a memory: the camera goes back to the nominal zoom for that tool."""
     _check_access(service, caller, operator, tool)
     try:

@@ -16,5 +16,6 @@ def read_state(service: ServiceDep, request: Request) -> StateMessage:
     if core_state is None:
         raise HTTPException(503, "the control loop has not ticked yet")
     hub = request.app.state.hub
-    return state_message(service, core_state, controller=False,
-                         controller_name=hub.controller_name, observers=hub.observers)
+    return state_message(
+        service, core_state, controller=False, controller_name=hub.controller_name, observers=hub.observers
+    )
