@@ -31,6 +31,10 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
 }
 
 
+#: The packages of the ``research`` extra that only ``bench`` and ``experiment`` need (its
+#: ``rich`` comes with viser anyway).
+RESEARCH_PACKAGES = frozenset({"river", "matplotlib"})
+
 #: ``experiment`` names: name -> (module, one-line description); same module contract.
 EXPERIMENTS: dict[str, tuple[str, str]] = {
     "paper": ("app.experiments.paper_experiment", "the paper's section 5: Tables 2 and 3, Fig. 6"),
@@ -169,7 +173,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         rsi_robot.add_arguments(sub)
         return rsi_robot.run(sub.parse_args(extra))
     if args.command in ("bench", "experiment"):
-        module = importlib.import_module(args.module)
+        try:
+            module = importlib.import_module(args.module)
+        except ModuleNotFoundError as error:
+            if error.name not in RESEARCH_PACKAGES:
+                raise
+            print(
+                f"learning-camera {args.command} needs the research extras ({error.name} is "
+                f"missing): pip install 'learning-camera[research]'"
+            )
+            return 2
         sub = argparse.ArgumentParser(
             prog=f"learning-camera {args.command} {args.target}",
             description=(module.__doc__ or "").strip().splitlines()[0],
