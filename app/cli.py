@@ -165,13 +165,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             return ops.list_operators(settings)
         return ops.remove_operator(settings, args.name)
     if args.command == "rsi-robot":
-        from app.drivers import rsi_robot
-
         sub = argparse.ArgumentParser(
-            prog="learning-camera rsi-robot", description=(rsi_robot.__doc__ or "").splitlines()[0]
+            prog="learning-camera rsi-robot",
+            description="A simulated KR C4 on RSI: sends a <Rob> packet every cycle to a driver and "
+            "monitors the setpoints it answers (robots/cell.toml's limits), for rehearsals and tests.",
         )
-        rsi_robot.add_arguments(sub)
-        return rsi_robot.run(sub.parse_args(extra))
+        _rsi_robot_arguments(sub)
+        return _run_rsi_robot(sub.parse_args(extra))
     if args.command in ("bench", "experiment"):
         try:
             module = importlib.import_module(args.module)
@@ -192,3 +192,79 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(module.run(sub.parse_args(extra)))
     parser.error(f"unknown command {args.command!r}")
     return 2
+
+
+def _rsi_robot_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``learning-camera rsi-robot``."""
+    parser.add_argument("--port", type=int, required=True, help="the driver's RSI port")
+    parser.add_argument("--host", default="127.0.0.1", help="the driver's address")
+    parser.add_argument(
+        "--cycle-ms", type=int, choices=(4, 12), default=4, help="RSI cycle: 4 (#IPO_FAST) or 12 (#IPO)"
+    )
+    parser.add_argument(
+        "--external-axes",
+        type=int,
+        choices=(0, 3),
+        default=0,
+        help="3: the GR with its gantry as E1..E3 (start and limits of the GR)",
+    )
+    parser.add_argument(
+        "--start",
+        type=lambda text: [float(v) for v in text.split(",")],
+        help="start pose A1..A6[,E1..E3] [deg, mm] (default: the cell's ready/home)",
+    )
+    parser.add_argument("--ipoc-start", type=int, default=0, help="first IPOC")
+    parser.add_argument("--timeout", type=int, default=100, help="late answers before RSI stops")
+    parser.add_argument("--sen-type", default="ImFree", help="SENTYPE the answers must carry")
+    parser.add_argument("--seconds", type=float, default=0.0, help="stop after this long (0: never)")
+    parser.add_argument(
+        "--lag-cycles", type=int, default=3, help="cycles the actual position (AIPos) lags the setpoint"
+    )
+    parser.add_argument(
+        "--no-monitoring",
+        action="store_true",
+        help="do not stop RSI on setpoint speed or acceleration beyond the cell's limits",
+    )
+
+
+def _run_rsi_robot(args: argparse.Namespace) -> int:
+    """Run a simulated controller until interrupted, RSI stops, or ``--seconds`` pass."""
+    import time
+
+    from app.drivers.sim.kr_c4 import simulator_for_cell
+
+    robot = "gr" if args.external_axes == 3 else "fr"
+    try:
+        simulator = simulator_for_cell(
+            robot,
+            (args.host, args.port),
+            cycle_s=args.cycle_ms / 1000.0,
+            start=args.start,
+            ipoc_start=args.ipoc_start,
+            timeout=args.timeout,
+            sen_type=args.sen_type,
+            lag_cycles=args.lag_cycles,
+            **({"speed_limit": None, "acceleration_limit": None} if args.no_monitoring else {}),
+        )
+    except ValueError as error:
+        print(f"rsi-robot: {error}")
+        return 2
+    print(
+        f"rsi-robot: {robot.upper()} controller sending every {args.cycle_ms} ms to "
+        f"{args.host}:{args.port} from {simulator.address[0]}:{simulator.address[1]}",
+        flush=True,
+    )
+    simulator.start()
+    end = time.monotonic() + args.seconds if args.seconds > 0 else float("inf")
+    try:
+        while not simulator.stopped.wait(0.2) and time.monotonic() < end:
+            pass
+    except KeyboardInterrupt:
+        pass
+    simulator.stop()
+    print(
+        f"rsi-robot: {simulator.cycles} cycles, {simulator.late_answers} late answers, "
+        f"{'stopped by the sensor' if simulator.clean_stop else simulator.stop_reason or 'running'}",
+        flush=True,
+    )
+    return 1 if simulator.stop_reason else 0

@@ -8,7 +8,8 @@ from collections.abc import Iterator
 import pytest
 from postgres import PostgresUnavailableError, fresh_database, postgres_server
 
-from app.control import CellController, simulated_drivers
+from app.control import CellController
+from app.drivers.simulated_servo import simulated_drivers
 from app.kinematics import CellModel, load_cell_description
 
 CONTROL_PERIOD = 0.01  # [s], the service's default 100 Hz

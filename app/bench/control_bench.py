@@ -27,8 +27,9 @@ import time
 import numpy as np
 
 from app.bench.timing import percentiles_ms
-from app.control import CellController, simulated_drivers
+from app.control import CellController
 from app.control.tool_course import axes_toward
+from app.drivers.simulated_servo import simulated_drivers
 from app.kinematics import CellModel, load_cell_description
 from app.learning import MRAN, PreferenceMemory
 from app.learning.presets import preset_parameters

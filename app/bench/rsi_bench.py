@@ -120,7 +120,7 @@ def _controllers(addresses: dict[str, tuple[str, int]], cycle_s: float, priority
     ``priority`` > 0 runs them with SCHED_FIFO (their threads inherit it), as real
     controllers run on real-time machines of their own.
     """
-    from app.drivers.rsi_robot import setpoint_figures, simulator_for_cell
+    from app.drivers.sim.kr_c4 import setpoint_figures, simulator_for_cell
 
     if priority > 0:
         with contextlib.suppress(OSError, AttributeError):
@@ -170,9 +170,10 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_driver(args: argparse.Namespace) -> int:
     """Run the drivers against simulated controllers for ``args.seconds``; print the figures."""
-    from app.control import CellController, simulated_drivers
+    from app.control import CellController
     from app.drivers.rsi import build_rsi_driver
     from app.drivers.rsi_mapping import robot_mapping
+    from app.drivers.simulated_servo import simulated_drivers
     from app.kinematics import CellModel, load_cell_description
 
     if args.switch_interval_ms is not None:
@@ -347,7 +348,7 @@ def _cell_controllers(ports: dict[str, int], cycle_s: float, priority: int, conn
     """Child process: the cell's two controllers, each starting RSI once the service has
     bound its port (as an operator starts the KRL program once the service runs); then
     ``"window"`` starts counting, ``"stop"`` stops and reports the window's figures."""
-    from app.drivers.rsi_robot import setpoint_figures, simulator_for_cell
+    from app.drivers.sim.kr_c4 import setpoint_figures, simulator_for_cell
 
     if priority > 0:
         with contextlib.suppress(OSError, AttributeError):

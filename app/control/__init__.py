@@ -1,12 +1,11 @@
-"""Active camera control of the FR, GR teleoperation, limits, collision levels and servos."""
+"""Active camera control of the FR, GR teleoperation, limits and collision levels."""
 
 from app.control.camera_controller import CameraCommand, CameraController
 from app.control.camera_parameters import CameraControlParameters
-from app.control.cell_controller import CellController, CellStep, simulated_drivers
+from app.control.cell_controller import CellController, CellStep
 from app.control.errors import ControlError
 from app.control.gantry_jog import GantryJog, JogParameters
 from app.control.robot_driver import RobotDriver
-from app.control.simulated_servo import SimulatedServo
 
 __all__ = [
     "CameraCommand",
@@ -18,6 +17,4 @@ __all__ = [
     "GantryJog",
     "JogParameters",
     "RobotDriver",
-    "SimulatedServo",
-    "simulated_drivers",
 ]

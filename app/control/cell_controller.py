@@ -21,7 +21,6 @@ from app.control.gantry_jog import GantryJog, JogParameters
 from app.control.proximity_points import proximity_rows
 from app.control.robot_driver import RobotDriver
 from app.control.sight_rows import sight_rows
-from app.control.simulated_servo import SimulatedServo
 from app.kinematics.cell_model import CellModel
 from app.kinematics.configuration import CellConfiguration
 from app.kinematics.distances import DistanceQuery
@@ -86,26 +85,6 @@ def _visibility_fields(visibility: Visibility | None) -> dict:
         "los_blockers": visibility.blockers,
         "los_nearest": visibility.nearest,
     }
-
-
-def simulated_drivers(
-    cell: CellModel,
-    dt: float,
-    start: tuple[np.ndarray, np.ndarray] | None = None,
-) -> tuple[SimulatedServo, SimulatedServo]:
-    """Simulated FR and GR servos, at rest at ``start`` (the FR's and the GR's joint
-    positions) or else at the cell's ready and home poses."""
-    q = cell.neutral()
-    if start is not None:
-        for robot, q_robot in zip((cell.fr, cell.gr), start, strict=True):
-            q_robot = np.asarray(q_robot, dtype=float)
-            if q_robot.shape != (robot.dof,) or not np.all(np.isfinite(q_robot)):
-                raise ValueError(f"a start pose of {robot.dof} finite joint positions is needed")
-            q[robot.q_slice] = np.clip(q_robot, robot.lower, robot.upper)
-    fr, gr = (
-        SimulatedServo(r.lower, r.upper, r.velocity_limit, dt, q[r.q_slice]) for r in (cell.fr, cell.gr)
-    )
-    return fr, gr
 
 
 class CellController:

@@ -1,9 +1,10 @@
 """The driver interface between the controllers and a robot, real or simulated.
 
 Like KUKA RSI or a ros2_control position interface: each cycle the controller reads the
-joint state and commands joint positions for the next cycle. A real robot interface
-implements :class:`RobotDriver`; :class:`app.control.simulated_servo.SimulatedServo`
-is the default.
+joint state and commands joint positions for the next cycle. Every implementation lives in
+:mod:`app.drivers`: :class:`app.drivers.simulated_servo.SimulatedServo`, the default, and
+the KUKA RSI drivers. A driver is answering once built; :meth:`RobotDriver.wait_ready`
+waits for its robot, :meth:`RobotDriver.close` ends it.
 """
 
 from __future__ import annotations
@@ -41,6 +42,17 @@ class RobotDriver(Protocol):
 
     def clear_fault(self) -> bool:
         """Clear a fault the operator may clear (a refused command); False if it stays."""
+        ...
+
+    def wait_ready(self, timeout: float) -> str | None:
+        """Wait up to ``timeout`` [s] for the robot to take commands (a real one: its first
+        packet); None once it does, else what to check."""
+        ...
+
+    def close(self) -> bool:
+        """Stop the robot cleanly and release the link; whether it was told to stop (a
+        real one ramps to standstill and ends its controller's program, a simulated one
+        simply stops)."""
         ...
 
     def link_status(self) -> dict:

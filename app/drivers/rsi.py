@@ -26,7 +26,7 @@ sets as AXISCORR at run time).
 
 Faults (the loop halts on :attr:`RsiDriver.fault`, the trajectory ramps down): a command
 that is not finite or leaves the joint range, an IPOC running backwards, a measurement
-outside the joint range or jumping faster than the robot can move, a robot cycle shorter
+outside the joint range or farther from its setpoint than the robot can lag, a robot cycle shorter
 than the one the driver is set for. Malformed, foreign and duplicate packets are dropped and
 counted; ``last_drop_reason`` names the last.
 
@@ -75,6 +75,7 @@ _TIMESPEC = struct.Struct("@ll")
 _SEN_TYPE = re.compile(r"[A-Za-z0-9_]{1,32}")
 _LIMIT_TOLERANCE = 1e-9  # [rad] or [m]: rounding slack on the joint-limit check
 _PLAUSIBLE_MARGIN = 1.0  # [deg] or [mm]: a measurement this far past the joint range is no robot's
+FOLLOWING_WINDOW_S = 0.5  # [s] at full speed: the farthest a robot's actual pose may lag its setpoint
 _CYCLE_CHECK_PACKETS = 250  # check the measured cycle against cycle_s every this many packets
 
 
@@ -262,6 +263,14 @@ class RsiDriver:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+    def wait_ready(self, timeout: float) -> str | None:
+        """Wait for an RSI session; None once one is up, else what to check."""
+        try:
+            self.wait_connected(timeout)
+        except RsiConnectionError as error:
+            return str(error)
+        return None
 
     def wait_connected(self, timeout: float = 5.0) -> None:
         """Wait for an RSI session; raises :class:`RsiConnectionError` with what to check."""
@@ -500,7 +509,7 @@ class RsiDriver:
                     self._refuse(f"{self.label} RSI IPOC ran backwards ({self._last_ipoc} to {ipoc})")
                 return
             measured = self.mapping.from_axis_values(packet.actual)
-            implausible = self._implausible(measured, rx_ns)
+            implausible = self._implausible(measured, self.mapping.from_axis_values(packet.setpoint))
             if implausible is not None:
                 self._drop(implausible)
                 self._refuse(f"{self.label} {implausible}")
@@ -563,26 +572,32 @@ class RsiDriver:
             f"maybe the last session's; waiting for a fresh RSI_ON or a quiet link"
         )
 
-    def _implausible(self, measured: np.ndarray, rx_ns: int) -> str | None:
-        """Why a measured pose cannot be the robot's, or None."""
+    def _implausible(self, measured: np.ndarray, setpoint: np.ndarray) -> str | None:
+        """Why a packet's actual pose (AIPos) or setpoint (ASPos) cannot be the robot's, or None.
+
+        Both must lie in the joint range, and the actual pose within the following window of
+        the setpoint (the distance of :data:`FOLLOWING_WINDOW_S` at full speed): a robot
+        farther behind its own setpoint than that is no robot the driver can steer. (A jump
+        between two packets is no test: after late answers the controller's setpoint
+        catches up by several cycles at once, and its actual pose with it.)
+        """
         margin = _PLAUSIBLE_MARGIN
-        outside = (measured < self._rsi_low - margin) | (measured > self._rsi_high + margin)
-        if outside.any():
-            i = int(np.argmax(outside))
-            return (
-                f"implausible measurement: {self.mapping.axes[i]} = {measured[i]:g} is outside "
-                f"the joint range [{self._rsi_low[i]:g}, {self._rsi_high[i]:g}]"
-            )
-        if self._previous_rx_ns is not None:
-            elapsed = max((rx_ns - self._previous_rx_ns) / 1e9, self.cycle_s)
-            reach = 2.0 * self.max_velocity / self.speed_scale * elapsed + _PLAUSIBLE_MARGIN
-            jump = np.abs(measured - self._measured) > reach
-            if jump.any():
-                i = int(np.argmax(jump))
+        for what, values in (("", measured), ("setpoint ", setpoint)):
+            outside = (values < self._rsi_low - margin) | (values > self._rsi_high + margin)
+            if outside.any():
+                i = int(np.argmax(outside))
                 return (
-                    f"implausible measurement: {self.mapping.axes[i]} jumped "
-                    f"{measured[i] - self._measured[i]:+g} in {elapsed * 1e3:.0f} ms"
+                    f"implausible measurement: {what}{self.mapping.axes[i]} = {values[i]:g} is "
+                    f"outside the joint range [{self._rsi_low[i]:g}, {self._rsi_high[i]:g}]"
                 )
+        window = self.max_velocity / self.speed_scale * FOLLOWING_WINDOW_S + margin
+        behind = np.abs(measured - setpoint) > window
+        if behind.any():
+            i = int(np.argmax(behind))
+            return (
+                f"implausible measurement: {self.mapping.axes[i]} is {measured[i] - setpoint[i]:+g} "
+                f"from its setpoint, more than {window[i]:g} in {FOLLOWING_WINDOW_S:g} s at full speed"
+            )
         return None
 
     def _begin_session(self, sender: tuple[str, int], setpoint: dict[str, float]) -> None:

@@ -289,6 +289,14 @@ class RsiDriverProcess:
         """The session's start pose [deg]/[mm], in model joint order."""
         return self._request(ReadCorrection())[1]
 
+    def wait_ready(self, timeout: float) -> str | None:
+        """Wait for an RSI session; None once one is up, else what to check."""
+        try:
+            self.wait_connected(timeout)
+        except RsiConnectionError as error:
+            return str(error)
+        return None
+
     def wait_connected(self, timeout: float = 5.0) -> None:
         """Wait for an RSI session; raises :class:`RsiConnectionError` with what to check."""
         end = time.monotonic() + timeout

@@ -27,7 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from app.control import CellController, simulated_drivers
+from app.control import CellController
+from app.drivers.simulated_servo import simulated_drivers
 from app.experiments.course import Leg, paper_course
 from app.experiments.emulated_operator import PAPER_PREFERENCES, EmulatedOperator
 from app.experiments.paper_report import print_report

@@ -13,7 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from app.control import CameraControlParameters, CellController, simulated_drivers
+from app.control import CameraControlParameters, CellController
+from app.drivers.simulated_servo import simulated_drivers
 from app.experiments.visibility_courses import course_axes, course_steps
 from app.kinematics import CellModel
 

@@ -9,9 +9,10 @@ from typing import Any
 
 import numpy as np
 
-from app.control import RobotDriver, simulated_drivers
-from app.drivers.rsi import RsiConnectionError, RsiDriver, build_rsi_driver
+from app.control import RobotDriver
+from app.drivers.rsi import build_rsi_driver
 from app.drivers.rsi_process import RsiAffinityError, RsiDriverProcess, build_rsi_driver_process
+from app.drivers.simulated_servo import simulated_drivers
 from app.kinematics import CellModel
 from app.settings import Settings
 
@@ -91,21 +92,18 @@ def make_drivers(
         else:
             drivers[robot] = build_rsi_driver(cell, robot, settings.rsi_host, port, **options).start()
         log.info("%s: KUKA RSI on %s:%d (%s)", robot.upper(), settings.rsi_host, port, settings.rsi_answer)
-    _wait_for_robots(
-        [d for d in drivers.values() if isinstance(d, RsiDriver | RsiDriverProcess)],
-        settings.rsi_connect_timeout_s,
-    )
+    _wait_for_robots(list(drivers.values()), settings.rsi_connect_timeout_s)
     return drivers["fr"], drivers["gr"]
 
 
-def _wait_for_robots(drivers: list[RsiDriver | RsiDriverProcess], timeout: float) -> None:
-    """Wait for every real robot's first packet at once; log the ones that did not come."""
+def _wait_for_robots(drivers: list[RobotDriver], timeout: float) -> None:
+    """Wait for every robot at once (a simulated one is ready at once); log the ones that
+    did not come."""
 
-    def wait(driver: RsiDriver | RsiDriverProcess) -> None:
-        try:
-            driver.wait_connected(timeout)
-        except RsiConnectionError as error:
-            log.error("%s", error)
+    def wait(driver: RobotDriver) -> None:
+        problem = driver.wait_ready(timeout)
+        if problem is not None:
+            log.error("%s", problem)
 
     waiters = [threading.Thread(target=wait, args=(d,), daemon=True) for d in drivers]
     for waiter in waiters:
@@ -115,22 +113,30 @@ def _wait_for_robots(drivers: list[RsiDriver | RsiDriverProcess], timeout: float
 
 
 def close_drivers(*drivers: RobotDriver) -> None:
-    """Stop the real robots cleanly, both at once (each ramps to standstill and answers
-    RSI's Stop), then release their links; a robot that cannot be told in time stops RSI by
-    its Timeout."""
-    real = [d for d in drivers if isinstance(d, RsiDriver | RsiDriverProcess)]
+    """Stop the robots cleanly, all at once (a real one ramps to standstill and answers RSI's
+    Stop), then release their links; a robot that cannot be told in time stops RSI by its
+    Timeout."""
     results: dict[str, bool] = {}
 
-    def close(driver: RsiDriver | RsiDriverProcess) -> None:
-        results[driver.label] = driver.close()
+    def close(driver: RobotDriver) -> None:
+        name = _name(driver)
+        results[name] = driver.close()
 
-    closers = [threading.Thread(target=close, args=(d,), daemon=True) for d in real]
+    closers = [threading.Thread(target=close, args=(d,), daemon=True) for d in drivers]
     for closer in closers:
         closer.start()
     for closer in closers:
         closer.join(5.0)
-    for label, stopped in sorted(results.items()):
+    for name, stopped in sorted(results.items()):
+        if name.startswith("sim"):
+            continue
         if stopped:
-            log.info("%s: RSI stopped cleanly (ramped to standstill, Stop answered)", label)
+            log.info("%s: RSI stopped cleanly (ramped to standstill, Stop answered)", name)
         else:
-            log.warning("%s: no RSI session to stop cleanly; the controller stops RSI by its Timeout", label)
+            log.warning("%s: no RSI session to stop cleanly; the controller stops RSI by its Timeout", name)
+
+
+def _name(driver: RobotDriver) -> str:
+    """The robot's name in the log: the RSI link's robot (FR, GR), or "sim" for a simulated one."""
+    status = driver.link_status()
+    return str(status.get("robot", "sim")).upper() if status.get("driver") == "rsi" else "sim"

@@ -5,13 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.control import CameraControlParameters, ControlError, SimulatedServo
+from app.control import CameraControlParameters, ControlError
 from app.control.clearance_monitor import ClearanceMonitor
 from app.control.distance_constraint import DistanceConstraintLevel
 from app.control.joint_limit_weighting import JointLimitWeighting
 from app.control.proximity_points import ProximityRow
 from app.control.repulsion import RepulsionLevel
 from app.control.velocity_limits import VelocityLimits
+from app.drivers.simulated_servo import SimulatedServo
 
 DT = 0.01
 

@@ -11,10 +11,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.control import CameraControlParameters, CellController, simulated_drivers
+from app.control import CameraControlParameters, CellController
 from app.control.sight_level import SightAvoidanceLevel
 from app.control.sight_rows import sight_rows
 from app.control.tool_course import drive_tool_to
+from app.drivers.simulated_servo import simulated_drivers
 from app.kinematics import CellConfiguration
 from app.kinematics.line_of_sight import LineOfSightQuery
 
@@ -106,7 +107,7 @@ def test_switched_off_the_controller_has_no_sight_level(cell):
 def test_a_step_reports_the_nearest_body_of_the_line_of_sight(cell):
     """GR turned so that its tool changer is 1–2 cm off the line: the step carries the
     clearance, the nearest body with its witness points, and no blockers."""
-    from app.control import SimulatedServo
+    from app.drivers.simulated_servo import SimulatedServo
 
     cell.select_tool("laser_vibrometer")
     q = cell.neutral()

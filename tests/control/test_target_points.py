@@ -11,8 +11,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from app.control import CameraControlParameters, CellController, simulated_drivers
+from app.control import CameraControlParameters, CellController
 from app.control.tool_course import axes_toward
+from app.drivers.simulated_servo import simulated_drivers
 
 CONTROL_PERIOD = 0.01  # [s], the service's default 100 Hz
 FRAMES = {"tool": "tool", "wrist": "gr_link_5", "flange": "gr_flange"}

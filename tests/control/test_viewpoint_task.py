@@ -9,10 +9,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from app.control import CellController, simulated_drivers
+from app.control import CellController
 from app.control.errors import ControlError
 from app.control.tool_course import axes_toward
 from app.control.viewpoint_task import direction_angles
+from app.drivers.simulated_servo import simulated_drivers
 
 ZOOM = 1.0  # [m]
 SETTLE = 300  # ticks (3 s at 100 Hz)

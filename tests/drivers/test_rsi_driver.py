@@ -14,8 +14,8 @@ from polling import wait_until
 
 from app.drivers.rsi import RsiConnectionError, RsiDriver, build_rsi_driver
 from app.drivers.rsi_mapping import AxisMapping, robot_mapping
-from app.drivers.rsi_robot import CycleRecord, RsiRobotSimulator, simulator_for_cell
 from app.drivers.rsi_xml import ARM_AXES, build_robot_packet, parse_sensor_answer
+from app.drivers.sim.kr_c4 import CycleRecord, RsiRobotSimulator, simulator_for_cell
 from app.kinematics import CellModel
 
 CYCLE_S = 0.004

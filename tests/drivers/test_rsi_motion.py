@@ -13,8 +13,8 @@ import pytest
 from polling import wait_until
 
 from app.drivers.rsi import RsiDriver, build_rsi_driver
-from app.drivers.rsi_robot import CycleRecord, RsiRobotSimulator, setpoint_figures, simulator_for_cell
 from app.drivers.rsi_xml import ARM_AXES, build_robot_packet, parse_sensor_answer
+from app.drivers.sim.kr_c4 import CycleRecord, RsiRobotSimulator, setpoint_figures, simulator_for_cell
 from app.kinematics import CellModel
 
 CYCLE_S = 0.004
@@ -107,7 +107,7 @@ def test_a_constant_jog_gives_smooth_setpoints_at_the_commanded_speed(gr: RsiDri
         gr.hold()
         wait_until(lambda: gr.link_status()["at_rest"], timeout=5.0)
         time.sleep(0.05)
-        e1, on_time, ipoc = _setpoints(robot, "E1", start)
+        e1, _, ipoc = _setpoints(robot, "E1", start)
         a1, _, _ = _setpoints(robot, "A1", start)
     assert robot.stop_reason is None
     assert (robot.max_setpoint_acceleration <= robot.acceleration_limit * 1.02 + 0.2).all()
@@ -118,10 +118,9 @@ def test_a_constant_jog_gives_smooth_setpoints_at_the_commanded_speed(gr: RsiDri
     # Steady motion: past the start's catching up (the reference starts one tick ahead)
     # and away from the final ramp.
     window = slice(steady[0] + 100, steady[-1] - 25)
-    judged = (on_time[1:] & (cycles == 1))[window]  # a step of the sensor, not a held cycle
-    steps = np.abs(np.diff(e1))[window][judged]
-    median = float(np.median(steps))
-    assert np.count_nonzero(steps < median / 4.0) == 0  # no stalled cycle
+    # No stalled cycle (judged as a KR C4 sees the steps: of on-time answers a cycle apart).
+    records = list(robot.history)[start:][window.start : window.stop + 1]
+    assert setpoint_figures(records, robot.axes, CYCLE_S)["stalled_cycles"] == 0
     # The commanded speed over the whole steady window, not v·(10 ms / lag).
     elapsed = (ipoc[window.stop] - ipoc[window.start]) / 1e3
     assert (e1[window.stop] - e1[window.start]) / elapsed == pytest.approx(300.0, rel=0.02)
@@ -231,11 +230,18 @@ def test_ipoc_backwards_implausible_poses_and_duplicates_are_faults_or_drops(cel
         assert fr.read_positions()[0] == pytest.approx(0.0)  # not taken as data
         assert fr.link_status()["last_drop_reason"].startswith("implausible measurement: A1")
         assert fr.clear_fault()
+        lagging = {**FR_POSE, "A1": 100.0}  # in range, but 100° behind its setpoint of 0°
+        controller.sendto(build_robot_packet(1008, lagging, FR_POSE, 0), fr.address)
+        controller.recv(4096)
+        assert fr.fault == (
+            "FR implausible measurement: A1 is +100 from its setpoint, more than 79 in 0.5 s at full speed"
+        )
+        assert fr.clear_fault()
         controller.sendto(build_robot_packet(996, FR_POSE, FR_POSE, 0), fr.address)
         with pytest.raises(TimeoutError):
             controller.recv(4096)
-        assert fr.fault == "FR RSI IPOC ran backwards (1004 to 996)"
-        assert fr.link_status()["last_drop_reason"] == "IPOC ran backwards from 1004 to 996"
+        assert fr.fault == "FR RSI IPOC ran backwards (1008 to 996)"
+        assert fr.link_status()["last_drop_reason"] == "IPOC ran backwards from 1008 to 996"
 
 
 def _records_of(a1: list[float], on_time: list[bool] | None = None) -> list[CycleRecord]:

@@ -12,7 +12,7 @@ from polling import wait_until
 
 from app.drivers.rsi import RsiConnectionError
 from app.drivers.rsi_process import RsiDriverProcess, build_rsi_driver_process
-from app.drivers.rsi_robot import simulator_for_cell
+from app.drivers.sim.kr_c4 import simulator_for_cell
 from app.kinematics import CellModel
 
 

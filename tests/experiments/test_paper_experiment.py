@@ -50,7 +50,8 @@ def test_zero_state_fr_trajectory_is_bit_identical_to_the_plain_camera_control(r
 
 
 def test_zero_state_fr_trajectory_is_bit_identical_with_learning_switched_off(cell, runs):
-    from app.control import CellController, simulated_drivers
+    from app.control import CellController
+    from app.drivers.simulated_servo import simulated_drivers
 
     cell.select_tool(TOOL)
     fr, gr = simulated_drivers(cell, 0.01)

@@ -11,7 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from app.control import CellController, simulated_drivers
+from app.control import CellController
+from app.drivers.simulated_servo import simulated_drivers
 from app.learning import PreferenceMemory
 from app.loop.control_loop import ControlLoop, spin_until
 from app.loop.learning_camera import LearningCamera, ZoomParameters

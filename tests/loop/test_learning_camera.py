@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.control import CellController, simulated_drivers
+from app.control import CellController
+from app.drivers.simulated_servo import simulated_drivers
 from app.learning import PreferenceMemory
 from app.loop.joystick import JoystickError, JoystickInput
 from app.loop.learning_camera import LearningCamera, ZoomParameters

@@ -9,8 +9,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from app.control import CellController, simulated_drivers
+from app.control import CellController
 from app.control.tool_course import axes_toward
+from app.drivers.simulated_servo import simulated_drivers
 from app.learning import MRANError, PreferenceMemory
 from app.learning.presets import preset_parameters
 from app.loop.joystick import JoystickError, JoystickInput

@@ -9,7 +9,8 @@ import time
 import numpy as np
 from polling import wait_until
 
-from app.control import CellController, simulated_drivers
+from app.control import CellController
+from app.drivers.simulated_servo import simulated_drivers
 from app.learning import PreferenceMemory
 from app.loop.control_loop import ControlLoop, LoopSnapshot
 from app.loop.joystick import JoystickInput

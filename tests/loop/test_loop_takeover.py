@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import time
 
-from app.control import CellController, simulated_drivers
+from app.control import CellController
+from app.drivers.simulated_servo import simulated_drivers
 from app.learning import PreferenceMemory
 from app.loop.control_loop import ControlLoop
 from app.loop.joystick import JoystickInput

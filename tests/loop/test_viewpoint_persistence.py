@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from polling import wait_until
 
-from app.control import CellController, simulated_drivers
+from app.control import CellController
+from app.drivers.simulated_servo import simulated_drivers
 from app.learning.journaled_memory import JournaledMemory
 from app.learning.preference_networks import PreferenceNetworks
 from app.learning.presets import preset_parameters

@@ -19,7 +19,7 @@ from operator_moves import arm
 from polling import wait_until
 from served_app import ServerProcess, start_server
 
-from app.drivers.rsi_robot import RsiRobotSimulator, setpoint_figures, simulator_for_cell
+from app.drivers.sim.kr_c4 import RsiRobotSimulator, setpoint_figures, simulator_for_cell
 
 CYCLE_S = 0.004  # the robots' RSI cycle (#IPO_FAST)
 IPOC_START = 2**62  # a controller's timestamp far beyond 32 bits: echoed as it is

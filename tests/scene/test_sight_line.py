@@ -27,7 +27,7 @@ from viser import transforms as tf
 
 from app.control import CellController, CellStep
 from app.control.camera_parameters import CameraControlParameters
-from app.control.simulated_servo import SimulatedServo
+from app.drivers.simulated_servo import SimulatedServo
 from app.kinematics import CellConfiguration, CellModel
 from app.kinematics.line_of_sight import LOS_START_M
 from app.scene import CellScene

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from app.kinematics.cell_model import CellModel
+
 
 class SimulatedServo:
     """An ideal position-controlled robot with speed and position limits."""
@@ -58,6 +60,14 @@ class SimulatedServo:
         """Nothing to clear."""
         return True
 
+    def wait_ready(self, timeout: float) -> str | None:
+        """A simulated robot is ready at once."""
+        return None
+
+    def close(self) -> bool:
+        """Nothing to release: it stops where it is."""
+        return True
+
     def link_status(self) -> dict:
         """A simulated robot is always connected."""
         return {"driver": "sim", "connected": True}
@@ -65,3 +75,23 @@ class SimulatedServo:
     def set_positions(self, q: np.ndarray) -> None:
         """Place the simulated robot at ``q`` (setting up a scene, never in control)."""
         self._q = np.clip(np.asarray(q, dtype=float), self.lower, self.upper)
+
+
+def simulated_drivers(
+    cell: CellModel,
+    dt: float,
+    start: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[SimulatedServo, SimulatedServo]:
+    """Simulated FR and GR servos, at rest at ``start`` (the FR's and the GR's joint
+    positions) or else at the cell's ready and home poses."""
+    q = cell.neutral()
+    if start is not None:
+        for robot, q_robot in zip((cell.fr, cell.gr), start, strict=True):
+            q_robot = np.asarray(q_robot, dtype=float)
+            if q_robot.shape != (robot.dof,) or not np.all(np.isfinite(q_robot)):
+                raise ValueError(f"a start pose of {robot.dof} finite joint positions is needed")
+            q[robot.q_slice] = np.clip(q_robot, robot.lower, robot.upper)
+    fr, gr = (
+        SimulatedServo(r.lower, r.upper, r.velocity_limit, dt, q[r.q_slice]) for r in (cell.fr, cell.gr)
+    )
+    return fr, gr

@@ -1,0 +1,1 @@
+"""Simulated robot controllers: what a real one does at the other end of a driver."""
