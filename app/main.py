@@ -7,15 +7,16 @@ import sys
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
-from fastapi import Depends, FastAPI, Request
+from fastapi import Depends, FastAPI
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import FileResponse, JSONResponse
+from fastapi.responses import FileResponse
 from fastapi.staticfiles import StaticFiles
 
 from app import resources
 from app.api import scene_relay, websocket
 from app.api.body_limit import BodyLimitMiddleware
 from app.api.connections import ConnectionHub
+from app.api.core_errors import core_error_answer
 from app.api.deps import current_operator
 from app.api.routes import (
     corrections,
@@ -30,7 +31,7 @@ from app.api.routes import (
     tools,
 )
 from app.api.validation_errors import validation_error_answer
-from app.runtime.control_port import HTTP_STATUS, CoreError
+from app.runtime.control_port import CoreError
 from app.scene import CellScene
 from app.service import Service
 from app.settings import Settings
@@ -76,9 +77,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     # Starlette types a handler for any Exception; this one takes the subclass it is for.
     app.add_exception_handler(RequestValidationError, validation_error_answer)  # type: ignore[arg-type]  # see above
 
-    @app.exception_handler(CoreError)
-    async def control_error_answer(_request: Request, error: CoreError) -> JSONResponse:
-        return JSONResponse({"detail": error.message}, status_code=HTTP_STATUS[error.kind])
+    app.add_exception_handler(CoreError, core_error_answer)  # type: ignore[arg-type]  # as above
 
     for module in (health, login, operators, preferences, corrections):
         app.include_router(module.router)

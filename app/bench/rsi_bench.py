@@ -43,6 +43,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from app.bench.timing import percentiles_ms
+from app.scheduling.realtime import take_realtime_priority
 
 if TYPE_CHECKING:
     from app.drivers.rsi import RsiDriver
@@ -123,8 +124,7 @@ def _controllers(addresses: dict[str, tuple[str, int]], cycle_s: float, priority
     from app.drivers.sim.kr_c4 import setpoint_figures, simulator_for_cell
 
     if priority > 0:
-        with contextlib.suppress(OSError, AttributeError):
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        take_realtime_priority(priority)  # where allowed; else the controllers run normally
 
     simulators = {
         robot: simulator_for_cell(robot, address, cycle_s=cycle_s, timeout=10**9)
@@ -351,8 +351,7 @@ def _cell_controllers(ports: dict[str, int], cycle_s: float, priority: int, conn
     from app.drivers.sim.kr_c4 import setpoint_figures, simulator_for_cell
 
     if priority > 0:
-        with contextlib.suppress(OSError, AttributeError):
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        take_realtime_priority(priority)  # where allowed; else the controllers run normally
     simulators = {
         robot: simulator_for_cell(robot, ("127.0.0.1", port), cycle_s=cycle_s, timeout=10**9)
         for robot, port in ports.items()

@@ -23,7 +23,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 
@@ -203,14 +203,14 @@ def _measured(scene: CellScene, operator: _Operator, seconds: float) -> dict[str
     viser_before, redraws_before = _thread_cpu_seconds(viser_id), scene.field.redraws
     robot_before = scene.fr.updates + scene.gr.updates
     control = scene.service.control
-    before = cast(dict[str, Any], control.ask(ReadTiming()))
+    before = control.ask(ReadTiming())
     scene.reset_stats()
     time.sleep(2.0 / scene.rate_hz)  # the reset takes effect at the thread's next step
     halts_before = operator.halts
     operator.run_for(seconds)
     stats = scene.stats()
     viser_cpu = _thread_cpu_seconds(viser_id) - viser_before
-    after = cast(dict[str, Any], control.ask(ReadTiming()))
+    after = control.ask(ReadTiming())
     return {
         "rate_hz": stats.rate_hz,
         "cpu_share": stats.cpu_share,
@@ -221,8 +221,7 @@ def _measured(scene: CellScene, operator: _Operator, seconds: float) -> dict[str
         "errors": stats.errors,
         "mode": _mode(control.state()),
         "halts": operator.halts - halts_before,
-        "loop_late_ratio": (after["late_ticks"] - before["late_ticks"])
-        / max(after["ticks"] - before["ticks"], 1),
+        "loop_late_ratio": (after.late_ticks - before.late_ticks) / max(after.ticks - before.ticks, 1),
     }
 
 

@@ -30,7 +30,7 @@ from app.bench.console_client import ConsoleClient
 from app.bench.control_bench import time_steps
 from app.bench.server_process import start_server
 from app.bench.timing import percentiles_ms
-from app.runtime.cpu_affinity import pin_process, usable_cpus
+from app.scheduling.cpu_affinity import pin_process, usable_cpus
 
 FLOOR_STEPS = 2000  # control steps run back to back in this process: the machine's floor
 

@@ -43,7 +43,6 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
-import os
 import re
 import socket
 import struct
@@ -67,6 +66,7 @@ from app.drivers.rsi_xml import (
 )
 from app.drivers.setpoint_trajectory import SetpointTrajectory
 from app.kinematics import CellModel
+from app.scheduling.realtime import take_realtime_priority
 
 log = logging.getLogger(__name__)
 
@@ -426,11 +426,7 @@ class RsiDriver:
 
     def _answer_packets(self) -> None:
         if self._realtime_priority > 0:
-            try:
-                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self._realtime_priority))
-                self.realtime = True
-            except (OSError, AttributeError):
-                self.realtime = False
+            self.realtime = take_realtime_priority(self._realtime_priority) is None
         sock = self._socket
         ancillary = socket.CMSG_SPACE(_TIMESPEC.size) if self._kernel_timestamps else 0
         while not self._stop.is_set():

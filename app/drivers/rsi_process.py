@@ -47,6 +47,7 @@ from app.drivers.rsi_process_messages import (
     StartFailed,
 )
 from app.kinematics import CellModel
+from app.scheduling.cpu_affinity import pin_process
 
 T = TypeVar("T")
 
@@ -99,7 +100,7 @@ def _serve(arguments: dict, cpus: set[int] | None, shared: Any, connection: Conn
     sys.setswitchinterval(SWITCH_INTERVAL_S)
     if cpus is not None:
         try:  # this process has one thread yet: the answering thread inherits the CPUs
-            os.sched_setaffinity(0, cpus)
+            pin_process(cpus)
         except (OSError, AttributeError) as error:
             connection.send(StartFailed("affinity", f"cannot run on CPUs {sorted(cpus)} ({error})"))
             return

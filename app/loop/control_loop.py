@@ -23,7 +23,9 @@ import numpy as np
 
 from app.loop.correction_recorder import CorrectionRecorder
 from app.loop.learning_camera import LearningCamera, TickReport
+from app.loop.loop_timing import LoopTimingFigures
 from app.loop.safety import Decision, InputSample, SafetySupervisor
+from app.scheduling.realtime import take_realtime_priority
 
 log = logging.getLogger(__name__)
 COMPUTE_HISTORY = 10_000  # ticks kept for the loop's timing figures
@@ -215,25 +217,25 @@ class ControlLoop:
         latched it (None: the system)."""
         self.supervisor.estop(reason, by)
 
-    def timing(self) -> dict[str, float]:
+    def timing(self) -> LoopTimingFigures:
         """Compute time of the latest ticks (up to 10 000) and the late-tick count."""
         kept = min(self.ticks, COMPUTE_HISTORY)
         recent = self._compute[:kept] * 1000.0
         p50, p99, worst = np.percentile(recent, [50, 99, 100]) if kept else (0.0, 0.0, 0.0)
         cpu = self._compute_cpu[:kept] * 1000.0
         cpu_p50, cpu_p99 = np.percentile(cpu, [50, 99]) if kept else (0.0, 0.0)
-        return {
-            "ticks": self.ticks,
-            "late_ticks": self.late_ticks,
-            "late_ratio": self.late_ticks / max(self.ticks, 1),
-            "worst_lateness_ms": self.worst_lateness * 1000.0,
-            "compute_p50_ms": float(p50),
-            "compute_p99_ms": float(p99),
-            "compute_max_ms": float(worst),
-            "compute_cpu_p50_ms": float(cpu_p50),
-            "compute_cpu_p99_ms": float(cpu_p99),
-            "rate_hz": 1.0 / self.period,
-        }
+        return LoopTimingFigures(
+            ticks=self.ticks,
+            late_ticks=self.late_ticks,
+            late_ratio=self.late_ticks / max(self.ticks, 1),
+            worst_lateness_ms=self.worst_lateness * 1000.0,
+            compute_p50_ms=float(p50),
+            compute_p99_ms=float(p99),
+            compute_max_ms=float(worst),
+            compute_cpu_p50_ms=float(cpu_p50),
+            compute_cpu_p99_ms=float(cpu_p99),
+            rate_hz=1.0 / self.period,
+        )
 
     def reset_timing(self) -> None:
         """Start the timing figures afresh."""
@@ -293,9 +295,8 @@ class ControlLoop:
     def _raise_priority(self) -> None:
         """Run this thread under SCHED_FIFO, ahead of every normal thread (needs
         CAP_SYS_NICE, or root, or a systemd unit's ``CPUSchedulingPolicy=fifo``)."""
-        try:  # on Linux, pid 0 is the calling thread
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.realtime_priority))
-        except (AttributeError, OSError) as error:
+        error = take_realtime_priority(self.realtime_priority)
+        if error is not None:
             log.warning(
                 "control loop: could not take real-time priority %d (%s); running with normal scheduling",
                 self.realtime_priority,

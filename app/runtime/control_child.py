@@ -41,7 +41,7 @@ from app.kinematics import CellModel, load_cell_description
 from app.loop.control_loop import LoopSnapshot
 from app.runtime.control_core import ControlCore, as_control_error, build_control_core
 from app.runtime.control_port import CoreError, CoreState, Question, StopCore
-from app.runtime.cpu_affinity import pin_process
+from app.scheduling.cpu_affinity import pin_process
 from app.settings import Settings
 from app.store.database import make_engine
 from app.store.repository import Repository

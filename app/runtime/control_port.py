@@ -25,9 +25,10 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal, NamedTuple, Protocol
+from typing import Generic, Literal, NamedTuple, Protocol, TypeVar
 
 from app.loop.control_loop import LoopSnapshot
+from app.loop.loop_timing import LoopTimingFigures
 from app.loop.safety import InputSample
 
 NOT_RESPONDING = "control process not responding"
@@ -75,22 +76,29 @@ Notice = SubmitInput | SetControllerConnected | SetOperator | LatchEStop | Requi
 
 
 # -- questions: answered by the core ---------------------------------------------------------
+T = TypeVar("T")
+
+
+class Asks(Generic[T]):
+    """A question whose answer is a ``T`` (:meth:`ControlPort.ask` returns it typed)."""
+
+
 @dataclass(frozen=True)
-class ResetEStop:
+class ResetEStop(Asks[bool]):
     """Release the e-stop latch (answer: whether there was one)."""
 
     by: str | None = None
 
 
 @dataclass(frozen=True)
-class SelectTool:
+class SelectTool(Asks[None]):
     """Mount a tool between two ticks (refused while the robots move)."""
 
     tool: str
 
 
 @dataclass(frozen=True)
-class ReloadMemory:
+class ReloadMemory(Asks[int]):
     """Load a key's stored memory into the live one, after an import or a forget
     (answer: the committed revision the loop now uses)."""
 
@@ -99,17 +107,17 @@ class ReloadMemory:
 
 
 @dataclass(frozen=True)
-class ReadTiming:
-    """The loop's timing figures (answer: a dict of numbers)."""
+class ReadTiming(Asks[LoopTimingFigures]):
+    """The loop's timing figures."""
 
 
 @dataclass(frozen=True)
-class ResetTiming:
+class ResetTiming(Asks[None]):
     """Start the timing figures afresh."""
 
 
 @dataclass(frozen=True)
-class StopCore:
+class StopCore(Asks[None]):
     """Halt, commit what is pending and stop (the process implementation's last question)."""
 
 
@@ -136,8 +144,6 @@ class CoreState:
 
 
 ErrorKind = Literal["refused", "not_found", "invalid", "unavailable"]
-#: The HTTP status each kind of failure answers with.
-HTTP_STATUS: dict[str, int] = {"refused": 409, "not_found": 404, "invalid": 422, "unavailable": 503}
 
 
 class CoreError(Exception):
@@ -192,8 +198,8 @@ class ControlPort(Protocol):
         """Hand a notice to the core; never blocks, never raises (dropped if it is gone)."""
         ...
 
-    def ask(self, question: Question, timeout: float = 2.0) -> object:
-        """The core's answer to ``question``; raises CoreError. Blocks at most
+    def ask(self, question: Asks[T], timeout: float = 2.0) -> T:
+        """The core's answer to ``question``, of the type it asks for; raises CoreError. Blocks at most
         ``timeout`` seconds: call it from a worker thread, never from async code."""
         ...
 

@@ -12,9 +12,11 @@ from __future__ import annotations
 import contextlib
 import os
 from collections.abc import Callable
+from typing import TypeVar, cast
 
 from app.runtime.control_core import ControlCore, resolved
 from app.runtime.control_port import (
+    Asks,
     CoreError,
     CoreState,
     LatchEStop,
@@ -23,6 +25,8 @@ from app.runtime.control_port import (
     ResetEStop,
     SetControllerConnected,
 )
+
+T = TypeVar("T")
 
 
 class LocalControl:
@@ -80,9 +84,9 @@ class LocalControl:
         with contextlib.suppress(CoreError):
             self.core.apply(notice)
 
-    def ask(self, question: Question, timeout: float = 2.0) -> object:
+    def ask(self, question: Asks[T], timeout: float = 2.0) -> T:
         """The core's answer (a reload waits for the database at most ``timeout``)."""
-        return resolved(self.core.apply(question), timeout)
+        return cast(T, resolved(self.core.apply(cast(Question, question)), timeout))
 
     def estop(self, reason: str, by: str | None = None) -> None:
         """Latch an e-stop (the next tick halts)."""

@@ -37,6 +37,7 @@ from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from multiprocessing.reduction import ForkingPickler
+from typing import TypeVar, cast
 
 import numpy as np
 
@@ -46,6 +47,7 @@ from app.runtime import control_child
 from app.runtime.control_child import Answered, Asked, Failed, InputApplied, Ready, Refused
 from app.runtime.control_port import (
     NOT_RESPONDING,
+    Asks,
     CoreError,
     CoreState,
     LatchEStop,
@@ -60,8 +62,10 @@ from app.runtime.control_port import (
     StopCore,
     SubmitInput,
 )
-from app.runtime.cpu_affinity import AffinityError, pin_process, usable_cpus
+from app.scheduling.cpu_affinity import AffinityError, pin_process, usable_cpus
 from app.settings import Settings
+
+T = TypeVar("T")
 
 log = logging.getLogger(__name__)
 START_TIMEOUT_S = 60.0  # [s] for the child to load the cell and the memories
@@ -366,14 +370,14 @@ class ProcessControl:
         if self._alive and sender is not None:
             sender.deliver(notice)
 
-    def ask(self, question: Question, timeout: float = 2.0) -> object:
+    def ask(self, question: Asks[T], timeout: float = 2.0) -> T:
         """The child's answer; fails at once (503) if it is gone or not answering."""
         if not self._alive:
             raise CoreError("unavailable", self.exit_reason or "the control process is not running")
         if self._stale():
             raise CoreError("unavailable", NOT_RESPONDING)
         answer: Future = Future()
-        asked = Asked(next(self._ids), question)
+        asked = Asked(next(self._ids), cast(Question, question))
         sender = self._sender
         if sender is None:  # never started
             raise CoreError("unavailable", "the control process is not running")
@@ -399,7 +403,7 @@ class ProcessControl:
                 if state is not None and state.snapshot.tick > tick:
                     break
                 time.sleep(0.002)
-        return value
+        return cast(T, value)
 
     def estop(self, reason: str, by: str | None = None) -> None:
         """Latch an e-stop here (the state shows it at once) and in the child; a child

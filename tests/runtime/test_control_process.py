@@ -65,7 +65,7 @@ def test_states_arrive_and_the_loop_runs_in_another_process(service: Service) ->
     wait_until(lambda: _state(service).snapshot.tick >= first + 20)
     assert service.control.running and service.control.pid != os.getpid()
     timing = service.control.ask(ReadTiming())
-    assert timing["ticks"] > 0 and timing["rate_hz"] == 100.0
+    assert timing.ticks > 0 and timing.rate_hz == 100.0
 
 
 def test_input_moves_the_gantry_robot_and_is_acknowledged(service: Service) -> None:
@@ -589,7 +589,7 @@ def test_a_pinned_control_process_has_its_cpu_and_the_web_server_keeps_off_it(
             assert all(cpus == ours - {cpu} for cpus in server_cpus)
         first = running.control.state().snapshot.tick
         wait_until(lambda: running.control.state().snapshot.tick >= first + 100)  # it keeps time
-        assert running.control.ask(ReadTiming())["rate_hz"] == 250.0
+        assert running.control.ask(ReadTiming()).rate_hz == 250.0
         cpu_before, began = _process_cpu_seconds(child), time.monotonic()
         time.sleep(1.0)
         busy = (_process_cpu_seconds(child) - cpu_before) / (time.monotonic() - began)
