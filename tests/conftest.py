@@ -6,7 +6,7 @@ import os
 from collections.abc import Iterator
 
 import pytest
-from postgres import PostgresUnavailableError, fresh_database, postgres_server
+from support.postgres import PostgresUnavailableError, fresh_database, postgres_server
 
 from app.control import CellController
 from app.drivers.simulated_servo import simulated_drivers

@@ -28,7 +28,7 @@ from pathlib import Path
 import httpx
 import pytest
 from alembic.script import ScriptDirectory
-from served_app import free_port
+from support.served_app import free_port
 
 from app import __version__
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import httpx
 import pytest
-from served_app import ADMIN_PASSWORD, free_port
+from support.served_app import ADMIN_PASSWORD, free_port
 
 from app.cli import RESEARCH_PACKAGES
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 import pytest
-from served_app import ServerProcess, start_server
+from support.served_app import ServerProcess, start_server
 
 
 @pytest.fixture

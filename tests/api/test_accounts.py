@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import pytest
-from auth_helpers import ADMIN_PASSWORD, bearer, login
 from fastapi.testclient import TestClient
+from support.auth_helpers import ADMIN_PASSWORD, bearer, login
 
 from app.main import create_app
 from app.settings import Settings

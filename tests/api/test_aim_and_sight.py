@@ -6,8 +6,8 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from console_socket import ConsoleSocket
-from operator_moves import arm
+from support.console_socket import ConsoleSocket
+from support.operator_moves import arm
 
 
 def test_pitch_and_yaw_turn_the_tool_about_its_point_and_the_state_shows_sight_and_links(server):

@@ -6,10 +6,10 @@ import json
 
 import pytest
 import schemathesis
-from auth_helpers import ADMIN_PASSWORD, login
 from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from support.auth_helpers import ADMIN_PASSWORD, login
 
 from app.main import create_app
 from app.settings import Settings

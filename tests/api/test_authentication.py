@@ -14,14 +14,13 @@ from datetime import timedelta
 
 import pytest
 import viser
-from auth_helpers import ADMIN_PASSWORD, bearer, login
 from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
+from support.app_client import app_client
+from support.auth_helpers import bearer, login
 
 from app.accounts.tokens import new_token
 from app.api.authentication import SESSION_COOKIE
-from app.main import create_app
-from app.settings import Settings
 
 VISER_SUBPROTOCOL = f"viser-v{viser.__version__}"
 REST_ROUTES = ("/api/me", "/api/state")  # a route's own dependency, a router's dependency
@@ -31,12 +30,7 @@ MAX_FRAMES = 10_000  # frames read while waiting for a close, before the test gi
 @pytest.fixture(scope="module")
 def client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
     """The app on its own data folder, without a cookie jar of its own in use."""
-    settings = Settings(
-        data_dir=tmp_path_factory.mktemp("authentication"),
-        admin_password=ADMIN_PASSWORD,
-        control_process=False,
-    )
-    with TestClient(create_app(settings)) as test_client:
+    with app_client(tmp_path_factory.mktemp("authentication"), control_process=False) as test_client:
         yield test_client
 
 

@@ -12,8 +12,8 @@ from collections.abc import Iterator
 
 import httpx
 import pytest
-from auth_helpers import TOOL, memory_document, network_with_units
-from served_app import ServerProcess, start_server
+from support.auth_helpers import TOOL, memory_document, network_with_units
+from support.served_app import ServerProcess, start_server
 
 from app.main import MAX_BODY_BYTES
 

@@ -7,11 +7,10 @@ import json
 
 import numpy as np
 import pytest
-from auth_helpers import ADMIN_PASSWORD, TOOL, bearer, login, memory_document
-from fastapi.testclient import TestClient
+from support.app_client import app_client
+from support.auth_helpers import TOOL, memory_document
 
 from app.learning import MRAN
-from app.main import create_app
 from app.settings import Settings
 
 JSON = {"content-type": "application/json"}
@@ -20,11 +19,9 @@ CAP = 60  # a small cap, so that the documents stay small
 
 @pytest.fixture(scope="module")
 def client(tmp_path_factory):
-    settings = Settings(
-        data_dir=tmp_path_factory.mktemp("bounded"), admin_password=ADMIN_PASSWORD, max_memory_units=CAP
-    )
-    with TestClient(create_app(settings)) as test_client:
-        test_client.headers.update(bearer(login(test_client)))
+    with app_client(
+        tmp_path_factory.mktemp("bounded"), logged_in="bearer", max_memory_units=CAP
+    ) as test_client:
         yield test_client
 
 

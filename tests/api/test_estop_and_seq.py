@@ -9,8 +9,8 @@ from collections.abc import Iterator
 
 import httpx
 import pytest
-from console_socket import ConsoleSocket
-from served_app import ServerProcess, start_server
+from support.console_socket import ConsoleSocket
+from support.served_app import ServerProcess, start_server
 
 
 @pytest.fixture(scope="module")

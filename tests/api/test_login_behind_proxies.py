@@ -10,7 +10,7 @@ import time
 
 import httpx
 import pytest
-from served_app import ADMIN_PASSWORD, start_server
+from support.served_app import ADMIN_PASSWORD, start_server
 
 WRONG = "not-the-password"
 

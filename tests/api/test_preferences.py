@@ -6,8 +6,9 @@ import json
 
 import numpy as np
 import pytest
-from auth_helpers import ADMIN_PASSWORD, TOOL, bearer, login, memory_document, network_with_units
 from fastapi.testclient import TestClient
+from support.app_client import app_client
+from support.auth_helpers import ADMIN_PASSWORD, TOOL, bearer, login, memory_document, network_with_units
 
 from app.learning import MRAN
 from app.main import create_app
@@ -15,7 +16,7 @@ from app.settings import Settings
 
 
 def _app(tmp_path, name="a"):
-    return TestClient(create_app(Settings(data_dir=tmp_path / name, admin_password=ADMIN_PASSWORD)))
+    return app_client(tmp_path / name)
 
 
 @pytest.fixture

@@ -9,14 +9,12 @@ import time
 
 import numpy as np
 import pytest
-from auth_helpers import ADMIN_PASSWORD, TOOL, login, memory_document, network_with_units
-from fastapi.testclient import TestClient
+from support.app_client import app_client
+from support.auth_helpers import TOOL, login, memory_document, network_with_units
 
 from app.api.messages import MEMORY_FORMAT
 from app.learning import MRAN
 from app.learning.preference_networks import PreferenceNetworks
-from app.main import create_app
-from app.settings import Settings
 
 
 def wait_until(condition, timeout: float) -> bool:
@@ -33,7 +31,7 @@ PLACES = [[1.95, 0.3, 1.0], [1.9, -0.35, 0.8], [2.0, 0.0, 1.2]]  # [m]
 
 
 def _app(tmp_path, name="a"):
-    return TestClient(create_app(Settings(data_dir=tmp_path / name, admin_password=ADMIN_PASSWORD)))
+    return app_client(tmp_path / name)
 
 
 @pytest.fixture

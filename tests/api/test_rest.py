@@ -6,21 +6,15 @@ import subprocess
 import sys
 
 import pytest
-from fastapi.testclient import TestClient
+from support.app_client import app_client
 
-from app.main import create_app
 from app.settings import Settings
-
-ADMIN_PASSWORD = "test-admin-password"
 
 
 @pytest.fixture
 def client(tmp_path):
     """A test client logged in as the first admin (session cookie set)."""
-    settings = Settings(data_dir=tmp_path, admin_password=ADMIN_PASSWORD)
-    with TestClient(create_app(settings)) as test_client:
-        answer = test_client.post("/api/login", json={"name": "admin", "password": ADMIN_PASSWORD})
-        assert answer.status_code == 200
+    with app_client(tmp_path, logged_in="cookie") as test_client:
         yield test_client
 
 

@@ -6,7 +6,7 @@ import time
 
 import httpx
 import pytest
-from console_socket import ConsoleSocket
+from support.console_socket import ConsoleSocket
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 

@@ -7,8 +7,8 @@ import time
 
 import numpy as np
 import pytest
-from console_socket import ConsoleSocket
-from operator_moves import arm, drive_to, teach
+from support.console_socket import ConsoleSocket
+from support.operator_moves import arm, drive_to, teach
 
 GOAL_B = np.array([2.02, -0.30, 0.80])  # location B of robots/cell.toml
 

@@ -9,9 +9,9 @@ from collections.abc import Iterator
 
 import httpx
 import pytest
-from console_socket import ConsoleSocket
-from operator_moves import arm
-from served_app import ServerProcess, start_server
+from support.console_socket import ConsoleSocket
+from support.operator_moves import arm
+from support.served_app import ServerProcess, start_server
 
 from app.store.database import make_engine
 from app.store.repository import Repository

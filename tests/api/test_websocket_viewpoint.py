@@ -6,8 +6,8 @@ import json
 import time
 
 import pytest
-from console_socket import ConsoleSocket
-from operator_moves import arm
+from support.console_socket import ConsoleSocket
+from support.operator_moves import arm
 
 
 def _hold(client: ConsoleSocket, done, timeout: float = 30.0, **axes: float) -> dict:

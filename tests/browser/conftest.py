@@ -5,8 +5,8 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 import pytest
-from browser_setup import CHROMIUM_ARGS, chromium_or_skip
-from served_app import ServerProcess, start_server
+from support.browser_setup import CHROMIUM_ARGS, chromium_or_skip
+from support.served_app import ServerProcess, start_server
 
 
 @pytest.fixture(scope="module")

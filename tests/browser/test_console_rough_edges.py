@@ -8,8 +8,8 @@ import re
 import time
 
 import pytest
-from served_app import ADMIN_PASSWORD
-from test_console import _open_console
+from support.console_page import open_console
+from support.served_app import ADMIN_PASSWORD
 
 pytestmark = pytest.mark.browser
 
@@ -95,7 +95,7 @@ def test_a_failed_rest_estop_and_a_failed_fetch_show_an_error(browser, live_serv
 
 
 def test_only_mode_and_halt_changes_are_announced(browser, live_server):
-    context, page, problems = _open_console(browser, live_server)
+    context, page, problems = open_console(browser, live_server)
     try:
         assert page.locator('[role="status"]').count() == 1
         assert page.locator("#status-bar[role], #status-bar[aria-live]").count() == 0

@@ -28,9 +28,9 @@ import time
 from pathlib import Path
 
 import pytest
-from browser_setup import SCREENSHOTS
-from console_socket import ConsoleSocket
-from test_console import _open_console, _pad, _state, _wait, _wait_for_views
+from support.browser_setup import SCREENSHOTS
+from support.console_page import open_console, read_state, set_pad, wait_for, wait_for_views
+from support.console_socket import ConsoleSocket
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
@@ -108,20 +108,20 @@ def _percentile(values: list[float], share: float) -> float:
 def test_the_default_console_is_drivable_for_60_s_with_both_views_updating(browser, live_server, tmp_path):
     # Both logins (an argon2 hash each, on the server) before the page opens.
     token = live_server.login()
-    _state(live_server)
-    context, page, problems = _open_console(browser, live_server)  # the page takes control
+    read_state(live_server)
+    context, page, problems = open_console(browser, live_server)  # the page takes control
     observer = ConsoleSocket(live_server.ws, token=token, stream=False)  # then an observer
     try:
-        cell, camera = _wait_for_views(page)
+        cell, camera = wait_for_views(page)
         page.wait_for_timeout(SETTLE_MS)  # the views' first seconds: scene, shaders, field
-        _pad(page)
-        _wait(
-            lambda: _state(live_server)["halt_reason"] == "deadman released",
+        set_pad(page)
+        wait_for(
+            lambda: read_state(live_server)["halt_reason"] == "deadman released",
             what="the pad's input at the service",
         )  # then LB, as an operator would
-        _pad(page, buttons=[4])  # LB: the deadman
-        _wait(lambda: _state(live_server)["mode"] == "running", what="running after LB")
-        start = _state(live_server)
+        set_pad(page, buttons=[4])  # LB: the deadman
+        wait_for(lambda: read_state(live_server)["mode"] == "running", what="running after LB")
+        start = read_state(live_server)
         observer.states.clear()
         frames_before = [frame.evaluate("window.lcpSceneFrames()") for frame in (cell, camera)]
         cpu_before = _cpu_seconds(live_server.process.pid)
@@ -133,21 +133,21 @@ def test_the_default_console_is_drivable_for_60_s_with_both_views_updating(brows
             z = 0.4 if int(elapsed / 3.0) % 2 == 0 else -0.4
             zoom = -1.0 if elapsed < 10.0 else 0.0
             if observer.states and observer.states[-1]["mode"] != "running":
-                _pad(page, axes=(y, 0, zoom, -z))  # after a halt: release, then press again,
+                set_pad(page, axes=(y, 0, zoom, -z))  # after a halt: release, then press again,
                 time.sleep(0.1)  # so the figures still cover the whole drive
-            _pad(page, axes=(y, 0, zoom, -z), buttons=[4])
+            set_pad(page, axes=(y, 0, zoom, -z), buttons=[4])
             time.sleep(0.25)
         drove_s = time.monotonic() - began
         cpu_after = _cpu_seconds(live_server.process.pid)
         frames_after = [frame.evaluate("window.lcpSceneFrames()") for frame in (cell, camera)]
         states = list(observer.states)
-        end = _state(live_server)
+        end = read_state(live_server)
         # Still driving: the pictures of the default page and of the camera view pane
         # (taken after the measurement, as a screenshot stalls the page for a moment).
         SCREENSHOTS.mkdir(parents=True, exist_ok=True)
         page.screenshot(path=str(SCREENSHOTS / "console-overview.png"))
         page.locator("#camera-frame").screenshot(path=str(SCREENSHOTS / "console-camera-view.png"))
-        _pad(page)  # deadman released
+        set_pad(page)  # deadman released
 
         first_halt = next((i for i, s in enumerate(states) if s["mode"] != "running"), None)
         ages = [s["input_age_ms"] for s in states if s["input_age_ms"] is not None]

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from independent_geometry import collision_bodies, distance, tool_body, tool_ends
+from support.independent_geometry import collision_bodies, distance, tool_body, tool_ends
 
 from app.control import CellController
 

@@ -10,7 +10,7 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
-from polling import wait_until
+from support.polling import wait_until
 
 from app.drivers.rsi import RsiDriver, build_rsi_driver
 from app.drivers.rsi_xml import ARM_AXES, build_robot_packet, parse_sensor_answer

@@ -8,7 +8,7 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
-from polling import wait_until
+from support.polling import wait_until
 
 from app.drivers.rsi import RsiConnectionError
 from app.drivers.rsi_process import RsiDriverProcess, build_rsi_driver_process

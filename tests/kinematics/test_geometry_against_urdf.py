@@ -12,7 +12,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 import pytest
-from independent_geometry import (
+from support.independent_geometry import (
     Body,
     collision_bodies,
     distance,

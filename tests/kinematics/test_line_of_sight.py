@@ -14,7 +14,7 @@ import math
 import coal
 import numpy as np
 import pytest
-from independent_geometry import collision_bodies, link_pose, tool_ends
+from support.independent_geometry import collision_bodies, link_pose, tool_ends
 
 from app.kinematics import CellConfiguration, CellModel
 from app.kinematics.line_of_sight import (

@@ -7,7 +7,7 @@ import threading
 import time
 
 import numpy as np
-from polling import wait_until
+from support.polling import wait_until
 
 from app.control import CellController
 from app.drivers.simulated_servo import simulated_drivers

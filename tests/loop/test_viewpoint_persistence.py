@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 import pytest
-from polling import wait_until
+from support.polling import wait_until
 
 from app.control import CellController
 from app.drivers.simulated_servo import simulated_drivers

@@ -15,8 +15,8 @@ from pathlib import Path
 import httpx
 import numpy as np
 import pytest
-from polling import wait_until
-from served_app import start_server
+from support.polling import wait_until
+from support.served_app import start_server
 from websockets.sync.client import connect
 
 from app.learning import MRAN

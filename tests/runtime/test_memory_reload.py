@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from polling import wait_until
+from support.polling import wait_until
 
 from app.learning import MRAN
 from app.learning.presets import preset_parameters

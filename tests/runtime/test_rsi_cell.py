@@ -14,10 +14,10 @@ from dataclasses import dataclass
 import httpx
 import numpy as np
 import pytest
-from console_socket import ConsoleSocket
-from operator_moves import arm
-from polling import wait_until
-from served_app import ServerProcess, start_server
+from support.console_socket import ConsoleSocket
+from support.operator_moves import arm
+from support.polling import wait_until
+from support.served_app import ServerProcess, start_server
 
 from app.drivers.sim.kr_c4 import RsiRobotSimulator, setpoint_figures, simulator_for_cell
 

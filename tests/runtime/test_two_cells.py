@@ -15,9 +15,9 @@ from pathlib import Path
 import httpx
 import numpy as np
 import pytest
-from console_socket import ConsoleSocket
-from operator_moves import Taught, arm, teach, wait_committed
-from served_app import ServerProcess, start_server
+from support.console_socket import ConsoleSocket
+from support.operator_moves import Taught, arm, teach, wait_committed
+from support.served_app import ServerProcess, start_server
 
 from app.learning import MRAN
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
-from scene_helpers import RelayServer
+from support.scene_helpers import RelayServer
 
 from app.api import scene_relay
 from app.scene import CellScene

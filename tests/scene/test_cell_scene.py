@@ -10,9 +10,9 @@ import dataclasses
 import httpx
 import numpy as np
 import pytest
-from polling import wait_until
-from scene_helpers import ViserTestClient, admitted_client, client_message
-from stored_memory import live_key, store_memory
+from support.polling import wait_until
+from support.scene_helpers import ViserTestClient, admitted_client, client_message
+from support.stored_memory import live_key, store_memory
 
 from app.kinematics.configuration import CellConfiguration
 from app.learning.mran import MRAN

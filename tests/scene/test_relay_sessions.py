@@ -9,9 +9,9 @@ from pathlib import Path
 
 import httpx
 import pytest
-from polling import wait_until
-from scene_helpers import ViserTestClient
-from served_app import ServerProcess, start_server
+from support.polling import wait_until
+from support.scene_helpers import ViserTestClient
+from support.served_app import ServerProcess, start_server
 
 from app.api.scene_relay import MAX_BROWSER_MESSAGE_BYTES
 

@@ -10,9 +10,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from polling import wait_until
-from scene_helpers import CANVAS_OPAQUE, CHROMIUM_ARGS, RelayServer
-from stored_memory import live_key, store_memory
+from support.polling import wait_until
+from support.scene_helpers import CANVAS_OPAQUE, CHROMIUM_ARGS, RelayServer
+from support.stored_memory import live_key, store_memory
 
 from app.learning.mran import MRAN
 from app.scene import CellScene

@@ -10,8 +10,8 @@ import pytest
 import viser
 import websockets
 from fastapi import FastAPI, HTTPException, WebSocketException
-from scene_helpers import RelayServer
 from starlette.requests import HTTPConnection
+from support.scene_helpers import RelayServer
 
 from app.api import scene_relay
 from app.scene import CellScene

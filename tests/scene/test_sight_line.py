@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from polling import wait_until
-from scene_helpers import RelayServer, admitted_client, scene_in_browser
+from support.polling import wait_until
+from support.scene_helpers import RelayServer, admitted_client, scene_in_browser
 from viser import transforms as tf
 
 from app.control import CellController, CellStep

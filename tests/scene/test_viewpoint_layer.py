@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from polling import wait_until
-from scene_helpers import RelayServer, admitted_client, scene_in_browser
-from stored_memory import live_key, store_memory
+from support.polling import wait_until
+from support.scene_helpers import RelayServer, admitted_client, scene_in_browser
+from support.stored_memory import live_key, store_memory
 
 from app.control.viewpoint_task import direction_angles
 from app.learning.mran import MRAN

@@ -7,8 +7,8 @@ import time
 
 import httpx
 import pytest
-from console_socket import ConsoleSocket
-from served_app import start_server
+from support.console_socket import ConsoleSocket
+from support.served_app import start_server
 
 TOOL = "laser_vibrometer"
 

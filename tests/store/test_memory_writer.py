@@ -10,7 +10,7 @@ from datetime import UTC, datetime
 import numpy as np
 import pytest
 import sqlalchemy as sa
-from polling import wait_until
+from support.polling import wait_until
 
 from app.learning import MRAN
 from app.learning.journaled_memory import JournaledMemory

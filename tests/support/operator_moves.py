@@ -7,9 +7,9 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from console_socket import ConsoleSocket
 
 from app.runtime.control_port import NOT_RESPONDING
+from support.console_socket import ConsoleSocket
 
 #: The halts of a loaded test machine, which cannot keep time: input that came late, a tick
 #: that came late (the control process starved of the CPU), too many late ticks in a row,

@@ -10,13 +10,13 @@ import msgspec
 import uvicorn
 import viser
 from fastapi import FastAPI
-from polling import wait_until
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
 from app.scene import CellScene
 from app.scene.scene_admissions import ADMISSION_HEADER
 from app.scene.scene_viewer import SceneViewer
+from support.polling import wait_until
 
 
 class RelayServer:
