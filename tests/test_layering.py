@@ -11,8 +11,9 @@ import app
 
 APP = Path(app.__file__).parent
 #: The bottom layer: the cell's kinematics, the control, the learning, the store, and the
-#: module that says where the package's files are. They may import one another, nothing else.
-BOTTOM = {"kinematics", "control", "learning", "store", "resources"}
+#: module that says where the package's files are, the threads' CPUs and priorities (scheduling).
+#: They may import one another, nothing else.
+BOTTOM = {"kinematics", "control", "learning", "store", "resources", "scheduling"}
 
 
 def _package_imports() -> dict[str, set[str]]:
