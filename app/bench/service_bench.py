@@ -110,7 +110,7 @@ def _measure(
         time.sleep(1.0)
         auth = {"Authorization": f"Bearer {token}"}
         httpx.post(server.http + "/api/diagnostics/loop/reset", headers=auth)
-        first_ack = len(operator.acks)
+        first_ack = len(operator.ack_times)
         start = time.monotonic()
         while (elapsed := time.monotonic() - start) < seconds:
             phase = 2 * math.pi * elapsed / 8.0
@@ -121,7 +121,7 @@ def _measure(
         rtt = np.array(
             [
                 (t - operator.sent_at[seq]) * 1000.0
-                for seq, t in operator.acks[first_ack:]
+                for seq, t in operator.ack_times[first_ack:]
                 if seq in operator.sent_at
             ]
         )

@@ -1,4 +1,5 @@
-"""Test helper: the service as ``python -m app serve`` in a process of its own on loopback.
+"""The service as ``python -m app serve`` in a process of its own on loopback, for the
+end-to-end tests: the benches' :mod:`app.bench.server_process`, with the tests' admin.
 
 End-to-end tests run the real server (uvicorn, the control process, a SQLite file in a
 temporary folder) and talk to it over HTTP and the websocket.
@@ -6,105 +7,19 @@ temporary folder) and talk to it over HTTP and the websocket.
 
 from __future__ import annotations
 
-import os
-import signal
-import socket
-import subprocess
-import sys
-import time
-from dataclasses import dataclass
 from pathlib import Path
 
-import httpx
+from app.bench.server_process import ServerProcess, free_port
+from app.bench.server_process import start_server as _start_server
+
+__all__ = ["ADMIN_PASSWORD", "ServerProcess", "free_port", "start_server"]
 
 ADMIN_PASSWORD = "tests-admin-password"  # the first admin's, for every server started here
-START_TIMEOUT_S = 60.0  # [s] for the server to answer /api/health
-
-
-def free_port() -> int:
-    """A loopback port nothing listens on right now."""
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
-
-
-@dataclass
-class ServerProcess:
-    """A served app: its process, port and log file (stdout and stderr)."""
-
-    process: subprocess.Popen
-    port: int
-    log_path: Path
-
-    @property
-    def http(self) -> str:
-        """Base URL of the REST API."""
-        return f"http://127.0.0.1:{self.port}"
-
-    @property
-    def ws(self) -> str:
-        """URL of the console websocket."""
-        return f"ws://127.0.0.1:{self.port}/ws"
-
-    def login(self, name: str = "admin", password: str | None = None) -> str:
-        """A session token of ``name`` (None: the admin's password, :data:`ADMIN_PASSWORD`)."""
-        answer = httpx.post(
-            f"{self.http}/api/login", json={"name": name, "password": password or ADMIN_PASSWORD}
-        )
-        answer.raise_for_status()
-        return answer.json()["token"]
-
-    def stop(self) -> None:
-        """Shut down as an operator would (SIGTERM); SIGKILL if it is not gone in 10 s."""
-        self.process.terminate()
-        try:
-            self.process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            self.kill()
-
-    def stop_group(self) -> None:
-        """SIGTERM to the whole process group, as `timeout`, systemd or Ctrl+C (SIGINT) send
-        it (the server must have been started with ``own_group``)."""
-        os.killpg(self.process.pid, signal.SIGTERM)
-        try:
-            self.process.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            self.kill()
-
-    def kill(self) -> None:
-        """A crash: SIGKILL at once."""
-        self.process.kill()
-        self.process.wait()
 
 
 def start_server(
     data_dir: Path, *, port: int | None = None, own_group: bool = False, **env: str
 ) -> ServerProcess:
-    """Serve with ``LCP_DATA_DIR=data_dir`` and the settings ``env``; returns once it answers.
-    ``own_group``: in a process group of its own, as systemd or a terminal runs it (see
-    :meth:`ServerProcess.stop_group`)."""
-    port = port or free_port()
-    data_dir.mkdir(parents=True, exist_ok=True)
-    log_path = data_dir / f"server-{port}.log"
-    environment = {**os.environ, "LCP_DATA_DIR": str(data_dir), "LCP_ADMIN_PASSWORD": ADMIN_PASSWORD, **env}
-    with open(log_path, "w") as log:
-        process = subprocess.Popen(
-            [sys.executable, "-m", "app", "serve", "--host", "127.0.0.1", "--port", str(port)],
-            env=environment,
-            stdout=log,
-            stderr=subprocess.STDOUT,
-            start_new_session=own_group,
-        )
-    server = ServerProcess(process, port, log_path)
-    deadline = time.monotonic() + START_TIMEOUT_S
-    while time.monotonic() < deadline:
-        if process.poll() is not None:
-            raise RuntimeError(f"the server exited:\n{log_path.read_text()}")
-        try:
-            if httpx.get(f"{server.http}/api/health", timeout=1).status_code == 200:
-                return server
-        except httpx.HTTPError:
-            pass
-        time.sleep(0.2)
-    server.kill()
-    raise RuntimeError(f"the server did not answer within {START_TIMEOUT_S:.0f} s:\n{log_path.read_text()}")
+    """Serve with ``LCP_DATA_DIR=data_dir`` and the settings ``env`` (see
+    :func:`app.bench.server_process.start_server`); returns once it answers."""
+    return _start_server(data_dir, port=port, own_group=own_group, admin_password=ADMIN_PASSWORD, **env)
