@@ -28,12 +28,13 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "service": ("app.bench.service_bench", "the real server: tick time, late ticks, round trip"),
     "scene": ("app.bench.scene_bench", "3D scene thread CPU share at 30 Hz, one browser"),
     "rsi": ("app.bench.rsi_bench", "KUKA RSI drivers answering simulated controllers"),
+    "console": ("app.bench.console_bench", "the console with its 3D views driven in Chromium"),
 }
 
 
 #: The packages of the ``research`` extra that only ``bench`` and ``experiment`` need (its
 #: ``rich`` comes with viser anyway).
-RESEARCH_PACKAGES = frozenset({"river", "matplotlib"})
+RESEARCH_PACKAGES = frozenset({"river", "matplotlib", "playwright"})
 
 #: ``experiment`` names: name -> (module, one-line description); same module contract.
 EXPERIMENTS: dict[str, tuple[str, str]] = {

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from app.bench.console_page import CHROMIUM, CHROMIUM_ARGS
 from app.learning.mran import MRAN
 from app.learning.presets import preset_parameters
 from app.loop.joystick import JoystickInput
@@ -44,17 +45,6 @@ from app.scene.scene_viewer import SceneViewer
 from app.service import Service
 from app.settings import Settings
 
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
 INPUT_PERIOD_S = 0.02  # the console's 50 Hz
 TARGET_SHARE = 0.30
 
@@ -228,7 +218,7 @@ def _measured(scene: CellScene, operator: _Operator, seconds: float) -> dict[str
 def run(args: argparse.Namespace) -> int:
     """Measure; print a table, or ``{"rate_hz", "cpu_share"}`` with ``--json``."""
     browser = not args.no_browser
-    if browser and not CHROMIUM.exists():
+    if browser and not Path(CHROMIUM).exists():
         print(
             f"learning-camera bench scene: {CHROMIUM} not found (apt-get install chromium), "
             "or run with --no-browser"

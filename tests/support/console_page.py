@@ -1,91 +1,24 @@
-"""The console page in Chromium, driven as an operator drives it: open and log in, the
-emulated gamepad, the state, waits."""
+"""The console page in Chromium for the browser tests: the benches' helpers
+(:mod:`app.bench.console_page`)."""
 
 from __future__ import annotations
 
-import time
+from app.bench.console_page import (
+    keep_driving,
+    open_console,
+    read_state,
+    session_token,
+    set_pad,
+    wait_for,
+    wait_for_views,
+)
 
-import httpx
-
-from support.browser_setup import EMULATED_GAMEPAD
-from support.served_app import ADMIN_PASSWORD
-
-
-def open_console(browser, server, name="admin", password=ADMIN_PASSWORD, views=True):
-    """Log in through the default page (3D views on, in their own renderer process);
-    ``views`` waits until both views draw, as an operator starts driving once the cell
-    is on screen."""
-    context = browser.new_context(viewport={"width": 1400, "height": 900})
-    context.add_init_script(EMULATED_GAMEPAD)
-    page = context.new_page()
-    problems: list[str] = []
-    page.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
-    page.on("pageerror", lambda e: problems.append(str(e)))
-    page.goto(server.http + "/")
-    page.get_by_label("Operator").fill(name)
-    page.get_by_label("Password").fill(password)
-    page.get_by_role("button", name="Log in").click()
-    page.locator("#st-connection", has_text="connected").wait_for(timeout=15000)
-    if views:
-        wait_for_views(page)
-    return context, page, problems
-
-
-_tokens: dict[int, str] = {}
-
-
-def session_token(server) -> str:
-    """One admin session per server, shared by the tests (logins cost an argon2 hash)."""
-    return _tokens.get(server.port) or _tokens.setdefault(server.port, server.login())
-
-
-def read_state(server):
-    """The service's state, read with the shared session."""
-    token = session_token(server)
-    return httpx.get(server.http + "/api/state", headers={"Authorization": f"Bearer {token}"}).json()
-
-
-def wait_for(predicate, timeout=10.0, what="condition"):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.05)
-    raise AssertionError(f"{what} not met in {timeout} s")
-
-
-def set_pad(page, axes=(0, 0, 0, 0), buttons=()):
-    page.evaluate("([a, b]) => window.__setPad(a, b)", [list(axes), list(buttons)])
-
-
-def keep_driving(page, server, axes, done, timeout=15.0) -> dict:
-    """Hold LB with ``axes`` until ``done(state)``. After a safety halt (input that arrived
-    late while software rendering took the CPU: the robots rightly stop, see the 60 s drive
-    test for how often), release and press LB again, as an operator would."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        state = read_state(server)
-        if done(state):
-            return state
-        if state["mode"] == "halted" and state["halt_reason"] != "deadman released":
-            set_pad(page, axes=axes, buttons=[])
-            wait_for(lambda: read_state(server)["halt_reason"] == "deadman released", what="LB released")
-        set_pad(page, axes=axes, buttons=[4])
-        time.sleep(0.05)
-    state = read_state(server)
-    raise AssertionError(f"not done in {timeout} s: mode {state['mode']} ({state['halt_reason']})")
-
-
-def wait_for_views(page) -> tuple:
-    """Both 3D views connected and drawing; their frames (cell, camera)."""
-    cell = page.frame_locator("#scene-frame")
-    cell.get_by_text("Connected").first.wait_for(timeout=60000)
-    cell.locator("canvas").first.wait_for(timeout=60000)
-    page.frame_locator("#camera-frame").locator("canvas").first.wait_for(timeout=60000)
-    frames = tuple(
-        page.locator(f"#{name}").element_handle().content_frame() for name in ("scene-frame", "camera-frame")
-    )
-    for frame in frames:
-        frame.wait_for_function("() => window.lcpSceneFrames && window.lcpSceneFrames() > 0", timeout=60000)
-    return frames
+__all__ = [
+    "keep_driving",
+    "open_console",
+    "read_state",
+    "session_token",
+    "set_pad",
+    "wait_for",
+    "wait_for_views",
+]

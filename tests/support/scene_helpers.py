@@ -13,6 +13,7 @@ from fastapi import FastAPI
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
+from app.bench.console_page import CHROMIUM_ARGS
 from app.scene import CellScene
 from app.scene.scene_admissions import ADMISSION_HEADER
 from app.scene.scene_viewer import SceneViewer
@@ -113,16 +114,6 @@ def admitted_client(scene: CellScene, viewer: SceneViewer) -> tuple[ViserTestCli
 
 
 # -- in a browser ------------------------------------------------------------------------------
-CHROMIUM_ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
 #: viser keeps the canvas translucent until its environment map has faded in.
 CANVAS_OPAQUE = "() => [...document.querySelectorAll('canvas')].some(c => c.style.opacity === '1')"
 
