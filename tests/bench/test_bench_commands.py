@@ -75,3 +75,17 @@ def test_bench_service_refuses_a_cpu_that_is_not_a_number() -> None:
         timeout=60,
     )
     assert done.returncode == 2 and "a CPU number or 'any'" in done.stderr
+
+
+@pytest.mark.slow
+@pytest.mark.browser
+def test_bench_console_drives_the_console_and_reports_the_targets() -> None:
+    from support.browser_setup import chromium_or_skip
+
+    chromium_or_skip()
+    figures = _bench("console", "--seconds", "4")
+    assert figures["states"] >= 0.5 * 50 * 4  # the observer saw the drive
+    assert figures["gr_travelled_m"] > 0.05 and figures["cell_view_fps"] > 0
+    assert 0 <= figures["input_age_p50_ms"] <= figures["input_age_p99_ms"] <= figures["input_age_max_ms"]
+    assert figures["targets"] == {"input_age_p99_ms": 50.0, "view_fps": 10.0}
+    assert isinstance(figures["missed_targets"], list) and "cpu_share" in figures
