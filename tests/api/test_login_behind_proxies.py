@@ -37,7 +37,7 @@ def direct(tmp_path):
 
 @pytest.fixture
 def behind_a_proxy(tmp_path):
-    """A reverse proxy on 127.0.0.1 in front of the service (as the README's nginx)."""
+    """A reverse proxy on 127.0.0.1 in front of the service (as docs/deployment.md's nginx)."""
     running = start_server(tmp_path / "data", LCP_TRUSTED_PROXIES='["127.0.0.1"]')
     yield running
     running.stop()
