@@ -83,6 +83,20 @@ class RsiConnectionError(RuntimeError):
     """No RSI session came up within the wait."""
 
 
+def no_session_error(
+    label: str, address: tuple[str, int], timeout: float, refused: str | None
+) -> RsiConnectionError:
+    """The error of a robot whose RSI session did not come up, with what to check (and why
+    the last packet could not start one, if one came)."""
+    host, port = address
+    why = f" Last packet refused: {refused}." if refused else ""
+    return RsiConnectionError(
+        f"{label} robot: no RSI session on {host}:{port} within {timeout:g} s. Check that the KRL "
+        f"program has reached RSI_ON and that the controller's RSI Ethernet config (IP_NUMBER, "
+        f"PORT) names this PC and port {port}.{why}"
+    )
+
+
 class RsiDriver:
     """One robot behind KUKA RSI: answers its controller and takes the control loop's commands.
 
@@ -275,13 +289,7 @@ class RsiDriver:
     def wait_connected(self, timeout: float = 5.0) -> None:
         """Wait for an RSI session; raises :class:`RsiConnectionError` with what to check."""
         if not self._connected_event.wait(timeout):
-            host, port = self.address
-            refused = f" Last packet refused: {self.session_refused}." if self.session_refused else ""
-            raise RsiConnectionError(
-                f"{self.label} robot: no RSI session on {host}:{port} within {timeout:g} s. Check that "
-                f"the KRL program has reached RSI_ON and that the controller's RSI Ethernet config "
-                f"(IP_NUMBER, PORT) names this PC and port {port}.{refused}"
-            )
+            raise no_session_error(self.label, self.address, timeout, self.session_refused)
 
     # -- RobotDriver ---------------------------------------------------------------------
     def read_positions(self) -> np.ndarray:

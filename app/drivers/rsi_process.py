@@ -32,7 +32,7 @@ from typing import Any, TypeVar, cast
 
 import numpy as np
 
-from app.drivers.rsi import RsiConnectionError, RsiDriver
+from app.drivers.rsi import RsiConnectionError, RsiDriver, no_session_error
 from app.drivers.rsi_mapping import AxisMapping, robot_mapping
 from app.drivers.rsi_process_messages import (
     ClearFault,
@@ -303,12 +303,11 @@ class RsiDriverProcess:
         end = time.monotonic() + timeout
         while not self.connected:
             if time.monotonic() > end or not self._process.is_alive():
-                host, port = self.address
-                raise RsiConnectionError(
-                    f"{self.label} robot: no RSI packet on {host}:{port} within {timeout:g} s. Check that "
-                    f"the KRL program has reached RSI_ON and that the controller's RSI Ethernet config "
-                    f"(IP_NUMBER, PORT) names this PC and port {port}"
-                )
+                try:
+                    refused = self.link_status().get("session_refused")
+                except TimeoutError:
+                    refused = None
+                raise no_session_error(self.label, self.address, timeout, refused)
             time.sleep(0.005)
 
     def close(self, clean_stop_timeout_s: float = 2.0) -> bool:
