@@ -21,6 +21,7 @@ ones the service chooses is :func:`app.runtime.robot_drivers.rsi_cpus` (docs/rsi
 from __future__ import annotations
 
 import contextlib
+import logging
 import multiprocessing
 import os
 import signal
@@ -49,6 +50,7 @@ from app.drivers.rsi_process_messages import (
 from app.kinematics import CellModel
 from app.scheduling.cpu_affinity import pin_process
 
+log = logging.getLogger(__name__)
 T = TypeVar("T")
 
 _SEQ, _CONNECTED, _FAULT_VERSION, _HEADER = 0, 1, 2, 3  # shared layout: header, then positions
@@ -312,16 +314,18 @@ class RsiDriverProcess:
 
     def close(self, clean_stop_timeout_s: float = 2.0) -> bool:
         """Stop the child after a clean RSI stop (:meth:`RsiDriver.close`); True if the robot
-        was told to stop. A child that does not end is terminated (the controller then stops
-        RSI by its Timeout)."""
+        was told to stop. A child that does not end is killed (SIGKILL: it ignores SIGTERM, which
+        a terminal or systemd sends the whole process group), so that no process waits on it at
+        exit; the controller then stops RSI by its Timeout."""
         stopped = False
         with contextlib.suppress(OSError, BrokenPipeError):
             self._send(Close(clean_stop_timeout_s))
             if self._connection.poll(clean_stop_timeout_s + 1.5):
                 stopped = bool(self._connection.recv())
-        self._process.join(timeout=2.0)
+        self._process.join(timeout=3.0)
         if self._process.is_alive():
-            self._process.terminate()
+            log.warning("%s RSI driver process did not end after its stop; killing it", self.label)
+            self._process.kill()
             self._process.join(timeout=2.0)
         self._connection.close()
         return stopped

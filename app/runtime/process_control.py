@@ -69,7 +69,7 @@ T = TypeVar("T")
 
 log = logging.getLogger(__name__)
 START_TIMEOUT_S = 60.0  # [s] for the child to load the cell and the memories
-STOP_TIMEOUT_S = 10.0  # [s] for the child to halt, commit and exit
+STOP_TIMEOUT_S = 15.0  # [s] for the child to halt, stop the robots cleanly, commit and exit
 ESTOP_CONFIRM_S = 0.2  # [s] a child that has not shown an e-stop by then is killed
 SHOWN_WITHIN_S = 0.5  # [s] longest a change waits for a state that shows it
 READER_LAG_LIMIT_S = 1.0  # [s] a reader this far behind counts as a child not responding
