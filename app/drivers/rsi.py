@@ -506,8 +506,8 @@ class RsiDriver:
         else:
             if self._last_ipoc is not None and ipoc <= self._last_ipoc:
                 if ipoc == self._last_ipoc:
-                    self.dropped_duplicate += 1
-                    self._drop(f"duplicate IPOC {packet.ipoc}")
+                    self.dropped_duplicate += 1  # a repeat, not malformed: counted apart
+                    self.last_drop_reason = f"duplicate IPOC {packet.ipoc}"
                 else:
                     self._drop(f"IPOC ran backwards from {self._last_ipoc} to {ipoc}")
                     self._refuse(f"{self.label} RSI IPOC ran backwards ({self._last_ipoc} to {ipoc})")

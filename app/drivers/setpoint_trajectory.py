@@ -132,11 +132,12 @@ class SetpointTrajectory:
         return self._settle(*step)
 
     def stopping_distance(self) -> np.ndarray:
-        """Per axis, how far a stop from the current velocity travels [deg] or [mm] (an upper
-        bound: constant-jerk ramp up to the acceleration limit, then constant deceleration)."""
+        """Per axis, how far a stop from the current velocity, at no acceleration, travels
+        [deg] or [mm]: the deceleration ramps in and out at the jerk limit, in between it is
+        the acceleration limit, so the stop lasts v/a + a/j and covers v²/2a + v·a/2j (for
+        speeds that reach the acceleration limit, v ≥ a²/j)."""
         v = np.abs(self.velocity)
-        ramp = self.max_acceleration / self.max_jerk  # [s] to reach full deceleration
-        return v * ramp + v**2 / (2.0 * self.max_acceleration)
+        return v**2 / (2.0 * self.max_acceleration) + v * self.max_acceleration / (2.0 * self.max_jerk)
 
     def _advance(
         self, position: np.ndarray, velocity: np.ndarray

@@ -77,8 +77,8 @@ def test_bench_rsi_driver_level_measures_both_links() -> None:
         assert 0 < link["answer_p50_ms"] <= link["answer_p99_ms"]
         assert 0 <= link["late_answers"] <= link["packets"]
         assert link["robot_cycles"] >= link["packets"] and link["faults"] is None
-        # The controllers' monitoring saw no step; the smoothness is a figure (a sine at a
-        # 12 ms cycle may dip within the acceleration limit under load: no assertion on it).
-        assert link["robot_stop_reason"] is None and link["stalled_cycles"] >= 0
+        # The controllers' monitoring saw no step (the smoothness figures are reported, not
+        # asserted: a sine at a 12 ms cycle may dip within the acceleration limit under load).
+        assert link["robot_stop_reason"] is None
     gantry = figures["links"][1]
     assert gantry["setpoint_accel_max_mm_s2"] is not None and gantry["gantry_speed_ratio"] > 0

@@ -14,6 +14,7 @@ from support.polling import wait_until
 
 from app.drivers.rsi import RsiDriver, build_rsi_driver
 from app.drivers.rsi_xml import ARM_AXES, build_robot_packet, parse_sensor_answer
+from app.drivers.setpoint_trajectory import SetpointTrajectory
 from app.drivers.sim.kr_c4 import CycleRecord, RsiRobotSimulator, setpoint_figures, simulator_for_cell
 from app.kinematics import CellModel
 
@@ -221,7 +222,9 @@ def test_ipoc_backwards_implausible_poses_and_duplicates_are_faults_or_drops(cel
         controller.sendto(build_robot_packet(1000, FR_POSE, FR_POSE, 0), fr.address)
         with pytest.raises(TimeoutError):
             controller.recv(4096)  # a duplicate: not answered again
-        assert fr.link_status()["last_drop_reason"] == "duplicate IPOC 1000" and fr.fault is None
+        status = fr.link_status()
+        assert status["last_drop_reason"] == "duplicate IPOC 1000" and fr.fault is None
+        assert status["dropped_duplicate"] == 1 and status["dropped_malformed"] == 0
         far = {**FR_POSE, "A1": 99999.0}
         controller.sendto(build_robot_packet(1004, far, FR_POSE, 0), fr.address)
         answer = parse_sensor_answer(controller.recv(4096))  # answered: the setpoints ramp down
@@ -265,3 +268,27 @@ def test_the_setpoint_figures_find_a_staircase_and_pass_a_smooth_reversal() -> N
     # A late cycle (HOLDON repeated the correction) is no stall of the sensor's.
     held = [k % 3 != 1 for k in range(60)]
     assert setpoint_figures(_records_of(staircase, held), ARM_AXES, CYCLE_S)["stalled_cycles"] == 0
+
+
+@pytest.mark.parametrize(
+    ("speed", "acceleration", "jerk", "documented"),
+    [(156.0, 1000.0, 10000.0, 19.97), (600.0, 2000.0, 20000.0, 120.0)],  # docs/rsi.md: A1..A3, gantry
+)
+def test_a_stop_from_full_speed_stays_within_its_documented_distance(
+    speed: float, acceleration: float, jerk: float, documented: float
+) -> None:
+    one = np.ones(1)
+    trajectory = SetpointTrajectory(
+        CYCLE_S, one * speed, one * acceleration, one * jerk, one * -1e6, one * 1e6
+    )
+    trajectory.reset(np.zeros(1))
+    trajectory.velocity = one * speed  # at full speed, not accelerating
+    bound = float(trajectory.stopping_distance()[0])
+    steps = 0
+    while not trajectory.at_rest:
+        trajectory.stop()
+        steps += 1
+        assert steps < 10_000
+    travelled = float(trajectory.position[0])
+    assert bound == pytest.approx(documented, abs=0.05)
+    assert travelled == pytest.approx(bound, rel=2e-3)  # Ruckig's stop is the time-optimal one

@@ -156,6 +156,7 @@ class RsiRobotSimulator:
         self.max_setpoint_acceleration = np.zeros(len(self.axes))  # [deg/s²]/[mm/s²]
         self.round_trip_ns: deque[int] = deque(maxlen=history)  # send to on-time answer
         self.window: LinkWindow | None = None
+        self.window_start_cycle = 0  # len(history) when the window started
         self._unanswered: OrderedDict[str, int] = OrderedDict()  # IPOC text -> send time [ns]
         self._correction = np.zeros(len(self.axes))
         self._setpoint = self.start_pose.copy()
@@ -192,7 +193,7 @@ class RsiRobotSimulator:
 
     def window_records(self) -> list[CycleRecord]:
         """The cycles recorded since :meth:`start_window` (all of them before one)."""
-        return list(self.history)[getattr(self, "window_start_cycle", 0) :]
+        return list(self.history)[self.window_start_cycle :]
 
     # -- state ---------------------------------------------------------------------------
     def setpoint(self) -> dict[str, float]:
