@@ -105,6 +105,7 @@ def serve(host: str | None, port: int | None, certfile: str | None = None, keyfi
     import uvicorn
     from pydantic import ValidationError
 
+    from app.api.header_deadline import header_deadline_protocol
     from app.main import create_app
     from app.settings import Settings
 
@@ -122,6 +123,7 @@ def serve(host: str | None, port: int | None, certfile: str | None = None, keyfi
         host=settings.host,
         port=settings.port,
         ws_max_size=16 * settings.max_message_bytes,
+        http=header_deadline_protocol(settings.header_timeout_s),
         log_level="info",
         ssl_certfile=certfile,
         ssl_keyfile=keyfile,

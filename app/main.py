@@ -3,6 +3,7 @@ the control loop."""
 
 from __future__ import annotations
 
+import asyncio
 import sys
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -30,6 +31,9 @@ from app.api.routes import (
     state,
     tools,
 )
+from app.api.scene_sockets import SCENE_SOCKETS_PER_CONSOLE, SceneSockets
+from app.api.session_watch import watch_sessions
+from app.api.state_fanout import StateFanout
 from app.api.validation_errors import validation_error_answer
 from app.runtime.control_port import CoreError
 from app.scene import CellScene
@@ -53,8 +57,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         sys.setswitchinterval(0.0005)
         service = Service.build(settings)
         app.state.service = service
-        app.state.hub = ConnectionHub()
+        app.state.hub = hub = ConnectionHub()
         service.start()
+        fanout = StateFanout(service, hub)
+        app.state.scene_sockets = scenes = SceneSockets(
+            SCENE_SOCKETS_PER_CONSOLE * settings.max_sockets_per_operator
+        )
+        background = [
+            asyncio.create_task(fanout.run()),
+            asyncio.create_task(watch_sessions(service, lambda: (*hub.connections, *scenes.watched))),
+        ]
         # viser on a loopback port of the OS's choosing, reached only through /scene/: it
         # admits no websocket that the relay did not vouch for.
         scene = CellScene(service, rate_hz=SCENE_RATE_HZ)
@@ -63,6 +75,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         try:
             yield
         finally:
+            for task in background:
+                task.cancel()
+            await asyncio.gather(*background, return_exceptions=True)
             scene.stop()
             service.stop()
             sys.setswitchinterval(previous)

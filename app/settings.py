@@ -52,7 +52,28 @@ class Settings(BaseSettings):
     deadline_misses_halt: int = Field(
         100, ge=1, description="consecutive late control ticks that halt the robots"
     )
-    state_rate_hz: float = Field(50.0, ge=30.0, le=250.0, description="websocket state rate [Hz]")
+    state_rate_hz: float = Field(
+        50.0, ge=30.0, le=250.0, description="websocket state rate of the operator in control [Hz]"
+    )
+    observer_state_rate_hz: float = Field(
+        10.0,
+        ge=1.0,
+        le=250.0,
+        description="websocket state rate of observing connections [Hz] (at most the state rate)",
+    )
+    header_timeout_s: float = Field(
+        10.0,
+        gt=0.0,
+        le=300.0,
+        description="a request's headers must arrive within this [s] of the connection (or of "
+        "the previous response); a slower client gets 408 and is disconnected",
+    )
+    max_sockets_per_operator: int = Field(
+        5,
+        ge=1,
+        le=1000,
+        description="console websockets one account may have open at once; one more is closed with code 4429",
+    )
     max_message_bytes: int = Field(
         4096, ge=256, le=1_048_576, description="largest websocket message accepted [bytes]"
     )

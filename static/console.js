@@ -140,6 +140,7 @@ async function startConsole(me) {
 const RECONNECT_FIRST_MS = 500;
 const RECONNECT_MAX_MS = 10000;
 const SESSION_ENDED = 1008; // the service's close code when the session is gone
+const TOO_MANY_CONNECTIONS = 4429; // this account has LCP_MAX_SOCKETS_PER_OPERATOR consoles open
 
 function connect() {
   state.reconnect = null;
@@ -157,6 +158,11 @@ function connect() {
     if (event.code === SESSION_ENDED) {
       endConsole(`Your session ended${event.reason ? ` (${event.reason})` : ""}: log in again.`);
       return;
+    }
+    if (event.code === TOO_MANY_CONNECTIONS) {
+      // Another console of this account must close first: say so, and retry slowly.
+      notice(`refused: ${event.reason || "too many consoles open for this account"}`);
+      state.backoff = RECONNECT_MAX_MS;
     }
     const delay = state.backoff * (0.8 + 0.4 * Math.random());
     state.backoff = Math.min(RECONNECT_MAX_MS, state.backoff * 2);

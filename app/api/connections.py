@@ -14,10 +14,12 @@ database, an expiry, a removed operator) are found by the connection's own perio
 from __future__ import annotations
 
 import asyncio
+from collections import deque
 from dataclasses import dataclass, field
 from itertools import count
 
 _ids = count(1)
+OUTBOX_MESSAGES = 512  # acks and notices kept for a writer that lags; the oldest go first
 
 
 @dataclass(eq=False)
@@ -28,7 +30,9 @@ class Connection:
     role: str
     session: str = ""  # SHA-256 of the session token the connection opened with
     ended: asyncio.Event = field(default_factory=asyncio.Event)  # its session is over
-    outbox: asyncio.Queue[str] = field(default_factory=lambda: asyncio.Queue(maxsize=512))
+    outbox: deque[str] = field(default_factory=lambda: deque(maxlen=OUTBOX_MESSAGES))
+    state_text: str | None = None  # the newest encoded state not yet sent (older ones are dropped)
+    wake: asyncio.Event = field(default_factory=asyncio.Event)  # something to send
     id: int = field(default_factory=lambda: next(_ids))
     controller: bool = False
     last_notice: float = float("-inf")  # [s] monotonic, last "you observe" notice
@@ -36,9 +40,14 @@ class Connection:
 
     def send_later(self, text: str) -> None:
         """Queue a message for this connection's writer (drops the oldest if full)."""
-        if self.outbox.full():
-            self.outbox.get_nowait()
-        self.outbox.put_nowait(text)
+        self.outbox.append(text)
+        self.wake.set()
+
+    def offer_state(self, text: str) -> None:
+        """Hand the writer the newest state; one it has not sent yet is replaced, so a
+        client that reads slowly gets the latest state, never a growing backlog."""
+        self.state_text = text
+        self.wake.set()
 
 
 class ConnectionHub:
@@ -47,6 +56,15 @@ class ConnectionHub:
     def __init__(self) -> None:
         self._connections: list[Connection] = []
         self.controller: Connection | None = None
+
+    @property
+    def connections(self) -> tuple[Connection, ...]:
+        """The open connections."""
+        return tuple(self._connections)
+
+    def count_of(self, operator: str) -> int:
+        """How many connections ``operator`` has open."""
+        return sum(1 for c in self._connections if c.operator == operator)
 
     def join(self, operator: str, role: str, session: str = "") -> Connection:
         """Register a connection of the session with token digest ``session``; it

@@ -19,11 +19,12 @@ viser's client opens its websocket at the page's URL without the query and the t
 slash (``/scene`` for ``/scene/``, ``/scene/t/<ticket>/camera`` for
 ``/scene/t/<ticket>/camera/``) with the subprotocol ``viser-v<version>``. The relay
 accepts that subprotocol, opens the same to viser and copies frames both ways until one
-side closes; viser's close code (1002 on a version mismatch) is passed on. While a
-websocket is open the relay checks its session in the database every
-``SESSION_CHECK_S``; a logout, an expiry or the removal of the operator closes it with
-1008 within a second. A browser frame larger than ``MAX_BROWSER_MESSAGE_BYTES`` closes
-the socket with 1009 before viser sees it.
+side closes; viser's close code (1002 on a version mismatch) is passed on. An account may
+hold a few scene websockets at once (:mod:`app.api.scene_sockets`; one more is closed
+with 4429). While one is open the app's session watch (:mod:`app.api.session_watch`)
+checks its session with every other websocket's; a logout, an expiry or the removal of
+the operator closes it with 1008 within a second. A browser frame larger than
+``MAX_BROWSER_MESSAGE_BYTES`` closes the socket with 1009 before viser sees it.
 
 Every route depends on :func:`scene_access`, the one place that decides who may see
 the scene. The routers get the scene from ``app.state.scene`` (a ``CellScene``).
@@ -49,8 +50,11 @@ from starlette.responses import Response
 from starlette.websockets import WebSocketDisconnect, WebSocketState
 from websockets.asyncio.client import ClientConnection
 from websockets.asyncio.client import connect as ws_connect
+from websockets.typing import Subprotocol
 
-from app.api.authentication import authenticate, service_of, session_holds, token_from
+from app.accounts.tokens import token_digest
+from app.api.authentication import authenticate, service_of, token_from
+from app.api.scene_sockets import SCENE_SOCKETS_PER_CONSOLE, SceneSocket, SceneSockets
 from app.api.scene_tickets import SceneTickets
 from app.scene.scene_admissions import ADMISSION_HEADER
 from app.scene.scene_viewer import SceneViewer
@@ -62,8 +66,8 @@ SUBPROTOCOL_PREFIX = "viser-v"
 UPSTREAM_TIMEOUT_S = 5.0  # [s] to reach viser on loopback
 MAX_UPSTREAM_MESSAGE = 64 * 1024 * 1024  # [bytes] viser sends meshes and images in one message
 MAX_BROWSER_MESSAGE_BYTES = 64 * 1024  # [bytes] viser's client sends camera poses and GUI values
-SESSION_CHECK_S = 0.5  # [s] between two looks at an open websocket's session
 SESSION_ENDED = 1008  # close code when the session is gone (as for /ws)
+TOO_MANY_SOCKETS = 4429  # close code when the account holds its cap of scene sockets (as for /ws)
 #: Loaded by viser's page before its own code: the console's frame cap, frame counter
 #: and camera-view styling (static/scene-frame.js).
 FRAME_SCRIPT = '<script src="/static/scene-frame.js"></script>'
@@ -108,12 +112,14 @@ async def scene_access(connection: HTTPConnection) -> SceneAccess:
     return SceneAccess(session.operator.name, session.operator.role == "admin", session.token)
 
 
-async def session_alive(connection: HTTPConnection, access: SceneAccess) -> bool:
-    """Whether ``access``'s session still holds (the check :func:`scene_access` makes)."""
-    service = service_of(connection)
-    if access.session_token is None or service is None:
-        return True
-    return await run_in_threadpool(session_holds, service, access.session_token, access.operator)
+def scene_sockets(connection: HTTPConnection) -> SceneSockets:
+    """The app's open scene websockets (made on first use; the cap from the settings)."""
+    state = connection.app.state
+    if getattr(state, "scene_sockets", None) is None:
+        service = service_of(connection)
+        consoles = service.settings.max_sockets_per_operator if service is not None else 5
+        state.scene_sockets = SceneSockets(SCENE_SOCKETS_PER_CONSOLE * consoles)
+    return state.scene_sockets
 
 
 SceneAccessDep = Annotated[SceneAccess, Depends(scene_access)]
@@ -220,11 +226,28 @@ async def relay_scene_websocket(websocket: WebSocket, access: SceneAccessDep, vi
     if scene is None or subprotocol is None or (view and view not in VIEWS):
         await websocket.close(code=1008)  # before accept: the handshake is refused (403)
         return
+    sockets = scene_sockets(websocket)
+    digest = token_digest(access.session_token) if access.session_token else ""
+    socket = sockets.open(access.operator, digest)
+    if socket is None:
+        await websocket.accept(subprotocol=subprotocol)
+        reason = f"{access.operator} has {sockets.per_operator} scene views open, the most allowed"
+        await websocket.close(code=TOO_MANY_SOCKETS, reason=reason[:120])
+        return
+    try:
+        await _relay(websocket, access, view, subprotocol, scene, socket)
+    finally:
+        sockets.close(socket)
+
+
+async def _relay(
+    websocket: WebSocket, access: SceneAccess, view: str, subprotocol: str, scene, socket: SceneSocket
+) -> None:
     viewer = SceneViewer(access.operator, access.admin, "camera" if view == "camera" else "cell")
     try:
         upstream = await ws_connect(
             f"ws://127.0.0.1:{scene.port}/",
-            subprotocols=[subprotocol],
+            subprotocols=[Subprotocol(subprotocol)],
             additional_headers={ADMISSION_HEADER: scene.admit(viewer)},
             open_timeout=UPSTREAM_TIMEOUT_S,
             max_size=MAX_UPSTREAM_MESSAGE,
@@ -235,10 +258,10 @@ async def relay_scene_websocket(websocket: WebSocket, access: SceneAccessDep, vi
         await websocket.close(code=1011)
         return
     await websocket.accept(subprotocol=subprotocol)
-    await _pipe(websocket, upstream, access)
+    await _pipe(websocket, upstream, socket)
 
 
-async def _pipe(browser: WebSocket, upstream: ClientConnection, access: SceneAccess) -> None:
+async def _pipe(browser: WebSocket, upstream: ClientConnection, socket: SceneSocket) -> None:
     """Copy frames both ways until either side closes or the session ends, then close
     the other."""
     ending: list[tuple[int, str]] = []  # the close the browser gets, if not viser's
@@ -265,11 +288,8 @@ async def _pipe(browser: WebSocket, upstream: ClientConnection, access: SceneAcc
                 await browser.send_text(data)
 
     async def watch_session() -> None:
-        while True:
-            await asyncio.sleep(SESSION_CHECK_S)
-            if not await session_alive(browser, access):
-                ending.append((SESSION_ENDED, "session ended"))
-                return
+        await socket.ended.wait()  # set by the app's session watch
+        ending.append((SESSION_ENDED, "session ended"))
 
     tasks = [
         asyncio.create_task(browser_to_viser()),

@@ -7,16 +7,22 @@ against another site's page driving the robots with the operator's cookie. Both 
 route's dependency :func:`app.api.authentication.current_session` (the Origin first; a
 refusal closes the handshake with 1008), the same check as the REST routes'.
 
-Each connection runs two tasks: a reader that validates every message and hands good
-input to the control loop, and a writer that sends the state at ``state_rate_hz`` and,
-as soon as they arrive, acks of applied input and control notices. A bad message is
-answered with an ``error`` and changes nothing; after ``MAX_CONSECUTIVE_ERRORS`` in a row
-the connection is closed with 1008. The loop is told at once when the controlling
-connection goes, with or without a close frame.
+An account may hold ``LCP_MAX_SOCKETS_PER_OPERATOR`` connections at once; one more is
+accepted and closed at once with ``TOO_MANY_CONNECTIONS`` (4429) and a reason saying so.
 
-The session is checked for the connection's whole life, not only at the handshake: a
-third task looks it up in the database every ``SESSION_CHECK_INTERVAL`` (an indexed
-lookup, run off the event loop), so that a logout on any service that shares the
+Each connection runs two tasks: a reader that validates every message and hands good
+input to the control loop, and a writer that sends, as soon as they arrive, acks of
+applied input and control notices, then the newest state the app's one state producer
+offered it (:mod:`app.api.state_fanout`: built once per period for every connection). A
+client that does not take a message within ``SEND_TIMEOUT_S`` is dropped with 1013 (try
+again later): no backlog grows for a reader that stopped. A bad message is answered with
+an ``error`` and changes nothing; after ``MAX_CONSECUTIVE_ERRORS`` in a row the connection
+is closed with 1008. The loop is told at once when the controlling connection goes, with
+or without a close frame.
+
+The session is checked for the connection's whole life, not only at the handshake: the
+app's session watch (:mod:`app.api.session_watch`) looks up every open connection's
+session in one query four times a second, so that a logout on any service that shares the
 database, an expiry or the removal of the operator ends the connection within a second;
 a logout through this service ends it at once (:meth:`ConnectionHub.end_session`). An
 ended session halts the robots first (if the connection controls them), then closes the
@@ -34,7 +40,7 @@ from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from pydantic import TypeAdapter, ValidationError
 
 from app.accounts.tokens import token_digest
-from app.api.authentication import CurrentSession, session_holds
+from app.api.authentication import CurrentSession
 from app.api.connections import Connection, ConnectionHub
 from app.api.messages import (
     AckMessage,
@@ -46,7 +52,6 @@ from app.api.messages import (
     ReleaseControlMessage,
     TakeControlMessage,
 )
-from app.api.state_view import state_message
 from app.loop.joystick import JoystickInput
 from app.loop.safety import InputSample
 from app.runtime.control_port import SetControllerConnected, SetOperator, SubmitInput
@@ -56,8 +61,11 @@ log = logging.getLogger(__name__)
 router = APIRouter()
 MAX_CONSECUTIVE_ERRORS = 10
 OBSERVER_NOTICE_INTERVAL = 1.0  # [s] between notices to an observer that tries to move
-SESSION_CHECK_INTERVAL = 0.25  # [s] between two database checks of a connection's session
-SESSION_CHECK_FAILURES = 5  # database errors in a row after which the session counts as ended
+SEND_TIMEOUT_S = 2.0  # [s] a client that takes longer to take one message is dropped
+TOO_MANY_CONNECTIONS = 4429  # close code: the account has LCP_MAX_SOCKETS_PER_OPERATOR open
+TOO_SLOW = 1013  # close code "try again later" (RFC 6455, 7.4.1): the client read too slowly
+TOO_SLOW_REASON = "the console read too slowly and was dropped: reconnect"
+MAX_REASON_CHARS = 120  # a close reason must fit a control frame's 123 bytes
 _client_message = TypeAdapter(ClientMessage)
 
 
@@ -77,6 +85,12 @@ async def joystick_socket(websocket: WebSocket, session: CurrentSession) -> None
     hub: ConnectionHub = websocket.app.state.hub
     token, operator = session.token, session.operator
     await websocket.accept()
+    cap = service.settings.max_sockets_per_operator
+    if hub.count_of(operator.name) >= cap:
+        log.warning("%s has %d console connections open: refused one more", operator.name, cap)
+        reason = f"{operator.name} has {cap} console connections open, the most allowed: close one"
+        await websocket.close(code=TOO_MANY_CONNECTIONS, reason=reason[:MAX_REASON_CHARS])
+        return
     connection = hub.join(operator.name, operator.role, token_digest(token))
     if connection.controller:
         _hand_over(service, connection)
@@ -88,21 +102,26 @@ async def joystick_socket(websocket: WebSocket, session: CurrentSession) -> None
             loop.call_soon_threadsafe(connection.send_later, text)
 
     service.control.add_ack_listener(on_ack)
-    writer = asyncio.create_task(_write(websocket, service, hub, connection))
+    writer = asyncio.create_task(_write(websocket, connection))
     reader = asyncio.create_task(_read(websocket, service, hub, connection))
-    guard = asyncio.create_task(_guard_session(service, connection, token, operator.name))
+    ended = asyncio.create_task(connection.ended.wait())
     try:
-        await asyncio.wait({reader, guard}, return_when=asyncio.FIRST_COMPLETED)
+        await asyncio.wait({reader, ended, writer}, return_when=asyncio.FIRST_COMPLETED)
         if connection.ended.is_set():
             _leave(service, hub, connection)  # halt before anything else
             writer.cancel()
             with contextlib.suppress(Exception):
                 await websocket.close(code=1008, reason="the session has ended: log in again")
+        elif writer.done() and not writer.cancelled() and isinstance(writer.exception(), TimeoutError):
+            _leave(service, hub, connection)
+            log.warning("%s's console read too slowly: connection dropped", operator.name)
+            with contextlib.suppress(Exception):
+                await asyncio.wait_for(websocket.close(code=TOO_SLOW, reason=TOO_SLOW_REASON), SEND_TIMEOUT_S)
     finally:
         service.control.remove_ack_listener(on_ack)
-        for task in (reader, guard, writer):
+        for task in (reader, ended, writer):
             task.cancel()
-        for task in (reader, guard, writer):
+        for task in (reader, ended, writer):
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await task
         _leave(service, hub, connection)
@@ -112,33 +131,6 @@ def _leave(service: Service, hub: ConnectionHub, connection: Connection) -> None
     """Forget ``connection``; the robots halt at once if it controlled them."""
     if hub.leave(connection):
         service.control.send(SetControllerConnected(False))
-
-
-async def _guard_session(service: Service, connection: Connection, token: str, operator: str) -> None:
-    """Return (with ``connection.ended`` set) once the connection's session has ended:
-    at once for a logout through this service, else within ``SESSION_CHECK_INTERVAL`` of
-    the database no longer holding it (logout elsewhere, expiry, operator removed)."""
-    failures = 0
-    while True:
-        with contextlib.suppress(TimeoutError):
-            await asyncio.wait_for(connection.ended.wait(), SESSION_CHECK_INTERVAL)
-            return
-        try:
-            holds = await asyncio.to_thread(session_holds, service, token, operator)
-        except Exception:  # the database is unreachable: it cannot vouch for the session
-            failures += 1
-            log.warning(
-                "could not check %s's session (%d in a row)", operator, failures, exc_info=failures == 1
-            )
-            if failures < SESSION_CHECK_FAILURES:
-                continue
-            holds = False
-        else:
-            failures = 0
-        if not holds:
-            log.info("%s's session has ended: closing their console connection", operator)
-            connection.ended.set()
-            return
 
 
 def _hand_over(service: Service, connection: Connection) -> None:
@@ -257,26 +249,15 @@ async def _tell_observer(websocket: WebSocket, connection: Connection, message) 
         await websocket.send_text(ErrorMessage(message=text).model_dump_json())
 
 
-async def _write(websocket: WebSocket, service: Service, hub: ConnectionHub, connection: Connection) -> None:
-    period = 1.0 / service.settings.state_rate_hz
-    next_state = time.monotonic()
+async def _write(websocket: WebSocket, connection: Connection) -> None:
+    """Send what the connection is handed: its acks and notices in order, then the newest
+    state (:mod:`app.api.state_fanout`). A send that takes longer than ``SEND_TIMEOUT_S``
+    (a client that stopped reading) raises TimeoutError: the connection is dropped."""
     while True:
-        timeout = max(0.0, next_state - time.monotonic())
-        try:
-            text = await asyncio.wait_for(connection.outbox.get(), timeout)
-        except TimeoutError:
-            core_state = service.control.state()
-            if core_state is not None:
-                message = state_message(
-                    service,
-                    core_state,
-                    controller=connection.controller,
-                    controller_name=hub.controller_name,
-                    observers=hub.observers,
-                )
-                await websocket.send_text(message.model_dump_json())
-            next_state += period
-            if next_state < time.monotonic():
-                next_state = time.monotonic() + period
-        else:
-            await websocket.send_text(text)
+        await connection.wake.wait()
+        connection.wake.clear()
+        while connection.outbox:
+            await asyncio.wait_for(websocket.send_text(connection.outbox.popleft()), SEND_TIMEOUT_S)
+        text, connection.state_text = connection.state_text, None
+        if text is not None:
+            await asyncio.wait_for(websocket.send_text(text), SEND_TIMEOUT_S)

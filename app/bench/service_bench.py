@@ -83,6 +83,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=0,
         help="LCP_CONTROL_REALTIME_PRIORITY of the served loop (0: off)",
     )
+    parser.add_argument(
+        "--observers",
+        type=int,
+        nargs="+",
+        metavar="N",
+        help="instead: the e-stop and health latency against N observing websockets each "
+        "(0 first, as the baseline; app/bench/observer_bench.py)",
+    )
+    parser.add_argument("--presses", type=int, default=30, help="e-stops per --observers run")
 
 
 def _measure(
@@ -157,7 +166,9 @@ def _measure(
 
 
 def run(args: argparse.Namespace) -> int:
-    """Measure each rate; print a table or JSON."""
+    """Measure each rate (or each observer count); print a table or JSON."""
+    if args.observers:
+        return _run_observers(args)
     named = {cpu for cpu in args.control_cpu if cpu is not None}
     if named and (others := usable_cpus() - named):
         pin_process(others)
@@ -243,4 +254,18 @@ def run(args: argparse.Namespace) -> int:
     )
     best = min(r["tick_p99_ms"] for r in runs)
     print(f"best tick p99 / floor p99: {best / floor['p99']:.2f}×")
+    return 0
+
+
+def _run_observers(args: argparse.Namespace) -> int:
+    from app.bench import observer_bench
+    from app.settings import Settings
+
+    cap = Settings().max_sockets_per_operator
+    with tempfile.TemporaryDirectory() as folder:
+        runs = [observer_bench.measure(n, Path(folder), args.presses, cap) for n in args.observers]
+    if args.json:
+        print(json.dumps({"observer_runs": runs}))
+    else:
+        observer_bench.report(runs)
     return 0

@@ -179,6 +179,21 @@ class Repository:
                 return None
             return _operator(found[1])
 
+    def live_sessions(self, digests: Iterable[str]) -> dict[str, str]:
+        """Of the sessions with these token digests (SHA-256), the known, unexpired ones,
+        each with its operator's name: one query for every open console's re-check."""
+        wanted = sorted(set(digests))
+        if not wanted:
+            return {}
+        now = _now()
+        with self._session() as session:
+            rows = session.execute(
+                select(LoginSession.token_sha256, LoginSession.expires_at, Operator.name)
+                .join(Operator, Operator.id == LoginSession.operator_id)
+                .where(LoginSession.token_sha256.in_(wanted))
+            ).all()
+        return {digest: name for digest, expires, name in rows if _aware(expires) >= now}
+
     def end_session(self, token: str) -> None:
         """Forget a token (logout)."""
         with self._session() as session:

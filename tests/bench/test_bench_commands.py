@@ -67,6 +67,21 @@ def test_bench_service_measures_a_real_server_under_an_operator() -> None:
     assert 0 < figures["floor_step_p50_ms"] <= figures["floor_step_p99_ms"]
 
 
+@pytest.mark.slow
+def test_bench_service_times_the_estop_against_observers() -> None:
+    figures = _bench("service", "--observers", "0", "12", "--presses", "3")
+    baseline, loaded = figures["observer_runs"]
+    assert baseline["observers"] == 0 and loaded["observers"] == 12
+    # 12 sockets over the accounts the default cap of 5 per account needs, none refused.
+    assert loaded["accounts"] == 3 and loaded["opened"] == 12 and loaded["refused"] == 0
+    assert loaded["observer_closes"] == {}  # nobody was dropped
+    for run in (baseline, loaded):
+        for figure in ("estop_ms", "estop_shown_ms", "health_ms"):
+            assert 0 < run[figure]["p50"] <= run[figure]["p99"] <= run[figure]["max"]
+    # Observers watch at the lower observer rate; the operator gets the full stream.
+    assert 0 < loaded["observer_states_per_s_mean"] < loaded["operator_states_per_s"]
+
+
 def test_bench_service_refuses_a_cpu_that_is_not_a_number() -> None:
     done = subprocess.run(
         [sys.executable, "-m", "app", "bench", "service", "--control-cpu", "x"],

@@ -14,7 +14,9 @@ from starlette.requests import HTTPConnection
 from support.scene_helpers import RelayServer
 
 from app.api import scene_relay
+from app.api.scene_sockets import SCENE_SOCKETS_PER_CONSOLE
 from app.scene import CellScene
+from app.settings import Settings
 
 SUBPROTOCOL = f"viser-v{viser.__version__}"
 
@@ -60,6 +62,31 @@ def test_websocket_is_relayed_with_viser_subprotocol(relay: RelayServer, path: s
     subprotocol, messages = asyncio.run(_first_messages(relay.ws + path, 3))
     assert subprotocol == SUBPROTOCOL
     assert all(isinstance(m, bytes) and len(m) > 16 for m in messages)  # viser's binary frames
+
+
+def test_an_account_holds_at_most_its_cap_of_scene_websockets(relay: RelayServer) -> None:
+    cap = SCENE_SOCKETS_PER_CONSOLE * Settings().max_sockets_per_operator
+
+    async def scenario() -> tuple[list[int | None], int | None, str, bool]:
+        held = [await websockets.connect(relay.ws + "/scene", subprotocols=[SUBPROTOCOL]) for _ in range(cap)]
+        for ws in held:
+            await asyncio.wait_for(ws.recv(), 10)  # each is relayed
+        async with websockets.connect(relay.ws + "/scene", subprotocols=[SUBPROTOCOL]) as extra:
+            with pytest.raises(websockets.ConnectionClosed):
+                await asyncio.wait_for(extra.recv(), 10)
+        codes = [ws.close_code for ws in held]  # still open
+        await held.pop().close()
+        await asyncio.sleep(0.3)
+        async with websockets.connect(relay.ws + "/scene", subprotocols=[SUBPROTOCOL]) as again:
+            relayed = isinstance(await asyncio.wait_for(again.recv(), 10), bytes)
+        for ws in held:
+            await ws.close()
+        return codes, extra.close_code, extra.close_reason or "", relayed
+
+    codes, code, reason, relayed_after_one_closed = asyncio.run(scenario())
+    assert codes == [None] * cap
+    assert code == scene_relay.TOO_MANY_SOCKETS and f"{cap} scene views open" in reason
+    assert relayed_after_one_closed
 
 
 def test_websocket_without_viser_subprotocol_is_refused(relay: RelayServer) -> None:
