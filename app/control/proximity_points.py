@@ -28,15 +28,20 @@ def proximity_rows(
     """For each pair, how the robot's joint velocity changes the distance.
 
     ``robot_is_a`` says whether the robot owns body ``a`` of the pairs (else body ``b``).
+    Pairs whose body on this side is fixed to the world give no row. All rows come from one
+    product (:meth:`CellConfiguration.distance_rows`).
     """
-    rows = []
-    for near in proximities:
-        if robot_is_a:
-            joint, point, normal = near.a_joint, near.point_a, near.normal
-        else:
-            joint, point, normal = near.b_joint, near.point_b, -near.normal
-        if joint == 0:
-            continue  # a body fixed to the world: the robot's joints do not move it
-        jacobian = configuration.point_jacobian(joint, point, robot)
-        rows.append(ProximityRow(near.distance, normal @ jacobian))
-    return rows
+    if robot_is_a:
+        moving = [p for p in proximities if p.a_joint != 0]
+        joints = [p.a_joint for p in moving]
+        points = [p.point_a for p in moving]
+        normals = [p.normal for p in moving]
+    else:
+        moving = [p for p in proximities if p.b_joint != 0]
+        joints = [p.b_joint for p in moving]
+        points = [p.point_b for p in moving]
+        normals = [-p.normal for p in moving]
+    if not moving:
+        return []
+    rows = configuration.distance_rows(np.array(joints), np.array(points), np.array(normals), robot)
+    return [ProximityRow(p.distance, row) for p, row in zip(moving, rows, strict=True)]

@@ -47,22 +47,34 @@ def sight_rows(
     ``gr_velocity`` [m/s, rad/s] is the GR's command this tick and ``tool_velocity``
     [m/s, world] the tool point's velocity it gives.
     """
-    camera_joint = cell.model.frames[cell.camera_frame].parentJoint
-    rows = []
-    start_jacobian = None
+    near = []
     for contact in visibility.contacts:
         if contact.distance >= within:
             break  # contacts are sorted, nearest first
-        if start_jacobian is None:
-            start_jacobian = configuration.point_jacobian(camera_joint, visibility.start, cell.fr)
-        s, normal = contact.fraction, contact.normal
-        body_velocity = np.zeros(3)
-        if contact.joint != 0:  # a GR body (structure bodies never move)
-            body_velocity = (
-                configuration.point_jacobian(contact.joint, contact.point_body, cell.gr) @ gr_velocity
-            )
-        feed_forward = float(normal @ (s * tool_velocity - body_velocity))
-        rows.append(
-            SightRow(contact.body, contact.distance, (1.0 - s) * (normal @ start_jacobian), feed_forward)
+        near.append(contact)
+    if not near:
+        return []
+    camera_joint = cell.model.frames[cell.camera_frame].parentJoint
+    normals = np.array([contact.normal for contact in near])
+    # nᵀ J of the line's start (the camera) for each normal, and of each body's point on
+    # the GR (structure bodies, joint 0, never move: their rows are zero).
+    start_rows = configuration.distance_rows(
+        np.full(len(near), camera_joint), np.tile(visibility.start, (len(near), 1)), normals, cell.fr
+    )
+    body_rows = configuration.distance_rows(
+        np.array([contact.joint for contact in near]),
+        np.array([contact.point_body for contact in near]),
+        normals,
+        cell.gr,
+    )
+    body_rates = body_rows @ gr_velocity  # nᵀ (velocity of each body's point) [m/s]
+    tool_rates = normals @ tool_velocity
+    return [
+        SightRow(
+            contact.body,
+            contact.distance,
+            (1.0 - contact.fraction) * start_rows[k],
+            float(contact.fraction * tool_rates[k] - body_rates[k]),
         )
-    return rows
+        for k, contact in enumerate(near)
+    ]

@@ -95,6 +95,13 @@ class DistanceQuery:
         self._swapped = np.array(
             [pair_list[int(p)].first != i for p, i in zip(self._pair_id, self._first, strict=True)]
         )
+        # Per pair, what a found pair reports, as plain Python values (read in the hot loop).
+        self._pair_facts = [
+            (str(g), int(p), self._names[i], self._names[j], self._joints[i], self._joints[j], bool(w))
+            for g, p, i, j, w in zip(
+                self._group, self._pair_id, self._first, self._second, self._swapped, strict=True
+            )
+        ]
         self._selections: dict[tuple, _Cull] = {}
         self._views: list[np.ndarray] = []  # translations of the moving bodies (see below)
         self._views_of: object = None  # the geometry data they belong to
@@ -176,29 +183,20 @@ class DistanceQuery:
         candidates = [*cull.static_pairs[near_static].tolist(), *cull.moving_pairs[near_moving].tolist()]
         found: list[Proximity] = []
         geometry, data = self.cell.geometry, configuration.geometry_data
+        limits = cull.limits
         for index in candidates:
-            i, j = int(self._first[index]), int(self._second[index])
-            limit = cull.limits[index]
-            result = pin.computeDistance(geometry, data, int(self._pair_id[index]))
-            if result.min_distance >= limit:
+            group, pair, name_a, name_b, joint_a, joint_b, swapped = self._pair_facts[index]
+            result = pin.computeDistance(geometry, data, pair)
+            distance = result.min_distance
+            if distance >= limits[index]:
                 continue
             point_1 = np.array(result.getNearestPoint1())
             point_2 = np.array(result.getNearestPoint2())
             normal = np.array(result.normal)  # from the pair's first body to its second
-            if self._swapped[index]:
+            if swapped:
                 point_1, point_2, normal = point_2, point_1, -normal
             found.append(
-                Proximity(
-                    str(self._group[index]),
-                    self._names[i],
-                    self._names[j],
-                    self._joints[i],
-                    self._joints[j],
-                    float(result.min_distance),
-                    point_1,
-                    point_2,
-                    -normal,
-                )
+                Proximity(group, name_a, name_b, joint_a, joint_b, distance, point_1, point_2, -normal)
             )
         found.sort(key=lambda p: p.distance)
         return found
