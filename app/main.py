@@ -27,6 +27,7 @@ from app.api.routes import (
     login,
     operators,
     preferences,
+    recordings,
     session,
     state,
     tools,
@@ -94,7 +95,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     app.add_exception_handler(CoreError, core_error_answer)  # type: ignore[arg-type]  # as above
 
-    for module in (health, login, operators, preferences, corrections):
+    for module in (health, login, operators, preferences, corrections, recordings):
         app.include_router(module.router)
     for module in (state, tools, session, estop, diagnostics):  # all need a session
         app.include_router(module.router, dependencies=[Depends(current_operator)])

@@ -61,6 +61,18 @@ class Settings(BaseSettings):
         le=250.0,
         description="websocket state rate of observing connections [Hz] (at most the state rate)",
     )
+    recording: bool = Field(
+        True, description="record every control session to an MCAP file (off: record nothing)"
+    )
+    recordings_dir: Path | None = Field(
+        None, description="folder of the session recordings (default: <data_dir>/recordings)"
+    )
+    recordings_max_gb: float = Field(
+        10.0, gt=0.0, description="the recordings' folder is kept under this size [GB]; the oldest go first"
+    )
+    recordings_max_days: float | None = Field(
+        None, gt=0.0, description="recordings older than this are deleted [days] (unset: kept)"
+    )
     header_timeout_s: float = Field(
         10.0,
         gt=0.0,
@@ -257,6 +269,11 @@ class Settings(BaseSettings):
         if self.database_url:
             return self.database_url
         return f"sqlite:///{(self.data_dir / 'learning-camera.sqlite3').resolve()}"
+
+    @property
+    def resolved_recordings_dir(self) -> Path:
+        """The recordings' folder, defaulting to ``recordings`` in ``data_dir``."""
+        return self.recordings_dir or self.data_dir / "recordings"
 
     @property
     def train_every(self) -> int:

@@ -152,6 +152,27 @@ class VisibilityState(Message):
     share_last_minute: Finite  # share of the last minute's ticks with the tool visible
 
 
+class RecordingState(Message):
+    """The session recording (``GET /api/recordings`` lists the finished ones)."""
+
+    file: str | None  # id of the recording in progress (None: no session is being recorded)
+    bytes: int  # of that file so far
+    dropped: int  # samples dropped since the service started because the writer fell behind
+    error: str | None  # why recording stopped (a full disk, an unwritable folder), if it did
+
+
+class RecordingItem(Message):
+    """One session recording, as ``GET /api/recordings`` lists it."""
+
+    id: str
+    operator: str
+    tool: str
+    start: str  # ISO 8601, UTC
+    end: str | None  # None while the session is recorded
+    bytes: int
+    finished: bool  # False: in progress (or interrupted, until the next start finishes it)
+
+
 class StateMessage(Message):
     """The controller's state, sent at 30 Hz or more and by ``GET /api/state``."""
 
@@ -180,6 +201,7 @@ class StateMessage(Message):
     observers: int  # connections that only observe
     links: dict[Literal["fr", "gr"], LinkState]  # each robot's link
     visibility: VisibilityState
+    recording: RecordingState | None = None  # None: recording is off (LCP_RECORDING=off)
 
 
 class ControlMessage(Message):

@@ -10,6 +10,7 @@ from app.api.messages import (
     GantryRobotState,
     LinkState,
     MemoryState,
+    RecordingState,
     StateMessage,
     ViewpointState,
     VisibilityState,
@@ -87,7 +88,15 @@ def state_message(
             blockers=list(cell.los_blockers),
             share_last_minute=snapshot.visible_share,
         ),
+        recording=_recording(core_state),
     )
+
+
+def _recording(core_state: CoreState) -> RecordingState | None:
+    facts = core_state.recording
+    if facts is None:
+        return None
+    return RecordingState(file=facts.file, bytes=facts.bytes, dropped=facts.dropped, error=facts.error)
 
 
 def _degrees(pair: tuple[float, float]) -> list[float]:

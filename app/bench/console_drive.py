@@ -40,7 +40,7 @@ class Drive:
     """What one drive saw: the figures, and the states it drove through."""
 
     figures: dict[str, Any]
-    states: list[dict]  # the observer's, 50 per second
+    states: list[dict]  # the observer's, at LCP_OBSERVER_STATE_RATE_HZ (10 per second)
     start: dict  # the service's state when the deadman was pressed
     end: dict  # and when the drive ended
     fps: list[float]  # the cell's and the camera view's frames per second

@@ -169,7 +169,11 @@ class SnapshotPublisher:
             if snapshot is not None and snapshot.tick != last_tick:
                 now = time.monotonic()
                 if stopping or snapshot.seq_ack != last_seq or now - last_sent >= PUBLISH_INTERVAL:
-                    state = CoreState(snapshot, self.core.memory_facts(snapshot.operator, snapshot.tool))
+                    state = CoreState(
+                        snapshot,
+                        self.core.memory_facts(snapshot.operator, snapshot.tool),
+                        self.core.recording_facts(),
+                    )
                     if not self.sender.send(state):
                         return
                     last_tick, last_seq, last_sent = snapshot.tick, snapshot.seq_ack, now
@@ -203,7 +207,11 @@ def run(
         sender.send(Failed(f"{type(error).__name__}: {error}"))
         return
     snapshot = core.loop.latest
-    sender.send(Ready(CoreState(snapshot, core.memory_facts(snapshot.operator, snapshot.tool))))
+    sender.send(
+        Ready(
+            CoreState(snapshot, core.memory_facts(snapshot.operator, snapshot.tool), core.recording_facts())
+        )
+    )
     publisher = SnapshotPublisher(core, sender)
     core.loop.add_tick_listener(publisher.wake)
     core.loop.add_ack_listener(publisher.acknowledge)

@@ -9,6 +9,7 @@ runs it in a process of its own (:mod:`app.runtime.process_control`) or, with
 
 from __future__ import annotations
 
+import json
 import logging
 import time
 from concurrent.futures import Future
@@ -16,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from app import __version__
 from app.accounts.operator_names import is_operator_name
 from app.control import CameraControlParameters, CellController
 from app.kinematics import CellModel, KinematicsError
@@ -27,6 +29,9 @@ from app.loop.correction_recorder import CorrectionRecorder
 from app.loop.learning_camera import LearningCamera, ZoomParameters
 from app.loop.link_monitor import LinkMonitor
 from app.loop.safety import SafetySupervisor, silence_limit_s
+from app.recording.recording_facts import RecordingFacts
+from app.recording.recordings_folder import finish_unfinished
+from app.recording.session_recorder import SessionRecorder
 from app.runtime.control_port import (
     Command,
     CoreError,
@@ -60,12 +65,20 @@ class ControlCore:
     writer: MemoryWriter
     loop: ControlLoop
     links: LinkMonitor
+    recording: SessionRecorder | None = None  # None: LCP_RECORDING=off
 
     def start(self) -> None:
-        """Start the writer, the robots' link monitor, then the loop."""
+        """Start the writer, the recorder, the robots' link monitor, then the loop."""
         self.writer.start()
+        if self.recording is not None:
+            self.recording.start()
+            self.loop.add_tick_listener(self.recording.tick)
         self.links.start()
         self.loop.start()
+
+    def recording_facts(self) -> RecordingFacts | None:
+        """The recording in progress (None when recording is off)."""
+        return self.recording.facts() if self.recording is not None else None
 
     def stop(self) -> None:
         """Halt (the robots ramp down), stop the loop, hold the robots, commit what is
@@ -80,6 +93,8 @@ class ControlCore:
         if self.loop.recorder is not None:
             self.loop.recorder.flush()
         self.writer.stop()
+        if self.recording is not None:
+            self.recording.stop()
         self.links.stop()
         close_drivers(controller.fr_driver, controller.gr_driver)
 
@@ -87,6 +102,8 @@ class ControlCore:
         """Carry out one command of the boundary; returns its answer (a Future of it
         for a reload, which waits for the database). Raises CoreError."""
         loop = self.loop
+        if self.recording is not None:
+            self._record(command)
         try:
             match command:
                 case SubmitInput(sample):
@@ -116,6 +133,28 @@ class ControlCore:
         except Exception as error:
             raise as_control_error(error) from None
         return None
+
+    def _record(self, command: Command) -> None:
+        """What the recording keeps of a command: inputs, sessions and events."""
+        recording = self.recording
+        assert recording is not None
+        match command:
+            case SubmitInput(sample):
+                recording.input(sample)
+            case SetControllerConnected(True):
+                recording.begin()
+            case SetControllerConnected(False):
+                recording.end("control released")
+            case SetOperator(operator):
+                recording.event(f"{operator} takes control")
+            case LatchEStop(reason, by):
+                recording.event(f"e-stop latched by {by or 'the system'}: {reason}", "error")
+            case ResetEStop(by):
+                recording.event(f"e-stop reset by {by}", "warning")
+            case RequireRearm(cause):
+                recording.event(f"re-arm required: {cause}", "warning")
+            case SelectTool(tool):
+                recording.event(f"tool {tool} mounted")
 
     def memory_facts(self, operator: str, tool: str) -> MemoryFacts:
         """The unit count and revisions of one key's memory (read together)."""
@@ -216,4 +255,35 @@ def build_control_core(
     writer.run_between_ticks = loop.call
     loop.add_session_listener(writer.request_reload)
     links = LinkMonitor({"fr": fr, "gr": gr}, publish=loop.set_links)
-    return ControlCore(memory, writer, loop, links)
+    return ControlCore(memory, writer, loop, links, _recorder(settings, cell, period))
+
+
+def _recorder(settings: Settings, cell: CellModel, period: float) -> SessionRecorder | None:
+    """The session recorder of LCP_RECORDING, after finishing what a crash left open."""
+    if not settings.recording:
+        return None
+    folder = settings.resolved_recordings_dir
+    finish_unfinished(folder)
+    description = cell.description
+    cell_file = settings.cell_file or description.root / "cell.toml"
+    attachments = {}
+    for path in (cell_file, description.fr_urdf, description.gr_urdf, description.structure_urdf):
+        try:
+            attachments[path.name] = path.read_bytes()
+        except OSError as error:
+            log.warning("the recordings will lack %s: %s", path, error)
+    shown = settings.model_dump(mode="json", exclude={"admin_password", "database_url"})
+    metadata = {
+        "cell": str(cell_file),
+        "software": f"learning-camera {__version__}",
+        "settings": json.dumps(shown, sort_keys=True),
+    }
+    return SessionRecorder(
+        folder,
+        cell,
+        period,
+        metadata=metadata,
+        attachments=attachments,
+        max_bytes=settings.recordings_max_gb * 1e9,
+        max_days=settings.recordings_max_days,
+    )

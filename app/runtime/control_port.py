@@ -30,6 +30,7 @@ from typing import Generic, Literal, NamedTuple, Protocol, TypeVar
 from app.loop.control_loop import LoopSnapshot
 from app.loop.loop_timing import LoopTimingFigures
 from app.loop.safety import InputSample
+from app.recording.recording_facts import RecordingFacts
 
 NOT_RESPONDING = "control process not responding"
 
@@ -141,6 +142,7 @@ class CoreState:
 
     snapshot: LoopSnapshot
     memory: MemoryFacts
+    recording: RecordingFacts | None = None  # None: recording is off
 
 
 ErrorKind = Literal["refused", "not_found", "invalid", "unavailable"]

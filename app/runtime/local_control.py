@@ -75,7 +75,9 @@ class LocalControl:
         snapshot = self.core.loop.snapshot
         if snapshot is None:
             return None
-        return CoreState(snapshot, self.core.memory_facts(snapshot.operator, snapshot.tool))
+        return CoreState(
+            snapshot, self.core.memory_facts(snapshot.operator, snapshot.tool), self.core.recording_facts()
+        )
 
     def send(self, notice: Notice) -> None:
         """Carry out a notice (a failure is logged by the core, never raised)."""

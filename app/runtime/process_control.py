@@ -255,7 +255,7 @@ class ProcessControl:
             return state
         if latch is not None:  # latched here: by whom, and not reset (the child may lag)
             snapshot = dataclasses.replace(snapshot, estop_by=latch.by, estop_reset_by=None)
-        return CoreState(dataclasses.replace(snapshot, decision=decision), state.memory)
+        return CoreState(dataclasses.replace(snapshot, decision=decision), state.memory, state.recording)
 
     def _halt_as_shown(self) -> None:
         """A state now says the robots are halted, not responding: the core is told to halt

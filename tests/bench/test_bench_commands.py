@@ -99,7 +99,9 @@ def test_bench_console_drives_the_console_and_reports_the_targets() -> None:
 
     chromium_or_skip()
     figures = _bench("console", "--seconds", "4")
-    assert figures["states"] >= 0.5 * 50 * 4  # the observer saw the drive
+    from app.settings import Settings
+
+    assert figures["states"] >= 0.5 * Settings().observer_state_rate_hz * 4  # the observer saw the drive
     assert figures["gr_travelled_m"] > 0.05 and figures["cell_view_fps"] > 0
     assert 0 <= figures["input_age_p50_ms"] <= figures["input_age_p99_ms"] <= figures["input_age_max_ms"]
     assert figures["targets"] == {"input_age_p99_ms": 50.0, "view_fps": 10.0}

@@ -13,6 +13,7 @@ import pytest
 from support.browser_setup import SCREENSHOTS
 
 from app.bench.console_drive import drive_console
+from app.settings import Settings
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
@@ -24,7 +25,8 @@ def test_the_default_console_is_drivable_for_60_s_with_both_views_updating(brows
     figures = drive.figures
     print("drive figures:", json.dumps(figures))
     (tmp_path / "drive-figures.json").write_text(json.dumps(figures, indent=2))
-    assert len(drive.states) >= 0.9 * 50 * DRIVE_S  # the observer saw the whole drive
+    # The observer saw the whole drive, at the observers' state rate (the default service's).
+    assert len(drive.states) >= 0.9 * Settings().observer_state_rate_hz * DRIVE_S
     assert figures["gr_travelled_m"] > 1.0, figures  # the GR moved, back and forth, all along
     # Taught closer in the first 10 s, and kept in the memory.
     assert figures["learned_offset_min_m"] < -0.02 and drive.end["memory"]["units"] >= 1, figures

@@ -1,0 +1,342 @@
+"""Records each control session to its own MCAP file, off the control loop.
+
+A session runs from a console taking control to its release (or the service stopping).
+The loop's thread hands every tick's snapshot to :meth:`SessionRecorder.tick`, a
+``put_nowait`` into a bounded queue, and returns: when the queue is full the sample is
+dropped and counted, a tick never waits. The control core hands the inputs it receives
+and the events it carries out (e-stops, resets, hand-overs, tool changes) the same way.
+A writer thread of its own turns the samples into messages (:mod:`app.recording.topics`),
+the links' poses at 30 Hz from its own pinocchio data, halts and resumptions from the
+ticks' modes, and writes the file (:mod:`app.recording.session_file`).
+
+A write that fails (a full disk, an unwritable folder) stops the recording with a log
+line and says why in :meth:`SessionRecorder.facts`; control goes on, and the next session
+tries again.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import queue
+import threading
+import time
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from app.kinematics import CellModel
+from app.loop.control_loop import LoopSnapshot
+from app.loop.safety import InputSample
+from app.recording import topics
+from app.recording.recording_facts import RecordingFacts
+from app.recording.recordings_folder import enforce_retention, new_recording_id
+from app.recording.session_file import SessionFile
+
+log = logging.getLogger(__name__)
+QUEUE_SAMPLES = 4096  # ticks and events waiting for the writer (16 s at 250 Hz)
+TRANSFORMS_PERIOD_S = 1.0 / 30.0  # [s] the links' poses at 30 Hz
+AXES = ("x", "y", "z", "yaw", "pitch", "zoom", "view_azimuth", "view_elevation")
+
+
+@dataclass(frozen=True)
+class _Begin:
+    pass
+
+
+@dataclass(frozen=True)
+class _End:
+    reason: str
+
+
+@dataclass(frozen=True)
+class _Event:
+    time_ns: int
+    level: str
+    text: str
+
+
+@dataclass(frozen=True)
+class _Input:
+    time_ns: int
+    sample: InputSample
+
+
+@dataclass(frozen=True)
+class _Tick:
+    snapshot: LoopSnapshot
+    time_ns: int  # [ns] wall clock when the loop handed it over
+
+
+_STOP = object()
+
+
+class SessionRecorder:
+    """One control core's recorder: a bounded queue and the thread that writes it out."""
+
+    def __init__(
+        self,
+        folder: Path,
+        cell: CellModel,
+        period_s: float,
+        *,
+        metadata: dict[str, str],
+        attachments: dict[str, bytes],
+        max_bytes: float,
+        max_days: float | None,
+    ) -> None:
+        self.folder = folder
+        self.cell = cell
+        self.period_s = period_s
+        self.metadata = metadata
+        self.attachments = attachments
+        self.max_bytes = max_bytes
+        self.max_days = max_days
+        self._queue: queue.Queue[object] = queue.Queue(maxsize=QUEUE_SAMPLES)
+        self._dropped = 0
+        self._file: SessionFile | None = None
+        self._error: str | None = None
+        self._thread = threading.Thread(target=self._run, name="session-recorder", daemon=True)
+        # The writer's own kinematics, for the links' poses (never the loop's data).
+        self._data = cell.model.createData()
+        self._frames = [
+            (frame.name, index)
+            for index, frame in enumerate(cell.model.frames)
+            if frame.type == pin.FrameType.BODY or index in (cell.camera_frame, cell.tool_frame)
+        ]
+        self._wall_minus_monotonic_ns = time.time_ns() - time.monotonic_ns()
+
+    # -- from other threads: never block -----------------------------------------------------
+    def _put(self, item: object) -> None:
+        try:
+            self._queue.put_nowait(item)
+        except queue.Full:
+            self._dropped += 1
+
+    def tick(self, snapshot: LoopSnapshot) -> None:
+        """Hand one tick to the writer (the loop thread's tick listener)."""
+        self._put(_Tick(snapshot, time.time_ns()))
+
+    def begin(self) -> None:
+        """A console took control: start a new recording with the next tick."""
+        self._put(_Begin())
+
+    def end(self, reason: str) -> None:
+        """Control was released (or the service stops): finish the recording."""
+        self._put(_End(reason))
+
+    def input(self, sample: InputSample) -> None:
+        """Record one input of the console in control, as the core received it."""
+        self._put(_Input(self._wall_ns(sample.received_at), sample))
+
+    def event(self, text: str, level: str = "info") -> None:
+        """Record an event (``level``: info, warning or error)."""
+        self._put(_Event(time.time_ns(), level, text))
+
+    def facts(self) -> RecordingFacts:
+        """The recording in progress, its size, the samples dropped, any error."""
+        current = self._file
+        return RecordingFacts(
+            current.path.stem if current is not None else None,
+            current.size if current is not None else 0,
+            self._dropped,
+            self._error,
+        )
+
+    def start(self) -> None:
+        """Start the writer thread."""
+        self._thread.start()
+
+    def stop(self, timeout_s: float = 5.0) -> None:
+        """Finish the recording in progress and stop the writer (waits up to ``timeout_s``)."""
+        self._queue.put(_End("service stopping"), timeout=timeout_s)
+        self._queue.put(_STOP, timeout=timeout_s)
+        self._thread.join(timeout_s)
+
+    # -- the writer thread ------------------------------------------------------------------
+    def _wall_ns(self, monotonic_s: float) -> int:
+        return self._wall_minus_monotonic_ns + int(monotonic_s * 1e9)
+
+    def _run(self) -> None:
+        pending = False  # a session began: open its file with its first tick
+        waiting: list[_Event | _Input] = []  # what came before that first tick
+        last_mode: tuple[str, str | None] | None = None
+        last_transforms = float("-inf")
+        while True:
+            item = self._queue.get()
+            if item is _STOP:
+                return
+            try:
+                if isinstance(item, _Begin):
+                    self._finish("control handed over")
+                    pending, waiting, last_mode = True, [], None
+                elif isinstance(item, _End):
+                    pending = False
+                    self._finish(item.reason)
+                elif isinstance(item, _Event | _Input):
+                    if self._file is not None:
+                        self._write_item(item)
+                    elif pending and len(waiting) < 100:
+                        waiting.append(item)
+                elif isinstance(item, _Tick):
+                    snapshot = item.snapshot
+                    if pending:
+                        pending = False
+                        self._open(snapshot)
+                        for early in waiting:
+                            self._write_item(early)
+                        waiting = []
+                    if self._file is None:
+                        continue
+                    time_ns = item.time_ns
+                    self._file.write(topics.TICKS, time_ns, self._tick_json(snapshot))
+                    mode = (snapshot.decision.mode, snapshot.decision.halt_reason)
+                    if mode != last_mode:
+                        self._write_mode(time_ns, mode)
+                        last_mode = mode
+                    now = time.monotonic()
+                    if now - last_transforms >= TRANSFORMS_PERIOD_S:
+                        last_transforms = now
+                        self._file.write(topics.TRANSFORMS, time_ns, self._transforms(snapshot, time_ns))
+                    self._file.flush_if_due()
+            except OSError as error:
+                self._fail(error)
+
+    def _open(self, snapshot: LoopSnapshot) -> None:
+        recording_id = new_recording_id()
+        self.folder.mkdir(parents=True, exist_ok=True)
+        metadata = {
+            **self.metadata,
+            "operator": snapshot.operator,
+            "tool": snapshot.tool,
+            "start": datetime.now(UTC).isoformat(),
+        }
+        self._file = SessionFile(self.folder / f"{recording_id}.mcap", metadata, self.attachments)
+        self._error = None
+        log.info(
+            "recording %s's session with %s to %s", snapshot.operator, snapshot.tool, self._file.path.name
+        )
+
+    def _finish(self, reason: str) -> None:
+        current, self._file = self._file, None
+        if current is None:
+            return
+        current.write(
+            topics.EVENTS,
+            time.time_ns(),
+            topics.log_message(time.time_ns(), "info", f"recording ends: {reason}"),
+        )
+        current.finish({"end": datetime.now(UTC).isoformat(), "ended_by": reason})
+        log.info(
+            "recording %s finished (%d messages, %d bytes)",
+            current.path.name,
+            current.messages,
+            current.path.stat().st_size,
+        )
+        enforce_retention(self.folder, self.max_bytes, self.max_days)
+
+    def _fail(self, error: OSError) -> None:
+        current, self._file = self._file, None
+        self._error = f"recording stopped: {error}"
+        log.error("%s; control goes on without it", self._error)
+        if current is not None:
+            with contextlib.suppress(OSError):
+                current.abandon()
+
+    def _write_item(self, item: _Event | _Input) -> None:
+        assert self._file is not None
+        if isinstance(item, _Event):
+            self._file.write(
+                topics.EVENTS, item.time_ns, topics.log_message(item.time_ns, item.level, item.text)
+            )
+            return
+        sample = item.sample
+        joystick = sample.joystick
+        message = {
+            "seq": sample.seq,
+            "deadman": joystick.deadman,
+            "axes": {name: getattr(joystick, name) for name in AXES},
+            "received_at": sample.received_at,
+        }
+        self._file.write(topics.INPUT, item.time_ns, json.dumps(message).encode())
+
+    def _write_mode(self, time_ns: int, mode: tuple[str, str | None]) -> None:
+        assert self._file is not None
+        name, reason = mode
+        if name == "running":
+            text, level = "running", "info"
+        elif name == "estop":
+            text, level = f"e-stop: {reason}", "error"
+        else:
+            text, level = f"halted: {reason}", "warning"
+        self._file.write(topics.EVENTS, time_ns, topics.log_message(time_ns, level, text))
+
+    def _tick_json(self, snapshot: LoopSnapshot) -> bytes:
+        report = snapshot.report
+        cell = report.cell
+        dt = self.period_s
+        return json.dumps(
+            {
+                "tick": snapshot.tick,
+                "time": snapshot.time,
+                "operator": snapshot.operator,
+                "tool": snapshot.tool,
+                "mode": snapshot.decision.mode,
+                "halt_reason": snapshot.decision.halt_reason,
+                "seq_ack": snapshot.seq_ack,
+                "fr": {
+                    "q": cell.fr_q.tolist(),
+                    "commanded_q": (cell.fr_q + cell.fr_velocity * dt).tolist(),
+                    "commanded_velocity": cell.fr_velocity.tolist(),
+                },
+                "gr": {
+                    "q": cell.gr_q.tolist(),
+                    "commanded_q": (cell.gr_q + cell.gr_velocity * dt).tolist(),
+                    "commanded_velocity": cell.gr_velocity.tolist(),
+                },
+                "tool_position": cell.tool_position.tolist(),
+                "camera": {
+                    "position": cell.camera_position.tolist(),
+                    "direction": cell.camera_direction.tolist(),
+                },
+                "zoom": {
+                    "commanded": report.commanded,
+                    "measured": cell.zoom_distance,
+                    "desired": report.desired,
+                    "learned_offset": report.learned_offset,
+                },
+                "viewpoint": {
+                    "learned": list(report.view_learned),
+                    "commanded": list(report.view_commanded),
+                    "applied": list(cell.viewpoint_offset),
+                },
+                "visibility": {"visible": cell.visible, "clearance_m": min(cell.los_clearance_m, 10.0)},
+                "clearance_m": {"fr": cell.fr_clearance, "gr": cell.gr_clearance},
+                "trained": report.trained or any(report.view_trained),
+                "late_ticks": snapshot.late_ticks,
+                "compute_ms": snapshot.compute_time * 1000.0,
+            }
+        ).encode()
+
+    def _transforms(self, snapshot: LoopSnapshot, time_ns: int) -> bytes:
+        cell = self.cell
+        q = np.zeros(cell.model.nq)
+        q[cell.fr.q_slice] = snapshot.report.cell.fr_q
+        q[cell.gr.q_slice] = snapshot.report.cell.gr_q
+        pin.framesForwardKinematics(cell.model, self._data, q)
+        poses = []
+        for name, index in self._frames:
+            placement = self._data.oMf[index]
+            quaternion = pin.Quaternion(placement.rotation)
+            poses.append(
+                (
+                    name,
+                    placement.translation.tolist(),
+                    [quaternion.x, quaternion.y, quaternion.z, quaternion.w],
+                )
+            )
+        return topics.transforms_message(time_ns, poses)

@@ -1,0 +1,236 @@
+"""Every control session is recorded to an MCAP file that Foxglove reads: a real server is
+driven over its websocket, the recording is downloaded over REST and read back with the
+``mcap`` reader and Foxglove's protobuf decoder, not with the code that wrote it."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import httpx
+import pytest
+from foxglove.messages import FrameTransforms, Log
+from mcap.decoder import DecoderFactory as McapDecoderFactory
+from mcap.reader import make_reader
+from mcap.records import Message
+from mcap.stream_reader import StreamReader
+from mcap_protobuf.decoder import DecoderFactory
+from support.console_socket import ConsoleSocket
+from support.operator_moves import arm
+from support.served_app import ServerProcess, start_server
+
+from app.recording.recordings_folder import is_finished
+
+TOPICS = {
+    "/control/tick": ("lcp.ControlTick", "jsonschema", "json"),
+    "/control/input": ("lcp.JoystickInput", "jsonschema", "json"),
+    "/tf": ("foxglove.FrameTransforms", "protobuf", "protobuf"),
+    "/events": ("foxglove.Log", "protobuf", "protobuf"),
+}
+
+
+def _auth(token: str) -> dict[str, str]:
+    return {"Authorization": f"Bearer {token}"}
+
+
+def _wait(predicate, timeout: float = 10.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        assert time.monotonic() < deadline, "timed out"
+        time.sleep(0.05)
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory) -> Iterator[tuple[ServerProcess, Path]]:
+    """A server, and the recording of one session on it, downloaded: jog, a halt, an e-stop
+    through REST and its reset, more jogging, then control released."""
+    folder = tmp_path_factory.mktemp("recordings")
+    server = start_server(folder / "data")
+    token = server.login()
+    console = ConsoleSocket(server.ws, token=token)
+    console.wait_for(lambda s: s["controller"])
+    arm(console)
+    console.set_input(deadman=True, x=0.6)
+    time.sleep(1.5)
+    console.set_input(deadman=False)  # a halt
+    console.wait_for(lambda s: s["halt_reason"] == "deadman released")
+    arm(console)
+    httpx.post(server.http + "/api/estop", headers=_auth(token)).raise_for_status()
+    console.wait_for(lambda s: s["mode"] == "estop")
+    httpx.post(server.http + "/api/estop/reset", headers=_auth(token)).raise_for_status()
+    arm(console)
+    console.set_input(deadman=True, y=0.6)
+    time.sleep(1.0)
+    assert console.state["recording"]["file"] is not None and console.state["recording"]["dropped"] == 0
+    console.send_raw('{"type": "release_control"}')
+    listing: list[dict] = []
+
+    def finished() -> bool:
+        listing[:] = httpx.get(server.http + "/api/recordings", headers=_auth(token)).json()
+        return len(listing) == 1 and listing[0]["finished"]
+
+    _wait(finished)
+    console.close()
+    answer = httpx.get(server.http + f"/api/recordings/{listing[0]['id']}", headers=_auth(token))
+    assert answer.status_code == 200 and answer.headers["content-type"] == "application/octet-stream"
+    assert len(answer.content) == listing[0]["bytes"]
+    path = folder / "downloaded.mcap"
+    path.write_bytes(answer.content)
+    yield server, path
+    server.stop()
+
+
+class JsonDecoderFactory(McapDecoderFactory):
+    """JSON messages, as Foxglove reads them."""
+
+    def decoder_for(self, message_encoding: str, schema):
+        return json.loads if message_encoding == "json" else None
+
+
+def _messages(path: Path) -> list[tuple[str, Message, object]]:
+    with open(path, "rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory(), JsonDecoderFactory()])
+        return [(c.topic, message, decoded) for _, c, message, decoded in reader.iter_decoded_messages()]
+
+
+def test_the_recording_has_its_topics_with_foxglove_schemas(recorded) -> None:
+    _, path = recorded
+    with open(path, "rb") as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None
+    found = {}
+    for channel in summary.channels.values():
+        schema = summary.schemas[channel.schema_id]
+        found[channel.topic] = (schema.name, schema.encoding, channel.message_encoding)
+        if schema.encoding == "protobuf":  # Foxglove's published descriptors, as the SDK has them
+            published = {"foxglove.FrameTransforms": FrameTransforms, "foxglove.Log": Log}[schema.name]
+            assert schema.data == bytes(published.get_schema().data)
+    assert found == TOPICS
+    counts = summary.statistics.channel_message_counts
+    assert all(counts.get(channel_id, 0) > 0 for channel_id in summary.channels)
+    assert summary.chunk_indexes and {c.compression for c in summary.chunk_indexes} == {"zstd"}
+
+
+def test_every_tick_of_the_session_is_recorded_once(recorded) -> None:
+    _, path = recorded
+    ticks = [json.loads(m.data) for topic, m, _ in _messages(path) if topic == "/control/tick"]
+    numbers = [t["tick"] for t in ticks]
+    assert numbers == sorted(set(numbers))  # each once, in order
+    assert len(numbers) >= 0.999 * (numbers[-1] - numbers[0] + 1)
+    assert len(ticks) > 300  # over 3 s at 100 Hz
+    first = ticks[0]
+    assert first["operator"] == "admin" and len(first["fr"]["q"]) == 6 and len(first["gr"]["q"]) == 9
+    assert {"running", "halted", "estop"} <= {t["mode"] for t in ticks}
+    moved = [t for t in ticks if t["mode"] == "running"]
+    assert max(abs(v) for t in moved for v in t["gr"]["commanded_velocity"]) > 0.01
+
+
+def test_the_links_move_in_the_transforms_at_30_hz(recorded) -> None:
+    _, path = recorded
+    frames = [(m.log_time, decoded) for topic, m, decoded in _messages(path) if topic == "/tf"]
+    seconds = (frames[-1][0] - frames[0][0]) / 1e9
+    assert 25 <= (len(frames) - 1) / seconds <= 35
+    children = {t.child_frame_id for t in frames[0][1].transforms}
+    assert {t.parent_frame_id for t in frames[0][1].transforms} == {"world"}
+    assert len(children) > 10  # the links of both robots
+    first = {t.child_frame_id: t.translation for t in frames[0][1].transforms}
+    last = {t.child_frame_id: t.translation for t in frames[-1][1].transforms}
+    assert any(abs(first[name].x - last[name].x) + abs(first[name].y - last[name].y) > 0.05 for name in first)
+
+
+def test_inputs_and_events_are_recorded_in_order(recorded) -> None:
+    _, path = recorded
+    messages = _messages(path)
+    seqs = [json.loads(m.data)["seq"] for topic, m, _ in messages if topic == "/control/input"]
+    assert len(seqs) > 100 and seqs == sorted(seqs)
+    events = [decoded.message for topic, _, decoded in messages if topic == "/events"]
+    expected = [
+        "halted: deadman released",
+        "e-stop latched by admin",
+        "e-stop reset by admin",
+        "recording ends",
+    ]
+    positions = [next(i for i, text in enumerate(events) if text.startswith(e)) for e in expected]
+    assert positions == sorted(positions), events
+    assert "running" in events
+
+
+def test_the_recording_stands_alone(recorded) -> None:
+    _, path = recorded
+    with open(path, "rb") as stream:
+        reader = make_reader(stream)
+        attachments = {a.name for a in reader.iter_attachments()}
+        metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+    assert {"cell.toml", "floor_robot.urdf", "gantry_robot.urdf", "process_structure.urdf"} <= attachments
+    session = metadata["session"]
+    assert session["operator"] == "admin" and session["tool"] and session["start"]
+    assert session["software"].startswith("learning-camera ")
+    settings = json.loads(session["settings"])
+    assert settings["control_rate_hz"] == 100.0 and "admin_password" not in settings
+    assert metadata["session_end"]["ended_by"] == "control released"
+
+
+def test_recordings_are_private_to_their_operator_and_ids_are_not_paths(recorded) -> None:
+    server, _ = recorded
+    admin = _auth(server.login())
+    (item,) = httpx.get(server.http + "/api/recordings", headers=admin).json()
+    httpx.post(
+        server.http + "/api/operators",
+        json={"name": "ada", "password": "ada-password-123", "role": "operator"},
+        headers=admin,
+    ).raise_for_status()
+    ada = _auth(server.login("ada", "ada-password-123"))
+    assert httpx.get(server.http + "/api/recordings", headers=ada).json() == []
+    assert httpx.get(server.http + f"/api/recordings/{item['id']}", headers=ada).status_code == 403
+    assert httpx.delete(server.http + f"/api/recordings/{item['id']}", headers=ada).status_code == 403
+    assert httpx.get(server.http + f"/api/recordings/{item['id']}").status_code == 401
+    for bad in ("..%2F..%2Fetc%2Fpasswd", "%2Fetc%2Fpasswd", "no-such-recording", "x" * 81):
+        assert httpx.get(server.http + f"/api/recordings/{bad}", headers=admin).status_code in (404, 422), bad
+    assert httpx.delete(server.http + f"/api/recordings/{item['id']}", headers=admin).status_code == 204
+    assert httpx.get(server.http + "/api/recordings", headers=admin).json() == []
+    assert httpx.get(server.http + f"/api/recordings/{item['id']}", headers=admin).status_code == 404
+
+
+def test_a_killed_service_loses_at_most_a_second_and_finishes_the_file_at_the_next_start(tmp_path) -> None:
+    data = tmp_path / "data"
+    server = start_server(data, own_group=True)
+    console = ConsoleSocket(server.ws, token=server.login())
+    console.wait_for(lambda s: s["controller"])
+    arm(console)
+    console.set_input(deadman=True, x=0.5)
+    time.sleep(3.0)
+    last_tick = console.state["tick"]
+    os.killpg(server.process.pid, signal.SIGKILL)  # the web server and the control process
+    killed_at = time.time_ns()
+    server.process.wait()
+    console.abort()
+    (path,) = (data / "recordings").glob("*.mcap")
+    assert not is_finished(path)
+    ticks = []
+    with open(path, "rb") as stream:
+        try:
+            for record in StreamReader(stream).records:
+                if isinstance(record, Message) and record.channel_id == 1:  # the ticks' channel
+                    ticks.append((record.log_time, json.loads(record.data)["tick"]))
+        except Exception:  # the killed file ends mid-record: what came before counts
+            pass
+    assert ticks, "nothing was flushed"
+    assert killed_at - ticks[-1][0] <= 1.3e9  # at most a second (and a little scheduling) lost
+    assert last_tick - ticks[-1][1] <= 130  # ticks at 100 Hz
+    again = start_server(data)
+    try:
+        assert is_finished(path)
+        with open(path, "rb") as stream:
+            reader = make_reader(stream)
+            summary = reader.get_summary()
+            metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+        assert summary is not None and summary.statistics.message_count >= len(ticks)
+        assert metadata["session_end"]["ended_by"].startswith("interrupted")
+        (item,) = httpx.get(again.http + "/api/recordings", headers=_auth(again.login())).json()
+        assert item["finished"] and item["end"]
+    finally:
+        again.stop()
