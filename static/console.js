@@ -13,7 +13,7 @@ const state = {
   },
   estopHeld: false, units: null, corrections: [], lastRevision: null, lastChange: -1e9,
   lastMode: null, stopAskedAt: -1e9,
-  sender: null, reconnect: null, backoff: 500, ended: false, badFrames: 0,
+  sender: null, reconnect: null, backoff: 500, ended: false, badFrames: 0, recordingFile: null,
   shown: {}, announced: null, plotsDirty: false, ticket: null, display: null,
 };
 
@@ -133,6 +133,7 @@ async function startConsole(me) {
   connect();
   if (!state.sender) state.sender = setInterval(sendInput, SEND_PERIOD_MS);
   if (!state.display) state.display = setInterval(refreshDisplay, DISPLAY_PERIOD_MS);
+  refreshRecordings();
 }
 
 // Reconnects wait 0.5 s, then twice as long each time up to 10 s, with some jitter so
@@ -280,8 +281,42 @@ function onState(s) {
   state.lastRevision = s.memory.revision;
   while (state.corrections.length && state.corrections[0] < s.time - 60) state.corrections.shift();
   correctionsPlot.add(s.time, [state.corrections.length]);
+  // A recording that ended (or began) shows in the list.
+  const recording = s.recording ? s.recording.file : null;
+  if (recording !== state.recordingFile) {
+    state.recordingFile = recording;
+    refreshRecordings();
+  }
   state.last = s; // only a state read whole so far: refreshDisplay reads it later
   state.plotsDirty = true;
+}
+
+const RECORDINGS_SHOWN = 10;
+
+/** The newest recordings this operator may download, each a link to its MCAP file. */
+async function refreshRecordings() {
+  const answer = await api("GET", "/api/recordings");
+  const list = $("recordings");
+  if (!answer.ok || !Array.isArray(answer.data)) {
+    list.replaceChildren();
+    return;
+  }
+  const items = answer.data.slice(-RECORDINGS_SHOWN).reverse().map((r) => {
+    const item = document.createElement("li");
+    const when = r.start ? new Date(r.start).toLocaleString() : r.id;
+    const label = `${when} · ${r.operator} · ${r.tool} · ${(r.bytes / 1e6).toFixed(1)} MB`;
+    if (r.finished) {
+      const link = document.createElement("a");
+      link.href = `/api/recordings/${encodeURIComponent(r.id)}`;
+      link.download = `${r.id}.mcap`;
+      link.textContent = label;
+      item.append(link);
+    } else {
+      item.textContent = `${label} (recording)`;
+    }
+    return item;
+  });
+  list.replaceChildren(...items);
 }
 
 const STOP_ASKED_MS = 2000; // a stop within this of the page asking for one was asked for
@@ -329,6 +364,10 @@ function showFigures(s) {
       : link.connected ? `RSI ${link.cycle_ms === null ? "–" : link.cycle_ms.toFixed(1)} ms, `
         + `${link.late_answers} late, delay ${link.robot_delay}` : "RSI down");
   }
+  const rec = s.recording;
+  show("st-recording", !rec ? "off" : rec.error ? `stopped (${rec.error})`
+    : rec.file ? `${(rec.bytes / 1e6).toFixed(1)} MB${rec.dropped ? `, ${rec.dropped} dropped` : ""}`
+      : "idle");
   zoomPlot.draw();
   correctionsPlot.draw();
   state.plotsDirty = false;

@@ -92,14 +92,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "(0 first, as the baseline; app/bench/observer_bench.py)",
     )
     parser.add_argument("--presses", type=int, default=30, help="e-stops per --observers run")
+    parser.add_argument(
+        "--record",
+        action="store_true",
+        help="instead: each rate with the session recording off and on (LCP_RECORDING), "
+        "alternately, in the default arrangement",
+    )
 
 
 def _measure(
-    rate: float, seconds: float, folder: Path, control: str, wait: str, priority: int, cpu: int | None
+    rate: float,
+    seconds: float,
+    folder: Path,
+    control: str,
+    wait: str,
+    priority: int,
+    cpu: int | None,
+    record: bool | None = None,
 ) -> dict[str, Any]:
     pinned = {"LCP_CONTROL_CPU": str(cpu)} if cpu is not None else {}
+    if record is not None:
+        pinned["LCP_RECORDING"] = str(record).lower()
     # A data folder of its own per run: none starts with memories another run taught.
-    run_folder = folder / f"{control}-cpu{'any' if cpu is None else cpu}-{wait}-{rate:g}"
+    run_folder = folder / f"{control}-cpu{'any' if cpu is None else cpu}-{wait}-{rate:g}-rec{record}"
     server = start_server(
         run_folder,
         environment=pinned,
@@ -111,6 +126,7 @@ def _measure(
     try:
         token = server.login()
         operator = ConsoleClient(server.ws, token=token)
+        connected_at = time.monotonic()  # the operator's session (and its recording) begins
         observer = ConsoleClient(server.ws, token=token, stream=False)
         operator.set_input(deadman=False)
         operator.wait_for(lambda s: s["halt_reason"] == "deadman released")
@@ -141,6 +157,8 @@ def _measure(
             pings.append((time.perf_counter() - began) * 1000.0)
             time.sleep(0.005)
         mode = operator.state["mode"]
+        recording = operator.state.get("recording")
+        recorded_s = time.monotonic() - connected_at
         operator.close()
         observer.close()
     finally:
@@ -162,6 +180,10 @@ def _measure(
         "ping_p50_ms": float(np.percentile(pings, 50)),
         "ping_p99_ms": float(np.percentile(pings, 99)),
         "mode_at_end": mode,
+        "recording": record,
+        "recording_bytes": recording["bytes"] if recording else None,
+        "recording_dropped": recording["dropped"] if recording else None,
+        "recorded_s": recorded_s,
     }
 
 
@@ -169,6 +191,8 @@ def run(args: argparse.Namespace) -> int:
     """Measure each rate (or each observer count); print a table or JSON."""
     if args.observers:
         return _run_observers(args)
+    if args.record:
+        return _run_record(args)
     named = {cpu for cpu in args.control_cpu if cpu is not None}
     if named and (others := usable_cpus() - named):
         pin_process(others)
@@ -268,4 +292,46 @@ def _run_observers(args: argparse.Namespace) -> int:
         print(json.dumps({"observer_runs": runs}))
     else:
         observer_bench.report(runs)
+    return 0
+
+
+def _run_record(args: argparse.Namespace) -> int:
+    """Each rate with recording off, then on, then off and on again (alternately)."""
+    with tempfile.TemporaryDirectory() as folder:
+        runs = [
+            _measure(rate, args.seconds, Path(folder) / f"round{round_}", "process", "sleep", 0, None, record)
+            for rate in args.rates
+            for round_ in (1, 2)
+            for record in (False, True)
+        ]
+    summary = []
+    for rate in args.rates:
+        off = [r for r in runs if r["rate_hz"] == rate and not r["recording"]]
+        on = [r for r in runs if r["rate_hz"] == rate and r["recording"]]
+        p99_off = float(np.median([r["tick_p99_ms"] for r in off]))
+        p99_on = float(np.median([r["tick_p99_ms"] for r in on]))
+        per_hour = float(np.median([r["recording_bytes"] / r["recorded_s"] * 3600 for r in on]))
+        summary.append(
+            {
+                "rate_hz": rate,
+                "tick_p99_off_ms": p99_off,
+                "tick_p99_on_ms": p99_on,
+                "tick_p99_ratio": p99_on / p99_off,
+                "late_off": float(np.mean([r["late_ratio"] for r in off])),
+                "late_on": float(np.mean([r["late_ratio"] for r in on])),
+                "dropped": int(sum(r["recording_dropped"] or 0 for r in on)),
+                "recording_mb_per_hour": per_hour / 1e6,
+            }
+        )
+    if args.json:
+        print(json.dumps({"record_runs": runs, "record_summary": summary}))
+        return 0
+    for row in summary:
+        print(
+            f"{row['rate_hz']:g} Hz: tick p99 {row['tick_p99_off_ms']:.3f} ms off, "
+            f"{row['tick_p99_on_ms']:.3f} ms on ({row['tick_p99_ratio']:.2f}×); late "
+            f"{100 * row['late_off']:.2f}% off, {100 * row['late_on']:.2f}% on; "
+            f"{row['dropped']} samples dropped; {row['recording_mb_per_hour']:.0f} MB per hour"
+        )
+    print("medians of two alternating runs each; recording: LCP_RECORDING, the operator's session")
     return 0
