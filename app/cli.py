@@ -77,6 +77,16 @@ def build_parser() -> argparse.ArgumentParser:
     db_actions = database.add_subparsers(dest="action", required=True, metavar="ACTION")
     db_actions.add_parser("upgrade", help="migrate the database to the newest schema")
 
+    replay = commands.add_parser(
+        "replay",
+        help="check a session recording's corrections against its memory",
+        description="Run a recording's corrections through Algorithm 1's learning from the memory "
+        "its session started with, and say whether that ends at the memory it ended with "
+        "(docs/recordings.md). Exit code 0: it does; 1: it does not; 2: not a readable recording.",
+    )
+    replay.add_argument("file", help="an MCAP session recording")
+    replay.add_argument("--json", action="store_true", help="print the result as JSON")
+
     commands.add_parser(
         "rsi-robot", add_help=False, help="a simulated KR C4 speaking RSI to a driver (rehearsals, tests)"
     )
@@ -167,6 +177,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.action == "list":
             return ops.list_operators(settings)
         return ops.remove_operator(settings, args.name)
+    if args.command == "replay":
+        if extra:
+            parser.error(f"unrecognized arguments: {' '.join(extra)}")
+        return _replay(args.file, args.json)
     if args.command == "rsi-robot":
         sub = argparse.ArgumentParser(
             prog="learning-camera rsi-robot",
@@ -195,6 +209,31 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(module.run(sub.parse_args(extra)))
     parser.error(f"unknown command {args.command!r}")
     return 2
+
+
+def _replay(file: str, as_json: bool) -> int:
+    import json
+    from pathlib import Path
+
+    from app.recording.replay import ReplayError, replay
+
+    try:
+        result = replay(Path(file))
+    except ReplayError as error:
+        print(f"learning-camera replay: {error}")
+        return 2
+    if as_json:
+        print(json.dumps(result.as_json()))
+    else:
+        verdict = "matches" if result.matches else "does NOT match"
+        print(
+            f"{result.corrections} corrections from revision {result.start_revision} to "
+            f"{result.end_revision}: the replayed memory {verdict} the recorded one "
+            f"(largest difference {result.max_difference:.3g})"
+        )
+        for first, last in result.gaps:
+            print(f"revisions {first}..{last} are not in this recording (another cell taught them)")
+    return 0 if result.matches else 1
 
 
 def _rsi_robot_arguments(parser: argparse.ArgumentParser) -> None:

@@ -51,6 +51,11 @@ class SessionFile:
         self._writer.add_message(self.channels[topic], time_ns, data, time_ns, sequence=self.messages)
         self.messages += 1
 
+    def attach(self, name: str, data: bytes) -> None:
+        """Add an attachment (``name``: its file name)."""
+        now = time.time_ns()
+        self._writer.add_attachment(now, now, name, "application/json", data)
+
     def flush_if_due(self) -> None:
         """Close the chunk in progress and write it out if the last was a second ago."""
         if time.monotonic() - self._flushed_at >= FLUSH_INTERVAL_S:

@@ -22,6 +22,7 @@ import logging
 import queue
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -36,6 +37,7 @@ from app.recording import topics
 from app.recording.recording_facts import RecordingFacts
 from app.recording.recordings_folder import enforce_retention, new_recording_id
 from app.recording.session_file import SessionFile
+from app.store.repository import CorrectionRecord
 
 log = logging.getLogger(__name__)
 QUEUE_SAMPLES = 4096  # ticks and events waiting for the writer (16 s at 250 Hz)
@@ -67,6 +69,15 @@ class _Input:
 
 
 @dataclass(frozen=True)
+class _Commit:
+    operator: str
+    tool: str
+    corrections: list[CorrectionRecord]
+    revision: int
+    state: dict
+
+
+@dataclass(frozen=True)
 class _Tick:
     snapshot: LoopSnapshot
     time_ns: int  # [ns] wall clock when the loop handed it over
@@ -88,6 +99,7 @@ class SessionRecorder:
         attachments: dict[str, bytes],
         max_bytes: float,
         max_days: float | None,
+        memory_at: Callable[[str, str], tuple[int, dict]] | None = None,
     ) -> None:
         self.folder = folder
         self.cell = cell
@@ -96,6 +108,10 @@ class SessionRecorder:
         self.attachments = attachments
         self.max_bytes = max_bytes
         self.max_days = max_days
+        #: (operator, tool) → the stored memory's (revision, state), read at a session's start.
+        self.memory_at = memory_at
+        self._key: tuple[str, str] | None = None  # the recorded session's operator and tool
+        self._end_memory: tuple[int, dict] | None = None  # the latest committed in the session
         self._queue: queue.Queue[object] = queue.Queue(maxsize=QUEUE_SAMPLES)
         self._dropped = 0
         self._file: SessionFile | None = None
@@ -137,6 +153,12 @@ class SessionRecorder:
         """Record an event (``level``: info, warning or error)."""
         self._put(_Event(time.time_ns(), level, text))
 
+    def committed(
+        self, operator: str, tool: str, corrections: list[CorrectionRecord], revision: int, state: dict
+    ) -> None:
+        """Record corrections the memory writer committed (its commit listener)."""
+        self._put(_Commit(operator, tool, corrections, revision, state))
+
     def facts(self) -> RecordingFacts:
         """The recording in progress, its size, the samples dropped, any error."""
         current = self._file
@@ -177,6 +199,9 @@ class SessionRecorder:
                 elif isinstance(item, _End):
                     pending = False
                     self._finish(item.reason)
+                elif isinstance(item, _Commit):
+                    if self._file is not None and (item.operator, item.tool) == self._key:
+                        self._write_commit(item)
                 elif isinstance(item, _Event | _Input):
                     if self._file is not None:
                         self._write_item(item)
@@ -217,6 +242,16 @@ class SessionRecorder:
         }
         self._file = SessionFile(self.folder / f"{recording_id}.mcap", metadata, self.attachments)
         self._error = None
+        self._key = (snapshot.operator, snapshot.tool)
+        self._end_memory = None
+        if self.memory_at is not None:
+            try:
+                start = self.memory_at(*self._key)
+            except Exception as error:  # the database is down: the recording goes on without it
+                log.warning("the recording lacks the memory at its start: %s", error)
+            else:
+                self._file.attach(topics.MEMORY_START, _memory_json(start))
+                self._end_memory = start
         log.info(
             "recording %s's session with %s to %s", snapshot.operator, snapshot.tool, self._file.path.name
         )
@@ -225,6 +260,8 @@ class SessionRecorder:
         current, self._file = self._file, None
         if current is None:
             return
+        if self._end_memory is not None:
+            current.attach(topics.MEMORY_END, _memory_json(self._end_memory))
         current.write(
             topics.EVENTS,
             time.time_ns(),
@@ -263,6 +300,22 @@ class SessionRecorder:
             "received_at": sample.received_at,
         }
         self._file.write(topics.INPUT, item.time_ns, json.dumps(message).encode())
+
+    def _write_commit(self, commit: _Commit) -> None:
+        assert self._file is not None
+        for correction in commit.corrections:
+            message = {
+                "revision": correction.memory_revision,
+                "position": list(correction.position),
+                "joystick": correction.joystick,
+                "zoom_error": correction.zoom_error,
+                "azimuth_error": correction.azimuth_error,
+                "elevation_error": correction.elevation_error,
+                "time": correction.time.isoformat(),
+            }
+            time_ns = int(correction.time.timestamp() * 1e9)
+            self._file.write(topics.CORRECTIONS, time_ns, json.dumps(message).encode())
+        self._end_memory = (commit.revision, commit.state)
 
     def _write_mode(self, time_ns: int, mode: tuple[str, str | None]) -> None:
         assert self._file is not None
@@ -340,3 +393,8 @@ class SessionRecorder:
                 )
             )
         return topics.transforms_message(time_ns, poses)
+
+
+def _memory_json(memory: tuple[int, dict]) -> bytes:
+    revision, state = memory
+    return json.dumps({"revision": revision, "state": state}).encode()

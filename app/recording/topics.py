@@ -3,9 +3,11 @@
 Foxglove's own schemas where one fits, encoded with the Foxglove SDK (protobuf, its
 published ``foxglove.*`` descriptors), so that Foxglove and Lichtblick open a recording
 without plugins: the links' poses as ``foxglove.FrameTransforms`` on ``/tf`` and events as
-``foxglove.Log`` on ``/events``. The control ticks and the joystick input have no Foxglove
-schema; they are JSON with a JSON Schema of their own (``lcp.ControlTick``,
-``lcp.JoystickInput``), which Foxglove plots and tabulates as they are.
+``foxglove.Log`` on ``/events``. The control ticks, the joystick input and the learning
+corrections have no Foxglove schema; they are JSON with a JSON Schema of their own
+(``lcp.ControlTick``, ``lcp.JoystickInput``, ``lcp.Correction``), which Foxglove plots and
+tabulates as they are. The memory at the session's start and end are attachments
+(:data:`MEMORY_START`, :data:`MEMORY_END`: ``{"revision", "state"}``), for replay.
 """
 
 from __future__ import annotations
@@ -25,8 +27,12 @@ from foxglove.messages import (
 
 TICKS = "/control/tick"
 INPUT = "/control/input"
+CORRECTIONS = "/learning/correction"
 TRANSFORMS = "/tf"
 EVENTS = "/events"
+
+MEMORY_START = "memory-start.json"
+MEMORY_END = "memory-end.json"
 
 _VECTOR = {"type": "array", "items": {"type": "number"}}
 _PAIR = {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2}
@@ -95,6 +101,22 @@ INPUT_SCHEMA = {
 }
 
 
+CORRECTION_SCHEMA = {
+    "title": "lcp.Correction",
+    "description": "A learning correction as committed to the memory, with the revision it made",
+    "type": "object",
+    "properties": {
+        "revision": {"type": "integer", "description": "the memory revision this correction produced"},
+        "position": _VECTOR,
+        "joystick": {"type": "number"},
+        "zoom_error": {"type": ["number", "null"], "description": "[m] err trained (null: not)"},
+        "azimuth_error": {"type": ["number", "null"], "description": "[rad]"},
+        "elevation_error": {"type": ["number", "null"], "description": "[rad]"},
+        "time": {"type": "string", "description": "ISO 8601, UTC"},
+    },
+}
+
+
 @dataclass(frozen=True)
 class Topic:
     """One channel of a recording: its schema (name, encoding, data) and message encoding."""
@@ -118,6 +140,7 @@ def _foxglove_topic(name: str, message: type) -> Topic:
 TOPICS = (
     _json_topic(TICKS, TICK_SCHEMA),
     _json_topic(INPUT, INPUT_SCHEMA),
+    _json_topic(CORRECTIONS, CORRECTION_SCHEMA),
     _foxglove_topic(TRANSFORMS, FrameTransforms),
     _foxglove_topic(EVENTS, Log),
 )

@@ -255,10 +255,15 @@ def build_control_core(
     writer.run_between_ticks = loop.call
     loop.add_session_listener(writer.request_reload)
     links = LinkMonitor({"fr": fr, "gr": gr}, publish=loop.set_links)
-    return ControlCore(memory, writer, loop, links, _recorder(settings, cell, period))
+    recording = _recorder(settings, cell, period, repository, memory)
+    if recording is not None:
+        writer.commit_listeners.append(recording.committed)
+    return ControlCore(memory, writer, loop, links, recording)
 
 
-def _recorder(settings: Settings, cell: CellModel, period: float) -> SessionRecorder | None:
+def _recorder(
+    settings: Settings, cell: CellModel, period: float, repository: Repository, memory: JournaledMemory
+) -> SessionRecorder | None:
     """The session recorder of LCP_RECORDING, after finishing what a crash left open."""
     if not settings.recording:
         return None
@@ -278,6 +283,15 @@ def _recorder(settings: Settings, cell: CellModel, period: float) -> SessionReco
         "software": f"learning-camera {__version__}",
         "settings": json.dumps(shown, sort_keys=True),
     }
+
+    def memory_at(operator: str, tool: str) -> tuple[int, dict]:
+        """The stored memory's revision and state (an empty network's when none is stored):
+        what the session's corrections are committed onto."""
+        record = repository.memory(operator, tool)
+        if record is None or not record.state:
+            return (record.revision if record else 0), memory.new_network().to_state()
+        return record.revision, record.state
+
     return SessionRecorder(
         folder,
         cell,
@@ -286,4 +300,5 @@ def _recorder(settings: Settings, cell: CellModel, period: float) -> SessionReco
         attachments=attachments,
         max_bytes=settings.recordings_max_gb * 1e9,
         max_days=settings.recordings_max_days,
+        memory_at=memory_at,
     )

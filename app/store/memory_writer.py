@@ -117,6 +117,9 @@ class MemoryWriter:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._retry_at = 0.0  # [s] monotonic
+        #: Called in the writer thread after each commit: (operator, tool, the corrections as
+        #: logged, the revision committed, that revision's network state). Must not block.
+        self.commit_listeners: list[Callable[[str, str, list[CorrectionRecord], int, dict], None]] = []
         self.failures = 0  # commits the database refused (each is tried again)
         self.merges = 0  # commits that merged with another cell's newer revision
 
@@ -271,6 +274,8 @@ class MemoryWriter:
             except Exception:  # the database is down or full: keep them, try again
                 self._failed(f"could not commit the memory of {operator} for {tool}")
                 return
+            for listener in self.commit_listeners:
+                listener(operator, tool, logged, revision, network)
             state.revision, state.base, state.base_known = revision, base, True
             state.included = corrections[-1].memory_revision  # the live memory's revision
             state.pending = []

@@ -7,6 +7,8 @@ from __future__ import annotations
 import json
 import os
 import signal
+import subprocess
+import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -28,6 +30,7 @@ from app.recording.recordings_folder import is_finished
 TOPICS = {
     "/control/tick": ("lcp.ControlTick", "jsonschema", "json"),
     "/control/input": ("lcp.JoystickInput", "jsonschema", "json"),
+    "/learning/correction": ("lcp.Correction", "jsonschema", "json"),
     "/tf": ("foxglove.FrameTransforms", "protobuf", "protobuf"),
     "/events": ("foxglove.Log", "protobuf", "protobuf"),
 }
@@ -63,8 +66,14 @@ def recorded(tmp_path_factory) -> Iterator[tuple[ServerProcess, Path]]:
     console.wait_for(lambda s: s["mode"] == "estop")
     httpx.post(server.http + "/api/estop/reset", headers=_auth(token)).raise_for_status()
     arm(console)
+    console.set_input(deadman=True, zoom=-1.0)  # teach closer here
+    time.sleep(1.5)
     console.set_input(deadman=True, y=0.6)
     time.sleep(1.0)
+    console.set_input(deadman=True, zoom=1.0)  # and farther there
+    time.sleep(1.5)
+    console.set_input(deadman=True)
+    time.sleep(1.0)  # the last corrections committed
     assert console.state["recording"]["file"] is not None and console.state["recording"]["dropped"] == 0
     console.send_raw('{"type": "release_control"}')
     listing: list[dict] = []
@@ -234,3 +243,63 @@ def test_a_killed_service_loses_at_most_a_second_and_finishes_the_file_at_the_ne
         assert item["finished"] and item["end"]
     finally:
         again.stop()
+
+
+def _replay(path: Path) -> tuple[int, dict | str]:
+    done = subprocess.run(
+        [sys.executable, "-m", "app", "replay", str(path), "--json"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    try:
+        return done.returncode, json.loads(done.stdout)
+    except ValueError:
+        return done.returncode, done.stdout + done.stderr
+
+
+def test_the_corrections_are_the_sessions_correction_log_and_replay_to_the_stored_memory(recorded) -> None:
+    server, path = recorded
+    admin = _auth(server.login())
+    recorded_corrections = [
+        decoded for topic, _, decoded in _messages(path) if topic == "/learning/correction"
+    ]
+    assert len(recorded_corrections) >= 2  # taught at two places
+    with open(path, "rb") as stream:
+        attachments = {
+            a.name: json.loads(a.data)
+            for a in make_reader(stream).iter_attachments()
+            if a.name.endswith(".json")
+        }
+    start, end = attachments["memory-start.json"], attachments["memory-end.json"]
+    log = httpx.get(server.http + "/api/corrections", params={"limit": 1000}, headers=admin).json()["items"]
+    in_session = sorted(
+        (c for c in log if start["revision"] < c["memory_revision"] <= end["revision"]),
+        key=lambda c: c["memory_revision"],
+    )
+    assert [c["memory_revision"] for c in in_session] == [c["revision"] for c in recorded_corrections]
+    for logged, kept in zip(in_session, recorded_corrections, strict=True):
+        assert logged["position"] == pytest.approx(kept["position"], abs=1e-12)
+        assert logged["error"] == pytest.approx(kept["zoom_error"] or 0.0, abs=1e-12)
+    code, result = _replay(path)
+    assert code == 0 and isinstance(result, dict) and result["matches"], result
+    assert result["corrections"] == len(recorded_corrections) and result["max_difference"] <= 1e-9
+    # Each correction moved the memory where it was given, but the first of an empty memory:
+    # M-RAN grows a unit only once its windowed RMS error is over e_rms_min.
+    assert sum(abs(r["zoom_moved"]) > 0 for r in result["residuals"]) >= len(result["residuals"]) - 1
+    tool = json.loads(next(m.data for topic, m, _ in _messages(path) if topic == "/control/tick"))["tool"]
+    stored = httpx.get(server.http + f"/api/preferences/admin/{tool}", headers=admin).json()
+    assert stored["revision"] == end["revision"] and stored["network"] == end["state"]
+
+
+@pytest.mark.parametrize("damage", ["truncated", "garbage", "missing"])
+def test_replay_of_a_file_that_is_not_a_recording_is_a_clear_error(recorded, tmp_path, damage) -> None:
+    _, path = recorded
+    broken = tmp_path / "broken.mcap"
+    if damage == "truncated":
+        broken.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    elif damage == "garbage":
+        broken.write_bytes(b"\x89MCAP0\r\n" + os.urandom(5000))
+    code, result = _replay(broken)
+    assert code == 2 and isinstance(result, str)
+    assert result.startswith("learning-camera replay: ") and "Traceback" not in result
