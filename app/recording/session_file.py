@@ -44,6 +44,7 @@ class SessionFile:
             self._writer.add_attachment(now, now, name, "application/octet-stream", data)
         self._writer.flush()
         self._flushed_at = time.monotonic()
+        self._bytes = self._stream.tell()  # read by other threads: an int, set after each flush
         self.messages = 0
 
     def write(self, topic: str, time_ns: int, data: bytes) -> None:
@@ -61,11 +62,12 @@ class SessionFile:
         if time.monotonic() - self._flushed_at >= FLUSH_INTERVAL_S:
             self._writer.flush()
             self._flushed_at = time.monotonic()
+            self._bytes = self._stream.tell()
 
     @property
     def size(self) -> int:
-        """Bytes written to the file so far."""
-        return self._stream.tell()
+        """Bytes in the file as of its last flush (safe to read from any thread)."""
+        return self._bytes
 
     def finish(self, end: dict[str, str]) -> None:
         """Add the ``session_end`` metadata, the summary and the footer; close the file."""

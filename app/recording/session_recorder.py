@@ -17,7 +17,6 @@ tries again.
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
 import queue
 import threading
@@ -28,6 +27,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
+import orjson
 import pinocchio as pin
 
 from app.kinematics import CellModel
@@ -119,11 +119,13 @@ class SessionRecorder:
         self._thread = threading.Thread(target=self._run, name="session-recorder", daemon=True)
         # The writer's own kinematics, for the links' poses (never the loop's data).
         self._data = cell.model.createData()
-        self._frames = [
-            (frame.name, index)
+        frames = [
+            (frame.name, index, frame.parentJoint)
             for index, frame in enumerate(cell.model.frames)
             if frame.type == pin.FrameType.BODY or index in (cell.camera_frame, cell.tool_frame)
         ]
+        self._moving_frames = [(name, index) for name, index, joint in frames if joint != 0]
+        self._static_frames = [(name, index) for name, index, joint in frames if joint == 0]
         self._wall_minus_monotonic_ns = time.time_ns() - time.monotonic_ns()
 
     # -- from other threads: never block -----------------------------------------------------
@@ -188,6 +190,7 @@ class SessionRecorder:
         waiting: list[_Event | _Input] = []  # what came before that first tick
         last_mode: tuple[str, str | None] | None = None
         last_transforms = float("-inf")
+        static_due = False  # the static frames are still to be written to the new file
         while True:
             item = self._queue.get()
             if item is _STOP:
@@ -212,23 +215,40 @@ class SessionRecorder:
                     if pending:
                         pending = False
                         self._open(snapshot)
+                        static_due = True
                         for early in waiting:
                             self._write_item(early)
                         waiting = []
                     if self._file is None:
                         continue
                     time_ns = item.time_ns
+                    if static_due:
+                        # The bodies fixed to the world, once a file: Foxglove keeps a
+                        # frame's latest transform.
+                        static_due, last_transforms = False, float("-inf")
+                        self._file.write(
+                            topics.TRANSFORMS,
+                            time_ns,
+                            self._transforms(snapshot, time_ns, self._static_frames),
+                        )
                     self._file.write(topics.TICKS, time_ns, self._tick_json(snapshot))
                     mode = (snapshot.decision.mode, snapshot.decision.halt_reason)
                     if mode != last_mode:
                         self._write_mode(time_ns, mode)
                         last_mode = mode
-                    now = time.monotonic()
-                    if now - last_transforms >= TRANSFORMS_PERIOD_S:
-                        last_transforms = now
-                        self._file.write(topics.TRANSFORMS, time_ns, self._transforms(snapshot, time_ns))
+                    now = time_ns / 1e9
+                    if now >= last_transforms + TRANSFORMS_PERIOD_S:
+                        # On a 30 Hz clock of the ticks' times (a late one is not made up).
+                        last_transforms = max(
+                            last_transforms + TRANSFORMS_PERIOD_S, now - TRANSFORMS_PERIOD_S
+                        )
+                        self._file.write(
+                            topics.TRANSFORMS,
+                            time_ns,
+                            self._transforms(snapshot, time_ns, self._moving_frames),
+                        )
                     self._file.flush_if_due()
-            except OSError as error:
+            except Exception as error:  # a full disk, or a bug: never the loop's problem
                 self._fail(error)
 
     def _open(self, snapshot: LoopSnapshot) -> None:
@@ -276,10 +296,10 @@ class SessionRecorder:
         )
         enforce_retention(self.folder, self.max_bytes, self.max_days)
 
-    def _fail(self, error: OSError) -> None:
+    def _fail(self, error: Exception) -> None:
         current, self._file = self._file, None
         self._error = f"recording stopped: {error}"
-        log.error("%s; control goes on without it", self._error)
+        log.error("%s; control goes on without it", self._error, exc_info=not isinstance(error, OSError))
         if current is not None:
             with contextlib.suppress(OSError):
                 current.abandon()
@@ -299,7 +319,7 @@ class SessionRecorder:
             "axes": {name: getattr(joystick, name) for name in AXES},
             "received_at": sample.received_at,
         }
-        self._file.write(topics.INPUT, item.time_ns, json.dumps(message).encode())
+        self._file.write(topics.INPUT, item.time_ns, orjson.dumps(message))
 
     def _write_commit(self, commit: _Commit) -> None:
         assert self._file is not None
@@ -314,7 +334,7 @@ class SessionRecorder:
                 "time": correction.time.isoformat(),
             }
             time_ns = int(correction.time.timestamp() * 1e9)
-            self._file.write(topics.CORRECTIONS, time_ns, json.dumps(message).encode())
+            self._file.write(topics.CORRECTIONS, time_ns, orjson.dumps(message))
         self._end_memory = (commit.revision, commit.state)
 
     def _write_mode(self, time_ns: int, mode: tuple[str, str | None]) -> None:
@@ -329,10 +349,12 @@ class SessionRecorder:
         self._file.write(topics.EVENTS, time_ns, topics.log_message(time_ns, level, text))
 
     def _tick_json(self, snapshot: LoopSnapshot) -> bytes:
+        """The tick as ``lcp.ControlTick`` JSON (orjson: some 8× faster than json here, and
+        every microsecond of this thread is one the loop may wait for the GIL)."""
         report = snapshot.report
         cell = report.cell
         dt = self.period_s
-        return json.dumps(
+        return orjson.dumps(
             {
                 "tick": snapshot.tick,
                 "time": snapshot.time,
@@ -342,19 +364,19 @@ class SessionRecorder:
                 "halt_reason": snapshot.decision.halt_reason,
                 "seq_ack": snapshot.seq_ack,
                 "fr": {
-                    "q": cell.fr_q.tolist(),
-                    "commanded_q": (cell.fr_q + cell.fr_velocity * dt).tolist(),
-                    "commanded_velocity": cell.fr_velocity.tolist(),
+                    "q": cell.fr_q,
+                    "commanded_q": (cell.fr_q + cell.fr_velocity * dt),
+                    "commanded_velocity": cell.fr_velocity,
                 },
                 "gr": {
-                    "q": cell.gr_q.tolist(),
-                    "commanded_q": (cell.gr_q + cell.gr_velocity * dt).tolist(),
-                    "commanded_velocity": cell.gr_velocity.tolist(),
+                    "q": cell.gr_q,
+                    "commanded_q": (cell.gr_q + cell.gr_velocity * dt),
+                    "commanded_velocity": cell.gr_velocity,
                 },
-                "tool_position": cell.tool_position.tolist(),
+                "tool_position": cell.tool_position,
                 "camera": {
-                    "position": cell.camera_position.tolist(),
-                    "direction": cell.camera_direction.tolist(),
+                    "position": cell.camera_position,
+                    "direction": cell.camera_direction,
                 },
                 "zoom": {
                     "commanded": report.commanded,
@@ -372,19 +394,21 @@ class SessionRecorder:
                 "trained": report.trained or any(report.view_trained),
                 "late_ticks": snapshot.late_ticks,
                 "compute_ms": snapshot.compute_time * 1000.0,
-            }
-        ).encode()
+            },
+            option=orjson.OPT_SERIALIZE_NUMPY,
+        )
 
-    def _transforms(self, snapshot: LoopSnapshot, time_ns: int) -> bytes:
+    def _transforms(self, snapshot: LoopSnapshot, time_ns: int, frames: list[tuple[str, int]]) -> bytes:
+        """``foxglove.FrameTransforms`` of ``frames`` (name, frame index) in the world."""
         cell = self.cell
         q = np.zeros(cell.model.nq)
         q[cell.fr.q_slice] = snapshot.report.cell.fr_q
         q[cell.gr.q_slice] = snapshot.report.cell.gr_q
         pin.framesForwardKinematics(cell.model, self._data, q)
         poses = []
-        for name, index in self._frames:
+        for name, index in frames:
             placement = self._data.oMf[index]
-            quaternion = pin.Quaternion(placement.rotation)
+            quaternion = pin.Quaternion(placement.rotation)  # pinocchio's: robust at any angle
             poses.append(
                 (
                     name,
@@ -397,4 +421,4 @@ class SessionRecorder:
 
 def _memory_json(memory: tuple[int, dict]) -> bytes:
     revision, state = memory
-    return json.dumps({"revision": revision, "state": state}).encode()
+    return orjson.dumps({"revision": revision, "state": state})

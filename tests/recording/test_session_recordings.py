@@ -141,13 +141,17 @@ def test_every_tick_of_the_session_is_recorded_once(recorded) -> None:
 def test_the_links_move_in_the_transforms_at_30_hz(recorded) -> None:
     _, path = recorded
     frames = [(m.log_time, decoded) for topic, m, decoded in _messages(path) if topic == "/tf"]
-    seconds = (frames[-1][0] - frames[0][0]) / 1e9
-    assert 25 <= (len(frames) - 1) / seconds <= 35
-    children = {t.child_frame_id for t in frames[0][1].transforms}
-    assert {t.parent_frame_id for t in frames[0][1].transforms} == {"world"}
-    assert len(children) > 10  # the links of both robots
-    first = {t.child_frame_id: t.translation for t in frames[0][1].transforms}
-    last = {t.child_frame_id: t.translation for t in frames[-1][1].transforms}
+    fixed, moving = frames[0][1], frames[1:]  # the bodies on the world once, then the robots'
+    assert {t.parent_frame_id for _, f in frames for t in f.transforms} == {"world"}
+    fixed_names = {t.child_frame_id for t in fixed.transforms}
+    moving_names = {t.child_frame_id for t in moving[0][1].transforms}
+    assert fixed_names and not fixed_names & moving_names
+    assert len(moving_names) > 10  # the links of both robots, the camera and the tool
+    assert all({t.child_frame_id for t in f.transforms} == moving_names for _, f in moving)
+    seconds = (moving[-1][0] - moving[0][0]) / 1e9
+    assert 25 <= (len(moving) - 1) / seconds <= 35
+    first = {t.child_frame_id: t.translation for t in moving[0][1].transforms}
+    last = {t.child_frame_id: t.translation for t in moving[-1][1].transforms}
     assert any(abs(first[name].x - last[name].x) + abs(first[name].y - last[name].y) > 0.05 for name in first)
 
 
