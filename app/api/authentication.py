@@ -11,9 +11,9 @@ handshake completes (the client sees 403).
 :func:`current_session` is that check as a FastAPI dependency, for HTTP routes and
 websocket routes alike (it is typed on starlette's ``HTTPConnection``). It is a plain
 function, so FastAPI runs it in its threadpool: the database lookup never blocks the
-event loop. Async code that checks a session itself (the scene relay's tickets, the
-periodic re-checks of open websockets) calls :func:`authenticate` or
-:func:`session_holds` through ``run_in_threadpool`` / ``asyncio.to_thread``.
+event loop. Async code that checks a session itself (the scene relay's tickets) calls
+:func:`authenticate` through ``run_in_threadpool``; open websockets are re-checked all at
+once by :mod:`app.api.session_watch`.
 """
 
 from __future__ import annotations
@@ -74,13 +74,6 @@ def find_session(service: Service | None, token: str | None) -> OperatorSession 
         return None
     operator = service.repository.session_operator(token)
     return None if operator is None else OperatorSession(operator, token)
-
-
-def session_holds(service: Service, token: str, operator: str) -> bool:
-    """Whether ``token`` is still a valid session of ``operator`` (the re-check of an open
-    websocket). Blocking; a database error propagates (the caller decides what it means)."""
-    found = find_session(service, token)
-    return found is not None and found.operator.name == operator
 
 
 def refusal(connection: HTTPConnection, reason: str) -> HTTPException | WebSocketException:

@@ -42,6 +42,7 @@ from app.store.repository import CorrectionRecord
 log = logging.getLogger(__name__)
 QUEUE_SAMPLES = 4096  # ticks and events waiting for the writer (16 s at 250 Hz)
 TRANSFORMS_PERIOD_S = 1.0 / 30.0  # [s] the links' poses at 30 Hz
+STOP_POLL_S = 0.2  # [s] how often an idle writer looks whether the service stops
 AXES = ("x", "y", "z", "yaw", "pitch", "zoom", "view_azimuth", "view_elevation")
 
 
@@ -113,6 +114,7 @@ class SessionRecorder:
         self._key: tuple[str, str] | None = None  # the recorded session's operator and tool
         self._end_memory: tuple[int, dict] | None = None  # the latest committed in the session
         self._queue: queue.Queue[object] = queue.Queue(maxsize=QUEUE_SAMPLES)
+        self._stopping = threading.Event()
         self._dropped = 0
         self._file: SessionFile | None = None
         self._error: str | None = None
@@ -176,10 +178,14 @@ class SessionRecorder:
         self._thread.start()
 
     def stop(self, timeout_s: float = 5.0) -> None:
-        """Finish the recording in progress and stop the writer (waits up to ``timeout_s``)."""
-        self._queue.put(_End("service stopping"), timeout=timeout_s)
-        self._queue.put(_STOP, timeout=timeout_s)
+        """Write out what is queued, finish the recording in progress and stop the writer;
+        waits at most ``timeout_s`` (never blocks on a full queue)."""
+        self._stopping.set()
+        with contextlib.suppress(queue.Full):
+            self._queue.put_nowait(_STOP)
         self._thread.join(timeout_s)
+        if self._thread.is_alive():
+            log.error("the recorder did not finish in %.0f s: the next start finishes the file", timeout_s)
 
     # -- the writer thread ------------------------------------------------------------------
     def _wall_ns(self, monotonic_s: float) -> int:
@@ -192,8 +198,15 @@ class SessionRecorder:
         last_transforms = float("-inf")
         static_due = False  # the static frames are still to be written to the new file
         while True:
-            item = self._queue.get()
-            if item is _STOP:
+            try:
+                item = self._queue.get(timeout=STOP_POLL_S)
+            except queue.Empty:
+                item = None
+            if item is _STOP or (item is None and self._stopping.is_set()):
+                try:
+                    self._finish("service stopping")
+                except Exception as error:  # the file stays for the next start to finish
+                    self._fail(error)
                 return
             try:
                 if isinstance(item, _Begin):

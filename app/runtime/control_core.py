@@ -93,10 +93,10 @@ class ControlCore:
         if self.loop.recorder is not None:
             self.loop.recorder.flush()
         self.writer.stop()
-        if self.recording is not None:
-            self.recording.stop()
         self.links.stop()
         close_drivers(controller.fr_driver, controller.gr_driver)
+        if self.recording is not None:  # last: the robots' clean stop never waits on a disk
+            self.recording.stop()
 
     def apply(self, command: Command) -> object:
         """Carry out one command of the boundary; returns its answer (a Future of it
