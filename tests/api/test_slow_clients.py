@@ -14,6 +14,8 @@ import pytest
 from support.console_socket import ConsoleSocket
 from support.served_app import ServerProcess, start_server
 
+pytestmark = pytest.mark.slow  # real servers, driven for seconds
+
 HEADER_TIMEOUT_S = 1.0
 
 

@@ -27,6 +27,8 @@ from support.served_app import ServerProcess, start_server
 
 from app.recording.recordings_folder import is_finished
 
+pytestmark = pytest.mark.slow  # real servers, driven for seconds
+
 TOPICS = {
     "/control/tick": ("lcp.ControlTick", "jsonschema", "json"),
     "/control/input": ("lcp.JoystickInput", "jsonschema", "json"),
