@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import functools
 import logging
+import os
 import signal
 import sys
 import threading
@@ -223,6 +224,12 @@ def run(
         core.stop()
         publisher.stop()
         events.close()
+    # The stop sequence is done: the robots stopped, the memories committed, the recording
+    # finished. End now, without the interpreter's exit: its handlers (a library's atexit,
+    # multiprocessing joining children) once held this process past the service's wait.
+    log.info("control process stopped")
+    logging.shutdown()
+    os._exit(0)
 
 
 def _carry_out(core: ControlCore, commands: Connection, sender: EventSender) -> None:
