@@ -58,6 +58,7 @@ from app.api.scene_sockets import SCENE_SOCKETS_PER_CONSOLE, SceneSocket, SceneS
 from app.api.scene_tickets import SceneTickets
 from app.scene.scene_admissions import ADMISSION_HEADER
 from app.scene.scene_viewer import SceneViewer
+from app.settings import Settings
 
 log = logging.getLogger(__name__)
 
@@ -117,7 +118,8 @@ def scene_sockets(connection: HTTPConnection) -> SceneSockets:
     state = connection.app.state
     if getattr(state, "scene_sockets", None) is None:
         service = service_of(connection)
-        consoles = service.settings.max_sockets_per_operator if service is not None else 5
+        settings = service.settings if service is not None else Settings()
+        consoles = settings.max_sockets_per_operator
         state.scene_sockets = SceneSockets(SCENE_SOCKETS_PER_CONSOLE * consoles)
     return state.scene_sockets
 
