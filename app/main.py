@@ -26,6 +26,7 @@ from app.api.routes import (
     health,
     login,
     operators,
+    populations,
     preferences,
     recordings,
     session,
@@ -95,7 +96,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     app.add_exception_handler(CoreError, core_error_answer)  # type: ignore[arg-type]  # as above
 
-    for module in (health, login, operators, preferences, corrections, recordings):
+    for module in (health, login, operators, preferences, populations, corrections, recordings):
         app.include_router(module.router)
     for module in (state, tools, session, estop, diagnostics):  # all need a session
         app.include_router(module.router, dependencies=[Depends(current_operator)])

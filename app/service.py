@@ -11,12 +11,14 @@ from app.accounts.login_limiter import LoginLimiter
 from app.accounts.passwords import hash_password
 from app.accounts.tokens import new_token
 from app.kinematics import CellModel, load_cell_description
+from app.learning.presets import preset_parameters
 from app.runtime.control_core import build_control_core
 from app.runtime.control_port import ControlPort
 from app.runtime.local_control import LocalControl
 from app.runtime.process_control import ProcessControl
 from app.settings import Settings
 from app.store.database import make_engine, upgrade
+from app.store.population_builder import PopulationBuilder
 from app.store.repository import Repository
 
 log = logging.getLogger(__name__)
@@ -36,6 +38,7 @@ class Service:
     cell: CellModel
     repository: Repository
     control: ControlPort
+    population: PopulationBuilder
     login_limiter: LoginLimiter = field(default_factory=LoginLimiter)
     login_link: str | None = None  # printed once when the first admin was created
     admin_created: bool = False  # this start created the first admin
@@ -59,11 +62,28 @@ class Service:
             control = ProcessControl(settings)
         else:
             control = LocalControl(build_control_core(settings, repository, cell))
-        return cls(settings, cell, repository, control, login_link=login_link, admin_created=admin_created)
+        population = PopulationBuilder(
+            repository,
+            list(cell.description.tools),
+            {**preset_parameters(settings.mran_preset), **settings.mran_params},
+            settings.mran_preset,
+            max_units=settings.max_memory_units,
+            interval_s=settings.population_rebuild_s,
+        )
+        return cls(
+            settings,
+            cell,
+            repository,
+            control,
+            population,
+            login_link=login_link,
+            admin_created=admin_created,
+        )
 
     def start(self) -> None:
         """Start the control core; say how to log in when this start made the first admin."""
         self.control.start()
+        self.population.start()
         where = "its own process" if self.settings.control_process else "a thread"
         log.info("control loop running at %.0f Hz in %s", self.settings.control_rate_hz, where)
         if self.login_link:
@@ -79,8 +99,10 @@ class Service:
             )
 
     def stop(self) -> None:
-        """Halt, stop the loop, commit what is pending, stop the writer."""
+        """Halt, stop the loop, commit what is pending, stop the writer; then stop the
+        population builder."""
         self.control.stop()
+        self.population.stop()
 
 
 def _ensure_admin(settings: Settings, repository: Repository) -> tuple[bool, str | None]:

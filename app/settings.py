@@ -46,6 +46,18 @@ class Settings(BaseSettings):
         description="most units of one memory (operator x tool): imports above are refused "
         "and learning stops growing the network there",
     )
+    warm_start: Literal["population", "empty"] = Field(
+        "population",
+        description="what a new operator's memory for a tool starts from: a copy of the "
+        "tool's population memory (what the other operators taught) or nothing",
+    )
+    population_rebuild_s: float = Field(
+        30.0,
+        ge=1.0,
+        le=86_400.0,
+        description="how often the service looks for changed memories and rebuilds the "
+        "tools' population memories [s]",
+    )
     input_timeout_ms: float = Field(
         100.0, gt=0.0, le=1000.0, description="input older than this halts the robots [ms]"
     )

@@ -319,6 +319,31 @@ async function refreshRecordings() {
   list.replaceChildren(...items);
 }
 
+/** Where the memory in use started, in words. */
+function memoryOrigin(memory) {
+  const from = memory.origin
+    ? `started from the population (revision ${memory.origin.population}, `
+      + `${memory.origin.operators} operator${memory.origin.operators === 1 ? "" : "s"})`
+    : "started empty";
+  return `${memory.units} units, ${from}`;
+}
+
+/** Start the operator's memory for the mounted tool again: from the population or empty. */
+async function resetMemory(to) {
+  const s = state.last;
+  if (!s) return;
+  if (!s.controller) { // the memory in the state is the one in control's
+    showError("take control first: the memory shown is the operator's in control");
+    return;
+  }
+  const words = to === "population" ? "start again from the population's" : "forget";
+  if (!window.confirm(`${words} your memory for ${s.tool}?`)) return;
+  const path = `/api/preferences/${encodeURIComponent(s.operator)}/${encodeURIComponent(s.tool)}/reset`;
+  const answer = await api("POST", path, { to });
+  if (answer.ok) notice(`memory for ${s.tool}: ${to === "population" ? "from the population" : "empty"}`);
+  else showError(`could not reset the memory: ${failure(answer)}`);
+}
+
 const STOP_ASKED_MS = 2000; // a stop within this of the page asking for one was asked for
 const DISPLAY_PERIOD_MS = 250; // the bar's figures and the plots: 4 times a second
 
@@ -348,6 +373,7 @@ function showFigures(s) {
   show("st-learned", `${s.zoom.commanded.toFixed(3)} m (${s.zoom.learned_offset >= 0 ? "+" : ""}`
     + `${s.zoom.learned_offset.toFixed(3)})`);
   show("st-units", String(s.memory.units));
+  show("memory-origin", memoryOrigin(s.memory));
   if (s.viewpoint) {
     const [az, el] = s.viewpoint.commanded, [laz, lel] = s.viewpoint.learned;
     show("st-view", `${az.toFixed(1)}° / ${el.toFixed(1)}° (learned ${laz.toFixed(1)}° / `
@@ -471,6 +497,8 @@ $("estop-reset").addEventListener("click", async () => {
   else showError(`e-stop not reset: ${failure(answer)}`);
 });
 $("take-control").addEventListener("click", () => sendMessage({ type: "take_control" }));
+$("memory-reset-population").addEventListener("click", () => resetMemory("population"));
+$("memory-reset-empty").addEventListener("click", () => resetMemory("empty"));
 $("release-control").addEventListener("click", () => {
   state.stopAskedAt = performance.now();
   sendMessage({ type: "release_control" });

@@ -116,6 +116,13 @@ class FloorRobotState(RobotState):
     camera_direction: Vector3  # optical axis, unit, world
 
 
+class MemoryOrigin(Message):
+    """Where a memory started: a copy of the tool's population memory."""
+
+    population: int  # the population memory's revision
+    operators: int  # how many operators' memories it was fitted to
+
+
 class MemoryState(Message):
     """The memory in use (the operator's, for the mounted tool)."""
 
@@ -123,6 +130,7 @@ class MemoryState(Message):
     revision: int
     max_units: int  # LCP_MAX_MEMORY_UNITS: at this size the network grows no more
     full: bool  # units >= max_units: corrections only adjust the existing units
+    origin: MemoryOrigin | None = None  # where it started (None: empty)
 
 
 class LinkState(Message):
@@ -301,6 +309,13 @@ class OperatorInfo(Message):
 
     name: str
     role: Literal["operator", "admin"]
+    in_population: bool = True  # their memories teach the tools' population memories
+
+
+class OperatorUpdate(Message):
+    """``PATCH /api/operators/{name}`` (admin): what changes."""
+
+    in_population: bool
 
 
 class LoginStatus(Message):
@@ -350,6 +365,41 @@ class MemoryDocument(Message):
     parameters: dict[str, Any]  # the zoom network's hyper-parameters
     network: dict[str, Any]  # PreferenceNetworks.to_state(): validated by its from_state
     exported_at: datetime | None = None
+    origin: MemoryOrigin | None = None  # where it started (None: empty)
+
+
+POPULATION_FORMAT: Literal["learning-camera/population"] = "learning-camera/population"
+
+
+class PopulationSummary(Message):
+    """One tool's newest population memory."""
+
+    tool: str
+    revision: int
+    operators: int  # memories it was fitted to
+    units: int  # of the zoom network
+    built_at: datetime
+
+
+class PopulationDocument(Message):
+    """An exported population memory: the networks a new operator's memory starts from."""
+
+    format: Literal["learning-camera/population"] = POPULATION_FORMAT
+    version: Literal[1] = 1
+    tool: Name
+    revision: int = Field(ge=0, le=2**63 - 1)
+    operators: int = Field(ge=0, le=2**31 - 1)
+    units: int = Field(ge=0, le=2**63 - 1)
+    parameters: dict[str, Any]  # the zoom network's hyper-parameters
+    network: dict[str, Any]  # PreferenceNetworks.to_state(), as a memory's
+    built_at: datetime | None = None
+    exported_at: datetime | None = None
+
+
+class MemoryReset(Message):
+    """``POST /api/preferences/{operator}/{tool}/reset``: start the memory again."""
+
+    to: Literal["empty", "population"]
 
 
 class CorrectionItem(Message):

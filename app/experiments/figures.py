@@ -101,3 +101,26 @@ def plot_learning_curves(curves: Mapping[str, Sequence[SessionFigures]], path: P
     figure.savefig(path)
     plt.close(figure)
     return path
+
+
+def plot_warm_start(curves: Mapping[str, Sequence[float]], first_targets: Mapping[str, float], path: Path) -> Path:
+    """A new operator's interventions per session in each warm-start condition (mean over
+    held-out operators and seeds), with the targets drawn as dotted lines."""
+    figure, panel = plt.subplots(figsize=(7.0, 4.4), dpi=110)
+    for i, (name, values) in enumerate(curves.items()):
+        sessions = np.arange(1, len(values) + 1)
+        style = "--" if name == "no learning" else "-"
+        panel.plot(sessions, values, style, marker="o", ms=3, color=f"C{i}", label=name)
+    for label, value in first_targets.items():
+        panel.axhline(value, color="0.5", lw=0.8, ls=":")
+        panel.annotate(label, (10, value), fontsize="x-small", color="0.35", ha="right", va="bottom")
+    panel.set_xlabel("session of the new operator")
+    panel.set_ylabel("interventions per session")
+    panel.set_title("A new operator: empty memory, population prior, no learning", fontsize="medium")
+    panel.grid(alpha=0.3)
+    panel.set_ylim(bottom=0)
+    panel.legend(fontsize="small", frameon=False)
+    figure.tight_layout()
+    figure.savefig(path)
+    plt.close(figure)
+    return path

@@ -12,6 +12,10 @@ count zoom and viewpoint episodes together (the viewpoint's also apart). Each vi
 correction phase over a lag model of the camera distance
 (:mod:`app.experiments.zoom_plant`), not the whole two-robot controller: see
 ``docs/experiments.md`` for why and how close it is.
+
+With ``--warm-start`` it runs the leave-one-out protocol of
+:mod:`app.experiments.warm_start_study` instead (a new operator from an empty memory,
+from the others' population prior, and without learning), over ``--seeds``.
 """
 
 from __future__ import annotations
@@ -157,6 +161,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the operators also want a viewpoint per place (zoom and viewpoint "
         "interventions counted together)",
     )
+    parser.add_argument(
+        "--warm-start",
+        action="store_true",
+        help="leave-one-out: each operator in turn is new and starts from an empty memory, "
+        "the others' population prior, or no learning",
+    )
+    parser.add_argument(
+        "--seeds", default="0,1,2", help="seeds of the --warm-start protocol, comma separated"
+    )
 
 
 def _config(args: argparse.Namespace) -> StudyConfig:
@@ -172,9 +185,23 @@ def _config(args: argparse.Namespace) -> StudyConfig:
     )
 
 
+def _seeds(text: str) -> list[int]:
+    try:
+        seeds = [int(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise SystemExit(f"--seeds takes integers separated by commas, got {text!r}") from None
+    if not seeds or any(seed < 0 for seed in seeds):
+        raise SystemExit("--seeds needs at least one seed, each >= 0")
+    return seeds
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the study; print the table (or with ``--json`` the table as JSON)."""
     config = _config(args)
+    if args.warm_start:
+        from app.experiments.warm_start_report import run_warm_start_command
+
+        return run_warm_start_command(config, _seeds(args.seeds), args.results, as_json=args.json)
     total = config.operators * config.sessions * config.visits * len(learner_factories(config.presets))
     with progress_bar() as progress:
         task = progress.add_task("visits, all learners", total=total)

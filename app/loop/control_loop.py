@@ -17,7 +17,7 @@ import time
 from collections.abc import Callable
 from concurrent.futures import Future
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -28,6 +28,7 @@ from app.loop.safety import Decision, InputSample, SafetySupervisor
 from app.scheduling.realtime import take_realtime_priority
 
 log = logging.getLogger(__name__)
+T = TypeVar("T")
 COMPUTE_HISTORY = 10_000  # ticks kept for the loop's timing figures
 VISIBLE_WINDOW_S = 60.0  # [s] the window of the visible share in the state
 
@@ -194,18 +195,48 @@ class ControlLoop:
         """The robots' latest link figures, shown from the next snapshot on."""
         self.links = links
 
-    def reset_estop(self, by: str | None = None) -> bool:
-        """Release the e-stop latch (motion still needs the deadman re-pressed); False if
-        none. ``by`` is the operator who reset it. A robot's refused-command fault is
-        cleared with it (a lost link clears only by a new session of its own)."""
-        controller = self.camera.controller
-        for driver in (controller.fr_driver, controller.gr_driver):
-            driver.clear_fault()
-        return self.supervisor.reset_estop(by)
+    def reset_estop(self, by: str | None = None) -> Future[bool]:
+        """Release the e-stop latch (motion still needs the deadman re-pressed): a Future
+        of whether one was latched. ``by`` is the operator who reset it. A robot's refused-command fault is
+        cleared with it (a lost link clears only by a new session of its own).
 
-    def call(self, function: Callable[[], Any], timeout: float = 2.0) -> Any:
+        Runs between two ticks, as a tool change does: a reset taken in the middle of one
+        would show in its snapshot as reset (``estop_reset_by``) beside the decision of
+        the e-stop it released, and the web side would read that state as confirming
+        the next e-stop.
+        """
+
+        def release() -> bool:
+            controller = self.camera.controller
+            for driver in (controller.fr_driver, controller.gr_driver):
+                driver.clear_fault()
+            return self.supervisor.reset_estop(by)
+
+        return self.between_ticks(release)
+
+    def between_ticks(self, function: Callable[[], T]) -> Future[T]:
+        """Run ``function`` in the loop thread between two ticks, without waiting for it:
+        a Future of its result (at once when no thread runs the loop).
+
+        Raises:
+            RuntimeError: 64 requests already wait for the next tick.
+        """
+        future: Future[T] = Future()
+        if self._thread is None or not self._thread.is_alive():
+            try:
+                future.set_result(function())
+            except Exception as error:
+                future.set_exception(error)
+            return future
+        try:
+            self._requests.put_nowait((function, future))
+        except queue.Full:
+            raise RuntimeError("the control loop has 64 requests waiting for its next tick") from None
+        return future
+
+    def call(self, function: Callable[[], T], timeout: float = 2.0) -> T:
         """Run ``function`` in the loop thread between ticks and return its result."""
-        future: Future = Future()
+        future: Future[T] = Future()
         if self._thread is None or not self._thread.is_alive():
             future.set_result(function())
             return future.result()

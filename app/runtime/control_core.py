@@ -207,7 +207,9 @@ def build_control_core(
     """
     params = {**preset_parameters(settings.mran_preset), **settings.mran_params}
     memory = JournaledMemory(3, params, max_units=settings.max_memory_units)
-    writer = MemoryWriter(repository, memory, settings.mran_preset)
+    writer = MemoryWriter(
+        repository, memory, settings.mran_preset, warm_start=settings.warm_start == "population"
+    )
     for record in repository.memories():
         if record.state:  # a forgotten memory has no network
             try:
@@ -220,7 +222,7 @@ def build_control_core(
                     record.revision,
                     error,
                 )
-        writer.loaded(record.operator, record.tool, record.revision)
+        writer.loaded(record.operator, record.tool, record.revision, record.origin)
 
     period = 1.0 / settings.control_rate_hz  # [s]
     fr, gr = make_drivers(settings, cell, period, resume)

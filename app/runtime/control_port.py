@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Generic, Literal, NamedTuple, Protocol, TypeVar
+from typing import Any, Generic, Literal, NamedTuple, Protocol, TypeVar
 
 from app.loop.control_loop import LoopSnapshot
 from app.loop.loop_timing import LoopTimingFigures
@@ -134,6 +134,7 @@ class MemoryFacts(NamedTuple):
     revision: int  # grows with every change in the core
     committed_revision: int  # the latest one in the database
     full: bool = False  # a network has reached its unit bound (it grows no more)
+    origin: dict[str, Any] | None = None  # {"population": revision, "operators": N}; None: empty
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,12 @@ A request fails only where the database does: the corrections stay pending and a
 again (every :data:`RETRY_INTERVAL`), and :meth:`MemoryWriter.committed_revision`, what
 the state reports as ``memory.revision``, names only revisions that are in the database.
 A reload (an operator takes control, a tool is mounted, an import or a forget) reads the
-stored memory and moves the live network onto it the same way.
+stored memory and moves the live network onto it the same way. With ``warm_start`` set, a
+reload of a key that has never had a memory (none stored, none trained here) first
+stores a copy of the tool's population memory as the key's revision 1
+(:meth:`~app.store.repository.Repository.warm_start_memory`, which writes nothing if
+another cell stored the key first), so that a new operator starts from what the others
+taught; its corrections are then committed onto it as onto any stored memory.
 
 Moves onto a newer network are prepared here (read, decode, replay) and swapped in by
 ``run_between_ticks`` (the loop's :meth:`~app.loop.control_loop.ControlLoop.call`, a dict
@@ -79,6 +84,7 @@ class _KeyState:
     live_behind: bool = False  # the live network could not be moved onto the base yet
     reload_failed: bool = False  # the last reload failed: it is tried again
     pending: list[CorrectionRecord] = field(default_factory=list)  # not committed yet
+    origin: dict[str, Any] | None = None  # where the base started (shown once it is live)
 
 
 def _network(record: MemoryRecord | None) -> PreferenceNetworks | None:
@@ -103,15 +109,23 @@ class MemoryWriter:
     """Commits what the control loop hands over, and reloads, in its own thread."""
 
     def __init__(
-        self, repository: Repository, memory: JournaledMemory, preset: str, queue_size: int = 1024
+        self,
+        repository: Repository,
+        memory: JournaledMemory,
+        preset: str,
+        queue_size: int = 1024,
+        *,
+        warm_start: bool = False,
     ) -> None:
         self.repository = repository
+        self.warm_start = warm_start  # a key never stored starts from the population
         self.memory = memory
         self.preset = preset
         self.requests: queue.Queue[CommitRequest | ReloadRequest] = queue.Queue(maxsize=queue_size)
         self.run_between_ticks: Callable[[Callable[[], Any]], Any] = lambda change: change()
         self._keys: dict[Key, _KeyState] = {}  # the writer thread's alone (after start)
         self._committed: dict[Key, int] = {}
+        self._origins: dict[Key, dict[str, Any] | None] = {}  # where each stored memory started
         self._lock = threading.Lock()
         self._overflow: list[ReloadRequest] = []  # reloads that found the queue full
         self._stop = threading.Event()
@@ -129,16 +143,18 @@ class MemoryWriter:
         with self._lock:
             return self._committed.get((operator, tool), 0)
 
-    def facts(self, operator: str, tool: str) -> tuple[int, int, int, bool]:
-        """The live memory's unit count, its revision, the committed revision and whether
-        it is full, read together: a reload installs a network and reports its revision
-        in one step, so a state never shows one without the other."""
+    def facts(self, operator: str, tool: str) -> tuple[int, int, int, bool, dict[str, Any] | None]:
+        """The live memory's unit count, its revision, the committed revision, whether
+        it is full and where it started (None: empty), read together: a reload installs
+        a network and reports its revision in one step, so a state never shows one
+        without the other."""
         with self._lock:
             return (
                 self.memory.n_units(operator, tool),
                 self.memory.revision(operator, tool),
                 self._committed.get((operator, tool), 0),
                 self.memory.is_full(operator, tool),
+                self._origins.get((operator, tool)),
             )
 
     def set_committed(self, operator: str, tool: str, revision: int) -> None:
@@ -146,12 +162,13 @@ class MemoryWriter:
         with self._lock:
             self._committed[(operator, tool)] = revision
 
-    def loaded(self, operator: str, tool: str, revision: int) -> None:
+    def loaded(self, operator: str, tool: str, revision: int, origin: dict[str, Any] | None = None) -> None:
         """Before :meth:`start`: the live memory holds the stored ``revision`` of the key
-        (loaded at start-up)."""
+        (loaded at start-up), which started from ``origin``."""
         self._keys[(operator, tool)] = _KeyState(
-            revision=revision, included=self.memory.revision(operator, tool)
+            revision=revision, included=self.memory.revision(operator, tool), origin=origin
         )
+        self._origins[(operator, tool)] = origin
         self.set_committed(operator, tool, revision)
 
     def request_reload(self, operator: str, tool: str) -> Future:
@@ -236,6 +253,7 @@ class MemoryWriter:
                 else:
                     record = self.repository.memory(operator, tool)
                     stored, base = (record.revision if record else 0), _network(record)
+                    state.origin = record.origin if record is not None else None
                 merged = merged or stored != state.revision
                 state.base_known = False  # the base changes below: read it again if this fails
                 if base is None:
@@ -281,7 +299,9 @@ class MemoryWriter:
             state.pending = []
             if not merged:  # the live memory holds these corrections already
                 self.memory.drop_journal(operator, tool, state.included)
-                self.set_committed(operator, tool, revision)
+                with self._lock:
+                    self._committed[key] = revision
+                    self._origins[key] = state.origin
                 return
             # Merged: the revision is reported with the merged network's install (or by the
             # reload after it), never before the live memory holds it.
@@ -319,16 +339,27 @@ class MemoryWriter:
         try:
             if state.pending:
                 self._commit(key)  # may merge, and move the live memory itself
+            if (
+                self.warm_start
+                and state.revision == 0
+                and not state.pending
+                and self.memory.revision(*key) == 0
+                and self.repository.warm_start_memory(*key) is not None
+            ):
+                log.info("the memory of %s for %s starts from the population's", *key)
             stored = self.repository.memory_revision(*key)
             if stored != state.revision or (state.live_behind and not state.base_known):
                 record = self.repository.memory(*key)
+                state.origin = record.origin if record is not None else None
                 state.revision = record.revision if record is not None else 0
                 state.base, state.base_known = _network(record), True
                 state.live_behind = True
             if state.live_behind:
                 self._move_live(key)  # and reports the revision committed with it
             else:
-                self.set_committed(*key, state.revision)
+                with self._lock:
+                    self._committed[key] = state.revision
+                    self._origins[key] = state.origin
         except Exception as error:
             log.warning(
                 "could not load the memory of %s for %s (tried again in %.0f s): %s",
@@ -357,6 +388,7 @@ class MemoryWriter:
             with self._lock:
                 self.memory.install(*key, net, through)
                 self._committed[key] = state.revision
+                self._origins[key] = state.origin
 
         self.run_between_ticks(install)
         state.live_behind = False

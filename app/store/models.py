@@ -7,7 +7,11 @@
 - ``tools``: the cell's tools, mirrored from ``robots/cell.toml``;
 - ``memories``: one M-RAN state per operator × tool, with its parameters and a revision
   that grows with every committed change;
-- ``corrections``: an append-only log of the operator's zoom corrections.
+- ``corrections``: an append-only log of the operator's zoom corrections;
+- ``population_memories`` (since 0005): per tool, the networks fitted to every
+  contributing operator's memory (a new operator's warm start), one row per revision;
+  ``operators.in_population`` says who contributes, ``memories.origin`` where a memory
+  started from.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ from datetime import datetime
 
 from sqlalchemy import (
     JSON,
+    Boolean,
     DateTime,
     Float,
     ForeignKey,
@@ -24,6 +29,7 @@ from sqlalchemy import (
     UniqueConstraint,
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
+from sqlalchemy.sql.expression import true as sa_true
 
 
 class Base(DeclarativeBase):
@@ -39,6 +45,8 @@ class Operator(Base):
     password_hash: Mapped[str] = mapped_column(String(256))
     role: Mapped[str] = mapped_column(String(16), default="operator")  # operator | admin
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+    # whether this operator's memories teach the population (since 0005)
+    in_population: Mapped[bool] = mapped_column(Boolean, default=True, server_default=sa_true())
 
 
 class LoginSession(Base):
@@ -86,6 +94,8 @@ class Memory(Base):
     parameters: Mapped[dict] = mapped_column(JSON)
     state: Mapped[dict] = mapped_column(JSON)  # MRAN.to_state()
     updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+    # where it started: {"population": revision, "operators": N}; null: empty (since 0005)
+    origin: Mapped[dict | None] = mapped_column(JSON, nullable=True)
 
 
 class Correction(Base):
@@ -105,3 +115,21 @@ class Correction(Base):
     azimuth_error: Mapped[float | None] = mapped_column(Float, nullable=True)
     elevation_error: Mapped[float | None] = mapped_column(Float, nullable=True)
     memory_revision: Mapped[int] = mapped_column(Integer)  # the memory's revision after it
+
+
+class PopulationMemory(Base):
+    """One revision of a tool's population networks (since 0005)."""
+
+    __tablename__ = "population_memories"
+    __table_args__ = (UniqueConstraint("tool_id", "revision", name="uq_population_tool_revision"),)
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    tool_id: Mapped[int] = mapped_column(ForeignKey("tools.id", ondelete="CASCADE"))
+    revision: Mapped[int] = mapped_column(Integer)
+    operators: Mapped[int] = mapped_column(Integer)  # memories that contributed
+    units: Mapped[int] = mapped_column(Integer)
+    preset: Mapped[str | None] = mapped_column(String(32), nullable=True)
+    parameters: Mapped[dict] = mapped_column(JSON)
+    state: Mapped[dict] = mapped_column(JSON)  # PreferenceNetworks.to_state()
+    # [[operator, memory revision], ...] it was built from ([]: imported)
+    sources: Mapped[list] = mapped_column(JSON)
+    built_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))

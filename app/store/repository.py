@@ -20,7 +20,7 @@ from sqlalchemy import CursorResult, Engine, delete, func, select, update
 from sqlalchemy.exc import IntegrityError
 
 from app.store.database import session_factory
-from app.store.models import Correction, LoginLink, LoginSession, Memory, Operator, Tool
+from app.store.models import Correction, LoginLink, LoginSession, Memory, Operator, PopulationMemory, Tool
 from app.store.token_digest import token_digest
 
 
@@ -48,6 +48,7 @@ class OperatorRecord:
     name: str
     role: str
     created_at: datetime
+    in_population: bool = True  # their memories teach the population
 
 
 @dataclass(frozen=True)
@@ -62,6 +63,27 @@ class MemoryRecord:
     state: dict[str, Any]
     preset: str | None
     updated_at: datetime
+    origin: dict[str, Any] | None = None  # {"population": revision, "operators": N}; None: empty
+
+
+@dataclass(frozen=True)
+class PopulationRecord:
+    """One revision of a tool's population memory."""
+
+    tool: str
+    revision: int
+    operators: int  # memories that contributed
+    units: int
+    parameters: dict[str, Any]
+    state: dict[str, Any]
+    preset: str | None
+    sources: list[tuple[str, int]]  # (operator, memory revision) it was built from
+    built_at: datetime
+
+    @property
+    def origin(self) -> dict[str, Any]:
+        """What a memory that starts from this one records as its origin."""
+        return {"population": self.revision, "operators": self.operators}
 
 
 @dataclass(frozen=True)
@@ -96,7 +118,7 @@ def _aware(moment: datetime) -> datetime:
 
 
 def _operator(record: Operator) -> OperatorRecord:
-    return OperatorRecord(record.id, record.name, record.role, record.created_at)
+    return OperatorRecord(record.id, record.name, record.role, record.created_at, record.in_population)
 
 
 class Repository:
@@ -274,9 +296,11 @@ class Repository:
         corrections: Sequence[CorrectionRecord] = (),
         *,
         expected_revision: int = 0,
+        set_origin: bool = False,
     ) -> None:
         """Store a memory and append corrections, in one transaction, if the stored memory is
-        still at ``expected_revision`` (0: none is stored yet).
+        still at ``expected_revision`` (0: none is stored yet). The stored origin is kept
+        (a commit trains the memory it started from) unless ``set_origin`` or the row is new.
 
         Raises:
             MemoryConflictError: the stored revision is another (nothing is written).
@@ -294,6 +318,8 @@ class Repository:
                 "preset": record.preset,
                 "updated_at": record.updated_at,
             }
+            if set_origin:
+                values["origin"] = record.origin
             written = cast(
                 CursorResult,
                 session.execute(
@@ -316,6 +342,7 @@ class Repository:
                 if stored is not None or expected_revision != 0:
                     session.rollback()
                     raise MemoryConflictError(record.operator, record.tool, expected_revision, stored or 0)
+                values["origin"] = record.origin
                 session.add(Memory(operator_id=operator_id, tool_id=tool_id, **values))
                 try:
                     session.flush()  # a cell that inserted the same key first wins
@@ -352,18 +379,22 @@ class Repository:
         units: int,
         parameters: dict[str, Any],
         preset: str | None,
+        origin: dict[str, Any] | None = None,
     ) -> MemoryRecord:
         """Store ``state`` as the next revision of the memory, whatever the stored one is (an
-        import; ``state`` ``{}`` forgets): compare-and-swap, retried while other cells write.
+        import; ``state`` ``{}`` forgets), with ``origin`` as where it started from:
+        compare-and-swap, retried while other cells write.
 
         Raises:
             StoreError: an unknown operator or tool, or the memory changed on every try.
         """
         for _ in range(REPLACE_ATTEMPTS):
             expected = self.memory_revision(operator, tool)
-            record = MemoryRecord(operator, tool, expected + 1, units, parameters, state, preset, _now())
+            record = MemoryRecord(
+                operator, tool, expected + 1, units, parameters, state, preset, _now(), origin
+            )
             try:
-                self.save_memory(record, expected_revision=expected)
+                self.save_memory(record, expected_revision=expected, set_origin=True)
             except MemoryConflictError:
                 continue
             return record
@@ -420,7 +451,9 @@ class Repository:
             if tool is not None:
                 query = query.where(Tool.name == tool)
             return [
-                MemoryRecord(o, t, m.revision, m.units, m.parameters, m.state, m.preset, m.updated_at)
+                MemoryRecord(
+                    o, t, m.revision, m.units, m.parameters, m.state, m.preset, m.updated_at, m.origin
+                )
                 for m, o, t in session.execute(query)
             ]
 
@@ -454,3 +487,144 @@ class Repository:
                 for c, o, t in rows
             ]
             return session.scalar(count) or 0, page
+
+    def correction_sites(
+        self, operator: str, tool: str, limit: int = 500
+    ) -> list[tuple[float, float, float]]:
+        """Where [m] ``operator`` corrected with ``tool``: the newest ``limit`` places."""
+        with self._session() as session:
+            operator_id, tool_id = self._ids(session, operator, tool)
+            rows = session.execute(
+                select(Correction.x, Correction.y, Correction.z)
+                .where(Correction.operator_id == operator_id, Correction.tool_id == tool_id)
+                .order_by(Correction.id.desc())
+                .limit(limit)
+            )
+            return [(x, y, z) for x, y, z in rows]
+
+    # -- population memories --------------------------------------------------------------
+    def set_in_population(self, name: str, included: bool) -> bool:
+        """Whether ``name``'s memories teach the population; False for an unknown name."""
+        with self._session() as session:
+            written = cast(
+                CursorResult,
+                session.execute(update(Operator).where(Operator.name == name).values(in_population=included)),
+            ).rowcount
+            session.commit()
+            return written == 1
+
+    def population_sources(self, tool: str) -> list[tuple[str, int]]:
+        """``(operator, revision)`` of every memory of ``tool`` that teaches the population:
+        stored with a network, of an operator in the population (by name)."""
+        with self._session() as session:
+            query = (
+                select(Operator.name, Memory.revision)
+                .join(Operator, Operator.id == Memory.operator_id)
+                .join(Tool, Tool.id == Memory.tool_id)
+                .where(Tool.name == tool, Operator.in_population.is_(True), Memory.units > 0)
+                .order_by(Operator.name)
+            )
+            return [(name, revision) for name, revision in session.execute(query)]
+
+    def population(self, tool: str, revision: int | None = None) -> PopulationRecord | None:
+        """The population memory of ``tool``: its newest revision, or ``revision``."""
+        with self._session() as session:
+            query = (
+                select(PopulationMemory)
+                .join(Tool, Tool.id == PopulationMemory.tool_id)
+                .where(Tool.name == tool)
+                .order_by(PopulationMemory.revision.desc())
+                .limit(1)
+            )
+            if revision is not None:
+                query = query.where(PopulationMemory.revision == revision)
+            row = session.scalar(query)
+            if row is None:
+                return None
+            return PopulationRecord(
+                tool,
+                row.revision,
+                row.operators,
+                row.units,
+                row.parameters,
+                row.state,
+                row.preset,
+                [(str(name), int(rev)) for name, rev in row.sources],
+                _aware(row.built_at),
+            )
+
+    def save_population(self, record: PopulationRecord, *, keep: int = 20) -> bool:
+        """Store ``record`` as the tool's newest population revision; False (nothing written)
+        if that revision exists already (another service built it first). Revisions older
+        than the newest ``keep`` are dropped, except those a memory started from.
+
+        Raises:
+            StoreError: an unknown tool.
+        """
+        with self._session() as session:
+            tool_id = session.scalar(select(Tool.id).where(Tool.name == record.tool))
+            if tool_id is None:
+                raise StoreError(f"unknown tool {record.tool!r}")
+            session.add(
+                PopulationMemory(
+                    tool_id=tool_id,
+                    revision=record.revision,
+                    operators=record.operators,
+                    units=record.units,
+                    preset=record.preset,
+                    parameters=record.parameters,
+                    state=record.state,
+                    sources=[list(source) for source in record.sources],
+                    built_at=record.built_at,
+                )
+            )
+            try:
+                session.flush()
+            except IntegrityError:
+                session.rollback()
+                return False
+            origins = session.scalars(
+                select(Memory.origin).where(Memory.tool_id == tool_id, Memory.origin.is_not(None))
+            )
+            used = {o.get("population") for o in origins if isinstance(o, dict)}
+            stale = session.scalars(
+                select(PopulationMemory.revision).where(
+                    PopulationMemory.tool_id == tool_id, PopulationMemory.revision <= record.revision - keep
+                )
+            )
+            dropped = [revision for revision in stale if revision not in used]
+            if dropped:
+                session.execute(
+                    delete(PopulationMemory).where(
+                        PopulationMemory.tool_id == tool_id, PopulationMemory.revision.in_(dropped)
+                    )
+                )
+            session.commit()
+            return True
+
+    def warm_start_memory(self, operator: str, tool: str) -> MemoryRecord | None:
+        """Start ``operator``'s memory for ``tool`` as a copy of the tool's newest population
+        memory (its revision 1, with the population as its origin), if no memory of the key
+        was ever stored (a forgotten one stays empty) and the population has a network;
+        None otherwise (nothing is written)."""
+        if self.memory_revision(operator, tool) != 0:
+            return None
+        population = self.population(tool)
+        if population is None or population.units == 0:
+            return None
+        record = MemoryRecord(
+            operator,
+            tool,
+            1,
+            population.units,
+            population.parameters,
+            population.state,
+            population.preset,
+            _now(),
+            population.origin,
+        )
+        try:
+            self.save_memory(record, expected_revision=0)
+        except MemoryConflictError:  # a first correction or another cell came first
+            return None
+        return record

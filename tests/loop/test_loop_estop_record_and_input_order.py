@@ -41,7 +41,7 @@ def test_the_snapshot_names_them(cell):
     loop.estop("stop", by="bob")
     loop._tick()
     assert (loop.snapshot.estop_by, loop.snapshot.estop_reset_by) == ("bob", None)
-    loop.reset_estop(by="ada")
+    assert loop.reset_estop(by="ada").result() is True
     loop._tick()
     assert (loop.snapshot.estop_by, loop.snapshot.estop_reset_by) == ("bob", "ada")
 

@@ -23,7 +23,7 @@ def test_upgrade_from_empty_to_head_matches_the_models(url):
         if engine.dialect.name == "sqlite":
             assert connection.execute(sa.text("PRAGMA journal_mode")).scalar() == "wal"
     engine.dispose()
-    assert version == "0004_viewpoint"
+    assert version == "0005_population"
 
 
 def test_down_to_nothing_and_up_again(url):

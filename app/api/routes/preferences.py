@@ -6,7 +6,8 @@ hyper-parameters within their bounds, at most ``LCP_MAX_MEMORY_UNITS`` units) be
 anything changes, then stored in one transaction as the memory's next revision (by
 compare-and-swap: another cell's write in between is never overwritten unseen), and only
 then replaces the memory in use: a bad document changes nothing and the answer says what
-is wrong. A forget is a next revision too, with no network, so that revisions only grow.
+is wrong. A forget is a next revision too, with no network, so that revisions only grow. A reset
+starts a memory again: empty (a forget), or as a copy of the tool's population memory.
 
 Documents of version 1 (the zoom network alone, as exported before the viewpoint) import
 as zoom-only memories; a memory with viewpoint networks exports as version 2.
@@ -15,18 +16,14 @@ as zoom-only memories; a memory with viewpoint networks exports as version 2.
 from __future__ import annotations
 
 import logging
-import math
-from collections.abc import Iterable
 from datetime import UTC, datetime
-from typing import Any
 
 from fastapi import APIRouter, HTTPException, Response
 
 from app.api.deps import CurrentOperator, ServiceDep
-from app.api.messages import MemoryDocument, PreferenceSummary
-from app.learning import MRANError
-from app.learning.preference_memory import GLOBAL_EKF_MAX_UNITS, unit_bound
-from app.learning.preference_networks import DOCUMENT_FORMAT, PreferenceNetworks
+from app.api.messages import MemoryDocument, MemoryOrigin, MemoryReset, PreferenceSummary
+from app.api.network_documents import validated_networks
+from app.learning.preference_networks import DOCUMENT_FORMAT
 from app.runtime.control_port import ReloadMemory
 from app.store.repository import OperatorRecord, StoreError
 
@@ -42,22 +39,6 @@ def _check_access(service, caller: OperatorRecord, operator: str, tool: str) -> 
         raise HTTPException(403, "an operator may only use their own memories")
     if service.repository.operator(operator) is None:
         raise HTTPException(404, f"unknown operator {operator!r}")
-
-
-def _first_non_finite(value: Any, where: str = "network") -> str | None:
-    if isinstance(value, float) and not math.isfinite(value):
-        return where
-    if isinstance(value, dict):
-        items: Iterable[tuple[object, object]] = value.items()
-    elif isinstance(value, list):
-        items = enumerate(value)
-    else:
-        return None
-    for key, item in items:
-        found = _first_non_finite(item, f"{where}.{key}")
-        if found:
-            return found
-    return None
 
 
 def _use_now(service, operator: str, tool: str) -> None:
@@ -103,6 +84,7 @@ def read_preference(operator: str, tool: str, caller: CurrentOperator, service: 
         parameters=record.parameters,
         network=record.state,
         exported_at=datetime.now(UTC),
+        origin=MemoryOrigin(**record.origin) if record.origin else None,
     )
 
 
@@ -116,29 +98,11 @@ def update_preference(
         raise HTTPException(
             422, f"the document is for {document.operator}/{document.tool}, not {operator}/{tool}"
         )
-    bad = _first_non_finite(document.network) or _first_non_finite(document.parameters, "parameters")
-    if bad:
-        raise HTTPException(422, f"{bad} is not a finite number")
     if document.version == 1 and document.network.get("format") == DOCUMENT_FORMAT:
         raise HTTPException(
             422, "a version 1 document holds the zoom network's state only; viewpoint networks need version 2"
         )
-    try:
-        network = PreferenceNetworks.from_state(document.network)
-    except MRANError as error:
-        raise HTTPException(422, f"invalid network: {error}") from None
-    if network.n_inputs != 3:
-        raise HTTPException(422, f"the network takes {network.n_inputs} inputs; memories take 3")
-    for net in network.all_networks():
-        most = unit_bound(net, service.settings.max_memory_units)
-        if most is not None and net.n_units > most:
-            raise HTTPException(
-                422,
-                f"a network has {net.n_units} units; a memory holds at "
-                f"most {most} (LCP_MAX_MEMORY_UNITS; {GLOBAL_EKF_MAX_UNITS} "
-                "with the global EKF)",
-            )
-        net.max_units = most  # as the memory will hold it: it never grows past the cap
+    network = validated_networks(document.network, document.parameters, service.settings.max_memory_units)
     state = network.to_state()
     try:  # the next revision, whatever another cell wrote meanwhile (compare-and-swap)
         record = service.repository.replace_memory(
@@ -148,6 +112,7 @@ def update_preference(
             units=network.n_units,
             parameters=network.zoom.params(),
             preset="import",
+            origin=document.origin.model_dump() if document.origin else None,
         )
     except StoreError as error:
         raise HTTPException(409, str(error)) from None
@@ -171,3 +136,42 @@ def delete_preference(operator: str, tool: str, caller: CurrentOperator, service
         raise HTTPException(409, str(error)) from None
     _use_now(service, operator, tool)
     return Response(status_code=204)
+
+
+@router.post("/{operator}/{tool}/reset", response_model=PreferenceSummary)
+def reset_preference(
+    operator: str, tool: str, body: MemoryReset, caller: CurrentOperator, service: ServiceDep
+) -> PreferenceSummary:
+    """Start a memory again, as its next revision: empty, or as a copy of the tool's
+    current population memory (404 if the tool has none with a network yet)."""
+    _check_access(service, caller, operator, tool)
+    try:
+        if body.to == "empty":
+            record = service.repository.forget_memory(operator, tool)
+            if record is None:  # never stored: empty already
+                return PreferenceSummary(
+                    operator=operator, tool=tool, units=0, revision=0, updated_at=datetime.now(UTC)
+                )
+        else:
+            population = service.repository.population(tool)
+            if population is None or population.units == 0:
+                raise HTTPException(404, f"there is no population memory for {tool} yet")
+            record = service.repository.replace_memory(
+                operator,
+                tool,
+                state=population.state,
+                units=population.units,
+                parameters=population.parameters,
+                preset=population.preset,
+                origin=population.origin,
+            )
+    except StoreError as error:
+        raise HTTPException(409, str(error)) from None
+    _use_now(service, operator, tool)
+    return PreferenceSummary(
+        operator=operator,
+        tool=tool,
+        units=record.units,
+        revision=record.revision,
+        updated_at=record.updated_at,
+    )
