@@ -14,7 +14,7 @@ const state = {
   estopHeld: false, units: null, corrections: [], lastRevision: null, lastChange: -1e9,
   lastMode: null, stopAskedAt: -1e9,
   sender: null, reconnect: null, backoff: 500, ended: false, badFrames: 0, recordingFile: null,
-  shown: {}, announced: null, plotsDirty: false, ticket: null, display: null,
+  shown: {}, announced: null, plotsDirty: false, ticket: null, display: null, memoryKey: null,
 };
 
 const zoomPlot = new TimePlot($("zoom-plot"), {
@@ -268,13 +268,17 @@ function onState(s) {
   setOnce($("take-control"), "disabled", s.controller);
   setOnce($("release-control"), "disabled", !s.controller);
   if (document.activeElement !== $("tool-select")) setOnce($("tool-select"), "value", s.tool);
-  if (state.units !== null && s.memory.units > state.units) {
+  // Another operator, tool or start of the memory (a warm start, a reset) is no learning.
+  const memoryKey = `${s.operator}/${s.tool}/${JSON.stringify(s.memory.origin ?? null)}`;
+  const sameMemory = memoryKey === state.memoryKey;
+  state.memoryKey = memoryKey;
+  if (sameMemory && state.units !== null && s.memory.units > state.units) {
     notice(`the memory added a unit (${s.memory.units} now)`);
   }
   state.units = s.memory.units;
   zoomPlot.add(s.time, [s.zoom.actual, s.zoom.commanded, s.zoom.nominal]);
   // A correction is a run of memory revisions with no pause of 1 s or more inside it.
-  if (state.lastRevision !== null && s.memory.revision > state.lastRevision) {
+  if (sameMemory && state.lastRevision !== null && s.memory.revision > state.lastRevision) {
     if (s.time - state.lastChange >= 1.0) state.corrections.push(s.time);
     state.lastChange = s.time;
   }

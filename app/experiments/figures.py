@@ -103,7 +103,9 @@ def plot_learning_curves(curves: Mapping[str, Sequence[SessionFigures]], path: P
     return path
 
 
-def plot_warm_start(curves: Mapping[str, Sequence[float]], first_targets: Mapping[str, float], path: Path) -> Path:
+def plot_warm_start(
+    curves: Mapping[str, Sequence[float]], first_targets: Mapping[str, float], path: Path
+) -> Path:
     """A new operator's interventions per session in each warm-start condition (mean over
     held-out operators and seeds), with the targets drawn as dotted lines."""
     figure, panel = plt.subplots(figsize=(7.0, 4.4), dpi=110)

@@ -53,7 +53,7 @@ def test_login_sets_an_httponly_strict_cookie_and_answers_a_token(app_client):
     assert answer.json()["role"] == "admin" and len(answer.json()["token"]) >= 40
     cookie = answer.headers["set-cookie"].lower()
     assert "lcp_session=" in cookie and "httponly" in cookie and "samesite=strict" in cookie
-    assert app_client.get("/api/me").json() == {"name": "admin", "role": "admin"}
+    assert app_client.get("/api/me").json() == {"name": "admin", "role": "admin", "in_population": True}
 
 
 def test_bearer_token_works_without_the_cookie(app_client):
@@ -123,12 +123,12 @@ def test_first_start_with_a_password_says_so_and_a_second_start_says_nothing(tmp
 def test_admin_creates_operators_and_operators_see_only_themselves(app_client):
     login(app_client)
     created = app_client.post("/api/operators", json={"name": "bob", "password": "bobs-password"})
-    assert created.status_code == 201 and created.json() == {"name": "bob", "role": "operator"}
+    assert created.status_code == 201 and created.json() == {"name": "bob", "role": "operator", "in_population": True}
     again = app_client.post("/api/operators", json={"name": "bob", "password": "another-one"})
     assert again.status_code == 409
     assert {o["name"] for o in app_client.get("/api/operators").json()} == {"admin", "bob"}
     login(app_client, "bob", "bobs-password")
-    assert app_client.get("/api/operators").json() == [{"name": "bob", "role": "operator"}]
+    assert app_client.get("/api/operators").json() == [{"name": "bob", "role": "operator", "in_population": True}]
     refused = app_client.post("/api/operators", json={"name": "eve", "password": "eves-password"})
     assert refused.status_code == 403
 
