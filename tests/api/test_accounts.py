@@ -123,12 +123,18 @@ def test_first_start_with_a_password_says_so_and_a_second_start_says_nothing(tmp
 def test_admin_creates_operators_and_operators_see_only_themselves(app_client):
     login(app_client)
     created = app_client.post("/api/operators", json={"name": "bob", "password": "bobs-password"})
-    assert created.status_code == 201 and created.json() == {"name": "bob", "role": "operator", "in_population": True}
+    assert created.status_code == 201 and created.json() == {
+        "name": "bob",
+        "role": "operator",
+        "in_population": True,
+    }
     again = app_client.post("/api/operators", json={"name": "bob", "password": "another-one"})
     assert again.status_code == 409
     assert {o["name"] for o in app_client.get("/api/operators").json()} == {"admin", "bob"}
     login(app_client, "bob", "bobs-password")
-    assert app_client.get("/api/operators").json() == [{"name": "bob", "role": "operator", "in_population": True}]
+    assert app_client.get("/api/operators").json() == [
+        {"name": "bob", "role": "operator", "in_population": True}
+    ]
     refused = app_client.post("/api/operators", json={"name": "eve", "password": "eves-password"})
     assert refused.status_code == 403
 

@@ -180,7 +180,10 @@ def test_the_scene_websocket_accepts_a_valid_session(client, carrier):
 def test_login_status_and_logout_accept_a_valid_session(client):
     token = _fresh_token(client)
     status = client.get("/api/login", headers=_cookie(token)).json()
-    assert status == {"logged_in": True, "operator": {"name": "admin", "role": "admin", "in_population": True}}
+    assert status == {
+        "logged_in": True,
+        "operator": {"name": "admin", "role": "admin", "in_population": True},
+    }
     assert client.post("/api/logout", headers=_cookie(token)).status_code == 204
     client.cookies.clear()
     _refused_http(client.get("/api/me", headers=_cookie(token)))
