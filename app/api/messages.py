@@ -119,8 +119,8 @@ class FloorRobotState(RobotState):
 class MemoryOrigin(Message):
     """Where a memory started: a copy of the tool's population memory."""
 
-    population: int  # the population memory's revision
-    operators: int  # how many operators' memories it was fitted to
+    population: int = Field(ge=0, le=2**63 - 1)  # the population memory's revision
+    operators: int = Field(ge=0, le=2**31 - 1)  # how many operators' memories it was fitted to
 
 
 class MemoryState(Message):

@@ -127,3 +127,18 @@ def test_an_admin_keeps_an_operator_out_of_the_population(client):
     assert rebuilt["revision"] == 2 and rebuilt["operators"] == 0 and rebuilt["units"] == 0
     listed = {o["name"]: o["in_population"] for o in client.get("/api/operators").json()}
     assert listed == {"admin": True, "bob": False, "carol": True}
+
+
+def test_an_imported_memory_keeps_its_origin_and_a_bad_one_is_refused(client):
+    document = memory_document("bob", TOOL, network_with_units(3))
+    for origin in (
+        {"population": 2**80, "operators": 1},
+        {"population": -1, "operators": 1},
+        {"population": 1},
+    ):
+        answer = client.put(f"/api/preferences/bob/{TOOL}", json={**document, "origin": origin})
+        assert answer.status_code == 422, origin
+    assert client.get(f"/api/preferences/bob/{TOOL}").status_code == 404, "nothing stored"
+    origin = {"population": 7, "operators": 3}
+    assert client.put(f"/api/preferences/bob/{TOOL}", json={**document, "origin": origin}).status_code == 200
+    assert client.get(f"/api/preferences/bob/{TOOL}").json()["origin"] == origin
