@@ -31,7 +31,7 @@ from app.learning.preference_networks import PreferenceNetworks
 from app.store.repository import PopulationRecord, Repository, StoreError
 
 log = logging.getLogger(__name__)
-MAX_OPERATORS = 200  # memories of one tool read for one build (the newest revisions first)
+MAX_OPERATORS = 200  # memories of one tool read for one build (the most revised first)
 MAX_SITES_PER_OPERATOR = 500  # newest correction places of one memory
 
 
