@@ -400,6 +400,7 @@ class RsiDriver:
             "stop_answers": self.stop_answers,
             "speed_scale": self.speed_scale,
             "trajectory_errors": self._trajectory.errors,
+            "trajectory_unsynchronised": self._trajectory.unsynchronised,
             "fault": self._fault,
             "kernel_timestamps": self._kernel_timestamps,
             "realtime": self.realtime,

@@ -73,6 +73,7 @@ class SetpointTrajectory:
         self.acceleration = np.zeros(dof)
         self.clipped = 0  # samples the range clip changed (0 unless a target was infeasible)
         self.errors = 0  # cycles Ruckig refused (the state then stops at the last setpoint)
+        self.unsynchronised = 0  # cycles planned per axis after the synchronised plan failed
 
     def release(self) -> None:
         """Drop the generator's native objects (a closed driver; nanobind reports objects
@@ -144,15 +145,26 @@ class SetpointTrajectory:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """One cycle of Ruckig from (``position``, ``velocity``, the acceleration): the new
         position, velocity and acceleration, or None if it refused (never expected with
-        finite inputs inside the limits: the setpoint then stays, and ``errors`` counts it)."""
+        finite inputs inside the limits: the setpoint then stays, and ``errors`` counts it).
+
+        Ruckig's time synchronisation of the axes can fail on a state a hair from the target
+        (a ``RuckigError`` "error in step 2 … for t sync", seen at 1e-3° off with 86°/s²
+        left to take out): that cycle is then planned again with each axis on its own
+        time-optimal profile, within the same limits, and ``unsynchronised`` counts it.
+        """
         state = self._input
         state.current_position = position.tolist()
         state.current_velocity = velocity.tolist()
         state.current_acceleration = self.acceleration.tolist()
-        try:
-            result = self._generator.update(state, self._output)
-        except RuntimeError:
-            result = ruckig.Result.Error
+        result = self._update()
+        if result not in (ruckig.Result.Working, ruckig.Result.Finished):
+            state.synchronization = ruckig.Synchronization.No
+            try:
+                result = self._update()
+            finally:
+                state.synchronization = ruckig.Synchronization.Time
+            if result in (ruckig.Result.Working, ruckig.Result.Finished):
+                self.unsynchronised += 1
         if result not in (ruckig.Result.Working, ruckig.Result.Finished):
             self.errors += 1
             self.velocity[:] = 0.0
@@ -164,6 +176,14 @@ class SetpointTrajectory:
             np.array(output.new_velocity),
             np.array(output.new_acceleration),
         )
+
+    def _update(self) -> Any:
+        """Ruckig's result for the input as set; an exception of Ruckig's is an error result
+        (it must never end the thread that answers the robot)."""
+        try:
+            return self._generator.update(self._input, self._output)
+        except (RuntimeError, ruckig.RuckigError):
+            return ruckig.Result.Error
 
     def _settle(self, position: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
         """Take the new state, clipped to the range (an axis at its end stops there)."""

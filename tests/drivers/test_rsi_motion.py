@@ -292,3 +292,53 @@ def test_a_stop_from_full_speed_stays_within_its_documented_distance(
     travelled = float(trajectory.position[0])
     assert bound == pytest.approx(documented, abs=0.05)
     assert travelled == pytest.approx(bound, rel=2e-3)  # Ruckig's stop is the time-optimal one
+
+
+def test_a_state_ruckig_cannot_synchronise_is_planned_per_axis_never_an_exception() -> None:
+    """The state CI met (a hair from the target, 86°/s² still to take out): Ruckig's time
+    synchronisation raises there, which once ended the RSI answering thread."""
+    limits = np.array([156.0, 156.0, 156.0, 330.0, 330.0, 615.0])  # [deg/s] the FR's, as in that run
+    trajectory = SetpointTrajectory(CYCLE_S, limits, np.full(6, 1000.0), np.full(6, 10000.0), -1e6, 1e6)
+    trajectory.reset(np.zeros(6))
+    # [deg], [deg/s], [deg/s²] relative to the target, as Ruckig's error message printed them
+    trajectory.position = np.array(
+        [
+            -0.001057809303262047,
+            0.00105798332057816,
+            0.001057983502889215,
+            0.001057804064836113,
+            0.001057805849448812,
+            0.001057804206468269,
+        ]
+    )
+    trajectory.velocity = np.array(
+        [
+            0.3692683912871557,
+            -0.3693090016433991,
+            -0.369308999134866,
+            -0.3692669538260077,
+            -0.3692674202414787,
+            -0.3692669534390342,
+        ]
+    )
+    trajectory.acceleration = np.array(
+        [
+            -85.93816969081848,
+            85.94289382025211,
+            85.94289352844298,
+            85.93800247117927,
+            85.93805672923871,
+            85.93800242616265,
+        ]
+    )
+    start = np.abs(trajectory.position)
+    before = trajectory.velocity.copy()
+    setpoint = trajectory.track(np.zeros(6), np.zeros(6))
+    assert trajectory.errors == 0 and trajectory.unsynchronised == 1
+    assert np.all(np.abs(setpoint) < start), "on toward the target"
+    assert np.all(np.abs(trajectory.velocity - before) <= 1000.0 * CYCLE_S + 1e-9), (
+        "within the acceleration limit"
+    )
+    for _ in range(50):
+        trajectory.track(np.zeros(6), np.zeros(6))
+    assert trajectory.errors == 0 and np.allclose(trajectory.position, 0.0, atol=1e-6)
