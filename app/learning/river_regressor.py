@@ -81,23 +81,7 @@ class MRANRegressor(base.Regressor):
         return 0 if self._net is None else self._net.n_units
 
     def _network(self, features: tuple[typing.Hashable, ...]) -> MRAN:
-        return MRAN(
-            len(features),
-            epsilon=self.epsilon,
-            e_min=self.e_min,
-            e_rms_min=self.e_rms_min,
-            q=self.q,
-            kappa=self.kappa,
-            ekf=self.ekf,
-            window=self.window,
-            first_width=self.first_width,
-            r=self.r,
-            p0=self.p0,
-            width_scaled=self.width_scaled,
-            learn_bias=self.learn_bias,
-            bias=self.bias,
-            max_units=self.max_units,
-        )
+        return MRAN(len(features), **self._get_params())  # the constructor's own names
 
     def _vector(self, x: dict) -> list[float]:
         assert self._features is not None

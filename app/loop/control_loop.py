@@ -235,13 +235,9 @@ class ControlLoop:
         return future
 
     def call(self, function: Callable[[], T], timeout: float = 2.0) -> T:
-        """Run ``function`` in the loop thread between ticks and return its result."""
-        future: Future[T] = Future()
-        if self._thread is None or not self._thread.is_alive():
-            future.set_result(function())
-            return future.result()
-        self._requests.put((function, future), timeout=timeout)
-        return future.result(timeout=timeout)
+        """Run ``function`` in the loop thread between ticks and return its result
+        (waiting at most ``timeout`` [s] for it)."""
+        return self.between_ticks(function).result(timeout=timeout)
 
     def estop(self, reason: str = "e-stop", by: str | None = None) -> None:
         """Latch an e-stop (takes effect at the next tick); ``by`` is the operator who

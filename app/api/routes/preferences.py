@@ -25,7 +25,7 @@ from app.api.messages import MemoryDocument, MemoryOrigin, MemoryReset, Preferen
 from app.api.network_documents import validated_networks
 from app.learning.preference_networks import DOCUMENT_FORMAT
 from app.runtime.control_port import ReloadMemory
-from app.store.repository import OperatorRecord, StoreError
+from app.store.repository import MemoryRecord, OperatorRecord, StoreError
 
 router = APIRouter(prefix="/api/preferences", tags=["preferences"])
 log = logging.getLogger(__name__)
@@ -58,13 +58,7 @@ def _use_now(service, operator: str, tool: str) -> None:
 def read_preferences(caller: CurrentOperator, service: ServiceDep) -> list[PreferenceSummary]:
     """The memories the caller may see, with unit counts and revisions."""
     operator = None if caller.role == "admin" else caller.name
-    return [
-        PreferenceSummary(
-            operator=r.operator, tool=r.tool, units=r.units, revision=r.revision, updated_at=r.updated_at
-        )
-        for r in service.repository.memories(operator=operator)
-        if r.units > 0
-    ]
+    return [_summary(r) for r in service.repository.memories(operator=operator) if r.units > 0]
 
 
 @router.get("/{operator}/{tool}", response_model=MemoryDocument)
@@ -117,13 +111,7 @@ def update_preference(
     except StoreError as error:
         raise HTTPException(409, str(error)) from None
     _use_now(service, operator, tool)
-    return PreferenceSummary(
-        operator=operator,
-        tool=tool,
-        units=network.n_units,
-        revision=record.revision,
-        updated_at=record.updated_at,
-    )
+    return _summary(record)
 
 
 @router.delete("/{operator}/{tool}", status_code=204)
@@ -168,9 +156,13 @@ def reset_preference(
     except StoreError as error:
         raise HTTPException(409, str(error)) from None
     _use_now(service, operator, tool)
+    return _summary(record)
+
+
+def _summary(record: MemoryRecord) -> PreferenceSummary:
     return PreferenceSummary(
-        operator=operator,
-        tool=tool,
+        operator=record.operator,
+        tool=record.tool,
         units=record.units,
         revision=record.revision,
         updated_at=record.updated_at,
