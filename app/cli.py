@@ -79,13 +79,20 @@ def build_parser() -> argparse.ArgumentParser:
 
     replay = commands.add_parser(
         "replay",
-        help="check a session recording's corrections against its memory",
+        help="check a session recording's corrections against its memory, or play it back",
         description="Run a recording's corrections through Algorithm 1's learning from the memory "
         "its session started with, and say whether that ends at the memory it ended with "
-        "(docs/recordings.md). Exit code 0: it does; 1: it does not; 2: not a readable recording.",
+        "(docs/recordings.md). Exit code 0: it does; 1: it does not; 2: not a readable recording. "
+        "With --scene, play the session back in a 3D scene in the browser instead, until Ctrl-C.",
     )
     replay.add_argument("file", help="an MCAP session recording")
     replay.add_argument("--json", action="store_true", help="print the result as JSON")
+    replay.add_argument(
+        "--scene", action="store_true", help="play the session back in a viser scene (a browser page)"
+    )
+    replay.add_argument("--speed", type=float, default=1.0, help="--scene: playback speed [× real time]")
+    replay.add_argument("--host", default="127.0.0.1", help="--scene: the address (loopback only)")
+    replay.add_argument("--port", type=int, default=8080, help="--scene: the port (0: any free one)")
 
     commands.add_parser(
         "rsi-robot", add_help=False, help="a simulated KR C4 speaking RSI to a driver (rehearsals, tests)"
@@ -180,6 +187,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command == "replay":
         if extra:
             parser.error(f"unrecognized arguments: {' '.join(extra)}")
+        if args.scene:
+            if args.json:
+                parser.error("--json and --scene do not go together")
+            return _play_back(args.file, args.host, args.port, args.speed)
         return _replay(args.file, args.json)
     if args.command == "rsi-robot":
         sub = argparse.ArgumentParser(
@@ -234,6 +245,39 @@ def _replay(file: str, as_json: bool) -> int:
         for first, last in result.gaps:
             print(f"revisions {first}..{last} are not in this recording (another cell taught them)")
     return 0 if result.matches else 1
+
+
+def _play_back(file: str, host: str, port: int, speed: float) -> int:
+    """``replay FILE --scene``: serve the session's playback until interrupted."""
+    import signal
+    import threading
+    from pathlib import Path
+
+    from app.kinematics import KinematicsError
+    from app.recording.session_reader import SessionReadError, read_session
+    from app.scene.session_playback import PlaybackError, SessionPlayback
+
+    try:
+        playback = SessionPlayback(read_session(Path(file)), host=host, port=port, speed=speed)
+        playback.start()
+    except (SessionReadError, PlaybackError, KinematicsError, OSError) as error:
+        print(f"learning-camera replay: {error}")
+        return 2
+    session = playback.session
+    print(
+        f"playing {Path(file).name} ({session.duration_s:.1f} s, {len(session.events)} events) at "
+        f"{speed:g}x on http://{host}:{playback.port}/ (Ctrl-C ends it)",
+        flush=True,
+    )
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    try:
+        stop.wait()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        playback.stop()
+    return 0
 
 
 def _rsi_robot_arguments(parser: argparse.ArgumentParser) -> None:

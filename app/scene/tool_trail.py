@@ -51,6 +51,12 @@ class ToolTrail:
             self._samples.popleft()
             self._dirty = True
 
+    def clear(self) -> None:
+        """Forget every position (the next :meth:`draw` removes the drawn trail)."""
+        if self._samples:
+            self._samples.clear()
+            self._dirty = True
+
     def __len__(self) -> int:
         """Number of positions kept."""
         return len(self._samples)

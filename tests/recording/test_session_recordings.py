@@ -14,6 +14,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import httpx
+import numpy as np
 import pytest
 from foxglove.messages import FrameTransforms, Log
 from mcap.decoder import DecoderFactory as McapDecoderFactory
@@ -26,6 +27,8 @@ from support.operator_moves import arm
 from support.served_app import ServerProcess, start_server
 
 from app.recording.recordings_folder import is_finished
+from app.recording.session_reader import read_session
+from app.scene.session_playback import SessionPlayback
 
 pytestmark = pytest.mark.slow  # real servers, driven for seconds
 
@@ -309,3 +312,82 @@ def test_replay_of_a_file_that_is_not_a_recording_is_a_clear_error(recorded, tmp
     code, result = _replay(broken)
     assert code == 2 and isinstance(result, str)
     assert result.startswith("learning-camera replay: ") and "Traceback" not in result
+
+
+def test_the_playback_draws_the_tool_where_the_session_recorded_it(recorded) -> None:
+    """The scene of ``replay --scene``, built from the recording's own URDFs and cell file,
+    puts the tool point where the control loop measured it at every time looked at."""
+    _, path = recorded
+    session = read_session(path)
+    assert session.duration_s > 5.0 and len(session.ticks) > 5.0 * 50
+    texts = [event.text for event in session.events]
+    assert any("e-stop" in text for text in texts) and any("deadman released" in text for text in texts)
+    playback = SessionPlayback(session, clock=lambda: 0.0)
+    playback.start()
+    try:
+        for share in (0.0, 0.2, 0.4, 0.6, 0.8, 1.0):
+            playback.seek(share * session.duration_s)
+            playback.step()
+            tick = playback.drawn
+            assert tick is session.tick_at(share * session.duration_s)
+            drawn = playback.tool_body.tool_point()
+            assert float(np.linalg.norm(drawn - tick.tool_position)) < 1e-3, (
+                share,
+                drawn,
+                tick.tool_position,
+            )
+    finally:
+        playback.stop()
+
+
+def test_replay_scene_serves_the_playback_until_it_is_stopped(recorded) -> None:
+    _, path = recorded
+    process = subprocess.Popen(
+        [sys.executable, "-m", "app", "replay", str(path), "--scene", "--port", "0", "--speed", "5"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert process.stdout is not None
+        line = process.stdout.readline()
+        assert line.startswith("playing ") and "at 5x on http://127.0.0.1:" in line, line
+        url = line.split(" on ")[1].split()[0]
+        page = httpx.get(url, timeout=10.0)
+        assert page.status_code == 200 and "<html" in page.text.lower()
+        process.send_signal(signal.SIGTERM)
+        assert process.wait(timeout=20) == 0
+    finally:
+        if process.poll() is None:
+            process.kill()
+
+
+@pytest.mark.parametrize(
+    "arguments, says",
+    [
+        (["--scene", "--host", "0.0.0.0"], "loopback only"),
+        (["--scene", "--speed", "nan"], "speed must be"),
+    ],
+)
+def test_replay_scene_refuses_what_it_cannot_do_clearly(recorded, arguments, says) -> None:
+    _, path = recorded
+    done = subprocess.run(
+        [sys.executable, "-m", "app", "replay", str(path), *arguments],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert done.returncode == 2 and says in done.stdout and "Traceback" not in done.stdout + done.stderr
+
+
+def test_replay_scene_of_a_broken_file_is_a_clear_error(tmp_path) -> None:
+    broken = tmp_path / "broken.mcap"
+    broken.write_bytes(b"\x89MCAP0\r\n" + os.urandom(5000))
+    done = subprocess.run(
+        [sys.executable, "-m", "app", "replay", str(broken), "--scene"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert done.returncode == 2 and done.stdout.startswith("learning-camera replay: cannot read")
+    assert "Traceback" not in done.stdout + done.stderr
