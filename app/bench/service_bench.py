@@ -98,6 +98,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="instead: each rate with the session recording off and on (LCP_RECORDING), "
         "alternately, in the default arrangement",
     )
+    parser.add_argument(
+        "--rounds",
+        type=int,
+        default=2,
+        help="--record: pairs of runs (off, then on) per rate; the ratio is the median of the pairs'",
+    )
 
 
 def _measure(
@@ -296,12 +302,23 @@ def _run_observers(args: argparse.Namespace) -> int:
 
 
 def _run_record(args: argparse.Namespace) -> int:
-    """Each rate with recording off, then on, then off and on again (alternately)."""
+    """Each rate with recording off, then on, ``--rounds`` times (alternately).
+
+    The machine's load drifts between runs, so each pair (an off run and the on run just
+    after it) gives a ratio, and the summary's ratio is the median of the pairs' ratios.
+    """
+    if args.rounds < 1:
+        raise SystemExit("--rounds must be at least 1")
     with tempfile.TemporaryDirectory() as folder:
         runs = [
-            _measure(rate, args.seconds, Path(folder) / f"round{round_}", "process", "sleep", 0, None, record)
+            {
+                **_measure(
+                    rate, args.seconds, Path(folder) / f"round{round_}", "process", "sleep", 0, None, record
+                ),
+                "round": round_,
+            }
             for rate in args.rates
-            for round_ in (1, 2)
+            for round_ in range(1, args.rounds + 1)
             for record in (False, True)
         ]
     summary = []
@@ -310,13 +327,15 @@ def _run_record(args: argparse.Namespace) -> int:
         on = [r for r in runs if r["rate_hz"] == rate and r["recording"]]
         p99_off = float(np.median([r["tick_p99_ms"] for r in off]))
         p99_on = float(np.median([r["tick_p99_ms"] for r in on]))
+        pair_ratios = [b["tick_p99_ms"] / a["tick_p99_ms"] for a, b in zip(off, on, strict=True)]
         per_hour = float(np.median([r["recording_bytes"] / r["recorded_s"] * 3600 for r in on]))
         summary.append(
             {
                 "rate_hz": rate,
                 "tick_p99_off_ms": p99_off,
                 "tick_p99_on_ms": p99_on,
-                "tick_p99_ratio": p99_on / p99_off,
+                "tick_p99_ratio": float(np.median(pair_ratios)),
+                "tick_p99_pair_ratios": pair_ratios,
                 "late_off": float(np.mean([r["late_ratio"] for r in off])),
                 "late_on": float(np.mean([r["late_ratio"] for r in on])),
                 "dropped": int(sum(r["recording_dropped"] or 0 for r in on)),
@@ -333,5 +352,8 @@ def _run_record(args: argparse.Namespace) -> int:
             f"{100 * row['late_off']:.2f}% off, {100 * row['late_on']:.2f}% on; "
             f"{row['dropped']} samples dropped; {row['recording_mb_per_hour']:.0f} MB per hour"
         )
-    print("medians of two alternating runs each; recording: LCP_RECORDING, the operator's session")
+    print(
+        f"medians of {args.rounds} alternating pairs of runs (the ratio: the median of the pairs'); "
+        "recording: LCP_RECORDING, the operator's session"
+    )
     return 0

@@ -68,6 +68,19 @@ def test_bench_service_measures_a_real_server_under_an_operator() -> None:
 
 
 @pytest.mark.slow
+def test_bench_service_record_pairs_runs_off_and_on_and_reports_the_recording() -> None:
+    figures = _bench("service", "--record", "--seconds", "2", "--rates", "100", "--rounds", "1")
+    off, on = figures["record_runs"]
+    assert (off["recording"], on["recording"]) == (False, True) and off["round"] == on["round"] == 1
+    assert off["recording_bytes"] is None  # nothing recorded with LCP_RECORDING off
+    assert on["recording_bytes"] > 0 and on["recording_dropped"] == 0
+    (row,) = figures["record_summary"]
+    assert row["tick_p99_pair_ratios"] == [pytest.approx(on["tick_p99_ms"] / off["tick_p99_ms"])]
+    assert row["tick_p99_ratio"] == pytest.approx(row["tick_p99_pair_ratios"][0])
+    assert row["dropped"] == 0 and row["recording_mb_per_hour"] > 0
+
+
+@pytest.mark.slow
 def test_bench_service_times_the_estop_against_observers() -> None:
     figures = _bench("service", "--observers", "0", "12", "--presses", "3")
     baseline, loaded = figures["observer_runs"]
