@@ -29,6 +29,7 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "scene": ("app.bench.scene_bench", "3D scene thread CPU share at 30 Hz, one browser"),
     "rsi": ("app.bench.rsi_bench", "KUKA RSI drivers answering simulated controllers"),
     "console": ("app.bench.console_bench", "the console with its 3D views driven in Chromium"),
+    "video": ("app.bench.video_bench", "the camera video in the console: latency and frame rate"),
 }
 
 

@@ -32,11 +32,13 @@ from app.api.routes import (
     session,
     state,
     tools,
+    video,
 )
 from app.api.scene_sockets import SCENE_SOCKETS_PER_CONSOLE, SceneSockets
 from app.api.session_watch import watch_sessions
 from app.api.state_fanout import StateFanout
 from app.api.validation_errors import validation_error_answer
+from app.api.video_viewers import VideoViewers
 from app.runtime.control_port import CoreError
 from app.scene import CellScene
 from app.service import Service
@@ -44,6 +46,42 @@ from app.settings import Settings
 
 SCENE_RATE_HZ = 15.0  # [Hz] scene updates: above the views' 12 fps cap on software rendering
 MAX_BODY_BYTES = 2 * 1024 * 1024  # an export of a 1000-unit memory is about 0.3 MB
+
+
+def start_video(settings: Settings) -> VideoViewers | None:
+    """The camera source and its WebRTC peers, started; None without a camera."""
+    if settings.camera_source.strip().lower() == "none":
+        return None
+    # PyAV and aiortc load only when a camera is configured.
+    from app.video.camera_source import CameraSource
+    from app.video.source_spec import parse_source
+    from app.video.video_peers import IceServer, VideoPeers
+
+    source = CameraSource(
+        parse_source(settings.camera_source),
+        fps=settings.camera_fps,
+        width=settings.camera_width,
+        height=settings.camera_height,
+        options=settings.camera_options,
+    )
+    ice = tuple(
+        IceServer(
+            urls=(s["urls"],) if isinstance(s["urls"], str) else tuple(s["urls"]),
+            username=str(s["username"]) if "username" in s else None,
+            credential=str(s["credential"]) if "credential" in s else None,
+        )
+        for s in settings.ice_servers
+    )
+    peers = VideoPeers(
+        source,
+        ice_servers=ice,
+        codec=settings.video_codec,
+        max_bitrate_bps=settings.video_max_bitrate_kbps * 1000,
+        max_peers=settings.video_max_viewers,
+    )
+    source.start()
+    peers.start()
+    return VideoViewers(peers)
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -65,9 +103,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.state.scene_sockets = scenes = SceneSockets(
             SCENE_SOCKETS_PER_CONSOLE * settings.max_sockets_per_operator
         )
+        app.state.video = videos = start_video(settings)
+        watched_video = videos.watched if videos is not None else tuple
         background = [
             asyncio.create_task(fanout.run()),
-            asyncio.create_task(watch_sessions(service, lambda: (*hub.connections, *scenes.watched))),
+            asyncio.create_task(
+                watch_sessions(service, lambda: (*hub.connections, *scenes.watched, *watched_video()))
+            ),
         ]
         # viser on a loopback port of the OS's choosing, reached only through /scene/: it
         # admits no websocket that the relay did not vouch for.
@@ -80,6 +122,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             for task in background:
                 task.cancel()
             await asyncio.gather(*background, return_exceptions=True)
+            if videos is not None:
+                await videos.stop()
+                videos.peers.stop()
+                videos.peers.source.stop()
             scene.stop()
             service.stop()
             sys.setswitchinterval(previous)
@@ -98,7 +144,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     for module in (health, login, operators, preferences, populations, corrections, recordings):
         app.include_router(module.router)
-    for module in (state, tools, session, estop, diagnostics):  # all need a session
+    for module in (state, tools, session, estop, diagnostics, video):  # all need a session
         app.include_router(module.router, dependencies=[Depends(current_operator)])
     app.include_router(websocket.router)
     app.include_router(scene_relay.router)

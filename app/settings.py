@@ -9,6 +9,8 @@ from typing import Any, Literal
 from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from app.video.source_spec import parse_source
+
 
 class Settings(BaseSettings):
     """Every setting of ``learning-camera serve``; each reads ``LCP_<NAME>``."""
@@ -208,8 +210,65 @@ class Settings(BaseSettings):
         description='reverse proxies whose X-Forwarded-For names the client, JSON: ["10.0.0.5"] '
         "(addresses or networks; empty: the header is never believed)",
     )
+    camera_source: str = Field(
+        "none",
+        max_length=2000,
+        description="the camera platform's camera: none (the console shows the rendered view), a "
+        "V4L2 device (/dev/video0), an RTSP or HTTP URL, a video file (looped) or an FFmpeg "
+        "lavfi graph (lavfi:testsrc2=size=640x480:rate=30)",
+    )
+    camera_fps: float = Field(
+        30.0, ge=1.0, le=120.0, description="frame rate of a file or lavfi source, asked of a device [1/s]"
+    )
+    camera_width: int | None = Field(None, ge=16, le=7680, description="scale frames to this width [px]")
+    camera_height: int | None = Field(None, ge=16, le=4320, description="and this height [px]")
+    camera_options: dict[str, str] = Field(
+        default_factory=dict,
+        description='FFmpeg options for opening the source, JSON: {"rtsp_transport": "tcp"}',
+    )
+    video_codec: Literal["vp8", "h264"] = Field("vp8", description="the WebRTC video codec")
+    video_max_bitrate_kbps: int = Field(
+        1500, ge=100, le=50000, description="the most the camera's video may send to one viewer [kbit/s]"
+    )
+    video_max_viewers: int = Field(8, ge=1, le=64, description="consoles receiving the video at once")
+    ice_servers: list[dict[str, str | list[str]]] = Field(
+        default_factory=list,
+        description='STUN / TURN servers for video across NAT, JSON: [{"urls": "stun:stun.plant:3478"}, '
+        '{"urls": "turn:turn.plant:3478", "username": "u", "credential": "p"}] (empty: a LAN)',
+    )
     session_hours: float = Field(12.0, gt=0.0, le=24.0 * 30, description="login lifetime [h]")
     secure_cookies: bool = Field(False, description="mark the session cookie Secure (behind TLS)")
+
+    @field_validator("camera_source")
+    @classmethod
+    def _a_camera_source(cls, value: str) -> str:
+        if value.strip().lower() != "none":
+            parse_source(value)  # CameraSourceError is a ValueError: a clear settings error
+        return value
+
+    @field_validator("ice_servers")
+    @classmethod
+    def _ice_servers_have_urls(
+        cls, servers: list[dict[str, str | list[str]]]
+    ) -> list[dict[str, str | list[str]]]:
+        for server in servers:
+            urls = server.get("urls")
+            listed = [urls] if isinstance(urls, str) else urls
+            if not listed or not all(
+                isinstance(u, str) and u.startswith(("stun:", "turn:", "turns:")) for u in listed
+            ):
+                raise ValueError(f"an ICE server needs urls starting stun:, turn: or turns:, got {server!r}")
+            if set(server) - {"urls", "username", "credential"}:
+                raise ValueError(
+                    f"an ICE server has urls, username and credential only, got {sorted(server)}"
+                )
+        return servers
+
+    @model_validator(mode="after")
+    def _camera_size_whole(self) -> Settings:
+        if (self.camera_width is None) != (self.camera_height is None):
+            raise ValueError("camera_width and camera_height go together")
+        return self
 
     @field_validator("trusted_proxies")
     @classmethod

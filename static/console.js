@@ -1,6 +1,7 @@
 // The operator console: login, the joystick websocket at 50 Hz, status, plots, notices.
 import { combine, firstGamepad, readGamepad, readKeyboard } from "/static/input.js";
 import { TimePlot } from "/static/plot.js";
+import { CameraVideo } from "/static/video.js";
 
 const SEND_PERIOD_MS = 20; // 50 Hz, heartbeats included
 const $ = (id) => document.getElementById(id);
@@ -27,6 +28,11 @@ const zoomPlot = new TimePlot($("zoom-plot"), {
 });
 const correctionsPlot = new TimePlot($("corrections-plot"), {
   span: 300, min: 0, series: [{ label: "per minute", color: "#46a758" }],
+});
+
+const cameraVideo = new CameraVideo({
+  video: $("camera-video"), frame: $("camera-frame"), notice: $("camera-notice"),
+  toggle: $("camera-view-toggle"), onFigures: (text) => show("st-video", text),
 });
 
 /** A REST call; never throws: a network failure answers {ok: false, status: 0}. */
@@ -105,6 +111,7 @@ function endConsole(message) {
   const ws = state.ws;
   state.ws = null;
   if (ws) ws.close();
+  cameraVideo.stop();
   showViews(false);
   $("st-connection").textContent = "offline";
   showLogin(message);
@@ -134,6 +141,7 @@ async function startConsole(me) {
   if (!state.sender) state.sender = setInterval(sendInput, SEND_PERIOD_MS);
   if (!state.display) state.display = setInterval(refreshDisplay, DISPLAY_PERIOD_MS);
   refreshRecordings();
+  cameraVideo.start();
 }
 
 // Reconnects wait 0.5 s, then twice as long each time up to 10 s, with some jitter so

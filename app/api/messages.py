@@ -181,6 +181,47 @@ class RecordingItem(Message):
     finished: bool  # False: in progress (or interrupted, until the next start finishes it)
 
 
+class IceServerItem(Message):
+    """A STUN or TURN server for the console's peer connection (RTCIceServer)."""
+
+    urls: list[str]
+    username: str | None = None
+    credential: str | None = None
+
+
+class VideoStatus(Message):
+    """The camera and its video, as ``GET /api/video`` says (every second, in the console)."""
+
+    configured: bool  # False: LCP_CAMERA_SOURCE=none, the console shows the rendered view
+    status: Literal["none", "starting", "live", "lost", "stopped"]
+    error: str | None  # why the source was lost, last
+    width: int | None  # [px] of the newest frame
+    height: int | None
+    fps: float  # [1/s] frames captured over the last 2 s
+    frames: int  # captured since the service started
+    opens: int  # times the source was opened (more than 1: it was lost and reopened)
+    paced_epoch_ms: float | None  # [ms, Unix] release of frame 0 of a file or lavfi source
+    nominal_fps: float  # [1/s] the pacing rate of a file or lavfi source
+    viewers: int  # consoles receiving the video now
+    codec: str
+    ice_servers: list[IceServerItem]
+
+
+class VideoOffer(Message):
+    """A console's WebRTC offer (its local description, every ICE candidate gathered)."""
+
+    type: Literal["offer"]
+    sdp: str = Field(min_length=1, max_length=65536)
+
+
+class VideoAnswer(Message):
+    """The service's answer, with its ICE candidates, and the peer's id."""
+
+    type: Literal["answer"]
+    sdp: str
+    peer: str
+
+
 class StateMessage(Message):
     """The controller's state, sent at 30 Hz or more and by ``GET /api/state``."""
 

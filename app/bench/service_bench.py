@@ -102,7 +102,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--rounds",
         type=int,
         default=2,
-        help="--record: pairs of runs (off, then on) per rate; the ratio is the median of the pairs'",
+        help="--record: pairs of runs (off, then on) per rate",
     )
 
 
@@ -304,8 +304,9 @@ def _run_observers(args: argparse.Namespace) -> int:
 def _run_record(args: argparse.Namespace) -> int:
     """Each rate with recording off, then on, ``--rounds`` times (alternately).
 
-    The machine's load drifts between runs, so each pair (an off run and the on run just
-    after it) gives a ratio, and the summary's ratio is the median of the pairs' ratios.
+    The summary's ratio is the median of the on runs' tick p99 over the median of the off
+    runs'; each pair's own ratio (an off run and the on run just after it) is listed too, to
+    show how far one pair alone may be off on a shared machine.
     """
     if args.rounds < 1:
         raise SystemExit("--rounds must be at least 1")
@@ -334,7 +335,7 @@ def _run_record(args: argparse.Namespace) -> int:
                 "rate_hz": rate,
                 "tick_p99_off_ms": p99_off,
                 "tick_p99_on_ms": p99_on,
-                "tick_p99_ratio": float(np.median(pair_ratios)),
+                "tick_p99_ratio": p99_on / p99_off,
                 "tick_p99_pair_ratios": pair_ratios,
                 "late_off": float(np.mean([r["late_ratio"] for r in off])),
                 "late_on": float(np.mean([r["late_ratio"] for r in on])),
@@ -353,7 +354,7 @@ def _run_record(args: argparse.Namespace) -> int:
             f"{row['dropped']} samples dropped; {row['recording_mb_per_hour']:.0f} MB per hour"
         )
     print(
-        f"medians of {args.rounds} alternating pairs of runs (the ratio: the median of the pairs'); "
+        f"medians of {args.rounds} alternating pairs of runs; "
         "recording: LCP_RECORDING, the operator's session"
     )
     return 0

@@ -10,9 +10,9 @@ the tick at the playback time (mode, halt reason, zoom, learned offset, line of 
 the last events before it (halts, e-stops and who reset them, hand-overs, tool changes).
 
 The playback clock is wall time times the speed, advanced by a thread at ``rate_hz``; it
-starts when the first browser connects and stops at the session's end. viser listens on loopback only: a recording holds operators'
-names and the service's settings, and this scene has no login (reach it from another
-machine through an SSH tunnel).
+starts when the first browser connects and stops at the session's end. viser listens on
+loopback only: a recording holds operators' names and the service's settings, and this
+scene has no login (reach it from another machine through an SSH tunnel).
 """
 
 from __future__ import annotations

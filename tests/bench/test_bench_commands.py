@@ -76,7 +76,7 @@ def test_bench_service_record_pairs_runs_off_and_on_and_reports_the_recording() 
     assert on["recording_bytes"] > 0 and on["recording_dropped"] == 0
     (row,) = figures["record_summary"]
     assert row["tick_p99_pair_ratios"] == [pytest.approx(on["tick_p99_ms"] / off["tick_p99_ms"])]
-    assert row["tick_p99_ratio"] == pytest.approx(row["tick_p99_pair_ratios"][0])
+    assert row["tick_p99_ratio"] == pytest.approx(row["tick_p99_on_ms"] / row["tick_p99_off_ms"])
     assert row["dropped"] == 0 and row["recording_mb_per_hour"] > 0
 
 

@@ -96,9 +96,12 @@ def create_login(
 @router.post("/logout", status_code=204)
 async def delete_login(request: Request, service: ServiceDep, session: CurrentSession) -> Response:
     """End this session (its token stops working), close its console connections (the
-    robots halt if one of them was in control) and clear the cookie."""
+    robots halt if one of them was in control) and its video, and clear the cookie."""
     await run_in_threadpool(service.repository.end_session, session.token)
-    request.app.state.hub.end_session(token_digest(session.token))
+    digest = token_digest(session.token)
+    request.app.state.hub.end_session(digest)
+    if (videos := getattr(request.app.state, "video", None)) is not None:
+        videos.end_session(digest)
     response = Response(status_code=204)
     response.delete_cookie(SESSION_COOKIE, path="/")
     return response

@@ -1,0 +1,211 @@
+"""The WebRTC peer connections that carry the camera to the consoles, on a loop of their own.
+
+aiortc runs on an asyncio event loop in a thread of :class:`VideoPeers` (never the web
+server's loop): ICE, DTLS, RTP and RTCP, and the encoders in that loop's executor. The web
+side hands it a browser's offer (:meth:`VideoPeers.answer`, a concurrent future) and gets
+the answer, with every ICE candidate gathered (no trickle), back.
+
+Each peer sends one :class:`~app.video.camera_track.CameraTrack` of the one camera source.
+A peer is closed when its connection fails or closes, when it has not connected within
+``CONNECT_TIMEOUT_S``, or when the web side closes it (a logout, an ended session,
+:meth:`VideoPeers.close`).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import concurrent.futures
+import logging
+import threading
+import uuid
+from collections.abc import Coroutine
+from dataclasses import dataclass, field
+from typing import Any, TypeVar
+
+from aiortc import (
+    RTCConfiguration,
+    RTCIceServer,
+    RTCPeerConnection,
+    RTCRtpSender,
+    RTCSessionDescription,
+)
+from aiortc.codecs import h264, vpx
+
+from app.video.camera_source import CameraSource
+from app.video.camera_track import CameraTrack
+
+log = logging.getLogger(__name__)
+CONNECT_TIMEOUT_S = 15.0  # [s] a peer that has not connected by then is closed
+CODECS = {"vp8": "video/VP8", "h264": "video/H264"}
+T = TypeVar("T")
+
+
+class VideoOfferError(ValueError):
+    """An offer that cannot be answered: malformed, or asking for no video."""
+
+
+@dataclass(frozen=True)
+class IceServer:
+    """A STUN or TURN server the peers may use (``urls``: ``stun:host:port``, ``turn:…``)."""
+
+    urls: tuple[str, ...]
+    username: str | None = None
+    credential: str | None = None
+
+
+@dataclass
+class _Peer:
+    id: str
+    connection: RTCPeerConnection
+    track: CameraTrack
+    label: str  # who it is, for the log
+    connected: asyncio.Event = field(default_factory=asyncio.Event)
+
+
+class VideoPeers:
+    """The camera's WebRTC peers, in their own event loop thread.
+
+    Parameters:
+        source: the camera.
+        ice_servers: STUN / TURN servers (none: host candidates only, a LAN).
+        codec: ``vp8`` or ``h264``, the one the answer offers.
+        max_bitrate_bps: the most an encoder may send [bit/s].
+        max_peers: peers at once; one more is refused.
+    """
+
+    def __init__(
+        self,
+        source: CameraSource,
+        *,
+        ice_servers: tuple[IceServer, ...] = (),
+        codec: str = "vp8",
+        max_bitrate_bps: int = 1_500_000,
+        max_peers: int = 8,
+    ) -> None:
+        if codec not in CODECS:
+            raise ValueError(f"codec must be one of {sorted(CODECS)}, got {codec!r}")
+        self.source = source
+        self.ice_servers = ice_servers
+        self.codec = codec
+        self.max_bitrate_bps = max_bitrate_bps
+        self.max_peers = max_peers
+        self._peers: dict[str, _Peer] = {}
+        self._loop = asyncio.new_event_loop()
+        self._thread = threading.Thread(target=self._loop.run_forever, name="video-peers", daemon=True)
+
+    # -- life cycle (from any thread) ------------------------------------------------------
+    def start(self) -> None:
+        """Start the peers' event loop thread."""
+        # aiortc's encoders take their bounds from their modules (the receiver's estimate
+        # moves the target within them): the setting caps every encoder of this process.
+        for codec in (vpx, h264):
+            codec.MAX_BITRATE = self.max_bitrate_bps  # type: ignore[attr-defined]  # aiortc's module constant
+            codec.DEFAULT_BITRATE = min(codec.DEFAULT_BITRATE, self.max_bitrate_bps)  # type: ignore[attr-defined]  # as above
+            codec.MIN_BITRATE = min(codec.MIN_BITRATE, self.max_bitrate_bps)  # type: ignore[attr-defined]  # as above
+        self._thread.start()
+
+    def stop(self, timeout_s: float = 5.0) -> None:
+        """Close every peer and stop the loop."""
+        if not self._thread.is_alive():
+            return
+        try:
+            self._run(self._close_all(), timeout_s)
+        except (TimeoutError, concurrent.futures.TimeoutError):
+            log.warning("video peers did not close within %.0f s", timeout_s)
+        self._loop.call_soon_threadsafe(self._loop.stop)
+        self._thread.join(timeout_s)
+
+    def _run(self, coroutine: Coroutine[Any, Any, T], timeout_s: float) -> T:
+        return asyncio.run_coroutine_threadsafe(coroutine, self._loop).result(timeout_s)
+
+    # -- the web side's calls --------------------------------------------------------------
+    def answer(self, sdp: str, label: str) -> concurrent.futures.Future[tuple[str, str]]:
+        """Answer a browser's offer: a future of (peer id, answer SDP).
+
+        The future raises :class:`VideoOfferError` for an offer that cannot be answered and
+        :class:`OverflowError` when ``max_peers`` are connected.
+        """
+        return asyncio.run_coroutine_threadsafe(self._answer(sdp, label), self._loop)
+
+    def close(self, peer_id: str) -> None:
+        """Close one peer (returns at once; unknown ids are ignored)."""
+        if self._thread.is_alive():
+            asyncio.run_coroutine_threadsafe(self._close(peer_id, "closed by the service"), self._loop)
+
+    def alive(self, peer_id: str) -> bool:
+        """Whether the peer is still open."""
+        return peer_id in self._peers
+
+    @property
+    def count(self) -> int:
+        """Peers open now."""
+        return len(self._peers)
+
+    # -- on the peers' loop ----------------------------------------------------------------
+    async def _answer(self, sdp: str, label: str) -> tuple[str, str]:
+        if len(self._peers) >= self.max_peers:
+            raise OverflowError(f"{self.max_peers} video viewers are connected already")
+        configuration = RTCConfiguration(
+            iceServers=[
+                RTCIceServer(urls=list(s.urls), username=s.username, credential=s.credential)
+                for s in self.ice_servers
+            ]
+        )
+        connection = RTCPeerConnection(configuration)
+        peer = _Peer(uuid.uuid4().hex, connection, CameraTrack(self.source, self._loop), label)
+        try:
+            try:
+                await connection.setRemoteDescription(RTCSessionDescription(sdp=sdp, type="offer"))
+            except Exception as error:  # aiortc's parser raises whatever it trips on
+                raise VideoOfferError(
+                    f"the offer is not a session description aiortc reads: {error}"
+                ) from None
+            video = [t for t in connection.getTransceivers() if t.kind == "video"]
+            if not video:
+                raise VideoOfferError("the offer asks for no video")
+            sender = connection.addTrack(peer.track)
+            transceiver = next(t for t in connection.getTransceivers() if t.sender is sender)
+            wanted = CODECS[self.codec].lower()
+            preferences = [
+                c for c in RTCRtpSender.getCapabilities("video").codecs if c.mimeType.lower() == wanted
+            ]
+            transceiver.setCodecPreferences(preferences)
+            try:
+                await connection.setLocalDescription(await connection.createAnswer())
+            except Exception as error:  # no codec in common, a direction that cannot be met
+                raise VideoOfferError(f"the offer cannot be answered: {error}") from None
+        except BaseException:
+            peer.track.stop()
+            await connection.close()
+            raise
+        self._peers[peer.id] = peer
+
+        @connection.on("connectionstatechange")
+        async def on_state() -> None:
+            state = connection.connectionState
+            if state == "connected":
+                peer.connected.set()
+            elif state in ("failed", "closed"):
+                await self._close(peer.id, f"connection {state}")
+
+        self._loop.create_task(self._expire(peer))
+        log.info("video to %s (%d viewers)", label, len(self._peers))
+        return peer.id, connection.localDescription.sdp
+
+    async def _expire(self, peer: _Peer) -> None:
+        try:
+            await asyncio.wait_for(peer.connected.wait(), CONNECT_TIMEOUT_S)
+        except TimeoutError:
+            await self._close(peer.id, f"not connected within {CONNECT_TIMEOUT_S:.0f} s")
+
+    async def _close(self, peer_id: str, reason: str) -> None:
+        peer = self._peers.pop(peer_id, None)
+        if peer is None:
+            return
+        peer.track.stop()
+        await peer.connection.close()
+        log.info("video to %s ended: %s (%d viewers)", peer.label, reason, len(self._peers))
+
+    async def _close_all(self) -> None:
+        for peer_id in list(self._peers):
+            await self._close(peer_id, "the service stops")

@@ -1,0 +1,176 @@
+// The camera platform's live video in the console: WebRTC from the service (GET
+// /api/video, POST /api/video/offer), shown in #camera-video over the rendered camera
+// view, which stays one click away. Without a camera (LCP_CAMERA_SOURCE=none) nothing of
+// this shows and the rendered view is the camera pane.
+
+const STATUS_PERIOD_MS = 1000; // the camera's status is asked for every second
+const GATHER_MAX_MS = 2000; // the offer goes with the ICE candidates gathered by then
+const RETRY_FIRST_MS = 1000; // a failed or lost peer is negotiated again after this...
+const RETRY_MAX_MS = 10000; // ...doubling up to this
+const FPS_WINDOW_MS = 2000; // frames displayed over this long give the frame rate
+const LAYOUT_PERIOD_MS = 250; // the notice and the figures are redrawn this often
+const STALE_MS = 500; // no new frame for this long: "camera video lost" (15 frames at 30 fps)
+
+/** The camera's video, its peer connection and its figures. */
+export class CameraVideo {
+  /**
+   * @param {{video: HTMLVideoElement, frame: HTMLElement, notice: HTMLElement,
+   *   toggle: HTMLButtonElement, onFigures: (text: string) => void}} parts
+   */
+  constructor(parts) {
+    Object.assign(this, parts);
+    this.peer = null;
+    this.status = null;
+    this.running = false;
+    this.preferVideo = localStorage.getItem("camera-view") !== "rendered";
+    this.retryMs = RETRY_FIRST_MS;
+    this.retry = null;
+    this.poll = null;
+    this.redraw = null;
+    this.displayed = []; // [ms] performance.now() of each frame shown, over FPS_WINDOW_MS
+    this.latencyMs = null; // the newest frame's capture → display, where the browser says
+    this.lastShownAt = null; // [ms] performance.now() of the last frame displayed
+    this.toggle.addEventListener("click", () => {
+      this.preferVideo = !this.preferVideo;
+      localStorage.setItem("camera-view", this.preferVideo ? "video" : "rendered");
+      this.layout();
+    });
+    this.watchFrames();
+  }
+
+  /** Start: ask for the camera's status, and negotiate if there is a camera. */
+  async start() {
+    this.running = true;
+    await this.refresh();
+    if (!this.poll) this.poll = setInterval(() => this.refresh(), STATUS_PERIOD_MS);
+    if (!this.redraw) this.redraw = setInterval(() => this.layout(), LAYOUT_PERIOD_MS);
+  }
+
+  /** Stop (a logout): close the peer, stop asking. */
+  stop() {
+    this.running = false;
+    clearInterval(this.poll);
+    clearInterval(this.redraw);
+    this.poll = null;
+    this.redraw = null;
+    clearTimeout(this.retry);
+    this.retry = null;
+    this.hangUp();
+    this.status = null;
+    this.layout();
+  }
+
+  /** [ms] since the video last showed a new frame (null: none yet). */
+  frameAgeMs() {
+    return this.lastShownAt === null ? null : performance.now() - this.lastShownAt;
+  }
+
+  async refresh() {
+    let status = null;
+    try {
+      const answer = await fetch("/api/video", { credentials: "same-origin" });
+      if (answer.ok) status = await answer.json();
+    } catch { status = null; }
+    if (!this.running) return;
+    this.status = status;
+    if (status && status.configured && !this.peer && !this.retry) this.negotiate();
+    this.layout();
+  }
+
+  async negotiate() {
+    const peer = new RTCPeerConnection({ iceServers: this.status.ice_servers });
+    this.peer = peer;
+    peer.addTransceiver("video", { direction: "recvonly" });
+    peer.ontrack = (event) => {
+      this.video.srcObject = event.streams[0] || new MediaStream([event.track]);
+      this.video.play().catch(() => {}); // muted: autoplay is allowed
+    };
+    peer.onconnectionstatechange = () => {
+      if (peer !== this.peer) return;
+      console.info(`camera video: peer ${peer.connectionState}`);
+      if (peer.connectionState === "connected") this.retryMs = RETRY_FIRST_MS;
+      if (["failed", "closed", "disconnected"].includes(peer.connectionState)) this.again();
+    };
+    try {
+      await peer.setLocalDescription(await peer.createOffer());
+      await gathered(peer, GATHER_MAX_MS);
+      const answer = await fetch("/api/video/offer", {
+        method: "POST", credentials: "same-origin", headers: { "content-type": "application/json" },
+        body: JSON.stringify({ type: "offer", sdp: peer.localDescription.sdp }),
+      });
+      if (!answer.ok) throw new Error(`HTTP ${answer.status}`);
+      const { type, sdp } = await answer.json();
+      if (peer !== this.peer) return;
+      await peer.setRemoteDescription({ type, sdp });
+    } catch {
+      if (peer === this.peer) this.again();
+    }
+  }
+
+  /** Negotiate afresh after a back-off (a failed, closed or refused peer). */
+  again() {
+    this.hangUp();
+    if (!this.running || this.retry) return;
+    this.retry = setTimeout(() => { this.retry = null; this.refresh(); }, this.retryMs);
+    this.retryMs = Math.min(2 * this.retryMs, RETRY_MAX_MS);
+  }
+
+  hangUp() {
+    if (this.peer) { this.peer.onconnectionstatechange = null; this.peer.close(); }
+    this.peer = null;
+    this.video.srcObject = null;
+  }
+
+  /** Count the frames the video shows, and their latency where the browser knows it. */
+  watchFrames() {
+    if (!("requestVideoFrameCallback" in HTMLVideoElement.prototype)) return;
+    const onFrame = (now, metadata) => {
+      this.lastShownAt = performance.now();
+      this.displayed.push(this.lastShownAt);
+      // A remote WebRTC frame's capture time, mapped to this clock through the sender's
+      // RTCP reports (the service stamps it as it sends: the encoding is in, not the camera).
+      this.latencyMs = typeof metadata.captureTime === "number"
+        ? metadata.expectedDisplayTime - metadata.captureTime : null;
+      this.video.requestVideoFrameCallback(onFrame);
+    };
+    this.video.requestVideoFrameCallback(onFrame);
+  }
+
+  /** Which of video and rendered view shows, the notice over it, the status bar's text. */
+  layout() {
+    const configured = Boolean(this.status && this.status.configured);
+    const video = configured && this.preferVideo;
+    this.toggle.hidden = !configured;
+    this.toggle.textContent = video ? "Show rendered view" : "Show camera video";
+    this.video.hidden = !video;
+    this.frame.hidden = video;
+    const lost = configured && this.status.status !== "live";
+    const age = this.frameAgeMs();
+    const stale = video && !lost && (age === null || age > STALE_MS);
+    this.notice.hidden = !(video && (lost || stale));
+    if (lost) this.notice.textContent = `camera lost${this.status.error ? `: ${this.status.error}` : ""}`;
+    else if (age === null) this.notice.textContent = "connecting to the camera…";
+    else this.notice.textContent = `camera video lost: no frame for over ${STALE_MS / 1000} s`;
+    const now = performance.now();
+    this.displayed = this.displayed.filter((t) => t > now - FPS_WINDOW_MS);
+    const fps = this.displayed.length > 1
+      ? ((this.displayed.length - 1) * 1000) / (this.displayed.at(-1) - this.displayed[0]) : 0;
+    if (!configured) this.onFigures("none");
+    else if (lost || (stale && age !== null)) this.onFigures("lost");
+    else {
+      const latency = this.latencyMs === null ? "" : `, ${Math.round(this.latencyMs)} ms`;
+      this.onFigures(`${fps.toFixed(0)} fps${latency}`);
+    }
+  }
+}
+
+/** Wait until the peer has gathered its ICE candidates, or ``maxMs`` at most. */
+function gathered(peer, maxMs) {
+  if (peer.iceGatheringState === "complete") return Promise.resolve();
+  return new Promise((resolve) => {
+    const done = () => { clearTimeout(timer); peer.removeEventListener("icegatheringstatechange", check); resolve(); };
+    const check = () => { if (peer.iceGatheringState === "complete") done(); };
+    const timer = setTimeout(done, maxMs);
+    peer.addEventListener("icegatheringstatechange", check);
+  });
+}
