@@ -226,6 +226,13 @@ class Settings(BaseSettings):
         default_factory=dict,
         description='FFmpeg options for opening the source, JSON: {"rtsp_transport": "tcp"}',
     )
+    video_halt_ms: float = Field(
+        500.0,
+        ge=0.0,
+        le=10000.0,
+        description="with a camera, the robots halt when the controlling console's video is "
+        "older than this (camera video lost) [ms]; 0 turns it off",
+    )
     video_codec: Literal["vp8", "h264"] = Field("vp8", description="the WebRTC video codec")
     video_max_bitrate_kbps: int = Field(
         1500, ge=100, le=50000, description="the most the camera's video may send to one viewer [kbit/s]"
@@ -345,6 +352,13 @@ class Settings(BaseSettings):
     def resolved_recordings_dir(self) -> Path:
         """The recordings' folder, defaulting to ``recordings`` in ``data_dir``."""
         return self.recordings_dir or self.data_dir / "recordings"
+
+    @property
+    def video_halt_s(self) -> float | None:
+        """[s] the oldest camera video the controlling console may drive on (None: no check)."""
+        if self.camera_source.strip().lower() == "none" or self.video_halt_ms == 0:
+            return None
+        return self.video_halt_ms / 1000.0
 
     @property
     def train_every(self) -> int:

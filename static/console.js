@@ -222,7 +222,10 @@ function sendInput() {
   const seq = state.seq++;
   state.sent.set(seq, performance.now());
   if (state.sent.size > 200) state.sent.delete(state.sent.keys().next().value);
-  ws.send(JSON.stringify({ type: "input", seq, axes: input.axes, deadman: input.deadman }));
+  const message = { type: "input", seq, axes: input.axes, deadman: input.deadman };
+  const videoAge = cameraVideo.frameAgeMs(); // with a camera: no motion without its video
+  if (videoAge !== null) message.video_age_ms = Math.min(Math.round(videoAge), 3600000);
+  ws.send(JSON.stringify(message));
 }
 
 function onAck(message) {

@@ -142,12 +142,15 @@ export class CameraVideo {
     const video = configured && this.preferVideo;
     this.toggle.hidden = !configured;
     this.toggle.textContent = video ? "Show rendered view" : "Show camera video";
-    this.video.hidden = !video;
+    // The rendered view chosen, the video stays on screen as an inset: the robots move
+    // only while the console shows the camera's video (LCP_VIDEO_HALT_MS).
+    this.video.hidden = !configured;
+    this.video.classList.toggle("inset", configured && !video);
     this.frame.hidden = video;
     const lost = configured && this.status.status !== "live";
     const age = this.frameAgeMs();
-    const stale = video && !lost && (age === null || age > STALE_MS);
-    this.notice.hidden = !(video && (lost || stale));
+    const stale = configured && !lost && (age === null || age > STALE_MS);
+    this.notice.hidden = !(configured && (lost || stale));
     if (lost) this.notice.textContent = `camera lost${this.status.error ? `: ${this.status.error}` : ""}`;
     else if (age === null) this.notice.textContent = "connecting to the camera…";
     else this.notice.textContent = `camera video lost: no frame for over ${STALE_MS / 1000} s`;

@@ -49,6 +49,9 @@ class InputMessage(Message):
     seq: int = Field(ge=0, le=2**53)  # grows by one per message
     axes: Axes
     deadman: bool = Field(strict=True)
+    # [ms] since the console last showed a new frame of the camera's video (absent or
+    # null: it shows none); with a camera, older than LCP_VIDEO_HALT_MS halts the robots
+    video_age_ms: float | None = Field(None, ge=0.0, le=3.6e6, allow_inf_nan=False)
 
 
 class EstopMessage(Message):

@@ -229,7 +229,9 @@ async def _apply(
                 view_azimuth=axes.view_azimuth,
                 view_elevation=axes.view_elevation,
             )
-            service.control.send(SubmitInput(InputSample(message.seq, joystick, time.monotonic())))
+            video_age = message.video_age_ms / 1000.0 if message.video_age_ms is not None else None
+            sample = InputSample(message.seq, joystick, time.monotonic(), video_age)
+            service.control.send(SubmitInput(sample))
         else:
             await _tell_observer(websocket, connection, message)
     return None

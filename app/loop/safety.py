@@ -8,6 +8,8 @@ the memory learns, only while all of these hold:
 - a controlling connection is present and its latest input is fresh (younger than the
   input timeout by the server's clock);
 - that input holds the deadman;
+- where a camera is configured (``video_halt``), the console sending it showed the camera's
+  video, a frame younger than ``video_halt`` (no motion without sight);
 - the loop has not missed its deadline too many ticks in a row;
 - the loop has not stalled: no gap between two ticks longer than
   :func:`silence_limit_s` (a process starved of the CPU, stopped or swapping);
@@ -46,6 +48,9 @@ class InputSample:
     seq: int
     joystick: JoystickInput
     received_at: float  # [s] server monotonic clock
+    # [s] how old the camera video the console showed was when it sent this (None: it
+    # shows none, or says nothing of it)
+    video_age: float | None = None
 
 
 @dataclass(frozen=True)
@@ -66,9 +71,14 @@ class SafetySupervisor:
     """Decides, every tick, between running, halted and e-stop."""
 
     def __init__(
-        self, input_timeout: float, deadline_misses_halt: int, stall_limit: float = float("inf")
+        self,
+        input_timeout: float,
+        deadline_misses_halt: int,
+        stall_limit: float = float("inf"),
+        video_halt: float | None = None,
     ) -> None:
         self.input_timeout = input_timeout  # [s]
+        self.video_halt = video_halt  # [s] older camera video halts (None: no camera, or off)
         self.deadline_misses_halt = deadline_misses_halt
         self.stall_limit = stall_limit  # [s] a longer gap between ticks halts (inf: never)
         self._estop_reason: str | None = None
@@ -154,6 +164,9 @@ class SafetySupervisor:
             reason = "no input yet"
         elif now - latest.received_at > self.input_timeout:
             reason = f"input older than {self.input_timeout * 1000:.0f} ms"
+        elif self.video_halt is not None and (latest.video_age is None or latest.video_age > self.video_halt):
+            shown = "none shown" if latest.video_age is None else f"{latest.video_age * 1000:.0f} ms old"
+            reason = f"camera video lost ({shown})"
         if reason is not None:
             self._needs_rearm = True
             self._releases_at_halt = releases

@@ -331,6 +331,7 @@ class SessionRecorder:
             "deadman": joystick.deadman,
             "axes": {name: getattr(joystick, name) for name in AXES},
             "received_at": sample.received_at,
+            "video_age_ms": sample.video_age * 1000.0 if sample.video_age is not None else None,
         }
         self._file.write(topics.INPUT, item.time_ns, orjson.dumps(message))
 

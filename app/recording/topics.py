@@ -97,6 +97,10 @@ INPUT_SCHEMA = {
         "deadman": {"type": "boolean"},
         "axes": {"type": "object", "additionalProperties": {"type": "number"}},
         "received_at": {"type": "number", "description": "[s] monotonic clock of the service"},
+        "video_age_ms": {
+            "type": ["number", "null"],
+            "description": "[ms] the console's camera video, how old (null: none shown)",
+        },
     },
 }
 

@@ -10,7 +10,7 @@ import time
 from collections.abc import Iterator
 
 import pytest
-from support.console_page import open_console
+from support.console_page import keep_driving, open_console, read_state, set_pad, wait_for
 from support.mjpeg_camera import MjpegCamera
 from support.served_app import ServerProcess, start_server
 
@@ -76,19 +76,23 @@ def test_the_rendered_view_is_one_click_away_and_remembered(browser, camera_serv
         toggle = page.locator("#camera-view-toggle")
         toggle.click()
         page.locator("#camera-frame").wait_for(state="visible")
-        assert page.locator("#camera-video").is_hidden() and toggle.inner_text() == "Show camera video"
+        assert toggle.inner_text() == "Show camera video"
+        # The video stays on screen as an inset (the robots move only while it shows).
+        assert "inset" in page.locator("#camera-video").get_attribute("class")
         page.reload()
         page.locator("#st-connection", has_text="connected").wait_for(timeout=15000)
         page.locator("#camera-view-toggle", has_text="Show camera video").wait_for(timeout=10000)
-        assert page.locator("#camera-video").is_hidden()  # the choice outlives the page
+        assert page.locator("#camera-frame").is_visible()  # the choice outlives the page
         page.locator("#camera-view-toggle").click()
         wait_for_video(page)
+        assert page.locator("#camera-frame").is_hidden()
+        assert "inset" not in (page.locator("#camera-video").get_attribute("class") or "")
         assert problems == []
     finally:
         context.close()
 
 
-def test_an_mjpeg_camera_that_goes_away_is_shown_lost_and_comes_back_without_a_reload(
+def test_an_mjpeg_camera_that_goes_away_halts_the_robots_and_comes_back_without_a_reload(
     browser, tmp_path
 ) -> None:
     camera = MjpegCamera()
@@ -100,15 +104,32 @@ def test_an_mjpeg_camera_that_goes_away_is_shown_lost_and_comes_back_without_a_r
             said: list[str] = []
             page.on("console", lambda message: said.append(message.text))
             page.evaluate("window.__sameDocument = true")
+            keep_driving(page, server, (0.3, 0, 0, 0), lambda s: s["mode"] == "running")
             camera.go_away(3.0)
             gone = time.monotonic()
             page.locator("#camera-notice").wait_for(state="visible", timeout=5000)
             noticed_s = time.monotonic() - gone
             assert "camera" in page.locator("#camera-notice").inner_text()
             assert page.locator("#st-video").inner_text() == "lost"
+            # Driving on, the deadman held: the robots halt for want of the video.
+            halted = wait_for(
+                lambda: (
+                    "camera video lost" in (read_state(server)["halt_reason"] or "") and read_state(server)
+                ),
+                timeout=5.0,
+                what="the camera video lost halt",
+            )
+            assert halted["mode"] == "halted"
             page.locator("#camera-notice").wait_for(state="hidden", timeout=20000)
             # Frames again: the next ones are displayed (not one left on screen).
             assert page.evaluate(NEXT_FRAMES, 10), said
+            # Held all along, the deadman must be released and pressed before motion resumes.
+            time.sleep(0.3)
+            still = read_state(server)
+            assert still["mode"] == "halted" and "release and press" in still["halt_reason"], still
+            set_pad(page, axes=(0.3, 0, 0, 0), buttons=[])
+            wait_for(lambda: read_state(server)["halt_reason"] == "deadman released", what="LB released")
+            keep_driving(page, server, (0.3, 0, 0, 0), lambda s: s["mode"] == "running")
             assert page.evaluate("window.__sameDocument") is True  # no reload
             assert noticed_s < 3.0  # seen while the camera was still away
             status = video_status(server.http, session_token(server))

@@ -228,3 +228,33 @@ def test_losing_the_controller_halts():
     supervisor, releases = _armed()
     decision = supervisor.evaluate(0.05, _sample(0.04, True), False, 0, releases)
     assert decision.halt_reason == "no controlling connection"
+
+
+def _video_sample(at: float, deadman: bool, video_age: float | None) -> InputSample:
+    return InputSample(0, JoystickInput(deadman=deadman), at, video_age)
+
+
+def test_with_a_camera_the_robots_move_only_while_the_console_shows_its_video():
+    supervisor = SafetySupervisor(TIMEOUT, 100, video_halt=0.5)
+    supervisor.evaluate(0.0, _video_sample(0.0, False, 0.03), True, 0, releases=1)
+    assert supervisor.evaluate(0.02, _video_sample(0.02, True, 0.03), True, 0, 1).move
+    lost = supervisor.evaluate(0.04, _video_sample(0.04, True, 0.6), True, 0, 1)
+    assert not lost.move and lost.halt_reason == "camera video lost (600 ms old)"
+    # The video back, the deadman still held: halted until it is released and pressed.
+    back = supervisor.evaluate(0.06, _video_sample(0.06, True, 0.03), True, 0, 1)
+    assert not back.move and back.halt_reason.startswith("camera video lost (600 ms old); release and press")
+    supervisor.evaluate(0.08, _video_sample(0.08, False, 0.03), True, 0, 2)
+    assert supervisor.evaluate(0.1, _video_sample(0.1, True, 0.03), True, 0, 2).move
+
+
+def test_with_a_camera_a_console_that_shows_no_video_does_not_move():
+    supervisor = SafetySupervisor(TIMEOUT, 100, video_halt=0.5)
+    supervisor.evaluate(0.0, _video_sample(0.0, False, None), True, 0, releases=1)
+    decision = supervisor.evaluate(0.02, _video_sample(0.02, True, None), True, 0, 1)
+    assert not decision.move and decision.halt_reason.startswith("camera video lost (none shown)")
+
+
+def test_without_a_camera_the_video_age_is_not_asked_for():
+    supervisor, releases = _armed()
+    assert supervisor.evaluate(0.02, _video_sample(0.02, True, None), True, 0, releases).move
+    assert supervisor.evaluate(0.04, _video_sample(0.04, True, 99.0), True, 0, releases).move
