@@ -30,8 +30,10 @@ from app.bench.console_client import ConsoleClient
 from app.bench.control_bench import time_steps
 from app.bench.server_process import start_server
 from app.bench.timing import percentiles_ms
+from app.bench.video_receiver import VideoReceiver
 from app.scheduling.cpu_affinity import pin_process, usable_cpus
 
+VIDEO_SOURCE = "lavfi:testsrc2=size=640x480:rate=30"  # --video: the camera of the runs with video
 FLOOR_STEPS = 2000  # control steps run back to back in this process: the machine's floor
 
 
@@ -99,10 +101,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "alternately, in the default arrangement",
     )
     parser.add_argument(
+        "--video",
+        action="store_true",
+        help="instead: each rate without a camera and with one (640x480 @ 30 fps, one console "
+        "receiving it over WebRTC), alternately, in the default arrangement",
+    )
+    parser.add_argument(
         "--rounds",
         type=int,
         default=2,
-        help="--record: pairs of runs (off, then on) per rate",
+        help="--record, --video: pairs of runs (off, then on) per rate",
     )
 
 
@@ -115,12 +123,19 @@ def _measure(
     priority: int,
     cpu: int | None,
     record: bool | None = None,
+    video: bool | None = None,
 ) -> dict[str, Any]:
     pinned = {"LCP_CONTROL_CPU": str(cpu)} if cpu is not None else {}
     if record is not None:
         pinned["LCP_RECORDING"] = str(record).lower()
+    if video:
+        pinned["LCP_CAMERA_SOURCE"] = VIDEO_SOURCE
+        # The scripted operator watches no screen: its input says nothing of the video.
+        pinned["LCP_VIDEO_HALT_MS"] = "0"
     # A data folder of its own per run: none starts with memories another run taught.
-    run_folder = folder / f"{control}-cpu{'any' if cpu is None else cpu}-{wait}-{rate:g}-rec{record}"
+    run_folder = (
+        folder / f"{control}-cpu{'any' if cpu is None else cpu}-{wait}-{rate:g}-rec{record}-video{video}"
+    )
     server = start_server(
         run_folder,
         environment=pinned,
@@ -131,6 +146,9 @@ def _measure(
     )
     try:
         token = server.login()
+        viewer = VideoReceiver(server.http, token) if video else None
+        if viewer is not None:
+            viewer.start()  # a console receiving the camera, decoding every frame
         operator = ConsoleClient(server.ws, token=token)
         connected_at = time.monotonic()  # the operator's session (and its recording) begins
         observer = ConsoleClient(server.ws, token=token, stream=False)
@@ -167,6 +185,9 @@ def _measure(
         recorded_s = time.monotonic() - connected_at
         operator.close()
         observer.close()
+        video_frames = viewer.frames if viewer is not None else None
+        if viewer is not None:
+            viewer.stop()
     finally:
         server.stop()
     return {
@@ -190,6 +211,8 @@ def _measure(
         "recording_bytes": recording["bytes"] if recording else None,
         "recording_dropped": recording["dropped"] if recording else None,
         "recorded_s": recorded_s,
+        "video": video,
+        "video_frames_received": video_frames,
     }
 
 
@@ -198,7 +221,9 @@ def run(args: argparse.Namespace) -> int:
     if args.observers:
         return _run_observers(args)
     if args.record:
-        return _run_record(args)
+        return _run_on_off(args, "record")
+    if args.video:
+        return _run_on_off(args, "video")
     named = {cpu for cpu in args.control_cpu if cpu is not None}
     if named and (others := usable_cpus() - named):
         pin_process(others)
@@ -301,8 +326,9 @@ def _run_observers(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run_record(args: argparse.Namespace) -> int:
-    """Each rate with recording off, then on, ``--rounds`` times (alternately).
+def _run_on_off(args: argparse.Namespace, feature: str) -> int:
+    """Each rate with ``feature`` (``record``: the session recording; ``video``: a camera and
+    one console receiving it) off, then on, ``--rounds`` times (alternately).
 
     The summary's ratio is the median of the on runs' tick p99 over the median of the off
     runs'; each pair's own ratio (an off run and the on run just after it) is listed too, to
@@ -310,51 +336,64 @@ def _run_record(args: argparse.Namespace) -> int:
     """
     if args.rounds < 1:
         raise SystemExit("--rounds must be at least 1")
+    flag = "recording" if feature == "record" else "video"
     with tempfile.TemporaryDirectory() as folder:
         runs = [
             {
                 **_measure(
-                    rate, args.seconds, Path(folder) / f"round{round_}", "process", "sleep", 0, None, record
+                    rate,
+                    args.seconds,
+                    Path(folder) / f"round{round_}",
+                    "process",
+                    "sleep",
+                    0,
+                    None,
+                    **{feature: on},
                 ),
                 "round": round_,
             }
             for rate in args.rates
             for round_ in range(1, args.rounds + 1)
-            for record in (False, True)
+            for on in (False, True)
         ]
     summary = []
     for rate in args.rates:
-        off = [r for r in runs if r["rate_hz"] == rate and not r["recording"]]
-        on = [r for r in runs if r["rate_hz"] == rate and r["recording"]]
+        off = [r for r in runs if r["rate_hz"] == rate and not r[flag]]
+        on = [r for r in runs if r["rate_hz"] == rate and r[flag]]
         p99_off = float(np.median([r["tick_p99_ms"] for r in off]))
         p99_on = float(np.median([r["tick_p99_ms"] for r in on]))
-        pair_ratios = [b["tick_p99_ms"] / a["tick_p99_ms"] for a, b in zip(off, on, strict=True)]
-        per_hour = float(np.median([r["recording_bytes"] / r["recorded_s"] * 3600 for r in on]))
-        summary.append(
-            {
-                "rate_hz": rate,
-                "tick_p99_off_ms": p99_off,
-                "tick_p99_on_ms": p99_on,
-                "tick_p99_ratio": p99_on / p99_off,
-                "tick_p99_pair_ratios": pair_ratios,
-                "late_off": float(np.mean([r["late_ratio"] for r in off])),
-                "late_on": float(np.mean([r["late_ratio"] for r in on])),
-                "dropped": int(sum(r["recording_dropped"] or 0 for r in on)),
-                "recording_mb_per_hour": per_hour / 1e6,
-            }
-        )
+        row: dict[str, Any] = {
+            "rate_hz": rate,
+            "tick_p99_off_ms": p99_off,
+            "tick_p99_on_ms": p99_on,
+            "tick_p99_ratio": p99_on / p99_off,
+            "tick_p99_pair_ratios": [
+                b["tick_p99_ms"] / a["tick_p99_ms"] for a, b in zip(off, on, strict=True)
+            ],
+            "late_off": float(np.mean([r["late_ratio"] for r in off])),
+            "late_on": float(np.mean([r["late_ratio"] for r in on])),
+        }
+        if feature == "record":
+            per_hour = float(np.median([r["recording_bytes"] / r["recorded_s"] * 3600 for r in on]))
+            row["dropped"] = int(sum(r["recording_dropped"] or 0 for r in on))
+            row["recording_mb_per_hour"] = per_hour / 1e6
+        else:
+            row["video_frames_received"] = [r["video_frames_received"] for r in on]
+        summary.append(row)
     if args.json:
-        print(json.dumps({"record_runs": runs, "record_summary": summary}))
+        print(json.dumps({f"{feature}_runs": runs, f"{feature}_summary": summary}))
         return 0
     for row in summary:
+        extra = (
+            f"{row['dropped']} samples dropped; {row['recording_mb_per_hour']:.0f} MB per hour"
+            if feature == "record"
+            else f"video frames received per run {row['video_frames_received']}"
+        )
         print(
             f"{row['rate_hz']:g} Hz: tick p99 {row['tick_p99_off_ms']:.3f} ms off, "
             f"{row['tick_p99_on_ms']:.3f} ms on ({row['tick_p99_ratio']:.2f}×); late "
-            f"{100 * row['late_off']:.2f}% off, {100 * row['late_on']:.2f}% on; "
-            f"{row['dropped']} samples dropped; {row['recording_mb_per_hour']:.0f} MB per hour"
+            f"{100 * row['late_off']:.2f}% off, {100 * row['late_on']:.2f}% on; {extra}"
         )
-    print(
-        f"medians of {args.rounds} alternating pairs of runs; "
-        "recording: LCP_RECORDING, the operator's session"
-    )
+    what = "LCP_RECORDING, the operator's session" if feature == "record" else f"{VIDEO_SOURCE}, one viewer"
+    print(f"medians of {args.rounds} alternating pairs of runs; on: {what}")
     return 0

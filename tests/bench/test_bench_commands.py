@@ -17,6 +17,15 @@ SERVICE_FIGURES = {
     "rtt_p50_ms",
     "rtt_p99_ms",
 }  # the issue's --json contract
+VIDEO_FIGURES = {
+    "width",
+    "height",
+    "fps_source",
+    "fps_displayed",
+    "latency_p50_ms",
+    "latency_p99_ms",
+    "frames",
+}
 
 
 def _bench(*args: str) -> dict:
@@ -55,6 +64,16 @@ def test_bench_control_times_algorithm_1_with_a_small_and_the_largest_memory() -
 
 
 @pytest.mark.slow
+def test_bench_video_reads_the_displayed_frames_and_reports_the_figures() -> None:
+    figures = _bench("video", "--seconds", "3")
+    assert figures.keys() >= VIDEO_FIGURES
+    assert (figures["width"], figures["height"], figures["fps_source"]) == (640, 480, 30.0)
+    assert figures["frames"] > 10 and figures["views"] is True and figures["console_errors"] == []
+    assert 0 < figures["latency_p50_ms"] <= figures["latency_p99_ms"]
+    assert 0 < figures["fps_displayed"] <= 31.0  # never more frames than the source made
+
+
+@pytest.mark.slow
 def test_bench_service_measures_a_real_server_under_an_operator() -> None:
     figures = _bench("service", "--seconds", "2", "--rates", "100", "--control", "process")
     (run,) = figures["runs"]
@@ -78,6 +97,17 @@ def test_bench_service_record_pairs_runs_off_and_on_and_reports_the_recording() 
     assert row["tick_p99_pair_ratios"] == [pytest.approx(on["tick_p99_ms"] / off["tick_p99_ms"])]
     assert row["tick_p99_ratio"] == pytest.approx(row["tick_p99_on_ms"] / row["tick_p99_off_ms"])
     assert row["dropped"] == 0 and row["recording_mb_per_hour"] > 0
+
+
+@pytest.mark.slow
+def test_bench_service_video_pairs_runs_without_and_with_a_watched_camera() -> None:
+    figures = _bench("service", "--video", "--seconds", "2", "--rates", "100", "--rounds", "1")
+    off, on = figures["video_runs"]
+    assert (off["video"], on["video"]) == (False, True)
+    assert off["video_frames_received"] is None and on["video_frames_received"] > 30  # a viewer decoded
+    assert on["mode_at_end"] == "running"
+    (row,) = figures["video_summary"]
+    assert row["tick_p99_ratio"] == pytest.approx(on["tick_p99_ms"] / off["tick_p99_ms"])
 
 
 @pytest.mark.slow
