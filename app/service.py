@@ -11,6 +11,7 @@ from app.accounts.login_limiter import LoginLimiter
 from app.accounts.passwords import hash_password
 from app.accounts.tokens import new_token
 from app.kinematics import CellModel, load_cell_description
+from app.kinematics.camera_calibration import CALIBRATION_FILE, CameraCalibration, load_camera_calibration
 from app.learning.presets import preset_parameters
 from app.runtime.control_core import build_control_core
 from app.runtime.control_port import ControlPort
@@ -39,6 +40,7 @@ class Service:
     repository: Repository
     control: ControlPort
     population: PopulationBuilder
+    camera: CameraCalibration  # the camera platform's camera (robots/camera_info.yaml)
     login_limiter: LoginLimiter = field(default_factory=LoginLimiter)
     login_link: str | None = None  # printed once when the first admin was created
     admin_created: bool = False  # this start created the first admin
@@ -55,6 +57,9 @@ class Service:
         repository = Repository(make_engine(url))
         cell = CellModel(load_cell_description(settings.cell_file))
         cell.description.tool(settings.default_tool)  # refuse an unknown tool at start
+        camera = load_camera_calibration(
+            settings.camera_calibration or cell.description.root / CALIBRATION_FILE.name
+        )
         repository.sync_tools((t.name, t.label) for t in cell.description.tools.values())
         admin_created, login_link = _ensure_admin(settings, repository)
         control: ControlPort
@@ -76,6 +81,7 @@ class Service:
             repository,
             control,
             population,
+            camera,
             login_link=login_link,
             admin_created=admin_created,
         )

@@ -21,6 +21,10 @@ class Settings(BaseSettings):
     port: int = Field(8000, ge=0, le=65535, description="port to listen on (0: any free one)")
     data_dir: Path = Field(Path("data"), description="folder for the database and results")
     cell_file: Path | None = Field(None, description="cell description (default robots/cell.toml)")
+    camera_calibration: Path | None = Field(
+        None,
+        description="the camera's calibration, camera_info YAML (default camera_info.yaml by the cell file)",
+    )
     control_rate_hz: float = Field(100.0, ge=10.0, le=250.0, description="control loop rate [Hz]")
     policy_rate_hz: float = Field(
         10.0, gt=0.0, le=250.0, description="Algorithm 1's correction (training) rate [Hz]"

@@ -32,7 +32,8 @@ const correctionsPlot = new TimePlot($("corrections-plot"), {
 
 const cameraVideo = new CameraVideo({
   video: $("camera-video"), frame: $("camera-frame"), notice: $("camera-notice"),
-  toggle: $("camera-view-toggle"), onFigures: (text) => show("st-video", text),
+  toggle: $("camera-view-toggle"), overlayCanvas: $("camera-overlay"),
+  onFigures: (text) => show("st-video", text),
 });
 
 /** A REST call; never throws: a network failure answers {ok: false, status: 0}. */
@@ -255,6 +256,7 @@ function setOnce(element, property, value) {
  * and the 3D views need.
  */
 function onState(s) {
+  cameraVideo.overlay(s);
   show("st-mode", s.mode);
   setOnce($("st-mode"), "className", `mode-${s.mode}`);
   const halt = s.halt_reason ? `Halted: ${s.halt_reason}` : "";

@@ -15,7 +15,8 @@ const STALE_MS = 500; // no new frame for this long: "camera video lost" (15 fra
 export class CameraVideo {
   /**
    * @param {{video: HTMLVideoElement, frame: HTMLElement, notice: HTMLElement,
-   *   toggle: HTMLButtonElement, onFigures: (text: string) => void}} parts
+   *   toggle: HTMLButtonElement, overlayCanvas: HTMLCanvasElement,
+   *   onFigures: (text: string) => void}} parts
    */
   constructor(parts) {
     Object.assign(this, parts);
@@ -134,6 +135,63 @@ export class CameraVideo {
       this.video.requestVideoFrameCallback(onFrame);
     };
     this.video.requestVideoFrameCallback(onFrame);
+  }
+
+  /**
+   * Draw the overlay over the video from a state: the tool point where the calibrated
+   * camera sees it (state.camera.tool_pixel), the zoom distance (actual and learned) and
+   * the line of sight.
+   */
+  overlay(s) {
+    this.overlayState = s; // drawn at the next display refresh, however often states come
+    if (this.overlayPending) return;
+    this.overlayPending = true;
+    requestAnimationFrame(() => { this.overlayPending = false; this.drawOverlay(this.overlayState); });
+  }
+
+  drawOverlay(s) {
+    const canvas = this.overlayCanvas;
+    const shown = !this.video.hidden && !this.video.classList.contains("inset") && s && s.camera;
+    canvas.hidden = !shown;
+    if (!shown) return;
+    const box = this.video.getBoundingClientRect();
+    const pane = this.video.parentElement.getBoundingClientRect();
+    // The picture inside the element (object-fit: contain keeps the camera's aspect).
+    const scale = Math.min(box.width / s.camera.width, box.height / s.camera.height);
+    const width = s.camera.width * scale, height = s.camera.height * scale;
+    const left = box.left - pane.left + (box.width - width) / 2;
+    const top = box.top - pane.top + (box.height - height) / 2;
+    Object.assign(canvas.style, { left: `${left}px`, top: `${top}px`, width: `${width}px`, height: `${height}px` });
+    const ratio = window.devicePixelRatio || 1;
+    if (canvas.width !== Math.round(width * ratio)) canvas.width = Math.round(width * ratio);
+    if (canvas.height !== Math.round(height * ratio)) canvas.height = Math.round(height * ratio);
+    const context = canvas.getContext("2d");
+    context.setTransform(ratio, 0, 0, ratio, 0, 0);
+    context.clearRect(0, 0, width, height);
+    const visible = s.visibility && s.visibility.visible;
+    if (s.camera.tool_pixel) {
+      const [u, v] = s.camera.tool_pixel;
+      context.strokeStyle = visible ? "#4fd18b" : "#ff6b6b";
+      context.lineWidth = 2;
+      context.beginPath();
+      context.arc(u * scale, v * scale, 14, 0, 2 * Math.PI);
+      context.moveTo(u * scale - 22, v * scale); context.lineTo(u * scale - 8, v * scale);
+      context.moveTo(u * scale + 8, v * scale); context.lineTo(u * scale + 22, v * scale);
+      context.stroke();
+    }
+    const learned = s.zoom.learned_offset * 100;
+    const lines = [
+      `zoom ${s.zoom.actual.toFixed(2)} m (learned ${learned >= 0 ? "+" : ""}${learned.toFixed(0)} cm)`,
+      `line of sight ${visible ? "clear" : "blocked"}${s.camera.tool_pixel ? "" : ", tool out of view"}`,
+    ];
+    context.font = "13px system-ui, sans-serif";
+    lines.forEach((line, index) => {
+      const y = 18 + 17 * index;
+      context.fillStyle = "#000a";
+      context.fillRect(6, y - 13, context.measureText(line).width + 8, 17);
+      context.fillStyle = "#fff";
+      context.fillText(line, 10, y);
+    });
   }
 
   /** Which of video and rendered view shows, the notice over it, the status bar's text. */

@@ -119,6 +119,15 @@ class FloorRobotState(RobotState):
     camera_direction: Vector3  # optical axis, unit, world
 
 
+class CameraState(Message):
+    """Where the tool point falls in the camera's image, with its calibration (the overlay)."""
+
+    # [px] (u right, v down, from the top-left corner); null when not in the image
+    tool_pixel: list[Finite] | None = Field(min_length=2, max_length=2)
+    width: int = Field(ge=1, le=16384)  # [px] of the calibrated image
+    height: int = Field(ge=1, le=16384)
+
+
 class MemoryOrigin(Message):
     """Where a memory started: a copy of the tool's population memory."""
 
@@ -254,6 +263,7 @@ class StateMessage(Message):
     links: dict[Literal["fr", "gr"], LinkState]  # each robot's link
     visibility: VisibilityState
     recording: RecordingState | None = None  # None: recording is off (LCP_RECORDING=off)
+    camera: CameraState  # the calibrated camera's view of the tool
 
 
 class ControlMessage(Message):

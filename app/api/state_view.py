@@ -6,6 +6,7 @@ import math
 import time
 
 from app.api.messages import (
+    CameraState,
     FloorRobotState,
     GantryRobotState,
     LinkState,
@@ -17,6 +18,7 @@ from app.api.messages import (
     VisibilityState,
     ZoomState,
 )
+from app.control.cell_controller import CellStep
 from app.loop.learning_camera import TickReport, ViewpointParameters
 from app.runtime.control_port import CoreState
 from app.service import Service
@@ -91,6 +93,17 @@ def state_message(
             share_last_minute=snapshot.visible_share,
         ),
         recording=_recording(core_state),
+        camera=_camera(service, cell),
+    )
+
+
+def _camera(service: Service, cell: CellStep) -> CameraState:
+    calibration = service.camera
+    pixel = calibration.pixel(cell.camera_rotation, cell.camera_position, cell.tool_position)
+    return CameraState(
+        tool_pixel=list(pixel) if pixel is not None else None,
+        width=calibration.width,
+        height=calibration.height,
     )
 
 

@@ -45,6 +45,7 @@ class CellStep:
     gr_q: np.ndarray  # gantry [m], arm [rad]
     camera_position: np.ndarray  # [m] world
     camera_direction: np.ndarray  # optical axis, unit, world
+    camera_rotation: np.ndarray  # 3×3 world rotation of the FR's camera frame (z: the optical axis)
     target_position: np.ndarray  # [m] the point the camera follows
     tool_position: np.ndarray  # [m] GR tool point
     tool_velocity: np.ndarray  # [m/s] commanded this tick
@@ -229,6 +230,7 @@ class CellController:
             gr_q=gr_q,
             camera_position=np.array(pose.translation),
             camera_direction=np.array(pose.rotation[:, 2]),
+            camera_rotation=np.array(pose.rotation),
             target_position=target,
             tool_position=configuration.frame_position(cell.tool_frame),
             tool_velocity=tool_velocity,

@@ -47,6 +47,11 @@ CAMERA_SPEED_CAP = 0.25  # [m/s] CameraControlParameters.camera_speed_cap
 VIEWPOINT_GAIN = 3.0  # [1/s] CameraControlParameters.viewpoint_gain
 VIEWPOINT_SPEED = 0.2  # [m/s] CameraControlParameters.viewpoint_speed
 VIEW_DIRECTION = np.array([1.0, 0.0, 0.0])  # the camera looks along +x, toward the structure
+# A camera frame with that optical axis (z), its image's down (y) as near world −z as it goes.
+_DOWN = np.array([0.0, 0.0, -1.0]) - (np.array([0.0, 0.0, -1.0]) @ VIEW_DIRECTION) * VIEW_DIRECTION
+VIEW_ROTATION = np.column_stack(
+    (np.cross(_DOWN / np.linalg.norm(_DOWN), VIEW_DIRECTION), _DOWN / np.linalg.norm(_DOWN), VIEW_DIRECTION)
+)
 
 
 @dataclass(frozen=True)
@@ -137,6 +142,7 @@ class ZoomPlant:
             gr_q=self._zeros9,
             camera_position=tool - measured * VIEW_DIRECTION,
             camera_direction=VIEW_DIRECTION,
+            camera_rotation=VIEW_ROTATION,
             target_position=tool,
             tool_position=tool,
             tool_velocity=np.zeros(3),
