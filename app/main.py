@@ -7,6 +7,7 @@ import asyncio
 import sys
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
+from typing import TYPE_CHECKING
 
 from fastapi import Depends, FastAPI
 from fastapi.exceptions import RequestValidationError
@@ -39,13 +40,26 @@ from app.api.session_watch import watch_sessions
 from app.api.state_fanout import StateFanout
 from app.api.validation_errors import validation_error_answer
 from app.api.video_viewers import VideoViewers
+
+if TYPE_CHECKING:
+    from app.video.video_recorder import VideoRecorder
 from app.runtime.control_port import CoreError
 from app.scene import CellScene
 from app.service import Service
 from app.settings import Settings
 
 SCENE_RATE_HZ = 15.0  # [Hz] scene updates: above the views' 12 fps cap on software rendering
+RECORDING_FOLLOW_S = 0.1  # [s] how soon a session's video follows its recording's start and end
 MAX_BODY_BYTES = 2 * 1024 * 1024  # an export of a 1000-unit memory is about 0.3 MB
+
+
+async def follow_recordings(service: Service, recorder: VideoRecorder) -> None:
+    """Tell the video recorder which session recording is being made, every 0.1 s."""
+    while True:
+        state = service.control.state()
+        facts = state.recording if state is not None else None
+        recorder.follow(facts.file if facts is not None and facts.error is None else None)
+        await asyncio.sleep(RECORDING_FOLLOW_S)
 
 
 def start_video(settings: Settings) -> VideoViewers | None:
@@ -105,12 +119,22 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         )
         app.state.video = videos = start_video(settings)
         watched_video = videos.watched if videos is not None else tuple
+        recorder = None
+        if videos is not None and settings.recording:
+            from app.video.video_recorder import VideoRecorder  # PyAV: only with a camera
+
+            recorder = VideoRecorder(
+                videos.peers.source, settings.resolved_recordings_dir, fps=settings.camera_fps
+            )
+            recorder.start()
         background = [
             asyncio.create_task(fanout.run()),
             asyncio.create_task(
                 watch_sessions(service, lambda: (*hub.connections, *scenes.watched, *watched_video()))
             ),
         ]
+        if recorder is not None:
+            background.append(asyncio.create_task(follow_recordings(service, recorder)))
         # viser on a loopback port of the OS's choosing, reached only through /scene/: it
         # admits no websocket that the relay did not vouch for.
         scene = CellScene(service, rate_hz=SCENE_RATE_HZ)
@@ -122,6 +146,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             for task in background:
                 task.cancel()
             await asyncio.gather(*background, return_exceptions=True)
+            if recorder is not None:
+                recorder.stop()
             if videos is not None:
                 await videos.stop()
                 videos.peers.stop()

@@ -328,6 +328,13 @@ async function refreshRecordings() {
       link.download = `${r.id}.mcap`;
       link.textContent = label;
       item.append(link);
+      if (r.video_bytes) { // the session's camera video, a second file for Foxglove
+        const video = document.createElement("a");
+        video.href = `/api/recordings/${encodeURIComponent(r.id)}/video`;
+        video.download = `${r.id}-video.mcap`;
+        video.textContent = `video ${(r.video_bytes / 1e6).toFixed(1)} MB`;
+        item.append(" · ", video);
+      }
     } else {
       item.textContent = `${label} (recording)`;
     }

@@ -191,6 +191,7 @@ class RecordingItem(Message):
     end: str | None  # None while the session is recorded
     bytes: int
     finished: bool  # False: in progress (or interrupted, until the next start finishes it)
+    video_bytes: int | None = None  # the session's camera video (GET …/video); None: none
 
 
 class IceServerItem(Message):

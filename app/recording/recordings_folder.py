@@ -10,6 +10,7 @@ latter with what it holds up to its last complete record, its summary and footer
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import logging
 import os
 import re
@@ -28,6 +29,7 @@ from mcap.writer import CompressionType, Writer
 log = logging.getLogger(__name__)
 MAGIC = b"\x89MCAP0\r\n"
 SUFFIX = ".mcap"
+VIDEO_FOLDER = "video"  # the sessions' camera videos, by the same ids (app.recording.video_file)
 _ID = re.compile(r"^[0-9]{8}T[0-9]{6}-[0-9]{6}-[0-9a-f]{8}$")
 
 
@@ -69,6 +71,7 @@ class RecordingInfo:
     end: str | None  # None while recording (or for a file a crash left unfinished)
     bytes: int
     finished: bool
+    video_bytes: int | None = None  # the session's camera video file (None: none)
 
 
 def _records(path: Path) -> Iterator[object]:
@@ -124,6 +127,9 @@ def list_recordings(folder: Path) -> list[RecordingInfo]:
     found = []
     for path in sorted(folder.glob(f"*{SUFFIX}")):
         if _ID.fullmatch(path.stem) and (info := describe(path)) is not None:
+            video = folder / VIDEO_FOLDER / path.name
+            with contextlib.suppress(OSError):
+                info = dataclasses.replace(info, video_bytes=video.stat().st_size)
             found.append(info)
     return found
 
@@ -202,7 +208,17 @@ def enforce_retention(
     if not folder.is_dir():
         return []
     files = sorted(p for p in folder.glob(f"*{SUFFIX}") if _ID.fullmatch(p.stem))
-    sizes = {p: p.stat().st_size for p in files}
+    videos = folder / VIDEO_FOLDER
+    # A session's camera video counts with it and goes with it; one without a session goes.
+    for orphan in sorted(videos.glob(f"*{SUFFIX}")) if videos.is_dir() else []:
+        if (
+            _ID.fullmatch(orphan.stem)
+            and not (folder / orphan.name).exists()
+            and (keep is None or orphan.name != keep.name)
+        ):
+            with contextlib.suppress(FileNotFoundError):
+                orphan.unlink()
+    sizes = {p: p.stat().st_size + _size(videos / p.name) for p in files}
     total = sum(sizes.values())
     oldest_allowed = time.time() - max_days * 86400.0 if max_days is not None else None
     deleted = []
@@ -212,9 +228,18 @@ def enforce_retention(
         too_old = oldest_allowed is not None and path.stat().st_mtime < oldest_allowed
         if total <= max_bytes and not too_old:
             continue
-        with contextlib.suppress(FileNotFoundError):
-            path.unlink()
+        for doomed in (path, videos / path.name):
+            with contextlib.suppress(FileNotFoundError):
+                doomed.unlink()
         total -= sizes[path]
         deleted.append(path.stem)
         log.info("deleted the recording %s (retention)", path.stem)
     return deleted
+
+
+def _size(path: Path) -> int:
+    """A file's size [bytes], 0 when there is none."""
+    try:
+        return path.stat().st_size
+    except OSError:
+        return 0

@@ -30,7 +30,7 @@ from app.loop.learning_camera import LearningCamera, ZoomParameters
 from app.loop.link_monitor import LinkMonitor
 from app.loop.safety import SafetySupervisor, silence_limit_s
 from app.recording.recording_facts import RecordingFacts
-from app.recording.recordings_folder import finish_unfinished
+from app.recording.recordings_folder import VIDEO_FOLDER, finish_unfinished
 from app.recording.session_recorder import SessionRecorder
 from app.runtime.control_port import (
     Command,
@@ -272,6 +272,7 @@ def _recorder(
         return None
     folder = settings.resolved_recordings_dir
     finish_unfinished(folder)
+    finish_unfinished(folder / VIDEO_FOLDER)  # the sessions' camera videos (the web side's)
     description = cell.description
     cell_file = settings.cell_file or description.root / "cell.toml"
     attachments = {}

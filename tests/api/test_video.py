@@ -12,6 +12,7 @@ from pathlib import Path
 import httpx
 import pytest
 from aiortc import RTCPeerConnection, RTCSessionDescription
+from support.console_socket import ConsoleSocket
 from support.served_app import ServerProcess, start_server
 
 pytestmark = pytest.mark.slow  # real servers
@@ -122,3 +123,56 @@ def test_without_a_camera_there_is_no_video_to_offer(tmp_path: Path) -> None:
         assert answer.status_code == 404 and "LCP_CAMERA_SOURCE" in answer.json()["detail"]
     finally:
         server.stop()
+
+
+def test_a_sessions_camera_video_is_recorded_beside_it_and_downloaded(camera_server) -> None:
+    token = camera_server.login()
+    console = ConsoleSocket(camera_server.ws, token=token)
+    try:
+        console.wait_for(lambda s: s["controller"] and s["recording"]["file"] is not None)
+        recording = console.state["recording"]["file"]
+        time.sleep(2.0)  # the session's video: some 60 frames
+        console.send_raw('{"type": "release_control"}')
+
+        def finished() -> dict | None:
+            listing = httpx.get(camera_server.http + "/api/recordings", headers=_auth(token)).json()
+            entry = next((r for r in listing if r["id"] == recording), None)
+            ready = entry is not None and entry["finished"] and entry["video_bytes"]
+            return entry if ready else None
+
+        deadline = time.monotonic() + 15.0
+        while finished() is None:
+            assert time.monotonic() < deadline, "the recording did not finish"
+            time.sleep(0.1)
+    finally:
+        console.close()
+    url = camera_server.http + f"/api/recordings/{recording}/video"
+    deadline = time.monotonic() + 5.0
+    # The video file closes within a moment of the session's (the web side follows it).
+    while (answer := httpx.get(url, headers=_auth(token))).status_code == 409:
+        assert time.monotonic() < deadline, "the video file was not finished"
+        time.sleep(0.1)
+    assert answer.status_code == 200, answer.text
+    frames = _h264_frames(answer.content)
+    assert len(frames) >= 30 and (frames[0].width, frames[0].height) == (320, 240)
+    other = httpx.get(
+        camera_server.http + "/api/recordings/20261223T000000-000000-00000000/video", headers=_auth(token)
+    )
+    assert other.status_code == 404
+
+
+def _h264_frames(data: bytes) -> list:
+    """The frames of a downloaded video file, read with the mcap reader and decoded by FFmpeg."""
+    import io
+
+    import av
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    reader = make_reader(io.BytesIO(data), decoder_factories=[DecoderFactory()])
+    decoder = av.CodecContext.create("h264", "r")
+    frames = []
+    for _, channel, _, video in reader.iter_decoded_messages():
+        assert channel.topic == "/camera/video" and video.format == "h264"
+        frames.extend(decoder.decode(av.Packet(video.data)))
+    return frames

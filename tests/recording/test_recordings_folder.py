@@ -118,3 +118,36 @@ def test_a_folder_that_cannot_be_written_stops_the_recording_not_the_loop(tmp_pa
     loop._tick()  # the loop goes on
     assert loop.snapshot.tick == 21
     recorder.stop()
+
+
+def _video_of(folder: Path, session: Path, size: int) -> Path:
+    video = folder / "video" / session.name
+    video.parent.mkdir(exist_ok=True)
+    video.write_bytes(b"\0" * size)
+    return video
+
+
+def test_a_sessions_camera_video_is_listed_with_it(tmp_path: Path) -> None:
+    with_video, without = _recording(tmp_path), _recording(tmp_path)
+    _video_of(tmp_path, with_video, 12345)
+    listed = {info.id: info for info in list_recordings(tmp_path)}
+    assert listed[with_video.stem].video_bytes == 12345 and listed[without.stem].video_bytes is None
+
+
+def test_retention_counts_a_sessions_video_and_deletes_it_with_the_session(tmp_path: Path) -> None:
+    old, new = _recording(tmp_path), _recording(tmp_path)
+    old_video, new_video = _video_of(tmp_path, old, 200_000), _video_of(tmp_path, new, 10)
+    sizes = old.stat().st_size + new.stat().st_size
+    # The two sessions alone would fit; with the old one's video they do not.
+    assert enforce_retention(tmp_path, max_bytes=sizes + 100_000, max_days=None) == [old.stem]
+    assert not old.exists() and not old_video.exists()
+    assert new.exists() and new_video.exists()
+
+
+def test_a_video_whose_session_is_gone_goes_too_but_never_the_open_ones(tmp_path: Path) -> None:
+    kept = _recording(tmp_path)
+    orphan = tmp_path / "video" / f"{new_recording_id()}.mcap"
+    _video_of(tmp_path, kept, 10)
+    orphan.write_bytes(b"\0")
+    enforce_retention(tmp_path, max_bytes=1e12, max_days=None, keep=kept)
+    assert not orphan.exists() and (tmp_path / "video" / kept.name).exists()

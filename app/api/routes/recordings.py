@@ -1,4 +1,5 @@
-"""``GET /api/recordings``, ``GET`` and ``DELETE /api/recordings/{id}``: the session recordings.
+"""``GET /api/recordings``, ``GET`` and ``DELETE /api/recordings/{id}``, ``GET
+/api/recordings/{id}/video``: the session recordings and their camera videos.
 
 An operator sees and downloads their own recordings, an admin everyone's; only an admin
 deletes. A recording is one MCAP file (``app/recording``); its id is the file's name,
@@ -16,7 +17,8 @@ from fastapi.responses import FileResponse
 
 from app.api.deps import AdminOperator, CurrentOperator, ServiceDep
 from app.api.messages import RecordingItem
-from app.recording.recordings_folder import describe, list_recordings, recording_path
+from app.recording.recordings_folder import describe, is_finished, list_recordings, recording_path
+from app.recording.video_file import video_path
 from app.store.repository import OperatorRecord
 
 router = APIRouter(prefix="/api", tags=["recordings"])
@@ -40,6 +42,7 @@ def read_recordings(caller: CurrentOperator, service: ServiceDep) -> list[Record
             end=info.end,
             bytes=info.bytes,
             finished=info.finished,
+            video_bytes=info.video_bytes,
         )
         for info in list_recordings(folder)
         if _visible_to(caller, info.operator)
@@ -71,9 +74,29 @@ def download_recording(
     return FileResponse(path, media_type="application/octet-stream", filename=path.name)
 
 
+@router.get(
+    "/recordings/{recording_id}/video",
+    response_class=FileResponse,
+    responses={200: {"content": {"application/octet-stream": {}}, "description": "the MCAP file"}},
+)
+def download_recording_video(
+    recording_id: RecordingId, caller: CurrentOperator, service: ServiceDep
+) -> FileResponse:
+    """The session's camera video, ``foxglove.CompressedVideo`` in its own MCAP file (open
+    it in Foxglove together with the recording); 404 when the session had no camera."""
+    path = _finished_recording(caller, service, recording_id)
+    video = video_path(path.parent, recording_id)
+    if not video.is_file():
+        raise HTTPException(404, f"the recording {recording_id!r} has no camera video")
+    if not is_finished(video):
+        raise HTTPException(409, "this session's video is still being written")
+    return FileResponse(video, media_type="application/octet-stream", filename=f"{recording_id}-video.mcap")
+
+
 @router.delete("/recordings/{recording_id}", status_code=204)
 def delete_recording(recording_id: RecordingId, admin: AdminOperator, service: ServiceDep) -> Response:
-    """Delete a finished recording (admin only)."""
+    """Delete a finished recording and its camera video (admin only)."""
     path = _finished_recording(admin, service, recording_id)
     path.unlink(missing_ok=True)
+    video_path(path.parent, recording_id).unlink(missing_ok=True)
     return Response(status_code=204)
