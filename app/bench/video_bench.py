@@ -29,6 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--height", type=int, default=480, help="the source's height [px]")
     parser.add_argument("--fps", type=int, default=30, help="the source's frame rate [1/s]")
     parser.add_argument("--no-views", action="store_true", help="with the 3D views off")
+    parser.add_argument("--codec", choices=("vp8", "h264"), default="vp8", help="LCP_VIDEO_CODEC")
 
 
 def wait_for_video(page, timeout_s: float = 30.0) -> None:
@@ -82,11 +83,14 @@ def run(args: argparse.Namespace) -> int:
         return 2
     source = numbered_source(args.width, args.height, args.fps)
     with tempfile.TemporaryDirectory() as folder:
-        server = start_server(Path(folder) / "data", timeout=120.0, LCP_CAMERA_SOURCE=source)
+        server = start_server(
+            Path(folder) / "data", timeout=120.0, LCP_CAMERA_SOURCE=source, LCP_VIDEO_CODEC=args.codec
+        )
         try:
             figures = measure(server, args.seconds, views=not args.no_views)
         finally:
             server.stop()
+    figures["codec"] = args.codec
     figures["missed_targets"] = [
         name
         for name, target in TARGETS.items()

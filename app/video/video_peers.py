@@ -154,22 +154,21 @@ class VideoPeers:
         connection = RTCPeerConnection(configuration)
         peer = _Peer(uuid.uuid4().hex, connection, CameraTrack(self.source, self._loop), label)
         try:
+            # The camera's transceiver first, with the one codec: aiortc settles an offer's
+            # codecs as it reads it, and takes this transceiver for the offer's video.
+            transceiver = connection.addTransceiver(peer.track, direction="sendonly")
+            wanted = CODECS[self.codec].lower()
+            transceiver.setCodecPreferences(
+                [c for c in RTCRtpSender.getCapabilities("video").codecs if c.mimeType.lower() == wanted]
+            )
             try:
                 await connection.setRemoteDescription(RTCSessionDescription(sdp=sdp, type="offer"))
             except Exception as error:  # aiortc's parser raises whatever it trips on
                 raise VideoOfferError(
                     f"the offer is not a session description aiortc reads: {error}"
                 ) from None
-            video = [t for t in connection.getTransceivers() if t.kind == "video"]
-            if not video:
+            if transceiver.mid is None:
                 raise VideoOfferError("the offer asks for no video")
-            sender = connection.addTrack(peer.track)
-            transceiver = next(t for t in connection.getTransceivers() if t.sender is sender)
-            wanted = CODECS[self.codec].lower()
-            preferences = [
-                c for c in RTCRtpSender.getCapabilities("video").codecs if c.mimeType.lower() == wanted
-            ]
-            transceiver.setCodecPreferences(preferences)
             try:
                 await connection.setLocalDescription(await connection.createAnswer())
             except Exception as error:  # no codec in common, a direction that cannot be met

@@ -31,7 +31,9 @@ def _auth(token: str) -> dict[str, str]:
     return {"Authorization": f"Bearer {token}"}
 
 
-async def _receive(server: ServerProcess, token: str, frames: int, logout_after: bool = False) -> dict:
+async def _receive(
+    server: ServerProcess, token: str, frames: int, logout_after: bool = False, codec: str = "VP8"
+) -> dict:
     """Negotiate a receive-only peer through REST and count the frames it decodes."""
     peer = RTCPeerConnection()
     peer.addTransceiver("video", direction="recvonly")
@@ -60,6 +62,8 @@ async def _receive(server: ServerProcess, token: str, frames: int, logout_after:
         )
         assert answer.status_code == 200, answer.text
         body = answer.json()
+        offered = [line.split()[1] for line in body["sdp"].splitlines() if line.startswith("a=rtpmap:")]
+        assert offered and {name.split("/")[0] for name in offered} <= {codec, "rtx"}  # the setting's
         await peer.setRemoteDescription(RTCSessionDescription(sdp=body["sdp"], type=body["type"]))
         await asyncio.wait_for(got.wait(), 20.0)
         status = (await client.get("/api/video")).json()
@@ -80,6 +84,15 @@ def test_a_console_receives_the_camera_over_webrtc(camera_server) -> None:
     status = result["status"]
     assert status["configured"] and status["status"] == "live" and status["viewers"] >= 1
     assert status["codec"] == "vp8" and status["paced_epoch_ms"] > 0 and status["nominal_fps"] == 30.0
+
+
+def test_h264_is_offered_alone_when_it_is_the_setting(tmp_path: Path) -> None:
+    server = start_server(tmp_path / "data", LCP_CAMERA_SOURCE=SOURCE, LCP_VIDEO_CODEC="h264")
+    try:
+        result = asyncio.run(_receive(server, server.login(), frames=10, codec="H264"))
+        assert result["frames"] >= 10 and result["status"]["codec"] == "h264"
+    finally:
+        server.stop()
 
 
 def test_a_logout_ends_that_consoles_video_within_a_second(camera_server) -> None:
