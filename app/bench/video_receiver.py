@@ -5,10 +5,13 @@ It decodes every frame it receives, as a browser would, and counts them."""
 from __future__ import annotations
 
 import asyncio
+import concurrent.futures
 import contextlib
 import threading
 
 import httpx
+
+from app.scheduling.thread_niceness import make_this_thread_nice
 
 
 class VideoReceiver:
@@ -37,6 +40,11 @@ class VideoReceiver:
         self._thread.join(10.0)
 
     def _run(self) -> None:
+        # A console's browser runs on another machine: here it yields the shared cores.
+        make_this_thread_nice()
+        self._loop.set_default_executor(
+            concurrent.futures.ThreadPoolExecutor(max_workers=2, initializer=make_this_thread_nice)
+        )
         self._loop.run_until_complete(self._receive())
         self._loop.close()
 

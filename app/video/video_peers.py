@@ -31,6 +31,7 @@ from aiortc import (
 )
 from aiortc.codecs import h264, vpx
 
+from app.scheduling.thread_niceness import make_this_thread_nice
 from app.video.camera_source import CameraSource
 from app.video.camera_track import CameraTrack
 
@@ -91,7 +92,13 @@ class VideoPeers:
         self.max_peers = max_peers
         self._peers: dict[str, _Peer] = {}
         self._loop = asyncio.new_event_loop()
-        self._thread = threading.Thread(target=self._loop.run_forever, name="video-peers", daemon=True)
+        # The encoders run in the loop's executor: its threads are nice like the loop's own.
+        self._loop.set_default_executor(
+            concurrent.futures.ThreadPoolExecutor(
+                max_workers=4, thread_name_prefix="video-encoder", initializer=make_this_thread_nice
+            )
+        )
+        self._thread = threading.Thread(target=self._run_loop, name="video-peers", daemon=True)
 
     # -- life cycle (from any thread) ------------------------------------------------------
     def start(self) -> None:
@@ -114,6 +121,10 @@ class VideoPeers:
             log.warning("video peers did not close within %.0f s", timeout_s)
         self._loop.call_soon_threadsafe(self._loop.stop)
         self._thread.join(timeout_s)
+
+    def _run_loop(self) -> None:
+        make_this_thread_nice()  # the control loop and the web server come first
+        self._loop.run_forever()
 
     def _run(self, coroutine: Coroutine[Any, Any, T], timeout_s: float) -> T:
         return asyncio.run_coroutine_threadsafe(coroutine, self._loop).result(timeout_s)

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
 import av
 import pytest
 
+from app.scheduling.thread_niceness import BACKGROUND_NICE
 from app.video.camera_source import CameraSource
 from app.video.source_spec import parse_source
 
@@ -97,3 +99,10 @@ def test_a_graph_that_ends_is_lost_then_opened_again(started) -> None:
     source = started("lavfi:testsrc2=size=64x48:rate=30:duration=0.3")  # ends after 9 frames
     _wait(lambda: source.facts().opens >= 2, 10.0)
     assert source.facts().frames >= 9
+
+
+def test_the_capture_thread_yields_the_cpu_to_the_control_loop(started) -> None:
+    source = started(SMALL)
+    source.wait_newer(None, timeout_s=5.0)
+    assert os.getpriority(os.PRIO_PROCESS, source._thread.native_id) == BACKGROUND_NICE
+    assert os.getpriority(os.PRIO_PROCESS, 0) < BACKGROUND_NICE  # the rest of the process is not
