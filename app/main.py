@@ -71,12 +71,19 @@ def start_video(settings: Settings) -> VideoViewers | None:
     from app.video.source_spec import parse_source
     from app.video.video_peers import IceServer, VideoPeers
 
-    source = CameraSource(
-        parse_source(settings.camera_source),
-        fps=settings.camera_fps,
-        width=settings.camera_width,
-        height=settings.camera_height,
-        options=settings.camera_options,
+    eyes = [settings.camera_source]
+    if settings.camera_source_right.strip().lower() != "none":
+        eyes.append(settings.camera_source_right)
+    source, *right = (
+        CameraSource(
+            parse_source(eye),
+            fps=settings.camera_fps,
+            width=settings.camera_width,
+            height=settings.camera_height,
+            options=settings.camera_options,
+            name=name,
+        )
+        for eye, name in zip(eyes, ("camera-source", "camera-source-right"), strict=False)
     )
     ice = tuple(
         IceServer(
@@ -88,12 +95,14 @@ def start_video(settings: Settings) -> VideoViewers | None:
     )
     peers = VideoPeers(
         source,
+        right=right[0] if right else None,
         ice_servers=ice,
         codec=settings.video_codec,
         max_bitrate_bps=settings.video_max_bitrate_kbps * 1000,
         max_peers=settings.video_max_viewers,
     )
-    source.start()
+    for eye in (source, *right):
+        eye.start()
     peers.start()
     return VideoViewers(peers)
 
@@ -124,7 +133,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             from app.video.video_recorder import VideoRecorder  # PyAV: only with a camera
 
             recorder = VideoRecorder(
-                videos.peers.source, settings.resolved_recordings_dir, fps=settings.camera_fps
+                videos.peers.source,
+                settings.resolved_recordings_dir,
+                fps=settings.camera_fps,
+                right=videos.peers.right,
             )
             recorder.start()
         background = [
@@ -151,7 +163,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             if videos is not None:
                 await videos.stop()
                 videos.peers.stop()
-                videos.peers.source.stop()
+                for eye in videos.peers.eyes:
+                    eye.stop()
             scene.stop()
             service.stop()
             sys.setswitchinterval(previous)

@@ -221,6 +221,12 @@ class Settings(BaseSettings):
         "V4L2 device (/dev/video0), an RTSP or HTTP URL, a video file (looped) or an FFmpeg "
         "lavfi graph (lavfi:testsrc2=size=640x480:rate=30)",
     )
+    camera_source_right: str = Field(
+        "none",
+        max_length=2000,
+        description="the stereo camera's right eye, as camera_source (none: a single camera); "
+        "the console shows the left eye, both side by side, or a red-cyan anaglyph",
+    )
     camera_fps: float = Field(
         30.0, ge=1.0, le=120.0, description="frame rate of a file or lavfi source, asked of a device [1/s]"
     )
@@ -250,7 +256,7 @@ class Settings(BaseSettings):
     session_hours: float = Field(12.0, gt=0.0, le=24.0 * 30, description="login lifetime [h]")
     secure_cookies: bool = Field(False, description="mark the session cookie Secure (behind TLS)")
 
-    @field_validator("camera_source")
+    @field_validator("camera_source", "camera_source_right")
     @classmethod
     def _a_camera_source(cls, value: str) -> str:
         if value.strip().lower() != "none":
@@ -279,6 +285,11 @@ class Settings(BaseSettings):
     def _camera_size_whole(self) -> Settings:
         if (self.camera_width is None) != (self.camera_height is None):
             raise ValueError("camera_width and camera_height go together")
+        if (
+            self.camera_source.strip().lower() == "none"
+            and self.camera_source_right.strip().lower() != "none"
+        ):
+            raise ValueError("camera_source_right is the right eye of camera_source: set camera_source too")
         return self
 
     @field_validator("trusted_proxies")

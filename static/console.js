@@ -31,7 +31,8 @@ const correctionsPlot = new TimePlot($("corrections-plot"), {
 });
 
 const cameraVideo = new CameraVideo({
-  video: $("camera-video"), frame: $("camera-frame"), notice: $("camera-notice"),
+  video: $("camera-video"), rightVideo: $("camera-video-right"), eyes: $("camera-eyes"),
+  stereoMode: $("stereo-mode"), frame: $("camera-frame"), notice: $("camera-notice"),
   toggle: $("camera-view-toggle"), overlayCanvas: $("camera-overlay"),
   onFigures: (text) => show("st-video", text),
 });

@@ -14,7 +14,8 @@ const STALE_MS = 500; // no new frame for this long: "camera video lost" (15 fra
 /** The camera's video, its peer connection and its figures. */
 export class CameraVideo {
   /**
-   * @param {{video: HTMLVideoElement, frame: HTMLElement, notice: HTMLElement,
+   * @param {{video: HTMLVideoElement, rightVideo: HTMLVideoElement, eyes: HTMLElement,
+   *   stereoMode: HTMLSelectElement, frame: HTMLElement, notice: HTMLElement,
    *   toggle: HTMLButtonElement, overlayCanvas: HTMLCanvasElement,
    *   onFigures: (text: string) => void}} parts
    */
@@ -31,6 +32,11 @@ export class CameraVideo {
     this.displayed = []; // [ms] performance.now() of each frame shown, over FPS_WINDOW_MS
     this.latencyMs = null; // the newest frame's capture → display, where the browser says
     this.lastShownAt = null; // [ms] performance.now() of the last frame displayed
+    this.stereoMode.value = localStorage.getItem("stereo-mode") || "left";
+    this.stereoMode.addEventListener("change", () => {
+      localStorage.setItem("stereo-mode", this.stereoMode.value);
+      this.layout();
+    });
     this.toggle.addEventListener("click", () => {
       this.preferVideo = !this.preferVideo;
       localStorage.setItem("camera-view", this.preferVideo ? "video" : "rendered");
@@ -81,10 +87,13 @@ export class CameraVideo {
   async negotiate() {
     const peer = new RTCPeerConnection({ iceServers: this.status.ice_servers });
     this.peer = peer;
-    peer.addTransceiver("video", { direction: "recvonly" });
+    // The left eye (or the one camera) on the first transceiver, the right eye on the second.
+    const eyes = [peer.addTransceiver("video", { direction: "recvonly" })];
+    if (this.status.stereo) eyes.push(peer.addTransceiver("video", { direction: "recvonly" }));
     peer.ontrack = (event) => {
-      this.video.srcObject = event.streams[0] || new MediaStream([event.track]);
-      this.video.play().catch(() => {}); // muted: autoplay is allowed
+      const element = event.transceiver === eyes[1] ? this.rightVideo : this.video;
+      element.srcObject = new MediaStream([event.track]);
+      element.play().catch(() => {}); // muted: autoplay is allowed
     };
     peer.onconnectionstatechange = () => {
       if (peer !== this.peer) return;
@@ -120,6 +129,7 @@ export class CameraVideo {
     if (this.peer) { this.peer.onconnectionstatechange = null; this.peer.close(); }
     this.peer = null;
     this.video.srcObject = null;
+    this.rightVideo.srcObject = null;
   }
 
   /** Count the frames the video shows, and their latency where the browser knows it. */
@@ -151,11 +161,12 @@ export class CameraVideo {
 
   drawOverlay(s) {
     const canvas = this.overlayCanvas;
-    const shown = !this.video.hidden && !this.video.classList.contains("inset") && s && s.camera;
+    const shown = !this.video.hidden && !this.eyes.classList.contains("inset") && s && s.camera
+      && (this.eyes.classList.contains("eyes-left") || this.eyes.classList.contains("eyes-anaglyph"));
     canvas.hidden = !shown;
     if (!shown) return;
     const box = this.video.getBoundingClientRect();
-    const pane = this.video.parentElement.getBoundingClientRect();
+    const pane = canvas.parentElement.getBoundingClientRect(); // the pane the canvas sits in
     // The picture inside the element (object-fit: contain keeps the camera's aspect).
     const scale = Math.min(box.width / s.camera.width, box.height / s.camera.height);
     const width = s.camera.width * scale, height = s.camera.height * scale;
@@ -202,8 +213,13 @@ export class CameraVideo {
     this.toggle.textContent = video ? "Show rendered view" : "Show camera video";
     // The rendered view chosen, the video stays on screen as an inset: the robots move
     // only while the console shows the camera's video (LCP_VIDEO_HALT_MS).
+    const stereo = configured && Boolean(this.status.stereo);
+    const mode = stereo ? this.stereoMode.value : "left";
+    this.stereoMode.hidden = !stereo || !video;
+    this.eyes.className = `eyes-${mode}`;
+    this.eyes.classList.toggle("inset", configured && !video);
     this.video.hidden = !configured;
-    this.video.classList.toggle("inset", configured && !video);
+    this.rightVideo.hidden = !(stereo && video && mode !== "left");
     this.frame.hidden = video;
     const lost = configured && this.status.status !== "live";
     const age = this.frameAgeMs();

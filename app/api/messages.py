@@ -218,6 +218,9 @@ class VideoStatus(Message):
     viewers: int  # consoles receiving the video now
     codec: str
     ice_servers: list[IceServerItem]
+    stereo: bool = False  # a right eye too (LCP_CAMERA_SOURCE_RIGHT): offer two video transceivers
+    right_status: Literal["none", "starting", "live", "lost", "stopped"] = "none"
+    right_error: str | None = None
 
 
 class VideoOffer(Message):

@@ -22,7 +22,8 @@ from app.recording.recordings_folder import VIDEO_FOLDER
 from app.recording.session_file import CHUNK_BYTES, FLUSH_INTERVAL_S
 from app.recording.topics import timestamp
 
-VIDEO_TOPIC = "/camera/video"
+VIDEO_TOPIC = "/camera/video"  # the camera, or a stereo camera's left eye
+RIGHT_VIDEO_TOPIC = "/camera/right/video"  # a stereo camera's right eye
 CAMERA_FRAME = "camera"  # the FR's camera frame in the session's /tf
 
 
@@ -34,7 +35,7 @@ def video_path(folder: Path, recording_id: str) -> Path:
 class VideoFile:
     """One session's video file as it is written (by the video recorder's thread only)."""
 
-    def __init__(self, path: Path, metadata: dict[str, str]) -> None:
+    def __init__(self, path: Path, metadata: dict[str, str], *, stereo: bool = False) -> None:
         self.path = path
         path.parent.mkdir(parents=True, exist_ok=True)
         self._stream: BinaryIO = open(path, "xb")  # noqa: SIM115  # lives until finish()
@@ -43,18 +44,22 @@ class VideoFile:
         self._writer.add_metadata("session", metadata)
         schema = CompressedVideo.get_schema()
         schema_id = self._writer.register_schema(schema.name, schema.encoding, bytes(schema.data))
-        self._channel = self._writer.register_channel(VIDEO_TOPIC, "protobuf", schema_id)
+        topics = (VIDEO_TOPIC, RIGHT_VIDEO_TOPIC) if stereo else (VIDEO_TOPIC,)
+        self._channels = {
+            topic: self._writer.register_channel(topic, "protobuf", schema_id) for topic in topics
+        }
         self._writer.flush()
         self._flushed_at = time.monotonic()
         self._bytes = self._stream.tell()
         self.frames = 0
 
-    def write(self, time_ns: int, access_unit: bytes) -> None:
-        """Add one frame (``access_unit``: H.264, Annex B) captured at ``time_ns`` [ns, Unix]."""
+    def write(self, time_ns: int, access_unit: bytes, topic: str = VIDEO_TOPIC) -> None:
+        """Add one frame (``access_unit``: H.264, Annex B) captured at ``time_ns`` [ns, Unix]
+        to ``topic`` (the right eye's: :data:`RIGHT_VIDEO_TOPIC`)."""
         message = CompressedVideo(
             timestamp=timestamp(time_ns), frame_id=CAMERA_FRAME, data=access_unit, format="h264"
         ).encode()
-        self._writer.add_message(self._channel, time_ns, message, time_ns, sequence=self.frames)
+        self._writer.add_message(self._channels[topic], time_ns, message, time_ns, sequence=self.frames)
         self.frames += 1
         if time.monotonic() - self._flushed_at >= FLUSH_INTERVAL_S:
             self._writer.flush()

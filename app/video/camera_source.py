@@ -74,6 +74,7 @@ class CameraSource:
         fps: the frame rate files and lavfi graphs are paced at, and asked of a device [1/s].
         width, height: the size frames are scaled to [px] (None: as they come).
         options: FFmpeg's options for opening the source (``rtsp_transport``, ``video_size``...).
+        name: the capture thread's name (``camera-source-right`` for a stereo camera's right eye).
     """
 
     def __init__(
@@ -84,6 +85,7 @@ class CameraSource:
         width: int | None = None,
         height: int | None = None,
         options: dict[str, str] | None = None,
+        name: str = "camera-source",
     ) -> None:
         self.spec = spec
         self.fps = fps
@@ -97,7 +99,7 @@ class CameraSource:
         self._latest: CapturedFrame | None = None
         self._listeners: list[Callable[[], None]] = []
         self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="camera-source", daemon=True)
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
         self._status: SourceStatus = "starting"
         self._error: str | None = None
         self._frames = 0

@@ -58,7 +58,7 @@ class IceServer:
 class _Peer:
     id: str
     connection: RTCPeerConnection
-    track: CameraTrack
+    tracks: list[CameraTrack]  # the left eye's (or the one camera's), then the right eye's
     label: str  # who it is, for the log
     connected: asyncio.Event = field(default_factory=asyncio.Event)
 
@@ -67,7 +67,9 @@ class VideoPeers:
     """The camera's WebRTC peers, in their own event loop thread.
 
     Parameters:
-        source: the camera.
+        source: the camera (a stereo camera's left eye).
+        right: a stereo camera's right eye (None: one camera). An offer with two video
+            transceivers gets the left eye on the first and the right on the second.
         ice_servers: STUN / TURN servers (none: host candidates only, a LAN).
         codec: ``vp8`` or ``h264``, the one the answer offers.
         max_bitrate_bps: the most an encoder may send [bit/s].
@@ -78,6 +80,7 @@ class VideoPeers:
         self,
         source: CameraSource,
         *,
+        right: CameraSource | None = None,
         ice_servers: tuple[IceServer, ...] = (),
         codec: str = "vp8",
         max_bitrate_bps: int = 1_500_000,
@@ -86,6 +89,8 @@ class VideoPeers:
         if codec not in CODECS:
             raise ValueError(f"codec must be one of {sorted(CODECS)}, got {codec!r}")
         self.source = source
+        self.right = right
+        self.eyes = (source, right) if right is not None else (source,)
         self.ice_servers = ice_servers
         self.codec = codec
         self.max_bitrate_bps = max_bitrate_bps
@@ -163,29 +168,36 @@ class VideoPeers:
             ]
         )
         connection = RTCPeerConnection(configuration)
-        peer = _Peer(uuid.uuid4().hex, connection, CameraTrack(self.source, self._loop), label)
+        # A console that shows one eye offers one video: it gets the left (or only) camera.
+        asked = sum(1 for line in sdp.splitlines() if line.startswith("m=video"))
+        eyes = self.eyes[: max(1, asked)]
+        peer = _Peer(uuid.uuid4().hex, connection, [CameraTrack(eye, self._loop) for eye in eyes], label)
         try:
-            # The camera's transceiver first, with the one codec: aiortc settles an offer's
-            # codecs as it reads it, and takes this transceiver for the offer's video.
-            transceiver = connection.addTransceiver(peer.track, direction="sendonly")
+            # The cameras' transceivers first, with the one codec: aiortc settles an offer's
+            # codecs as it reads it, and takes these transceivers for the offer's videos,
+            # in order (left, then right).
             wanted = CODECS[self.codec].lower()
-            transceiver.setCodecPreferences(
-                [c for c in RTCRtpSender.getCapabilities("video").codecs if c.mimeType.lower() == wanted]
-            )
+            codecs = [c for c in RTCRtpSender.getCapabilities("video").codecs if c.mimeType.lower() == wanted]
+            transceivers = []
+            for track in peer.tracks:
+                transceiver = connection.addTransceiver(track, direction="sendonly")
+                transceiver.setCodecPreferences(codecs)
+                transceivers.append(transceiver)
             try:
                 await connection.setRemoteDescription(RTCSessionDescription(sdp=sdp, type="offer"))
             except Exception as error:  # aiortc's parser raises whatever it trips on
                 raise VideoOfferError(
                     f"the offer is not a session description aiortc reads: {error}"
                 ) from None
-            if transceiver.mid is None:
+            if any(transceiver.mid is None for transceiver in transceivers):
                 raise VideoOfferError("the offer asks for no video")
             try:
                 await connection.setLocalDescription(await connection.createAnswer())
             except Exception as error:  # no codec in common, a direction that cannot be met
                 raise VideoOfferError(f"the offer cannot be answered: {error}") from None
         except BaseException:
-            peer.track.stop()
+            for track in peer.tracks:
+                track.stop()
             await connection.close()
             raise
         self._peers[peer.id] = peer
@@ -212,7 +224,8 @@ class VideoPeers:
         peer = self._peers.pop(peer_id, None)
         if peer is None:
             return
-        peer.track.stop()
+        for track in peer.tracks:
+            track.stop()
         await peer.connection.close()
         log.info("video to %s ended: %s (%d viewers)", peer.label, reason, len(self._peers))
 

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import av
 
-from app.recording.video_file import VideoFile, video_path
+from app.recording.video_file import RIGHT_VIDEO_TOPIC, VIDEO_TOPIC, VideoFile, video_path
 from app.scheduling.thread_niceness import make_this_thread_nice
 from app.video.camera_source import RTP_VIDEO_CLOCK_HZ, CameraSource, CapturedFrame
 
@@ -47,16 +47,23 @@ class VideoRecorder:
     """Writes the camera's frames to the video file of the session being recorded."""
 
     def __init__(
-        self, source: CameraSource, folder: Path, *, fps: float, bitrate_bps: int = BITRATE_BPS
+        self,
+        source: CameraSource,
+        folder: Path,
+        *,
+        fps: float,
+        right: CameraSource | None = None,
+        bitrate_bps: int = BITRATE_BPS,
     ) -> None:
         self.source = source
+        self.right = right  # a stereo camera's right eye, on its own channel of the same file
         self.folder = folder
         self.fps = fps
         self.bitrate_bps = bitrate_bps
         self._wanted: str | None = None  # the recording the web side says is being made
         self._file: VideoFile | None = None
         self._recording: str | None = None
-        self._encoder: av.VideoCodecContext | None = None
+        self._encoders: dict[str, av.VideoCodecContext] = {}  # by channel
         self._skipped = 0
         self._error: str | None = None
         self._stop = threading.Event()
@@ -90,24 +97,33 @@ class VideoRecorder:
     def _run(self) -> None:
         make_this_thread_nice()  # the control loop and the web server come first
         previous: CapturedFrame | None = None
+        previous_right: CapturedFrame | None = None
         while not self._stop.is_set():
             wanted = self._wanted
             if wanted != self._recording:
                 self._close("the session's recording ended")
                 if wanted is not None:
                     self._open(wanted)
-            frame = self.source.wait_newer(previous, WAIT_S)
-            if frame is None:
-                continue
-            if previous is not None and frame.number > previous.number + 1:
-                self._skipped += frame.number - previous.number - 1
-            previous = frame
-            if self._file is not None:
-                try:
-                    self._write(frame)
-                except Exception as error:  # a full disk, an encoder's refusal
-                    self._fail(error)
+            frame = self.source.wait_newer(previous, WAIT_S)  # the left eye paces the thread
+            if frame is not None:
+                if previous is not None and frame.number > previous.number + 1:
+                    self._skipped += frame.number - previous.number - 1
+                previous = frame
+                self._write_safely(VIDEO_TOPIC, frame)
+            if self.right is not None:
+                right = self.right.latest()
+                if right is not None and right is not previous_right:
+                    previous_right = right
+                    self._write_safely(RIGHT_VIDEO_TOPIC, right)
         self._close("the service stops")
+
+    def _write_safely(self, topic: str, frame: CapturedFrame) -> None:
+        if self._file is None:
+            return
+        try:
+            self._write(topic, frame)
+        except Exception as error:  # a full disk, an encoder's refusal
+            self._fail(error)
 
     def _open(self, recording: str) -> None:
         self._recording = recording
@@ -119,7 +135,9 @@ class VideoRecorder:
                     "camera": self.source.spec.kind,
                     "fps": f"{self.fps:g}",
                     "start": datetime.now(UTC).isoformat(),
+                    "stereo": str(self.right is not None).lower(),
                 },
+                stereo=self.right is not None,
             )
             self._error = None
         except Exception as error:
@@ -128,14 +146,14 @@ class VideoRecorder:
     def _close(self, reason: str) -> None:
         current, self._file = self._file, None
         self._recording = None
-        if self._encoder is not None:
+        for topic, encoder in self._encoders.items():
             try:
-                for packet in self._encoder.encode(None):  # the frames still in the encoder
+                for packet in encoder.encode(None):  # the frames still in the encoder
                     if current is not None:
-                        current.write(_time_ns(packet.pts), bytes(packet))
+                        current.write(_time_ns(packet.pts), bytes(packet), topic)
             except Exception as error:
                 log.debug("video encoder flush failed: %s", error)
-            self._encoder = None
+        self._encoders = {}
         if current is None:
             return
         try:
@@ -147,15 +165,15 @@ class VideoRecorder:
         self._error = f"{type(error).__name__}: {error}"
         log.error("the session's video stops recording: %s", self._error)
         current, self._file = self._file, None
-        self._encoder = None
+        self._encoders = {}
         if current is not None:
             current.abandon()
 
-    def _write(self, captured: CapturedFrame) -> None:
+    def _write(self, topic: str, captured: CapturedFrame) -> None:
         frame = captured.frame
-        encoder = self._encoder
+        encoder = self._encoders.get(topic)
         if encoder is None or (encoder.width, encoder.height) != (frame.width, frame.height):
-            encoder = self._encoder = self._new_encoder(frame.width, frame.height)
+            encoder = self._encoders[topic] = self._new_encoder(frame.width, frame.height)
         # A copy: the frame is shared with the viewers' tracks (its timestamp is theirs), and
         # a decoded frame's picture type would make the encoder start every frame afresh.
         source = frame if frame.format.name == "yuv420p" else frame.reformat(format="yuv420p")
@@ -164,7 +182,7 @@ class VideoRecorder:
         picture.time_base = fractions.Fraction(1, RTP_VIDEO_CLOCK_HZ)
         assert self._file is not None
         for packet in encoder.encode(picture):
-            self._file.write(_time_ns(packet.pts), bytes(packet))
+            self._file.write(_time_ns(packet.pts), bytes(packet), topic)
 
     def _new_encoder(self, width: int, height: int) -> av.VideoCodecContext:
         encoder = av.CodecContext.create("libx264", "w")

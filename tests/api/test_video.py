@@ -95,6 +95,53 @@ def test_h264_is_offered_alone_when_it_is_the_setting(tmp_path: Path) -> None:
         server.stop()
 
 
+async def _receive_eyes(server: ServerProcess, token: str, eyes: int) -> list[tuple[int, int]]:
+    """Negotiate ``eyes`` receive-only video transceivers; the first frame's size of each."""
+    peer = RTCPeerConnection()
+    transceivers = [peer.addTransceiver("video", direction="recvonly") for _ in range(eyes)]
+    sizes: dict[int, tuple[int, int]] = {}
+    readers: list[asyncio.Task] = []
+    both = asyncio.Event()
+
+    @peer.on("track")
+    def on_track(track) -> None:
+        index = next(i for i, t in enumerate(transceivers) if t.receiver.track is track)
+
+        async def read() -> None:
+            frame = await track.recv()
+            sizes[index] = (frame.width, frame.height)
+            if len(sizes) == eyes:
+                both.set()
+
+        readers.append(asyncio.ensure_future(read()))
+
+    await peer.setLocalDescription(await peer.createOffer())
+    async with httpx.AsyncClient(base_url=server.http, headers=_auth(token), timeout=20.0) as client:
+        answer = (
+            await client.post("/api/video/offer", json={"type": "offer", "sdp": peer.localDescription.sdp})
+        ).json()
+    await peer.setRemoteDescription(RTCSessionDescription(sdp=answer["sdp"], type=answer["type"]))
+    await asyncio.wait_for(both.wait(), 20.0)
+    await peer.close()
+    return [sizes[i] for i in range(eyes)]
+
+
+def test_a_stereo_camera_sends_its_left_eye_first_and_its_right_eye_second(tmp_path: Path) -> None:
+    server = start_server(
+        tmp_path / "data",
+        LCP_CAMERA_SOURCE="lavfi:testsrc2=size=320x240:rate=30",
+        LCP_CAMERA_SOURCE_RIGHT="lavfi:testsrc2=size=160x120:rate=30",
+    )
+    try:
+        token = server.login()
+        status = httpx.get(server.http + "/api/video", headers=_auth(token)).json()
+        assert status["stereo"] and status["right_status"] == "live"
+        assert asyncio.run(_receive_eyes(server, token, 2)) == [(320, 240), (160, 120)]
+        assert asyncio.run(_receive_eyes(server, token, 1)) == [(320, 240)]  # a console showing one eye
+    finally:
+        server.stop()
+
+
 def test_a_logout_ends_that_consoles_video_within_a_second(camera_server) -> None:
     result = asyncio.run(_receive(camera_server, camera_server.login(), frames=5, logout_after=True))
     assert result["ended_after_s"] < 1.0

@@ -78,7 +78,7 @@ def test_the_rendered_view_is_one_click_away_and_remembered(browser, camera_serv
         page.locator("#camera-frame").wait_for(state="visible")
         assert toggle.inner_text() == "Show camera video"
         # The video stays on screen as an inset (the robots move only while it shows).
-        assert "inset" in page.locator("#camera-video").get_attribute("class")
+        assert "inset" in page.locator("#camera-eyes").get_attribute("class")
         page.reload()
         page.locator("#st-connection", has_text="connected").wait_for(timeout=15000)
         page.locator("#camera-view-toggle", has_text="Show camera video").wait_for(timeout=10000)
@@ -86,7 +86,7 @@ def test_the_rendered_view_is_one_click_away_and_remembered(browser, camera_serv
         page.locator("#camera-view-toggle").click()
         wait_for_video(page)
         assert page.locator("#camera-frame").is_hidden()
-        assert "inset" not in (page.locator("#camera-video").get_attribute("class") or "")
+        assert "inset" not in (page.locator("#camera-eyes").get_attribute("class") or "")
         assert problems == []
     finally:
         context.close()
@@ -140,3 +140,34 @@ def test_an_mjpeg_camera_that_goes_away_halts_the_robots_and_comes_back_without_
     finally:
         server.stop()
         camera.close()
+
+
+def test_a_stereo_camera_shows_its_left_eye_side_by_side_or_as_an_anaglyph(browser, tmp_path) -> None:
+    server = start_server(
+        tmp_path / "data",
+        LCP_CAMERA_SOURCE="lavfi:testsrc2=size=320x240:rate=30",
+        LCP_CAMERA_SOURCE_RIGHT="lavfi:testsrc2=size=160x120:rate=30",
+    )
+    try:
+        context, page, problems = open_console(browser, server, views=False)
+        try:
+            wait_for_video(page)
+            mode = page.locator("#stereo-mode")
+            assert mode.is_visible() and mode.input_value() == "left"
+            assert page.locator("#camera-video-right").is_hidden()
+            mode.select_option("side-by-side")
+            right = page.locator("#camera-video-right")
+            right.wait_for(state="visible")
+            page.wait_for_function("() => document.getElementById('camera-video-right').videoWidth === 160")
+            assert page.evaluate("document.getElementById('camera-video').videoWidth") == 320
+            mode.select_option("anaglyph")
+            assert "eyes-anaglyph" in page.locator("#camera-eyes").get_attribute("class")
+            blend = page.evaluate(
+                "getComputedStyle(document.getElementById('camera-video-right')).mixBlendMode"
+            )
+            assert blend == "screen" and right.is_visible()
+            assert problems == []
+        finally:
+            context.close()
+    finally:
+        server.stop()

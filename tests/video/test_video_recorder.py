@@ -14,7 +14,7 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
 from app.recording.recordings_folder import finish_unfinished, is_finished
-from app.recording.video_file import VIDEO_TOPIC, VideoFile, video_path
+from app.recording.video_file import RIGHT_VIDEO_TOPIC, VIDEO_TOPIC, VideoFile, video_path
 from app.video.camera_source import CameraSource
 from app.video.source_spec import parse_source
 from app.video.video_recorder import VideoRecorder
@@ -122,3 +122,27 @@ def test_a_video_file_a_crash_left_open_is_finished_at_the_next_start(tmp_path) 
     assert finish_unfinished(tmp_path / "video") == [RECORDING]
     messages, metadata = _read(path)
     assert len(messages) >= 1 and metadata["session_end"]["ended_by"].startswith("interrupted")
+
+
+def test_a_stereo_cameras_eyes_are_two_channels_of_the_one_file(source, tmp_path) -> None:
+    right = CameraSource(parse_source("lavfi:testsrc2=size=96x64:rate=30"), fps=30.0)
+    right.start()
+    recorder = VideoRecorder(source, tmp_path, fps=30.0, right=right)
+    recorder.start()
+    try:
+        recorder.follow(RECORDING)
+        _wait(lambda: recorder.facts().frames >= 60)
+        recorder.follow(None)
+        _wait(lambda: recorder.facts().recording is None)
+    finally:
+        recorder.stop()
+        right.stop()
+    messages, metadata = _read(video_path(tmp_path, RECORDING))
+    by_topic: dict[str, list] = {}
+    for topic, decoded in messages:
+        by_topic.setdefault(topic, []).append(decoded)
+    assert set(by_topic) == {VIDEO_TOPIC, RIGHT_VIDEO_TOPIC} and metadata["session"]["stereo"] == "true"
+    for topic, size in ((VIDEO_TOPIC, (160, 120)), (RIGHT_VIDEO_TOPIC, (96, 64))):
+        decoder = av.CodecContext.create("h264", "r")
+        frames = [f for v in by_topic[topic] for f in decoder.decode(av.Packet(v.data))]
+        assert len(frames) >= 20 and {(f.width, f.height) for f in frames} == {size}

@@ -49,6 +49,7 @@ def read_video(request: Request, session: CurrentSession) -> VideoStatus:
         )
     peers = viewers.peers
     facts = peers.source.facts()
+    right = peers.right.facts() if peers.right is not None else None
     return VideoStatus(
         configured=True,
         status=facts.status,
@@ -66,6 +67,9 @@ def read_video(request: Request, session: CurrentSession) -> VideoStatus:
             IceServerItem(urls=list(s.urls), username=s.username, credential=s.credential)
             for s in peers.ice_servers
         ],
+        stereo=right is not None,
+        right_status=right.status if right is not None else "none",
+        right_error=right.error if right is not None else None,
     )
 
 
