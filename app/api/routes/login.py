@@ -100,8 +100,8 @@ async def delete_login(request: Request, service: ServiceDep, session: CurrentSe
     await run_in_threadpool(service.repository.end_session, session.token)
     digest = token_digest(session.token)
     request.app.state.hub.end_session(digest)
-    if (videos := getattr(request.app.state, "video", None)) is not None:
-        videos.end_session(digest)
+    if (video := getattr(request.app.state, "video", None)) is not None:
+        video.viewers.end_session(digest)
     response = Response(status_code=204)
     response.delete_cookie(SESSION_COOKIE, path="/")
     return response

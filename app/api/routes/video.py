@@ -24,7 +24,8 @@ ANSWER_TIMEOUT_S = 10.0  # [s] aiortc gathers its ICE candidates before it answe
 
 
 def _viewers(request: Request) -> VideoViewers | None:
-    return getattr(request.app.state, "video", None)
+    video = getattr(request.app.state, "video", None)  # None without a camera
+    return video.viewers if video is not None else None
 
 
 @router.get("", response_model=VideoStatus)
