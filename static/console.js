@@ -35,6 +35,7 @@ const cameraVideo = new CameraVideo({
   stereoMode: $("stereo-mode"), frame: $("camera-frame"), notice: $("camera-notice"),
   toggle: $("camera-view-toggle"), overlayCanvas: $("camera-overlay"),
   onFigures: (text) => show("st-video", text),
+  onNotice: (text) => { $("announcer").textContent = text; },
 });
 
 /** A REST call; never throws: a network failure answers {ok: false, status: 0}. */

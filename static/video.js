@@ -17,7 +17,7 @@ export class CameraVideo {
    * @param {{video: HTMLVideoElement, rightVideo: HTMLVideoElement, eyes: HTMLElement,
    *   stereoMode: HTMLSelectElement, frame: HTMLElement, notice: HTMLElement,
    *   toggle: HTMLButtonElement, overlayCanvas: HTMLCanvasElement,
-   *   onFigures: (text: string) => void}} parts
+   *   onFigures: (text: string) => void, onNotice: (text: string) => void}} parts
    */
   constructor(parts) {
     Object.assign(this, parts);
@@ -30,6 +30,7 @@ export class CameraVideo {
     this.poll = null;
     this.redraw = null;
     this.displayed = []; // [ms] performance.now() of each frame shown, over FPS_WINDOW_MS
+    this.said = ""; // the notice last announced
     this.latencyMs = null; // the newest frame's capture → display, where the browser says
     this.lastShownAt = null; // [ms] performance.now() of the last frame displayed
     this.stereoMode.value = localStorage.getItem("stereo-mode") || "left";
@@ -225,9 +226,17 @@ export class CameraVideo {
     const age = this.frameAgeMs();
     const stale = configured && !lost && (age === null || age > STALE_MS);
     this.notice.hidden = !(configured && (lost || stale));
-    if (lost) this.notice.textContent = `camera lost${this.status.error ? `: ${this.status.error}` : ""}`;
-    else if (age === null) this.notice.textContent = "connecting to the camera…";
-    else this.notice.textContent = `camera video lost: no frame for over ${STALE_MS / 1000} s`;
+    let text = `camera video lost: no frame for over ${STALE_MS / 1000} s`;
+    if (lost) text = `camera lost${this.status.error ? `: ${this.status.error}` : ""}`;
+    else if (age === null) text = "connecting to the camera…";
+    this.notice.textContent = text;
+    // Said once when it appears or changes (the page's one live region), never each redraw.
+    const said = this.notice.hidden ? "" : text;
+    if (said !== this.said) {
+      if (said) this.onNotice(said);
+      else if (!this.said.startsWith("connecting")) this.onNotice("camera video back");
+      this.said = said;
+    }
     const now = performance.now();
     this.displayed = this.displayed.filter((t) => t > now - FPS_WINDOW_MS);
     const fps = this.displayed.length > 1

@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 from app.bench.console_page import CHROMIUM, CHROMIUM_ARGS, open_console, session_token
+from app.bench.mjpeg_camera import MjpegCamera
 from app.bench.server_process import start_server
 from app.bench.video_measure import numbered_source
 
@@ -30,6 +31,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fps", type=int, default=30, help="the source's frame rate [1/s]")
     parser.add_argument("--no-views", action="store_true", help="with the 3D views off")
     parser.add_argument("--codec", choices=("vp8", "h264"), default="vp8", help="LCP_VIDEO_CODEC")
+    parser.add_argument(
+        "--source",
+        choices=("lavfi", "mjpeg"),
+        default="lavfi",
+        help="a lavfi graph, or an IP camera's MJPEG over HTTP on loopback (app/bench/mjpeg_camera.py)",
+    )
 
 
 def wait_for_video(page, timeout_s: float = 30.0) -> None:
@@ -42,8 +49,9 @@ def wait_for_video(page, timeout_s: float = 30.0) -> None:
     )
 
 
-def measure(server, seconds: float, views: bool = True) -> dict:
-    """Watch the console's video for ``seconds`` on ``server`` (serving a numbered source)."""
+def measure(server, seconds: float, views: bool = True, released_ms=None) -> dict:
+    """Watch the console's video for ``seconds`` on ``server`` (serving a numbered source;
+    ``released_ms``: when each frame number left the source, see ``video_measure.collect``)."""
     from playwright.sync_api import sync_playwright
 
     from app.bench.video_measure import collect, start_watching, video_status
@@ -61,7 +69,7 @@ def measure(server, seconds: float, views: bool = True) -> dict:
             time.sleep(1.0)  # past the first frames' start-up
             start_watching(page)
             time.sleep(seconds)
-            figures = collect(page, video_status(server.http, session_token(server)))
+            figures = collect(page, video_status(server.http, session_token(server)), released_ms)
             shown = page.locator("#st-video").inner_text()
             context.close()
         finally:
@@ -81,15 +89,26 @@ def run(args: argparse.Namespace) -> int:
     if not Path(CHROMIUM).exists():
         print(f"learning-camera bench video: {CHROMIUM} not found (apt-get install chromium)")
         return 2
-    source = numbered_source(args.width, args.height, args.fps)
-    with tempfile.TemporaryDirectory() as folder:
-        server = start_server(
-            Path(folder) / "data", timeout=120.0, LCP_CAMERA_SOURCE=source, LCP_VIDEO_CODEC=args.codec
-        )
-        try:
-            figures = measure(server, args.seconds, views=not args.no_views)
-        finally:
-            server.stop()
+    camera = MjpegCamera(args.width, args.height, args.fps) if args.source == "mjpeg" else None
+    source = camera.url if camera is not None else numbered_source(args.width, args.height, args.fps)
+    try:
+        with tempfile.TemporaryDirectory() as folder:
+            server = start_server(
+                Path(folder) / "data",
+                timeout=120.0,
+                LCP_CAMERA_SOURCE=source,
+                LCP_CAMERA_FPS=str(args.fps),
+                LCP_VIDEO_CODEC=args.codec,
+            )
+            try:
+                released = camera.sent_at_ms if camera is not None else None
+                figures = measure(server, args.seconds, views=not args.no_views, released_ms=released)
+            finally:
+                server.stop()
+    finally:
+        if camera is not None:
+            camera.close()
+    figures["source"] = args.source
     figures["codec"] = args.codec
     figures["missed_targets"] = [
         name
@@ -100,7 +119,8 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(figures))
         return 0
     print(
-        f"video {figures['width']}x{figures['height']} @ {figures['fps_source']:g} fps: displayed "
+        f"video ({figures['source']}, {figures['codec']}) {figures['width']}x{figures['height']} @ "
+        f"{figures['fps_source']:g} fps: displayed "
         f"{figures['fps_displayed']:.1f} fps, latency p50 {figures['latency_p50_ms']:.0f} ms, p99 "
         f"{figures['latency_p99_ms']:.0f} ms over {figures['frames']} frames (3D views "
         f"{'on' if figures['views'] else 'off'}; load {figures['load_average']})"

@@ -12,6 +12,7 @@ on this machine's one clock. Used by ``bench video`` and the browser test.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -84,16 +85,30 @@ def start_watching(page: Any) -> None:
     page.evaluate(WATCH_FRAMES, BARS)
 
 
-def collect(page: Any, status: dict[str, Any]) -> VideoFigures:
+def collect(
+    page: Any, status: dict[str, Any], released_ms: Callable[[int], float | None] | None = None
+) -> VideoFigures:
     """The figures of the frames displayed since :func:`start_watching`; ``status`` is
-    ``GET /api/video``'s answer (its paced epoch and frame rate)."""
+    ``GET /api/video``'s answer. ``released_ms(n)`` [ms, Unix] is when frame ``n`` left its
+    source (default: a paced source's ``paced_epoch_ms + n × 1000 / fps``); frames it does
+    not know are left out."""
     shown = page.evaluate("window.__frames")
     if len(shown) < 2:
         raise RuntimeError(f"the page displayed {len(shown)} frames")
-    epoch, fps = status["paced_epoch_ms"], status["nominal_fps"]
-    numbers = np.array([n for n, _, _ in shown], dtype=float)
-    displayed_at = np.array([t for _, t, _ in shown], dtype=float)
-    latency = displayed_at - (epoch + numbers * 1000.0 / fps)
+    fps = status["nominal_fps"]
+    if released_ms is None:
+        epoch = status["paced_epoch_ms"]
+
+        def released_ms(number: int) -> float | None:
+            return epoch + number * 1000.0 / fps
+
+    timed = [(n, t, released_ms(n)) for n, t, _ in shown]
+    timed = [(n, t, r) for n, t, r in timed if r is not None]
+    if len(timed) < 2:
+        raise RuntimeError("the source knows the release of none of the frames displayed")
+    numbers = np.array([n for n, _, _ in timed], dtype=float)
+    displayed_at = np.array([t for _, t, _ in timed], dtype=float)
+    latency = displayed_at - np.array([r for _, _, r in timed], dtype=float)
     span_s = (displayed_at[-1] - displayed_at[0]) / 1000.0
     distinct = len(set(numbers.tolist()))
     return VideoFigures(
@@ -103,7 +118,7 @@ def collect(page: Any, status: dict[str, Any]) -> VideoFigures:
         fps_displayed=(distinct - 1) / span_s if span_s > 0 else 0.0,
         latency_p50_ms=float(np.percentile(latency, 50)),
         latency_p99_ms=float(np.percentile(latency, 99)),
-        frames=len(shown),
+        frames=len(timed),
         frames_skipped=int(numbers.max() - numbers.min() + 1 - distinct),
     )
 

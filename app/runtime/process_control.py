@@ -165,6 +165,7 @@ class ProcessControl:
         self.settings = settings
         self.stale_after_s = silence_limit_s(settings.control_rate_hz)  # [s]
         self._context = multiprocessing.get_context("spawn")
+        self._reap_lock = threading.Lock()  # one thread at a time waits for the child (_join)
         self._process: multiprocessing.process.BaseProcess | None = None
         self._commands: Connection | None = None
         self._events: Connection | None = None
@@ -325,11 +326,11 @@ class ProcessControl:
         elif self._alive:
             log.error("the control process does not answer; killing it")
             process.kill()
-        process.join(STOP_TIMEOUT_S)
+        self._join(process, STOP_TIMEOUT_S)
         if process.exitcode is None:
             log.error("the control process did not stop; killing it")
             process.kill()
-            process.join(2.0)
+            self._join(process, 2.0)
         if self._sender is not None:
             self._sender.close()
         for thread in self._threads:
@@ -483,10 +484,20 @@ class ProcessControl:
                         answer.set_exception(message.error)
         self._gone()
 
+    def _join(self, process: multiprocessing.process.BaseProcess, timeout_s: float) -> None:
+        """Wait for the child to end, one thread at a time.
+
+        Two threads that join the same child race in ``waitpid``: the one that loses gets
+        ECHILD, which multiprocessing takes as "still running" (its ``exitcode`` None), and
+        a child that had stopped cleanly was then reported as hung and killed.
+        """
+        with self._reap_lock:
+            process.join(timeout_s)
+
     def _gone(self) -> None:
         process = self._process
         if process is not None:
-            process.join(1.0)
+            self._join(process, 1.0)
         exitcode = process.exitcode if process is not None else None
         self.exit_reason = self._killed_because or "the control process stopped" + (
             f" (exit code {exitcode})" if exitcode not in (None, 0) else ""

@@ -64,8 +64,10 @@ def test_bench_control_times_algorithm_1_with_a_small_and_the_largest_memory() -
 
 
 @pytest.mark.slow
-def test_bench_video_reads_the_displayed_frames_and_reports_the_figures() -> None:
-    figures = _bench("video", "--seconds", "3")
+@pytest.mark.parametrize("source", ["lavfi", "mjpeg"])
+def test_bench_video_reads_the_displayed_frames_and_reports_the_figures(source) -> None:
+    figures = _bench("video", "--seconds", "3", "--source", source)
+    assert figures["source"] == source
     assert figures.keys() >= VIDEO_FIGURES
     assert (figures["width"], figures["height"], figures["fps_source"]) == (640, 480, 30.0)
     assert figures["frames"] > 10 and figures["views"] is True and figures["console_errors"] == []
