@@ -16,7 +16,7 @@ from typing import BinaryIO
 
 from mcap.writer import CompressionType, Writer
 
-from app.recording.topics import TOPICS
+from app.recording.topics import TOPICS, Topic
 
 PROFILE = ""  # no ROS profile: Foxglove's own and JSON schemas
 FLUSH_INTERVAL_S = 1.0  # [s] a chunk is closed and written at least this often
@@ -26,7 +26,13 @@ CHUNK_BYTES = 1024 * 1024  # [bytes] or when it reaches this size
 class SessionFile:
     """An open recording; every method is called from the recorder's writer thread only."""
 
-    def __init__(self, path: Path, metadata: dict[str, str], attachments: dict[str, bytes]) -> None:
+    def __init__(
+        self,
+        path: Path,
+        metadata: dict[str, str],
+        attachments: dict[str, bytes],
+        topics: tuple[Topic, ...] = TOPICS,
+    ) -> None:
         self.path = path
         # "x": never overwrite another recording; the file lives until finish() or abandon().
         self._stream: BinaryIO = open(path, "xb")  # noqa: SIM115
@@ -34,7 +40,7 @@ class SessionFile:
         self._writer.start(profile=PROFILE, library="learning-camera")
         self._writer.add_metadata("session", metadata)
         self.channels: dict[str, int] = {}
-        for topic in TOPICS:
+        for topic in topics:
             schema = self._writer.register_schema(topic.schema_name, topic.schema_encoding, topic.schema_data)
             self.channels[topic.name] = self._writer.register_channel(
                 topic.name, topic.message_encoding, schema

@@ -136,7 +136,8 @@ def _json_topic(name: str, schema: dict) -> Topic:
     return Topic(name, schema["title"], "jsonschema", json.dumps(schema).encode(), "json")
 
 
-def _foxglove_topic(name: str, message: type) -> Topic:
+def foxglove_topic(name: str, message: type) -> Topic:
+    """A protobuf channel of one of the Foxglove SDK's message types."""
     schema = message.get_schema()  # type: ignore[attr-defined]  # the SDK's classes carry it
     return Topic(name, schema.name, schema.encoding, bytes(schema.data), "protobuf")
 
@@ -145,8 +146,8 @@ TOPICS = (
     _json_topic(TICKS, TICK_SCHEMA),
     _json_topic(INPUT, INPUT_SCHEMA),
     _json_topic(CORRECTIONS, CORRECTION_SCHEMA),
-    _foxglove_topic(TRANSFORMS, FrameTransforms),
-    _foxglove_topic(EVENTS, Log),
+    foxglove_topic(TRANSFORMS, FrameTransforms),
+    foxglove_topic(EVENTS, Log),
 )
 
 

@@ -11,16 +11,13 @@ at most that; the next start finishes the file (:func:`~app.recording.recordings
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
-from typing import BinaryIO
 
 from foxglove.messages import CompressedVideo
-from mcap.writer import CompressionType, Writer
 
 from app.recording.recordings_folder import VIDEO_FOLDER
-from app.recording.session_file import CHUNK_BYTES, FLUSH_INTERVAL_S
-from app.recording.topics import timestamp
+from app.recording.session_file import SessionFile
+from app.recording.topics import foxglove_topic, timestamp
 
 VIDEO_TOPIC = "/camera/video"  # the camera, or a stereo camera's left eye
 RIGHT_VIDEO_TOPIC = "/camera/right/video"  # a stereo camera's right eye
@@ -32,53 +29,21 @@ def video_path(folder: Path, recording_id: str) -> Path:
     return folder / VIDEO_FOLDER / f"{recording_id}.mcap"
 
 
-class VideoFile:
+class VideoFile(SessionFile):
     """One session's video file as it is written (by the video recorder's thread only)."""
 
     def __init__(self, path: Path, metadata: dict[str, str], *, stereo: bool = False) -> None:
-        self.path = path
         path.parent.mkdir(parents=True, exist_ok=True)
-        self._stream: BinaryIO = open(path, "xb")  # noqa: SIM115  # lives until finish()
-        self._writer = Writer(self._stream, chunk_size=CHUNK_BYTES, compression=CompressionType.ZSTD)
-        self._writer.start(profile="", library="learning-camera")
-        self._writer.add_metadata("session", metadata)
-        schema = CompressedVideo.get_schema()
-        schema_id = self._writer.register_schema(schema.name, schema.encoding, bytes(schema.data))
-        topics = (VIDEO_TOPIC, RIGHT_VIDEO_TOPIC) if stereo else (VIDEO_TOPIC,)
-        self._channels = {
-            topic: self._writer.register_channel(topic, "protobuf", schema_id) for topic in topics
-        }
-        self._writer.flush()
-        self._flushed_at = time.monotonic()
-        self._bytes = self._stream.tell()
+        names = (VIDEO_TOPIC, RIGHT_VIDEO_TOPIC) if stereo else (VIDEO_TOPIC,)
+        super().__init__(path, metadata, {}, topics=tuple(foxglove_topic(n, CompressedVideo) for n in names))
         self.frames = 0
 
-    def write(self, time_ns: int, access_unit: bytes, topic: str = VIDEO_TOPIC) -> None:
+    def write_frame(self, time_ns: int, access_unit: bytes, topic: str = VIDEO_TOPIC) -> None:
         """Add one frame (``access_unit``: H.264, Annex B) captured at ``time_ns`` [ns, Unix]
-        to ``topic`` (the right eye's: :data:`RIGHT_VIDEO_TOPIC`)."""
+        to ``topic`` (the right eye's: :data:`RIGHT_VIDEO_TOPIC`); flushes once a second."""
         message = CompressedVideo(
             timestamp=timestamp(time_ns), frame_id=CAMERA_FRAME, data=access_unit, format="h264"
         ).encode()
-        self._writer.add_message(self._channels[topic], time_ns, message, time_ns, sequence=self.frames)
+        self.write(topic, time_ns, message)
         self.frames += 1
-        if time.monotonic() - self._flushed_at >= FLUSH_INTERVAL_S:
-            self._writer.flush()
-            self._flushed_at = time.monotonic()
-            self._bytes = self._stream.tell()
-
-    @property
-    def size(self) -> int:
-        """Bytes in the file as of its last flush (safe to read from any thread)."""
-        return self._bytes
-
-    def finish(self, end: dict[str, str]) -> None:
-        """Add the ``session_end`` metadata, the summary and the footer; close the file."""
-        try:
-            self._writer.add_metadata("session_end", end)
-            self._writer.finish()
-        finally:
-            self._stream.close()
-
-    def abandon(self) -> None:
-        """Close the file as it is (after a write error); the next start finishes it."""
-        self._stream.close()
+        self.flush_if_due()

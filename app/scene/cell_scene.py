@@ -21,7 +21,6 @@ from __future__ import annotations
 import contextlib
 import functools
 import io
-import ipaddress
 import logging
 import queue
 import time
@@ -38,6 +37,7 @@ from app.scene.camera_view import CameraView, look_through, release_view
 from app.scene.colour_scale import colour_limit
 from app.scene.field_layer import FieldLayer
 from app.scene.field_region import FieldRegion
+from app.scene.loopback_host import is_loopback
 from app.scene.robot_views import RobotView, ToolBody
 from app.scene.scene_admissions import ADMISSION_HEADER, SceneAdmissions
 from app.scene.scene_controls import CameraFollowers, ClientControls
@@ -65,13 +65,7 @@ class SceneError(ValueError):
 
 
 def _require_loopback(host: str) -> None:
-    if host == "localhost":
-        return
-    try:
-        loopback = ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        loopback = False
-    if not loopback:
+    if not is_loopback(host):
         raise SceneError(f"the scene listens on loopback only (127.0.0.1, ::1), got {host!r}")
 
 

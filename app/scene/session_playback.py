@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import ipaddress
 import logging
 import math
 import tempfile
@@ -33,6 +32,7 @@ import viser
 from app.kinematics.cell_description import CellDescription, load_cell_description
 from app.recording.session_reader import RecordedSession, RecordedTick
 from app.scene.camera_view import CameraView
+from app.scene.loopback_host import is_loopback
 from app.scene.robot_views import RobotView, ToolBody
 from app.scene.scene_thread import RateThread
 from app.scene.static_scene import add_static_scene, set_overview_camera
@@ -49,13 +49,7 @@ class PlaybackError(ValueError):
 
 
 def _require_loopback(host: str) -> None:
-    if host == "localhost":
-        return
-    try:
-        loopback = ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        loopback = False
-    if not loopback:
+    if not is_loopback(host):
         raise PlaybackError(f"the playback listens on loopback only (127.0.0.1, ::1), got {host!r}")
 
 

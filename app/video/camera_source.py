@@ -62,6 +62,7 @@ class SourceFacts:
     fps: float  # [1/s] frames released over the last FPS_WINDOW_S
     frames: int  # released since the service started
     opens: int  # times the source was opened (1 unless it was lost)
+    attempts: int  # times opening it was tried
     paced_epoch_s: float | None  # [s, Unix] release of frame 0 of a paced source (else None)
     nominal_fps: float  # [1/s] the pacing rate of a paced source
 
@@ -104,6 +105,7 @@ class CameraSource:
         self._error: str | None = None
         self._frames = 0
         self._opens = 0
+        self._attempts = 0
         self._recent: list[float] = []  # monotonic release times within FPS_WINDOW_S
         self._epoch: float | None = None
         self._started = time.monotonic()
@@ -170,6 +172,7 @@ class CameraSource:
             fps=fps,
             frames=self._frames,
             opens=self._opens,
+            attempts=self._attempts,
             paced_epoch_s=self._epoch if self.spec.paced else None,
             nominal_fps=self.fps,
         )
@@ -202,6 +205,7 @@ class CameraSource:
         self._status, self._error = "lost", reason
 
     def _open(self) -> Any:
+        self._attempts += 1
         return av.open(
             self.spec.target,
             format=self.spec.format,

@@ -150,7 +150,7 @@ class VideoRecorder:
             try:
                 for packet in encoder.encode(None):  # the frames still in the encoder
                     if current is not None:
-                        current.write(_time_ns(packet.pts), bytes(packet), topic)
+                        current.write_frame(_time_ns(packet.pts), bytes(packet), topic)
             except Exception as error:
                 log.debug("video encoder flush failed: %s", error)
         self._encoders = {}
@@ -182,7 +182,7 @@ class VideoRecorder:
         picture.time_base = fractions.Fraction(1, RTP_VIDEO_CLOCK_HZ)
         assert self._file is not None
         for packet in encoder.encode(picture):
-            self._file.write(_time_ns(packet.pts), bytes(packet), topic)
+            self._file.write_frame(_time_ns(packet.pts), bytes(packet), topic)
 
     def _new_encoder(self, width: int, height: int) -> av.VideoCodecContext:
         encoder = av.CodecContext.create("libx264", "w")

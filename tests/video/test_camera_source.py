@@ -3,24 +3,17 @@
 from __future__ import annotations
 
 import os
-import time
 from pathlib import Path
 
 import av
 import pytest
+from support.polling import wait_until
 
 from app.scheduling.thread_niceness import BACKGROUND_NICE
 from app.video.camera_source import CameraSource
 from app.video.source_spec import parse_source
 
 SMALL = "lavfi:testsrc2=size=160x120:rate=30"
-
-
-def _wait(predicate, timeout_s: float = 10.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not predicate():
-        assert time.monotonic() < deadline, "timed out"
-        time.sleep(0.02)
 
 
 @pytest.fixture
@@ -81,23 +74,22 @@ def test_a_file_plays_in_a_loop(started, tmp_path: Path) -> None:
         for packet in stream.encode():
             container.mux(packet)
     source = started(str(path))
-    _wait(lambda: source.facts().frames >= 10)  # more frames than the file has: it looped
+    wait_until(lambda: source.facts().frames >= 10)  # more frames than the file has: it looped
     assert source.facts().opens == 1 and source.facts().status == "live"
 
 
 def test_a_source_that_cannot_be_opened_is_lost_with_its_reason_and_retried(started) -> None:
     source = started("rtsp://127.0.0.1:9/nothing")  # the discard port: nothing listens
-    _wait(lambda: source.facts().status == "lost")
+    wait_until(lambda: source.facts().status == "lost")
     facts = source.facts()
     assert facts.error and facts.frames == 0 and facts.opens == 0
-    first_error = facts.error
-    _wait(lambda: source._error is not None and source.facts().status == "lost", 3.0)
-    assert source.facts().error == first_error  # retried, the same reason
+    wait_until(lambda: source.facts().attempts >= 2, 3.0)  # tried again after 0.5 s
+    assert source.facts().error == facts.error and source.facts().status == "lost"
 
 
 def test_a_graph_that_ends_is_lost_then_opened_again(started) -> None:
     source = started("lavfi:testsrc2=size=64x48:rate=30:duration=0.3")  # ends after 9 frames
-    _wait(lambda: source.facts().opens >= 2, 10.0)
+    wait_until(lambda: source.facts().opens >= 2, 10.0)
     assert source.facts().frames >= 9
 
 

@@ -12,6 +12,7 @@ import av
 import pytest
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
+from support.polling import wait_until
 
 from app.recording.recordings_folder import finish_unfinished, is_finished
 from app.recording.video_file import RIGHT_VIDEO_TOPIC, VIDEO_TOPIC, VideoFile, video_path
@@ -20,13 +21,6 @@ from app.video.source_spec import parse_source
 from app.video.video_recorder import VideoRecorder
 
 RECORDING = "20261223T120000-000000-0123abcd"
-
-
-def _wait(predicate, timeout_s: float = 10.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not predicate():
-        assert time.monotonic() < deadline, "timed out"
-        time.sleep(0.02)
 
 
 @pytest.fixture
@@ -49,12 +43,12 @@ def test_a_sessions_video_is_h264_frames_decodable_from_the_first(source, tmp_pa
     recorder = VideoRecorder(source, tmp_path, fps=30.0)
     recorder.start()
     try:
-        _wait(lambda: source.facts().frames > 0)
+        wait_until(lambda: source.facts().frames > 0)
         recorder.follow(RECORDING)
-        _wait(lambda: recorder.facts().frames >= 45)
+        wait_until(lambda: recorder.facts().frames >= 45)
         assert recorder.facts().recording == RECORDING and recorder.facts().error is None
         recorder.follow(None)
-        _wait(lambda: recorder.facts().recording is None)
+        wait_until(lambda: recorder.facts().recording is None)
     finally:
         recorder.stop()
     path = video_path(tmp_path, RECORDING)
@@ -78,9 +72,9 @@ def test_each_keyframe_carries_its_parameter_sets_once_a_second(source, tmp_path
     recorder.start()
     try:
         recorder.follow(RECORDING)
-        _wait(lambda: recorder.facts().frames >= 70)
+        wait_until(lambda: recorder.facts().frames >= 70)
         recorder.follow(None)
-        _wait(lambda: recorder.facts().recording is None)
+        wait_until(lambda: recorder.facts().recording is None)
     finally:
         recorder.stop()
     videos = [decoded for _, decoded in _read(video_path(tmp_path, RECORDING))[0]]
@@ -99,13 +93,13 @@ def test_a_write_that_fails_stops_the_video_file_and_the_next_session_tries_agai
     recorder.start()
     try:
         recorder.follow(RECORDING)
-        _wait(lambda: recorder.facts().error is not None)
+        wait_until(lambda: recorder.facts().error is not None)
         assert recorder.facts().recording is None
         blocker.unlink()
         recorder.follow(None)
         time.sleep(0.3)
         recorder.follow("20261223T120001-000000-0123abce")
-        _wait(lambda: recorder.facts().frames > 5)
+        wait_until(lambda: recorder.facts().frames > 5)
         assert recorder.facts().error is None
     finally:
         recorder.stop()
@@ -115,7 +109,7 @@ def test_a_video_file_a_crash_left_open_is_finished_at_the_next_start(tmp_path) 
     path = video_path(tmp_path, RECORDING)
     file = VideoFile(path, {"recording": RECORDING})
     for index in range(10):  # access units as the encoder would hand them over
-        file.write(10**18 + index * 33_000_000, b"\x00\x00\x00\x01\x65" + bytes([index]) * 50)
+        file.write_frame(10**18 + index * 33_000_000, b"\x00\x00\x00\x01\x65" + bytes([index]) * 50)
     file._writer.flush()  # what the last flush had written when the process died
     file.abandon()
     assert not is_finished(path)
@@ -131,9 +125,9 @@ def test_a_stereo_cameras_eyes_are_two_channels_of_the_one_file(source, tmp_path
     recorder.start()
     try:
         recorder.follow(RECORDING)
-        _wait(lambda: recorder.facts().frames >= 60)
+        wait_until(lambda: recorder.facts().frames >= 60)
         recorder.follow(None)
-        _wait(lambda: recorder.facts().recording is None)
+        wait_until(lambda: recorder.facts().recording is None)
     finally:
         recorder.stop()
         right.stop()
