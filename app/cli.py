@@ -30,6 +30,7 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "rsi": ("app.bench.rsi_bench", "KUKA RSI drivers answering simulated controllers"),
     "console": ("app.bench.console_bench", "the console with its 3D views driven in Chromium"),
     "video": ("app.bench.video_bench", "the camera video in the console: latency and frame rate"),
+    "link": ("app.bench.link_bench", "driving over emulated Internet lines: holds, re-presses, distance"),
 }
 
 

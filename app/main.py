@@ -20,6 +20,7 @@ from app.api.camera_video import CameraVideo
 from app.api.connections import ConnectionHub
 from app.api.core_errors import core_error_answer
 from app.api.deps import current_operator
+from app.api.input_channels import InputChannels
 from app.api.routes import (
     corrections,
     diagnostics,
@@ -67,16 +68,17 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.state.scene_sockets = scenes = SceneSockets(
             SCENE_SOCKETS_PER_CONSOLE * settings.max_sockets_per_operator
         )
-        app.state.video = camera = CameraVideo.start(settings)  # None without a camera
-        watched_video = camera.viewers.watched if camera is not None else tuple
+        app.state.input_channels = channels = InputChannels(service, asyncio.get_running_loop())
+        app.state.video = camera = CameraVideo.start(settings, channels)
         background = [
             asyncio.create_task(fanout.run()),
             asyncio.create_task(
-                watch_sessions(service, lambda: (*hub.connections, *scenes.watched, *watched_video()))
+                watch_sessions(
+                    service, lambda: (*hub.connections, *scenes.watched, *camera.viewers.watched())
+                )
             ),
+            asyncio.create_task(camera.follow_recordings(service)),
         ]
-        if camera is not None:
-            background.append(asyncio.create_task(camera.follow_recordings(service)))
         # viser on a loopback port of the OS's choosing, reached only through /scene/: it
         # admits no websocket that the relay did not vouch for.
         scene = CellScene(service, rate_hz=SCENE_RATE_HZ)
@@ -88,8 +90,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             for task in background:
                 task.cancel()
             await asyncio.gather(*background, return_exceptions=True)
-            if camera is not None:
-                await camera.stop()
+            await camera.stop()
             scene.stop()
             service.stop()
             sys.setswitchinterval(previous)

@@ -65,7 +65,17 @@ class Settings(BaseSettings):
         "tools' population memories [s]",
     )
     input_timeout_ms: float = Field(
-        100.0, gt=0.0, le=1000.0, description="input older than this halts the robots [ms]"
+        100.0,
+        gt=0.0,
+        le=1000.0,
+        description="input older than this stops the robots: a hold, or a halt (see input_resume_ms) [ms]",
+    )
+    input_resume_ms: float = Field(
+        500.0,
+        ge=0.0,
+        le=2000.0,
+        description="late input that returns within this (after the input timeout), the deadman "
+        "held, resumes motion without a re-press; a longer gap halts [ms] (0: every gap halts)",
     )
     deadline_misses_halt: int = Field(
         100, ge=1, description="consecutive late control ticks that halt the robots"

@@ -2,12 +2,13 @@
 import { combine, firstGamepad, readGamepad, readKeyboard } from "/static/input.js";
 import { TimePlot } from "/static/plot.js";
 import { CameraVideo } from "/static/video.js";
+import { InputLink } from "/static/link.js";
 
 const SEND_PERIOD_MS = 20; // 50 Hz, heartbeats included
 const $ = (id) => document.getElementById(id);
 
 const state = {
-  ws: null, seq: 0, sent: new Map(), rtt: null, last: null, keys: new Set(),
+  ws: null, seq: 0, last: null, keys: new Set(), linkWarned: null,
   touch: {
     axes: { x: 0, y: 0, z: 0, yaw: 0, pitch: 0, zoom: 0, view_azimuth: 0, view_elevation: 0 },
     deadman: false, estop: false,
@@ -30,12 +31,14 @@ const correctionsPlot = new TimePlot($("corrections-plot"), {
   span: 300, min: 0, series: [{ label: "per minute", color: "#46a758" }],
 });
 
+const link = new InputLink();
 const cameraVideo = new CameraVideo({
   video: $("camera-video"), rightVideo: $("camera-video-right"), eyes: $("camera-eyes"),
   stereoMode: $("stereo-mode"), frame: $("camera-frame"), notice: $("camera-notice"),
   toggle: $("camera-view-toggle"), overlayCanvas: $("camera-overlay"),
   onFigures: (text) => show("st-video", text),
   onNotice: (text) => { $("announcer").textContent = text; },
+  onChannel: (channel, peer) => link.useChannel(channel, peer),
 });
 
 /** A REST call; never throws: a network failure answers {ok: false, status: 0}. */
@@ -163,6 +166,7 @@ function connect() {
   ws.onopen = () => {
     $("st-connection").textContent = "connected";
     state.backoff = RECONNECT_FIRST_MS;
+    link.useSocket(ws);
   };
   ws.onclose = (event) => {
     if (state.ws !== ws) return;
@@ -194,7 +198,8 @@ function connect() {
     }
     try {
       if (message.type === "state") onState(message);
-      else if (message.type === "ack") onAck(message);
+      else if (message.type === "ack") link.onAck(message);
+      else if (message.type === "input_channel") link.onBound(message);
       else if (message.type === "control") notice(message.message);
       else if (message.type === "error") notice(`refused: ${message.message}`);
     } catch (error) {
@@ -219,23 +224,14 @@ function sendInput() {
   if (!ws || ws.readyState !== WebSocket.OPEN) return;
   if (input.estop && !state.estopHeld) { // pad B
     state.stopAskedAt = performance.now();
-    ws.send(JSON.stringify({ type: "estop" }));
+    link.send({ type: "estop" }); // by both paths: the first to arrive stops the robots
   }
   state.estopHeld = input.estop;
   const seq = state.seq++;
-  state.sent.set(seq, performance.now());
-  if (state.sent.size > 200) state.sent.delete(state.sent.keys().next().value);
   const message = { type: "input", seq, axes: input.axes, deadman: input.deadman };
   const videoAge = cameraVideo.frameAgeMs(); // with a camera: no motion without its video
   if (videoAge !== null) message.video_age_ms = Math.min(Math.round(videoAge), 3600000);
-  ws.send(JSON.stringify(message));
-}
-
-function onAck(message) {
-  const sentAt = state.sent.get(message.seq);
-  if (sentAt !== undefined) {
-    state.rtt = performance.now() - sentAt; // shown by refreshDisplay
-  }
+  link.send(message);
 }
 
 /** Set an element's text only when it changes (the bar is fed 50 times a second). */
@@ -259,7 +255,8 @@ function setOnce(element, property, value) {
  */
 function onState(s) {
   cameraVideo.overlay(s);
-  show("st-mode", s.mode);
+  link.onState(s);
+  show("st-mode", s.holding ? "holding" : s.mode); // a hold resumes when input returns
   setOnce($("st-mode"), "className", `mode-${s.mode}`);
   const halt = s.halt_reason ? `Halted: ${s.halt_reason}` : "";
   show("halt-reason", halt);
@@ -274,11 +271,12 @@ function onState(s) {
   // for one state only before the reason turns to "release and press the deadman"). Not
   // a released deadman, nor a stop this page asked for (e-stop, release of control).
   const asked = performance.now() - state.stopAskedAt < STOP_ASKED_MS;
+  // A hold is counted in the bar's line figures, not noticed one by one.
   if (state.lastMode === "running" && s.mode !== "running" && s.halt_reason !== "deadman released"
-      && !asked) {
+      && !asked && !s.holding) {
     notice(`${s.mode === "estop" ? "e-stop" : "halted"}: ${s.halt_reason}`);
   }
-  state.lastMode = s.mode;
+  state.lastMode = s.holding ? "running" : s.mode; // a hold that ends in a halt is noticed
   show("st-control", `${s.controller ? "you" : s.controller_name || "nobody"} · ${s.observers} observing`);
   setOnce($("take-control"), "disabled", s.controller);
   setOnce($("release-control"), "disabled", !s.controller);
@@ -375,7 +373,7 @@ const DISPLAY_PERIOD_MS = 250; // the bar's figures and the plots: 4 times a sec
 
 /** The bar's figures from the latest state, and the plots (see onState). */
 function refreshDisplay() {
-  if (state.rtt !== null) show("st-rtt", `${state.rtt.toFixed(0)} ms`);
+  showLink();
   const s = state.last;
   if (!s || !state.plotsDirty) return;
   try {
@@ -387,6 +385,21 @@ function refreshDisplay() {
       notice(`ignored a malformed state message (${error.message})`);
     }
   }
+}
+
+/** The line's figures in the bar, and a notice when it turns too poor to drive well. */
+function showLink() {
+  const f = link.figures();
+  if (f.rttMs !== null) show("st-rtt", `${f.rttMs.toFixed(0)} ms`);
+  const loss = f.loss === null ? "–" : `${(100 * f.loss).toFixed(1)} %`;
+  const channel = f.channel ? `channel${f.channelLoss === null ? "" : ` ${(100 * f.channelLoss).toFixed(1)} % lost`}`
+    : "websocket only";
+  show("st-line", `jitter ${f.jitterMs.toFixed(0)} ms · lost ${loss} · ${f.holdsPerMinute.toFixed(0)} holds/min · ${channel}`);
+  setOnce($("st-line"), "className", f.poor ? "line-poor" : "");
+  if (f.poor && state.linkWarned === null) {
+    notice(`the line is poor (${f.poor}): the robots may hold, or halt`);
+  }
+  state.linkWarned = f.poor;
 }
 
 /** The bar's figures and the plots from one state. */
@@ -499,11 +512,7 @@ $("show-3d").addEventListener("change", (event) => {
 
 // -- buttons -----------------------------------------------------------------------------
 function sendMessage(message) {
-  if (state.ws && state.ws.readyState === WebSocket.OPEN) {
-    state.ws.send(JSON.stringify(message));
-    return true;
-  }
-  return false;
+  return link.send(message); // an e-stop by both paths
 }
 
 async function estop() {

@@ -1,7 +1,9 @@
 // The camera platform's live video in the console: WebRTC from the service (GET
 // /api/video, POST /api/video/offer), shown in #camera-video over the rendered camera
 // view, which stays one click away. Without a camera (LCP_CAMERA_SOURCE=none) nothing of
-// this shows and the rendered view is the camera pane.
+// this shows and the rendered view is the camera pane. With or without a camera, the peer
+// carries the joystick's input channel ("input": unordered, no retransmits), handed to
+// ``onChannel`` once open (static/link.js).
 
 const STATUS_PERIOD_MS = 1000; // the camera's status is asked for every second
 const GATHER_MAX_MS = 2000; // the offer goes with the ICE candidates gathered by then
@@ -17,7 +19,8 @@ export class CameraVideo {
    * @param {{video: HTMLVideoElement, rightVideo: HTMLVideoElement, eyes: HTMLElement,
    *   stereoMode: HTMLSelectElement, frame: HTMLElement, notice: HTMLElement,
    *   toggle: HTMLButtonElement, overlayCanvas: HTMLCanvasElement,
-   *   onFigures: (text: string) => void, onNotice: (text: string) => void}} parts
+   *   onFigures: (text: string) => void, onNotice: (text: string) => void,
+   *   onChannel: (channel: RTCDataChannel, peer: string) => void}} parts
    */
   constructor(parts) {
     Object.assign(this, parts);
@@ -81,7 +84,8 @@ export class CameraVideo {
     } catch { status = null; }
     if (!this.running) return;
     this.status = status;
-    if (status && status.configured && !this.peer && !this.retry) this.negotiate();
+    // The peer is made with or without a camera: it carries the input channel.
+    if (status && !this.peer && !this.retry && "RTCPeerConnection" in window) this.negotiate();
     this.layout();
   }
 
@@ -89,8 +93,15 @@ export class CameraVideo {
     const peer = new RTCPeerConnection({ iceServers: this.status.ice_servers });
     this.peer = peer;
     // The left eye (or the one camera) on the first transceiver, the right eye on the second.
-    const eyes = [peer.addTransceiver("video", { direction: "recvonly" })];
-    if (this.status.stereo) eyes.push(peer.addTransceiver("video", { direction: "recvonly" }));
+    const eyes = [];
+    if (this.status.configured) eyes.push(peer.addTransceiver("video", { direction: "recvonly" }));
+    if (this.status.configured && this.status.stereo) {
+      eyes.push(peer.addTransceiver("video", { direction: "recvonly" }));
+    }
+    // A lost input is never sent again: the next one, 20 ms later, is newer.
+    const channel = peer.createDataChannel("input", { ordered: false, maxRetransmits: 0 });
+    let peerId = null;
+    channel.onopen = () => { if (peer === this.peer && peerId) this.onChannel(channel, peerId); };
     peer.ontrack = (event) => {
       const element = event.transceiver === eyes[1] ? this.rightVideo : this.video;
       element.srcObject = new MediaStream([event.track]);
@@ -110,9 +121,11 @@ export class CameraVideo {
         body: JSON.stringify({ type: "offer", sdp: peer.localDescription.sdp }),
       });
       if (!answer.ok) throw new Error(`HTTP ${answer.status}`);
-      const { type, sdp } = await answer.json();
+      const { type, sdp, peer: id } = await answer.json();
       if (peer !== this.peer) return;
+      peerId = id;
       await peer.setRemoteDescription({ type, sdp });
+      if (channel.readyState === "open") this.onChannel(channel, peerId);
     } catch {
       if (peer === this.peer) this.again();
     }

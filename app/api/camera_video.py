@@ -1,8 +1,9 @@
-"""The camera's video in the web process: its sources, the consoles' WebRTC viewers and the
-session's video file, started and stopped with the service (``LCP_CAMERA_SOURCE``).
+"""The consoles' WebRTC peers in the web process: the camera's sources, the consoles'
+viewers, their input channels and the session's video file, started and stopped with the
+service (``LCP_CAMERA_SOURCE``).
 
-Without a camera nothing of this exists (:meth:`CameraVideo.start` gives None), and PyAV
-and aiortc are never loaded.
+Without a camera the peers still run, to carry the consoles' input channels
+(:mod:`app.api.input_channels`), but no camera is opened and nothing is recorded.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from __future__ import annotations
 import asyncio
 from typing import TYPE_CHECKING
 
+from app.api.input_channels import InputChannels
 from app.api.video_viewers import VideoViewers
 from app.service import Service
 from app.settings import Settings
@@ -21,27 +23,28 @@ RECORDING_FOLLOW_S = 0.1  # [s] how soon a session's video follows its recording
 
 
 class CameraVideo:
-    """The running camera video of one service."""
+    """The running peers (and camera, if any) of one service."""
 
     def __init__(self, viewers: VideoViewers, recorder: VideoRecorder | None) -> None:
         self.viewers = viewers
         self.recorder = recorder
 
     @classmethod
-    def start(cls, settings: Settings) -> CameraVideo | None:
-        """Open the camera (and its right eye), start its peers and, with recordings on, its
-        video recorder; None without a camera."""
-        if settings.camera_source.strip().lower() == "none":
-            return None
+    def start(cls, settings: Settings, channels: InputChannels) -> CameraVideo:
+        """Open the camera (and its right eye) if there is one, start the peers (their input
+        channels go to ``channels``) and, with a camera and recordings on, the video
+        recorder."""
         from app.video.camera_source import CameraSource
         from app.video.source_spec import parse_source
         from app.video.video_peers import IceServer, VideoPeers
         from app.video.video_recorder import VideoRecorder
 
-        eyes = [(settings.camera_source, "camera-source")]
-        if settings.camera_source_right.strip().lower() != "none":
+        eyes = []
+        if settings.camera_source.strip().lower() != "none":
+            eyes.append((settings.camera_source, "camera-source"))
+        if eyes and settings.camera_source_right.strip().lower() != "none":
             eyes.append((settings.camera_source_right, "camera-source-right"))
-        source, *right = (
+        cameras = [
             CameraSource(
                 parse_source(eye),
                 fps=settings.camera_fps,
@@ -51,7 +54,9 @@ class CameraVideo:
                 name=name,
             )
             for eye, name in eyes
-        )
+        ]
+        source = cameras[0] if cameras else None
+        right = cameras[1:]
         peers = VideoPeers(
             source,
             right=right[0] if right else None,
@@ -66,12 +71,14 @@ class CameraVideo:
             codec=settings.video_codec,
             max_bitrate_bps=settings.video_max_bitrate_kbps * 1000,
             max_peers=settings.video_max_viewers,
+            on_input=channels.receive,
         )
+        channels.peers = peers
         for eye in peers.eyes:
             eye.start()
         peers.start()
         recorder = None
-        if settings.recording:
+        if settings.recording and source is not None:
             recorder = VideoRecorder(
                 source, settings.resolved_recordings_dir, fps=settings.camera_fps, right=peers.right
             )

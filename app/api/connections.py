@@ -36,7 +36,11 @@ class Connection:
     id: int = field(default_factory=lambda: next(_ids))
     controller: bool = False
     last_notice: float = float("-inf")  # [s] monotonic, last "you observe" notice
-    last_seq: int = -1  # seq of the last input accepted (older or repeated input is refused)
+    last_seq: int = -1  # seq of the last input on the websocket (older or repeated is refused)
+    applied_seq: int = -1  # seq of the newest input applied, by either path
+    input_peer: str | None = None  # the WebRTC peer whose input channel it also uses
+    inputs_applied: int = 0  # inputs handed to the loop (each seq once, by either path)
+    channel_inputs: int = 0  # inputs that arrived on the data channel (first or not)
 
     def send_later(self, text: str) -> None:
         """Queue a message for this connection's writer (drops the oldest if full)."""

@@ -17,6 +17,7 @@ from app.api.messages import (
     ClientMessage,
     ControlMessage,
     ErrorMessage,
+    InputChannelMessage,
     StateMessage,
 )
 from app.resources import STATIC_DIR
@@ -24,7 +25,7 @@ from app.resources import STATIC_DIR
 SCHEMA_FILE = "protocol.schema.json"  # in static/
 
 ServerMessage = Annotated[
-    StateMessage | AckMessage | ControlMessage | ErrorMessage,
+    StateMessage | AckMessage | ControlMessage | ErrorMessage | InputChannelMessage,
     Field(discriminator="type"),
 ]
 

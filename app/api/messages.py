@@ -72,10 +72,22 @@ class ReleaseControlMessage(Message):
     type: Literal["release_control"]
 
 
+class BindInputChannelMessage(Message):
+    """Carry this connection's input on the WebRTC peer ``peer`` too (its ``input`` data
+    channel: unordered, no retransmits), the peer this session's console opened through
+    ``POST /api/video/offer``. Input then arrives by both paths; the newest ``seq`` from
+    either is applied and older ones are dropped. Sent again after a reconnect."""
+
+    type: Literal["input_channel"]
+    peer: str = Field(pattern=r"^[0-9a-f]{32}$")
+
+
 ClientMessage = Annotated[
-    InputMessage | EstopMessage | TakeControlMessage | ReleaseControlMessage,
+    InputMessage | EstopMessage | TakeControlMessage | ReleaseControlMessage | BindInputChannelMessage,
     Field(discriminator="type"),
 ]
+#: What the input data channel carries: input and the e-stop, nothing else.
+ChannelMessage = Annotated[InputMessage | EstopMessage, Field(discriminator="type")]
 
 
 # -- server → client ----------------------------------------------------------------------
@@ -249,6 +261,8 @@ class StateMessage(Message):
     tool: str
     mode: Literal["running", "halted", "estop"]
     halt_reason: str | None
+    holding: bool = False  # halted by late input, resumes without a re-press if it returns
+    holds: int = 0  # holds on late input since the control loop started
     estop_by: str | None  # operator who latched the last e-stop (None: the system, or none yet)
     estop_reset_by: str | None  # operator who reset it (None while latched, or never reset)
     zoom: ZoomState
@@ -270,6 +284,13 @@ class StateMessage(Message):
     camera: CameraState  # the calibrated camera's view of the tool
 
 
+class InputChannelMessage(Message):
+    """The connection's input now also travels on the WebRTC peer ``peer``."""
+
+    type: Literal["input_channel"] = "input_channel"
+    peer: str
+
+
 class ControlMessage(Message):
     """Control moved: sent to every connection whose role changed."""
 
@@ -285,6 +306,11 @@ class AckMessage(Message):
     type: Literal["ack"] = "ack"
     seq: int
     tick: int
+    # Of this connection's input, by the time of this ack: the messages applied (each seq
+    # once, by either path), and those that came on the input data channel (first or not).
+    # With the seqs sent, the console tells the share lost on the line, and on the channel.
+    received: int = 0
+    channel_received: int = 0
 
 
 class ErrorMessage(Message):

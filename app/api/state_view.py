@@ -54,6 +54,8 @@ def state_message(
         tool=snapshot.tool,
         mode=snapshot.decision.mode,
         halt_reason=snapshot.decision.halt_reason,
+        holding=snapshot.decision.holding,
+        holds=snapshot.holds,
         estop_by=snapshot.estop_by,
         estop_reset_by=snapshot.estop_reset_by,
         zoom=ZoomState(

@@ -42,19 +42,21 @@ from pydantic import TypeAdapter, ValidationError
 from app.accounts.tokens import token_digest
 from app.api.authentication import CurrentSession
 from app.api.connections import Connection, ConnectionHub
+from app.api.input_channels import InputChannels
+from app.api.input_submission import submit_input
 from app.api.messages import (
     AckMessage,
+    BindInputChannelMessage,
     ClientMessage,
     ControlMessage,
     ErrorMessage,
     EstopMessage,
+    InputChannelMessage,
     InputMessage,
     ReleaseControlMessage,
     TakeControlMessage,
 )
-from app.loop.joystick import JoystickInput
-from app.loop.safety import InputSample
-from app.runtime.control_port import SetControllerConnected, SetOperator, SubmitInput
+from app.runtime.control_port import SetControllerConnected, SetOperator
 from app.service import Service
 
 log = logging.getLogger(__name__)
@@ -96,10 +98,20 @@ async def joystick_socket(websocket: WebSocket, session: CurrentSession) -> None
         _hand_over(service, connection)
     loop = asyncio.get_running_loop()
 
+    channels: InputChannels = websocket.app.state.input_channels
+
     def on_ack(seq: int, tick: int) -> None:  # called in the control (or its reader) thread
         if connection.controller:
-            text = AckMessage(seq=seq, tick=tick).model_dump_json()
+            text = AckMessage(
+                seq=seq,
+                tick=tick,
+                received=connection.inputs_applied,
+                channel_received=connection.channel_inputs,
+            ).model_dump_json()
             loop.call_soon_threadsafe(connection.send_later, text)
+            peer = connection.input_peer
+            if peer is not None and channels.peers is not None:  # an ack by each path
+                channels.peers.send(peer, text)
 
     service.control.add_ack_listener(on_ack)
     writer = asyncio.create_task(_write(websocket, connection))
@@ -119,6 +131,7 @@ async def joystick_socket(websocket: WebSocket, session: CurrentSession) -> None
                 await asyncio.wait_for(websocket.close(code=TOO_SLOW, reason=TOO_SLOW_REASON), SEND_TIMEOUT_S)
     finally:
         service.control.remove_ack_listener(on_ack)
+        channels.unbind(connection)
         for task in (reader, ended, writer):
             task.cancel()
         for task in (reader, ended, writer):
@@ -209,6 +222,12 @@ async def _apply(
                     controller=False, holder=None, message="you released control"
                 ).model_dump_json()
             )
+    elif isinstance(message, BindInputChannelMessage):
+        channels: InputChannels = websocket.app.state.input_channels
+        problem = channels.bind(message.peer, connection)
+        if problem is not None:
+            return problem
+        connection.send_later(InputChannelMessage(peer=message.peer).model_dump_json())
     elif isinstance(message, InputMessage):
         if message.seq <= connection.last_seq:
             return (
@@ -217,21 +236,7 @@ async def _apply(
             )
         connection.last_seq = message.seq
         if connection.controller:
-            axes = message.axes
-            joystick = JoystickInput(
-                axes.x,
-                axes.y,
-                axes.z,
-                axes.yaw,
-                axes.zoom,
-                message.deadman,
-                pitch=axes.pitch,
-                view_azimuth=axes.view_azimuth,
-                view_elevation=axes.view_elevation,
-            )
-            video_age = message.video_age_ms / 1000.0 if message.video_age_ms is not None else None
-            sample = InputSample(message.seq, joystick, time.monotonic(), video_age)
-            service.control.send(SubmitInput(sample))
+            submit_input(service, connection, message)  # unless the channel's came first
         else:
             await _tell_observer(websocket, connection, message)
     return None

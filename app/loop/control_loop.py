@@ -52,6 +52,7 @@ class LoopSnapshot:
     estop_reset_by: str | None = None  # who reset it (None while latched or never reset)
     links: dict | None = None  # each robot's link figures ("fr", "gr"; see LinkMonitor)
     visible_share: float = 1.0  # share of the last minute's ticks with the tool visible
+    holds: int = 0  # holds on late input since the loop started (SafetySupervisor.holds)
 
 
 def spin_until(wake: float, clock: Callable[[], float]) -> None:
@@ -397,6 +398,7 @@ class ControlLoop:
             estop_reset_by=self.supervisor.estop_reset_by,
             links=self.links,
             visible_share=self._visible_count / min(self.ticks + 1, self._visible.size),
+            holds=self.supervisor.holds,
         )
         self._compute[self.ticks % COMPUTE_HISTORY] = compute
         self._compute_cpu[self.ticks % COMPUTE_HISTORY] = compute_cpu

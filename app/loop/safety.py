@@ -6,7 +6,8 @@ the memory learns, only while all of these hold:
 
 - no e-stop is latched (an e-stop latches until :meth:`SafetySupervisor.reset_estop`);
 - a controlling connection is present and its latest input is fresh (younger than the
-  input timeout by the server's clock);
+  input timeout by the server's clock); input that is late by a short gap only holds the
+  robots (see below);
 - that input holds the deadman;
 - where a camera is configured (``video_halt``), the console sending it showed the camera's
   video, a frame younger than ``video_halt`` (no motion without sight);
@@ -18,6 +19,14 @@ the memory learns, only while all of these hold:
   the deadman has been released and pressed again (re-arming), so that a reconnecting
   client with a stuck button, a reset e-stop or a core that only seemed silent never
   restarts motion by itself.
+
+A short gap in the input (a lost packet, TCP retransmitting on a lossy line) is a *hold*,
+not a halt: while the robots run, input that turns older than the input timeout
+stops them as any halt does (the joint velocities ramp down to standstill), but when fresh
+input with the deadman held arrives within the resume window (``resume_window``, counted
+from the moment the input turned stale) and no release was received in between, motion
+resumes without a re-press. A longer gap, a release received in the gap, a new controller
+or any other fault in between is a halt as before, and needs the re-press.
 
 The supervisor is a pure state machine, stepped once per control tick. It also keeps who
 latched the last e-stop and who reset it (operator names, for the state).
@@ -60,6 +69,7 @@ class Decision:
     mode: Mode
     halt_reason: str | None
     joystick: JoystickInput  # the input to act on (neutral unless running)
+    holding: bool = False  # halted by late input that may yet resume without a re-press
 
     @property
     def move(self) -> bool:
@@ -76,8 +86,14 @@ class SafetySupervisor:
         deadline_misses_halt: int,
         stall_limit: float = float("inf"),
         video_halt: float | None = None,
+        resume_window: float = 0.0,
     ) -> None:
         self.input_timeout = input_timeout  # [s]
+        # [s] late input that turns fresh within this (after the timeout) resumes without a
+        # re-press (0: every late input halts and needs it)
+        self.resume_window = resume_window
+        self.holds = 0  # holds begun since the start (a hold that ended in a halt counts)
+        self._holding = False  # halted by late input, resumable without a re-press
         self.video_halt = video_halt  # [s] older camera video halts (None: no camera, or off)
         self.deadline_misses_halt = deadline_misses_halt
         self.stall_limit = stall_limit  # [s] a longer gap between ticks halts (inf: never)
@@ -100,6 +116,7 @@ class SafetySupervisor:
             self.estop_by = by
             self.estop_reset_by = None
         self._needs_rearm = True
+        self._holding = False
         self._releases_at_halt = 2**62  # only releases after the reset count
 
     def require_rearm(self, cause: str | None, releases: int) -> None:
@@ -108,6 +125,23 @@ class SafetySupervisor:
         no fault and none of the last controller's). ``releases`` is the count of
         releases received so far: only a later one re-arms."""
         self._rearms_required.append((cause, releases))
+
+    def _hold_on_late_input(self, now: float, latest: InputSample) -> Decision | None:
+        """The hold for input older than the timeout, or None when it is a halt: motion was
+        not running with the deadman held, or the gap outlasted the resume window. (A
+        release cannot come in the gap: a received release is fresh input.)"""
+        if not self._holding:
+            running = not self._needs_rearm and latest.joystick.deadman and not self._rearms_required
+            if self.resume_window <= 0.0 or not running:
+                return None
+            self._holding = True
+            self.holds += 1
+        if now - latest.received_at - self.input_timeout > self.resume_window:
+            return None  # evaluate halts it as stale input, and it needs the re-press
+        window = self.resume_window * 1000.0
+        return Decision(
+            "halted", f"input late: holding, resumes if it returns within {window:.0f} ms", NEUTRAL, True
+        )
 
     def _name_cause(self, cause: str) -> None:
         """Name ``cause`` as the latest fault (and as the first, if it is)."""
@@ -123,6 +157,7 @@ class SafetySupervisor:
         self._estop_reason = None
         self._halt_causes = None  # the e-stop and its reset are shown on their own
         self._needs_rearm = True
+        self._holding = False
         self._releases_at_halt = 2**62
         return was_latched
 
@@ -163,10 +198,14 @@ class SafetySupervisor:
         elif latest is None:
             reason = "no input yet"
         elif now - latest.received_at > self.input_timeout:
+            hold = self._hold_on_late_input(now, latest)
+            if hold is not None:
+                return hold
             reason = f"input older than {self.input_timeout * 1000:.0f} ms"
         elif self.video_halt is not None and (latest.video_age is None or latest.video_age > self.video_halt):
             shown = "none shown" if latest.video_age is None else f"{latest.video_age * 1000:.0f} ms old"
             reason = f"camera video lost ({shown})"
+        self._holding = False  # fresh input ends a hold; any other fault makes it a halt
         if reason is not None:
             self._needs_rearm = True
             self._releases_at_halt = releases

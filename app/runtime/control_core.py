@@ -242,6 +242,7 @@ def build_control_core(
         settings.deadline_misses_halt,
         silence_limit_s(settings.control_rate_hz),
         video_halt=settings.video_halt_s,
+        resume_window=settings.input_resume_ms / 1000.0,
     )
     # A row with a name the rule refuses (stored before it) never stops the service.
     operators = [o for o in repository.operators() if is_operator_name(o.name)]

@@ -1,11 +1,16 @@
-"""The WebRTC peer connections that carry the camera to the consoles, on a loop of their own.
+"""The WebRTC peer connections of the consoles, on a loop of their own: the camera's video
+to them and their joystick input, on an unordered data channel, back.
 
 aiortc runs on an asyncio event loop in a thread of :class:`VideoPeers` (never the web
 server's loop): ICE, DTLS, RTP and RTCP, and the encoders in that loop's executor. The web
 side hands it a browser's offer (:meth:`VideoPeers.answer`, a concurrent future) and gets
 the answer, with every ICE candidate gathered (no trickle), back.
 
-Each peer sends one :class:`~app.video.camera_track.CameraTrack` of the one camera source.
+Each peer sends one :class:`~app.video.camera_track.CameraTrack` of the one camera source
+(none without a camera: a peer then carries the input channel only). A data channel the
+console opens with the label ``input`` (unordered, no retransmits: a lost datagram costs one
+input sample, never the ones behind it) hands each of its messages, in this loop's thread,
+to ``on_input``; :meth:`VideoPeers.send` sends on it from any thread (the acks).
 A peer is closed when its connection fails or closes, when it has not connected within
 ``CONNECT_TIMEOUT_S``, or when the web side closes it (a logout, an ended session,
 :meth:`VideoPeers.close`).
@@ -18,7 +23,7 @@ import concurrent.futures
 import logging
 import threading
 import uuid
-from collections.abc import Coroutine
+from collections.abc import Callable, Coroutine
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
@@ -38,11 +43,12 @@ from app.video.camera_track import CameraTrack
 log = logging.getLogger(__name__)
 CONNECT_TIMEOUT_S = 15.0  # [s] a peer that has not connected by then is closed
 CODECS = {"vp8": "video/VP8", "h264": "video/H264"}
+INPUT_LABEL = "input"  # the data channel of joystick input (any other label is closed)
 T = TypeVar("T")
 
 
 class VideoOfferError(ValueError):
-    """An offer that cannot be answered: malformed, or asking for no video."""
+    """An offer that cannot be answered: malformed, or asking for neither video nor input."""
 
 
 @dataclass(frozen=True)
@@ -61,36 +67,44 @@ class _Peer:
     tracks: list[CameraTrack]  # the left eye's (or the one camera's), then the right eye's
     label: str  # who it is, for the log
     connected: asyncio.Event = field(default_factory=asyncio.Event)
+    channel: Any = None  # the console's input data channel (aiortc's RTCDataChannel), once open
 
 
 class VideoPeers:
     """The camera's WebRTC peers, in their own event loop thread.
 
     Parameters:
-        source: the camera (a stereo camera's left eye).
+        source: the camera (a stereo camera's left eye); None: no camera, the peers carry
+            the consoles' input channel only.
         right: a stereo camera's right eye (None: one camera). An offer with two video
             transceivers gets the left eye on the first and the right on the second.
         ice_servers: STUN / TURN servers (none: host candidates only, a LAN).
         codec: ``vp8`` or ``h264``, the one the answer offers.
         max_bitrate_bps: the most an encoder may send [bit/s].
         max_peers: peers at once; one more is refused.
+        on_input: called in the peers' thread with (peer id, message text) for every
+            message on a peer's input channel.
     """
 
     def __init__(
         self,
-        source: CameraSource,
+        source: CameraSource | None,
         *,
         right: CameraSource | None = None,
         ice_servers: tuple[IceServer, ...] = (),
         codec: str = "vp8",
         max_bitrate_bps: int = 1_500_000,
         max_peers: int = 8,
+        on_input: Callable[[str, str], None] | None = None,
     ) -> None:
         if codec not in CODECS:
             raise ValueError(f"codec must be one of {sorted(CODECS)}, got {codec!r}")
         self.source = source
         self.right = right
-        self.eyes = (source, right) if right is not None else (source,)
+        self.eyes: tuple[CameraSource, ...] = ()
+        if source is not None:
+            self.eyes = (source, right) if right is not None else (source,)
+        self.on_input = on_input
         self.ice_servers = ice_servers
         self.codec = codec
         self.max_bitrate_bps = max_bitrate_bps
@@ -148,6 +162,17 @@ class VideoPeers:
         if self._thread.is_alive():
             asyncio.run_coroutine_threadsafe(self._close(peer_id, "closed by the service"), self._loop)
 
+    def send(self, peer_id: str, text: str) -> None:
+        """From any thread: send ``text`` on the peer's input channel, if it is open (else
+        nothing: the websocket carries the same)."""
+        if self._thread.is_alive():
+            self._loop.call_soon_threadsafe(self._send, peer_id, text)
+
+    def _send(self, peer_id: str, text: str) -> None:
+        peer = self._peers.get(peer_id)
+        if peer is not None and peer.channel is not None and peer.channel.readyState == "open":
+            peer.channel.send(text)
+
     def alive(self, peer_id: str) -> bool:
         """Whether the peer is still open."""
         return peer_id in self._peers
@@ -170,7 +195,8 @@ class VideoPeers:
         connection = RTCPeerConnection(configuration)
         # A console that shows one eye offers one video: it gets the left (or only) camera.
         asked = sum(1 for line in sdp.splitlines() if line.startswith("m=video"))
-        eyes = self.eyes[: max(1, asked)]
+        wants_input = any(line.startswith("m=application") for line in sdp.splitlines())
+        eyes = self.eyes[: max(1, asked)] if asked or not wants_input else ()
         peer = _Peer(uuid.uuid4().hex, connection, [CameraTrack(eye, self._loop) for eye in eyes], label)
         try:
             # The cameras' transceivers first, with the one codec: aiortc settles an offer's
@@ -189,6 +215,8 @@ class VideoPeers:
                 raise VideoOfferError(
                     f"the offer is not a session description aiortc reads: {error}"
                 ) from None
+            if not transceivers and not wants_input:
+                raise VideoOfferError("the offer asks for neither video nor an input channel")
             if any(transceiver.mid is None for transceiver in transceivers):
                 raise VideoOfferError("the offer asks for no video")
             try:
@@ -209,6 +237,19 @@ class VideoPeers:
                 peer.connected.set()
             elif state in ("failed", "closed"):
                 await self._close(peer.id, f"connection {state}")
+
+        @connection.on("datachannel")
+        def on_channel(channel: Any) -> None:
+            if channel.label != INPUT_LABEL or peer.channel is not None:
+                channel.close()
+                return
+            peer.channel = channel
+
+            @channel.on("message")
+            def on_message(message: str | bytes) -> None:
+                if self.on_input is not None:
+                    text = message if isinstance(message, str) else message.decode("utf-8", "replace")
+                    self.on_input(peer.id, text)
 
         self._loop.create_task(self._expire(peer))
         log.info("video to %s (%d viewers)", label, len(self._peers))

@@ -57,9 +57,13 @@ def test_stale_input_halts_and_stops_learning(server):
         client.set_input(deadman=True, zoom=-1.0)
         client.wait_for(lambda s: s["memory"]["revision"] > 0)
         client.streaming = False  # the operator's input stops arriving
-        halted = client.wait_for(lambda s: s["mode"] == "halted", timeout=2)
-        assert "older than 100 ms" in halted["halt_reason"]
-        assert halted["input_age_ms"] >= 100
+        held = client.wait_for(lambda s: s["mode"] == "halted", timeout=2)
+        assert held["holding"] and held["halt_reason"].startswith("input late: holding")
+        assert held["input_age_ms"] >= 100 and held["holds"] >= 1
+        # Past the resume window (500 ms) the hold is a halt that needs the re-press.
+        halted = client.wait_for(lambda s: not s["holding"], timeout=2)
+        assert halted["mode"] == "halted" and "older than 100 ms" in halted["halt_reason"]
+        assert halted["input_age_ms"] >= 600
         time.sleep(0.7)  # the correction that was under way is committed within 0.5 s
         settled = client.state
         time.sleep(0.5)

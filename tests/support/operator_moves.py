@@ -15,7 +15,13 @@ from support.console_socket import ConsoleSocket
 #: that came late (the control process starved of the CPU), too many late ticks in a row,
 #: and the web side's "not responding" (no state for over three periods), on which the
 #: control process halts too.
-STARVED = ("input older than", "control loop stalled for", "control deadlines missed", NOT_RESPONDING)
+STARVED = (
+    "input older than",
+    "input late: holding",
+    "control loop stalled for",
+    "control deadlines missed",
+    NOT_RESPONDING,
+)
 
 
 @dataclass(frozen=True)
