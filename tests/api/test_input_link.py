@@ -57,6 +57,7 @@ async def _drive(server: ServerProcess, token: str, line: Line, seconds: float):
     try:
         await console.open()
         drive = await console.drive(seconds)
+        assert console.errors.empty(), "a copy that came second is dropped without a word"
         return drive, console.proxy.holds
     finally:
         await console.close()
