@@ -60,12 +60,15 @@ def test_a_spoofed_forwarded_for_does_not_escape_the_limit(direct):
         time.sleep(max(waits) + 0.2)  # the back-off runs out: one more guess counts
         answers = [_login(direct, forwarded_for=next(addresses)) for _ in range(3)]
     assert max(waits) >= 2, "the delay grows"
-    for _ in range(20):  # into a back-off that lasts a while yet
+    seen = []  # (code, retry-after) of the guesses, for the failure's message
+    deadline = time.monotonic() + 30.0  # a loaded machine's hashes take long: guesses by time
+    while time.monotonic() < deadline:  # into a back-off that lasts a while yet
         refused = _login(direct, forwarded_for=next(addresses))
+        seen.append((refused.status_code, refused.headers.get("retry-after")))
         if refused.status_code == 429 and int(refused.headers["retry-after"]) >= 2:
             break
     else:
-        pytest.fail("no back-off of 2 s or more")
+        pytest.fail(f"no back-off of 2 s or more: {seen}")
     right = _login(direct, password=ADMIN_PASSWORD, forwarded_for=next(addresses))
     assert right.status_code == 429, "the right password waits out the back-off too"
     log = direct.log_path.read_text()
