@@ -151,3 +151,20 @@ def test_bench_console_drives_the_console_and_reports_the_targets() -> None:
     assert 0 <= figures["input_age_p50_ms"] <= figures["input_age_p99_ms"] <= figures["input_age_max_ms"]
     assert figures["targets"] == {"input_age_p99_ms": 50.0, "view_fps": 10.0}
     assert isinstance(figures["missed_targets"], list) and "cpu_share" in figures
+
+
+LINK_FIGURES = {"delay_ms", "jitter_ms", "loss", "holds", "rearms", "input_age_p99_ms", "travelled_ratio"}
+
+
+@pytest.mark.slow
+def test_bench_link_drives_each_line_and_reports_the_figures() -> None:
+    figures = _bench("link", "--seconds", "3")
+    lines = figures["lines"]
+    assert lines[0]["link"] == "direct" and len(lines) == 5
+    for line in lines:
+        assert line.keys() >= LINK_FIGURES  # the issue's --json contract
+        assert line["seconds"] >= 3.0 and line["travelled_m"] > 0.1
+        assert 0 < line["input_age_p50_ms"] <= line["input_age_p99_ms"]
+    assert lines[0]["travelled_ratio"] == 1.0
+    # The last is the baseline: the held websocket with every late input a halt.
+    assert (lines[-1]["hold_ms"], lines[-1]["channel"], lines[-1]["holds"]) == (250.0, False, 0)
