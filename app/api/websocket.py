@@ -11,7 +11,9 @@ An account may hold ``LCP_MAX_SOCKETS_PER_OPERATOR`` connections at once; one mo
 accepted and closed at once with ``TOO_MANY_CONNECTIONS`` (4429) and a reason saying so.
 
 Each connection runs two tasks: a reader that validates every message and hands good
-input to the control loop, and a writer that sends, as soon as they arrive, acks of
+input to the control loop (:mod:`app.api.input_submission`: each ``seq`` once, whether it
+came here first or on the connection's WebRTC input channel, bound with an
+``input_channel`` message, :mod:`app.api.input_channels`), and a writer that sends, as soon as they arrive, acks of
 applied input and control notices, then the newest state the app's one state producer
 offered it (:mod:`app.api.state_fanout`: built once per period for every connection). A
 client that does not take a message within ``SEND_TIMEOUT_S`` is dropped with 1013 (try
