@@ -13,9 +13,10 @@ accepted and closed at once with ``TOO_MANY_CONNECTIONS`` (4429) and a reason sa
 Each connection runs two tasks: a reader that validates every message and hands good
 input to the control loop (:mod:`app.api.input_submission`: each ``seq`` once, whether it
 came here first or on the connection's WebRTC input channel, bound with an
-``input_channel`` message, :mod:`app.api.input_channels`), and a writer that sends, as soon as they arrive, acks of
-applied input and control notices, then the newest state the app's one state producer
-offered it (:mod:`app.api.state_fanout`: built once per period for every connection). A
+``input_channel`` message, :mod:`app.api.input_channels`), and a writer that sends, as
+soon as they arrive, acks of applied input and control notices, then the newest state
+the app's one state producer offered it (:mod:`app.api.state_fanout`: built once per
+period for every connection). A
 client that does not take a message within ``SEND_TIMEOUT_S`` is dropped with 1013 (try
 again later): no backlog grows for a reader that stopped. A bad message is answered with
 an ``error`` and changes nothing; after ``MAX_CONSECUTIVE_ERRORS`` in a row the connection
