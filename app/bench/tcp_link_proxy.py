@@ -10,19 +10,17 @@ a thread of its own, so that synchronous code, or code on another loop, can use 
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import itertools
 import random
-import threading
 import time
-from types import TracebackType
+
+from app.bench.emulator_thread import EmulatorThread
 
 CHUNK_BYTES = 65536  # most bytes read from a socket at once
 QUEUED_CHUNKS = 1024  # chunks waiting for their delivery, per direction, before reading stops
-STOP_TIMEOUT_S = 10.0  # longest wait for the proxy's thread to end
 
 
-class TcpLinkProxy:
+class TcpLinkProxy(EmulatorThread):
     """Forwards the connections accepted on ``127.0.0.1:{port}`` to ``target`` over an
     emulated link, from :meth:`start` until :meth:`stop` (or as a context manager).
 
@@ -32,6 +30,9 @@ class TcpLinkProxy:
     either direction for ``hold_ms``; then everything held is delivered in order. Closing
     one side of a connection closes the other, once what it sent before has been delivered.
     """
+
+    thread_name = "tcp-link-proxy"
+    what = "the proxy"
 
     def __init__(
         self,
@@ -47,6 +48,7 @@ class TcpLinkProxy:
             raise ValueError("delay_ms, jitter_ms and hold_ms must not be negative")
         if hold_every_s is not None and not 0 < hold_ms / 1000 < hold_every_s:
             raise ValueError("a hold must last more than 0 and less than hold_every_s")
+        super().__init__()
         self.target = target
         self.delay_ms = delay_ms
         self.jitter_ms = jitter_ms
@@ -58,74 +60,24 @@ class TcpLinkProxy:
         self.bytes_to_target = 0  # bytes delivered from the clients to the target
         self.bytes_to_client = 0  # bytes delivered from the target to the clients
         self._random = random.Random(seed)
-        self._port: int | None = None
-        self._thread: threading.Thread | None = None
-        self._listening = threading.Event()
-        self._failure: BaseException | None = None
-        self._loop: asyncio.AbstractEventLoop | None = None
-        self._stopping: asyncio.Event | None = None
         self._delivering: asyncio.Event | None = None  # cleared during a hold
         self._connection_tasks: set[asyncio.Task[None]] = set()
-
-    @property
-    def port(self) -> int:
-        """The TCP port on 127.0.0.1 that the proxy listens on (once started)."""
-        if self._port is None:
-            raise RuntimeError("the proxy is not started")
-        return self._port
-
-    def start(self) -> None:
-        """Start the proxy's thread; returns once it listens (raises if it cannot)."""
-        if self._thread is not None:
-            raise RuntimeError("the proxy was started already")
-        self._thread = threading.Thread(target=self._run, name="tcp-link-proxy", daemon=True)
-        self._thread.start()
-        self._listening.wait()
-        if self._failure is not None:
-            self._thread.join(STOP_TIMEOUT_S)
-            raise self._failure
-
-    def stop(self) -> None:
-        """Close the listening socket and every connection, and end the proxy's thread."""
-        if self._thread is None:
-            return
-        if self._loop is not None and self._stopping is not None:
-            with contextlib.suppress(RuntimeError):  # the loop has ended already
-                self._loop.call_soon_threadsafe(self._stopping.set)
-        self._thread.join(STOP_TIMEOUT_S)
-
-    def __enter__(self) -> TcpLinkProxy:
-        """Start the proxy (see :meth:`start`)."""
-        self.start()
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        traceback: TracebackType | None,
-    ) -> None:
-        """Stop the proxy (see :meth:`stop`)."""
-        self.stop()
 
     def _run(self) -> None:
         asyncio.run(self._serve_until_stopped())
 
     async def _serve_until_stopped(self) -> None:
-        self._loop = asyncio.get_running_loop()
-        self._stopping = asyncio.Event()
+        stopping = self._begin()
         self._delivering = asyncio.Event()
         self._delivering.set()
         try:
             server = await asyncio.start_server(self._connect, "127.0.0.1", 0)
         except OSError as error:
-            self._failure = error
-            self._listening.set()
+            self._listen_failed(error)
             return
-        self._port = server.sockets[0].getsockname()[1]
         holding = asyncio.create_task(self._hold_periodically()) if self.hold_every_s else None
-        self._listening.set()
-        await self._stopping.wait()
+        self._listening_on(server.sockets[0].getsockname()[1])
+        await stopping.wait()
         server.close()
         if holding is not None:
             holding.cancel()

@@ -10,20 +10,18 @@ use it."""
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import random
 import socket
-import threading
-from types import TracebackType
+
+from app.bench.emulator_thread import EmulatorThread
 
 DATAGRAM_BYTES = 65535  # the largest UDP payload
-STOP_TIMEOUT_S = 10.0  # longest wait for the relay's thread to end
 HOST_CANDIDATE_PRIORITY = 2130706431  # RFC 8445's priority of a host candidate of component 1
 
 Address = tuple[str, int]
 
 
-class UdpLinkRelay:
+class UdpLinkRelay(EmulatorThread):
     """Relays the datagrams that clients send to ``127.0.0.1:{port}`` to ``target`` over an
     emulated link, from :meth:`start` until :meth:`stop` (or as a context manager).
 
@@ -34,6 +32,9 @@ class UdpLinkRelay:
     ``jitter_ms`` after it came, independently of the others. A datagram that a socket's
     full buffer refuses counts as dropped too.
     """
+
+    thread_name = "udp-link-relay"
+    what = "the relay"
 
     def __init__(
         self,
@@ -48,6 +49,7 @@ class UdpLinkRelay:
             raise ValueError("delay_ms and jitter_ms must not be negative")
         if not 0 <= loss < 1:
             raise ValueError("loss is a share in [0, 1)")
+        super().__init__()
         self.target = target
         self.delay_ms = delay_ms
         self.jitter_ms = jitter_ms
@@ -57,63 +59,15 @@ class UdpLinkRelay:
         self.dropped_to_target = 0  # datagrams from the clients lost on the way
         self.dropped_to_client = 0  # datagrams from the target lost on the way
         self._random = random.Random(seed)
-        self._port: int | None = None
-        self._thread: threading.Thread | None = None
-        self._listening = threading.Event()
-        self._failure: BaseException | None = None
-        self._loop: asyncio.AbstractEventLoop | None = None
-        self._stopping: asyncio.Event | None = None
         self._listener: socket.socket | None = None
         self._upstreams: dict[Address, socket.socket] = {}  # client address → its socket
         self._target_address: Address | None = None  # the target's resolved address
         self._target_family = socket.AF_INET
 
     @property
-    def port(self) -> int:
-        """The UDP port on 127.0.0.1 that the relay listens on (once started)."""
-        if self._port is None:
-            raise RuntimeError("the relay is not started")
-        return self._port
-
-    @property
     def clients(self) -> list[Address]:
         """The client addresses seen so far, each with its socket towards the target."""
         return list(self._upstreams)
-
-    def start(self) -> None:
-        """Start the relay's thread; returns once it listens (raises if it cannot)."""
-        if self._thread is not None:
-            raise RuntimeError("the relay was started already")
-        self._thread = threading.Thread(target=self._run, name="udp-link-relay", daemon=True)
-        self._thread.start()
-        self._listening.wait()
-        if self._failure is not None:
-            self._thread.join(STOP_TIMEOUT_S)
-            raise self._failure
-
-    def stop(self) -> None:
-        """Close every socket of the relay (datagrams still delayed are lost) and end its
-        thread."""
-        if self._thread is None:
-            return
-        if self._loop is not None and self._stopping is not None:
-            with contextlib.suppress(RuntimeError):  # the loop has ended already
-                self._loop.call_soon_threadsafe(self._stopping.set)
-        self._thread.join(STOP_TIMEOUT_S)
-
-    def __enter__(self) -> UdpLinkRelay:
-        """Start the relay (see :meth:`start`)."""
-        self.start()
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        traceback: TracebackType | None,
-    ) -> None:
-        """Stop the relay (see :meth:`stop`)."""
-        self.stop()
 
     def _run(self) -> None:
         # A selector loop: its add_reader() watches plain non-blocking sockets (on every OS).
@@ -126,8 +80,7 @@ class UdpLinkRelay:
 
     async def _relay_until_stopped(self) -> None:
         loop = asyncio.get_running_loop()
-        self._loop = loop
-        self._stopping = asyncio.Event()
+        stopping = self._begin()
         try:
             family, _, _, _, address = (
                 await loop.getaddrinfo(*self.target, type=socket.SOCK_DGRAM, proto=socket.IPPROTO_UDP)
@@ -136,16 +89,14 @@ class UdpLinkRelay:
             listener.setblocking(False)
             listener.bind(("127.0.0.1", 0))
         except OSError as error:
-            self._failure = error
-            self._listening.set()
+            self._listen_failed(error)
             return
         self._target_family, self._target_address = family, (str(address[0]), int(address[1]))
         self._listener = listener
-        self._port = listener.getsockname()[1]
         loop.add_reader(listener.fileno(), self._receive_from_clients)
-        self._listening.set()
+        self._listening_on(listener.getsockname()[1])
         try:
-            await self._stopping.wait()
+            await stopping.wait()
         finally:
             for sock in [listener, *self._upstreams.values()]:
                 loop.remove_reader(sock.fileno())
