@@ -1,31 +1,31 @@
 """Where the service's own files are: the console page, the cell's robot files, the migrations.
 
-An installed wheel carries them inside the ``app`` package (``app/static``, ``app/robots``,
-``app/migrations``: ``setup.py`` maps the repository's top-level folders there at build time).
-A checkout, and an editable install (which runs the checkout's code), has them in those
-top-level folders, ``static/``, ``robots/`` and ``alembic/``, next to ``app/``. Both are found
-from the ``app`` package's files (``importlib.resources``), never from the working directory.
+The repository keeps them in top-level folders, ``static/``, ``robots/`` and ``alembic/``; the
+wheel carries them inside the package as ``app/static``, ``app/robots`` and ``app/migrations``
+(hatchling's ``force-include`` in pyproject.toml). Each is found from this package's folder,
+never from the working directory.
 """
 
 from __future__ import annotations
 
-from importlib.resources import files
 from pathlib import Path
 
-
-def _app_package() -> Path:
-    """The folder of the ``app`` package (a wheel's, or the checkout's ``app/``)."""
-    package = files("app")
-    if not isinstance(package, Path):  # a zip import: pinocchio and StaticFiles need real files
-        raise RuntimeError(f"learning-camera must be installed as files, not imported from {package}")
-    return package
+#: The folder of the ``app`` package: an installed wheel's, or the checkout's ``app/``.
+_PACKAGE = Path(__file__).parent
 
 
 def _folder(in_wheel: str, in_checkout: str) -> Path:
-    """``app/<in_wheel>`` of an installed wheel, else the checkout's ``<in_checkout>/``."""
-    package = _app_package()
-    bundled = package / in_wheel
-    return bundled if bundled.is_dir() else package.parent / in_checkout
+    """``app/<in_wheel>`` if the package has it (an installed wheel), else the checkout's
+    top-level ``<in_checkout>/`` next to ``app/`` (a checkout, or an editable install).
+
+    An editable install (``pip install -e .``) imports ``app`` from the checkout: hatchling's
+    editable wheel puts the checkout on ``sys.path``. It does copy the force-included folders
+    to ``site-packages/app/…`` as well, but that ``app/`` has no ``__init__.py``, so the
+    checkout's package is the one imported, and ``app/<in_wheel>`` is not in it. The checkout's
+    own folders are the ones to read: an edit to them takes effect without a reinstall.
+    """
+    bundled = _PACKAGE / in_wheel
+    return bundled if bundled.is_dir() else _PACKAGE.parent / in_checkout
 
 
 #: The console page: index.html and its CSS and JavaScript modules.
