@@ -22,6 +22,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from app.loop.correction_recorder import CorrectionRecorder
+from app.loop.errors import LoopBusyError, MovingError
 from app.loop.learning_camera import LearningCamera, TickReport
 from app.loop.loop_timing import LoopTimingFigures
 from app.loop.safety import Decision, InputSample, SafetySupervisor
@@ -179,13 +180,13 @@ class ControlLoop:
         """Mount ``tool`` between two ticks; refused while the robots move.
 
         Raises:
-            RuntimeError: the robots are moving (a tool change needs a halt).
+            MovingError: the robots are moving (a tool change needs a halt).
             KinematicsError: the cell has no such tool.
         """
 
         def change() -> None:
             if self.snapshot is not None and self.snapshot.decision.move:
-                raise RuntimeError("the robots are moving: release the deadman to change tools")
+                raise MovingError("the robots are moving: release the deadman to change tools")
             self.camera.controller.select_tool(tool)
             self.tool = tool
             self._session_changed()
@@ -220,7 +221,7 @@ class ControlLoop:
         a Future of its result (at once when no thread runs the loop).
 
         Raises:
-            RuntimeError: 64 requests already wait for the next tick.
+            LoopBusyError: 64 requests already wait for the next tick.
         """
         future: Future[T] = Future()
         if self._thread is None or not self._thread.is_alive():
@@ -232,7 +233,7 @@ class ControlLoop:
         try:
             self._requests.put_nowait((function, future))
         except queue.Full:
-            raise RuntimeError("the control loop has 64 requests waiting for its next tick") from None
+            raise LoopBusyError("the control loop has 64 requests waiting for its next tick") from None
         return future
 
     def call(self, function: Callable[[], T], timeout: float = 2.0) -> T:

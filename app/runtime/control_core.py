@@ -19,13 +19,15 @@ import numpy as np
 
 from app import __version__
 from app.accounts.operator_names import is_operator_name
-from app.control import CameraControlParameters, CellController
+from app.control import CameraControlParameters, CellController, ControlError
 from app.kinematics import CellModel, KinematicsError
 from app.learning import MRANError
 from app.learning.journaled_memory import JournaledMemory
 from app.learning.presets import preset_parameters
 from app.loop.control_loop import ControlLoop
 from app.loop.correction_recorder import CorrectionRecorder
+from app.loop.errors import LoopBusyError, MovingError
+from app.loop.joystick import JoystickError
 from app.loop.learning_camera import LearningCamera, ZoomParameters
 from app.loop.link_monitor import LinkMonitor
 from app.loop.safety import SafetySupervisor, silence_limit_s
@@ -51,7 +53,7 @@ from app.runtime.control_port import (
 from app.runtime.robot_drivers import close_drivers, make_drivers
 from app.settings import Settings
 from app.store.memory_writer import MemoryWriter
-from app.store.repository import Repository
+from app.store.repository import Repository, StoreError
 
 log = logging.getLogger(__name__)
 SHUTDOWN_RAMP_S = 0.15  # [s] the halt ramp (0.1 s) and a tick or two, before the loop stops
@@ -162,18 +164,26 @@ class ControlCore:
 
 
 def as_control_error(error: BaseException) -> CoreError:
-    """The boundary's error for an exception raised in the core."""
+    """The boundary's error for an exception raised in the core.
+
+    Only the packages' own exception families are refusals: each says what the caller
+    asked wrong (an unknown tool, a value out of range, a name the store refuses) or when
+    to ask again (the robots move, the loop is full, an answer timed out). Anything else,
+    a built-in ``TypeError`` or ``ValueError`` included, is a fault of the core's code:
+    logged with its trace and answered as the core being unavailable, never as the
+    client's mistake.
+    """
     if isinstance(error, CoreError):
         return error
-    if isinstance(error, KinematicsError):  # an unknown tool
+    if isinstance(error, KinematicsError):  # the cell has no such tool or frame
         return CoreError("not_found", str(error))
-    if isinstance(error, MRANError | ValueError | TypeError):  # StoreError too: a refused name
+    if isinstance(error, MRANError | ControlError | StoreError | JoystickError):
         return CoreError("invalid", str(error))
-    if isinstance(error, RuntimeError):  # refused in this state (the robots move)
+    if isinstance(error, MovingError):
         return CoreError("refused", str(error))
-    if isinstance(error, TimeoutError):
+    if isinstance(error, LoopBusyError | TimeoutError):
         return CoreError("unavailable", str(error))
-    log.exception("the control core failed", exc_info=error)
+    log.error("the control core failed", exc_info=error)
     return CoreError("unavailable", f"the control core failed: {type(error).__name__}: {error}")
 
 
