@@ -8,7 +8,7 @@ runs only the loop, the memories it trains and their writer, and talks to the se
 over two one-way pipes of :mod:`multiprocessing`:
 
 - ``commands`` (service to child): the boundary's notices as they are, and questions
-  wrapped in :class:`Asked` with an id;
+  wrapped in :class:`~app.runtime.control_envelopes.Asked` with an id;
 - ``events`` (child to service): :class:`Ready` (or :class:`Failed`) once, then, from a
   publisher thread, :class:`InputApplied` as soon as a tick has applied an input and
   :class:`CoreState` (every tick that acknowledges input, and at least every
@@ -33,7 +33,6 @@ import threading
 import time
 from collections import deque
 from concurrent.futures import Future
-from dataclasses import dataclass
 from multiprocessing.connection import Connection
 
 import numpy as np
@@ -41,7 +40,8 @@ import numpy as np
 from app.kinematics import CellModel, load_cell_description
 from app.loop.control_loop import LoopSnapshot
 from app.runtime.control_core import ControlCore, as_control_error, build_control_core
-from app.runtime.control_port import CoreError, CoreState, Question, StopCore
+from app.runtime.control_envelopes import Answered, Asked, Failed, InputApplied, Ready, Refused
+from app.runtime.control_port import CoreError, CoreState, StopCore
 from app.scheduling.cpu_affinity import pin_process
 from app.settings import Settings
 from app.store.database import make_engine
@@ -51,53 +51,6 @@ log = logging.getLogger(__name__)
 PUBLISH_INTERVAL = 0.008  # [s] longest time between two published snapshots (125 Hz)
 ACK_BACKLOG = 256  # acknowledgements kept while the service reads nothing (the newest)
 SWITCH_INTERVAL = 0.0002  # [s] longest a thread keeps the GIL while another waits
-
-
-@dataclass(frozen=True)
-class Asked:
-    """A question of the service, with the id its answer carries."""
-
-    id: int
-    question: Question
-
-
-@dataclass(frozen=True)
-class Ready:
-    """The core is built and its loop runs: its first state."""
-
-    state: CoreState
-
-
-@dataclass(frozen=True)
-class Failed:
-    """The core could not be built (the service reports it and does not start)."""
-
-    message: str
-
-
-@dataclass(frozen=True)
-class InputApplied:
-    """A tick has applied input ``seq``."""
-
-    seq: int
-    tick: int
-
-
-@dataclass(frozen=True)
-class Answered:
-    """The answer to question ``id``; states of ticks after ``tick`` show its effect."""
-
-    id: int
-    value: object
-    tick: int
-
-
-@dataclass(frozen=True)
-class Refused:
-    """Question ``id`` failed."""
-
-    id: int
-    error: CoreError
 
 
 class EventSender:

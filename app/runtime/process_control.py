@@ -1,42 +1,39 @@
-"""The control port with the core in a child process (the service's default).
+"""The control port with the core in a child process (the service's default): the
+supervisor of that process.
 
 The child (:mod:`app.runtime.control_child`) is started with :mod:`multiprocessing`'s
 ``spawn`` context: a fresh interpreter that inherits none of the web server's threads,
-locks or connections. Two threads of this process talk to it: a sender that writes the
-commands in order, and a reader that takes its states, acknowledgements and answers.
-No caller ever waits on the pipe itself, so a child that hangs (stopped, swapping,
-spinning) cannot stall the web server:
+locks or connections. Three parts share the work:
 
-- a command is written at once when the pipe has room and nothing waits before it, and
-  queued for the sender thread otherwise (a backlog of input is shed, oldest first;
-  nothing else is);
-- the state says ``halted`` / :data:`NOT_RESPONDING` once the newest one is older than
-  three control periods plus 50 ms, and questions then fail at once (503); the child is
-  then told to halt too and to wait for the deadman re-pressed (:class:`RequireRearm`),
-  so that what the state showed holds, whatever the child was doing meanwhile;
-- an e-stop is latched here first (the state says ``estop`` at once), then sent; a child
-  that has not shown it within :data:`ESTOP_CONFIRM_S` is killed. The robots then hold:
-  a simulated servo stays where it is, a real robot's driver holds and its controller
-  stops RSI by its own timeout. Only an e-stop reset starts a new child, which resumes
-  from where the robots stood.
+- the link (:class:`~app.runtime.child_link.ChildLink`): the pipes, a sender thread that
+  writes the commands in order and a reader thread that takes the states,
+  acknowledgements and answers. No caller ever waits on a pipe, so a child that hangs
+  (stopped, swapping, spinning) cannot stall the web server. A command is written at once
+  when the pipe has room and nothing waits before it, and queued for the sender thread
+  otherwise (a backlog of input is shed, oldest first; nothing else is);
+- the supervisor, here: what the state says of the child, and what is done about it. The
+  state says ``halted`` / :data:`NOT_RESPONDING` once the newest one is older than three
+  control periods plus 50 ms, and questions then fail at once (503); the child is then
+  told to halt too and to wait for the deadman re-pressed (:class:`RequireRearm`), so
+  that what the state showed holds, whatever the child was doing meanwhile. An e-stop is
+  latched here first (the state says ``estop`` at once), then sent; a child that has not
+  shown it within :data:`ESTOP_CONFIRM_S` is killed. The robots then hold: a simulated
+  servo stays where it is, a real robot's driver holds and its controller stops RSI by
+  its own timeout. Only an e-stop reset starts a new child, which resumes from where the
+  robots stood;
+- the CPU policy (:class:`~app.runtime.web_process_cpus.WebProcessCpus`): with
+  ``LCP_CONTROL_CPU`` set, this process keeps off the child's CPU.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import itertools
 import logging
 import multiprocessing
-import select
 import threading
 import time
-from collections import deque
 from collections.abc import Callable
-from concurrent.futures import Future
-from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass
-from multiprocessing.connection import Connection
-from multiprocessing.reduction import ForkingPickler
 from typing import TypeVar, cast
 
 import numpy as np
@@ -44,7 +41,8 @@ import numpy as np
 from app.loop.joystick import NEUTRAL
 from app.loop.safety import Decision, silence_limit_s
 from app.runtime import control_child
-from app.runtime.control_child import Answered, Asked, Failed, InputApplied, Ready, Refused
+from app.runtime.child_link import ChildLink
+from app.runtime.control_envelopes import Failed, Ready
 from app.runtime.control_port import (
     NOT_RESPONDING,
     Asks,
@@ -60,9 +58,8 @@ from app.runtime.control_port import (
     SetControllerConnected,
     SetOperator,
     StopCore,
-    SubmitInput,
 )
-from app.scheduling.cpu_affinity import AffinityError, pin_process, usable_cpus
+from app.runtime.web_process_cpus import WebProcessCpus
 from app.settings import Settings
 
 T = TypeVar("T")
@@ -73,8 +70,6 @@ STOP_TIMEOUT_S = 15.0  # [s] for the child to halt, stop the robots cleanly, com
 ESTOP_CONFIRM_S = 0.2  # [s] a child that has not shown an e-stop by then is killed
 SHOWN_WITHIN_S = 0.5  # [s] longest a change waits for a state that shows it
 READER_LAG_LIMIT_S = 1.0  # [s] a reader this far behind counts as a child not responding
-MAX_WAITING = 500  # commands queued for a child that does not read them (input is shed)
-DIRECT_WRITE_BYTES = 4000  # [B] a command this small is written at once (under a page)
 _SHOWN_IN_STATE = (SelectTool, ReloadMemory, ResetEStop)  # answered once a state shows them
 
 
@@ -88,75 +83,6 @@ class _Latch:
     confirmed: bool = False  # a state of the child has shown an e-stop since
 
 
-class _CommandSender:
-    """Writes the commands to the child, in order, without ever blocking the caller.
-
-    A command goes straight into the pipe when nothing waits before it and the pipe has
-    room for it (the usual case: no thread hop, no added latency); otherwise it is queued
-    for the sender thread (:meth:`run`), which may block on a child that does not read.
-    A backlog sheds its oldest input, nothing else.
-    """
-
-    def __init__(self, commands: Connection) -> None:
-        self._commands = commands
-        self._items: deque[object] = deque()
-        self._ready = threading.Condition()
-        self._writing = threading.Lock()  # held while a command is taken and written
-        self._poll = select.poll()
-        self._poll.register(commands.fileno(), select.POLLOUT)
-        self._closed = False
-
-    def deliver(self, item: object) -> None:
-        """Send or queue ``item``; never blocks."""
-        if not self._items and self._writing.acquire(blocking=False):
-            try:
-                if not self._items and not self._closed:
-                    data = ForkingPickler.dumps(item)
-                    # A pipe that polls writable has a free page: one write this small
-                    # goes in whole, at once.
-                    if len(data) <= DIRECT_WRITE_BYTES and self._poll.poll(0):
-                        self._commands.send_bytes(data)
-                        return
-            except (OSError, ValueError):
-                return  # the child is gone: the reader thread reports it
-            finally:
-                self._writing.release()
-        with self._ready:
-            if self._closed:
-                return
-            self._items.append(item)
-            if len(self._items) > MAX_WAITING:
-                oldest_input = next((i for i in self._items if isinstance(i, SubmitInput)), None)
-                if oldest_input is not None:
-                    self._items.remove(oldest_input)
-            self._ready.notify()
-
-    def run(self) -> None:
-        """The sender thread: write what is queued until closed or the pipe breaks."""
-        while True:
-            with self._ready:
-                while not self._items and not self._closed:
-                    self._ready.wait()
-                if self._closed:
-                    return
-            with self._writing:  # taken and written under one lock: order is kept
-                with self._ready:
-                    item = self._items.popleft() if self._items else None
-                if item is None:
-                    continue
-                try:
-                    self._commands.send(item)
-                except (OSError, ValueError):
-                    return
-
-    def close(self) -> None:
-        """Stop: nothing more is sent."""
-        with self._ready:
-            self._closed = True
-            self._items.clear()
-            self._ready.notify_all()
-
-
 class ProcessControl:
     """The control core in a child process, behind the boundary of
     :class:`app.runtime.control_port.ControlPort`."""
@@ -167,13 +93,7 @@ class ProcessControl:
         self._context = multiprocessing.get_context("spawn")
         self._reap_lock = threading.Lock()  # one thread at a time waits for the child (_join)
         self._process: multiprocessing.process.BaseProcess | None = None
-        self._commands: Connection | None = None
-        self._events: Connection | None = None
-        self._sender: _CommandSender | None = None
-        self._threads: list[threading.Thread] = []
-        self._pending: dict[int, Future] = {}
-        self._pending_lock = threading.Lock()
-        self._ids = itertools.count(1)
+        self._link: ChildLink | None = None
         self._state: CoreState | None = None
         self._received_at = 0.0  # [s] monotonic, of the newest state
         self._silence_shown = False  # a state said NOT_RESPONDING since the newest state came
@@ -185,7 +105,7 @@ class ProcessControl:
         self._connected = False
         self._alive = False
         self.exit_reason: str | None = None
-        self._own_cpus: set[int] | None = None  # this process's CPUs before keeping off one
+        self._cpus = WebProcessCpus()
 
     # -- what the web side reads ----------------------------------------------------------
     @property
@@ -225,13 +145,10 @@ class ProcessControl:
         age = time.monotonic() - self._received_at  # [s]
         if age <= self.stale_after_s:
             return False
-        events = self._events
-        if age > READER_LAG_LIMIT_S or events is None or not self._alive:
+        link = self._link
+        if age > READER_LAG_LIMIT_S or link is None or not self._alive:
             return True
-        try:
-            return not events.poll(0)  # a readiness check only: the reader thread reads
-        except (OSError, ValueError, EOFError):
-            return True
+        return not link.events_waiting()
 
     def state(self) -> CoreState | None:
         """The newest state, as this side knows it: a dead child reads as an e-stop with
@@ -284,7 +201,7 @@ class ProcessControl:
         process.start()
         commands_out.close()
         events_out.close()
-        self._process, self._commands, self._events = process, commands_in, events_in
+        self._process = process
         try:
             message = events_in.recv() if events_in.poll(timeout) else None
         except (EOFError, OSError):
@@ -293,6 +210,8 @@ class ProcessControl:
         if not isinstance(message, Ready):
             process.kill()
             process.join(2.0)
+            commands_in.close()
+            events_in.close()
             why = (
                 message.message if isinstance(message, Failed) else f"it did not start within {timeout:.0f} s"
             )
@@ -302,15 +221,10 @@ class ProcessControl:
         self._tool = message.state.snapshot.tool
         self._killed_because = None
         self.exit_reason = None
-        self._sender = _CommandSender(commands_in)
+        self._link = ChildLink(commands_in, events_in, self._accept, self._input_applied, self._gone)
         self._alive = True
-        self._threads = [
-            threading.Thread(target=self._sender.run, name="control-commands", daemon=True),
-            threading.Thread(target=self._read_events, args=(events_in,), name="control-events", daemon=True),
-        ]
-        for thread in self._threads:
-            thread.start()
-        self._keep_off_control_cpu()
+        self._link.start()
+        self._cpus.keep_off(self.settings.control_cpu)
 
     def stop(self) -> None:
         """Halt and stop the child: it commits what is pending first (a child that does
@@ -331,14 +245,9 @@ class ProcessControl:
             log.error("the control process did not stop; killing it")
             process.kill()
             self._join(process, 2.0)
-        if self._sender is not None:
-            self._sender.close()
-        for thread in self._threads:
-            thread.join(2.0)
-        for end in (self._commands, self._events):
-            if end is not None:
-                end.close()
-        self._release_cpus()
+        if self._link is not None:
+            self._link.close()
+        self._cpus.release()
 
     def restart(self) -> None:
         """Start a new child after the last one died or was killed; it resumes from the
@@ -367,9 +276,9 @@ class ProcessControl:
             self._operator = notice.operator
         elif isinstance(notice, SetControllerConnected):
             self._connected = notice.connected
-        sender = self._sender
-        if self._alive and sender is not None:
-            sender.deliver(notice)
+        link = self._link
+        if self._alive and link is not None:
+            link.deliver(notice)
 
     def ask(self, question: Asks[T], timeout: float = 2.0) -> T:
         """The child's answer; fails at once (503) if it is gone or not answering."""
@@ -377,24 +286,10 @@ class ProcessControl:
             raise CoreError("unavailable", self.exit_reason or "the control process is not running")
         if self._stale():
             raise CoreError("unavailable", NOT_RESPONDING)
-        answer: Future = Future()
-        asked = Asked(next(self._ids), cast(Question, question))
-        sender = self._sender
-        if sender is None:  # never started
+        link = self._link
+        if link is None:  # never started
             raise CoreError("unavailable", "the control process is not running")
-        with self._pending_lock:
-            self._pending[asked.id] = answer
-        sender.deliver(asked)
-        try:
-            value, tick = answer.result(timeout)
-        except FutureTimeout:
-            raise CoreError(
-                "unavailable",
-                f"the control process did not answer {type(question).__name__} within {timeout:g} s",
-            ) from None
-        finally:
-            with self._pending_lock:
-                self._pending.pop(asked.id, None)
+        value, tick = link.ask(cast(Question, question), timeout)
         if isinstance(question, SelectTool):
             self._tool = question.tool
         if isinstance(question, _SHOWN_IN_STATE):  # so that a state read next shows it
@@ -460,29 +355,12 @@ class ProcessControl:
         if latch is not None and state.snapshot.decision.mode == "estop":
             latch.confirmed = True
 
-    def _read_events(self, events: Connection) -> None:
-        while True:
+    def _input_applied(self, seq: int, tick: int) -> None:
+        for listener in list(self._ack_listeners):
             try:
-                message = events.recv()
-            except (EOFError, OSError):
-                break
-            if isinstance(message, InputApplied):
-                for listener in list(self._ack_listeners):
-                    try:
-                        listener(message.seq, message.tick)
-                    except Exception:  # a listener's fault must not stop the states
-                        log.exception("an ack listener failed")
-            elif isinstance(message, CoreState):
-                self._accept(message)
-            elif isinstance(message, Answered | Refused):
-                with self._pending_lock:
-                    answer = self._pending.pop(message.id, None)
-                if answer is not None:
-                    if isinstance(message, Answered):
-                        answer.set_result((message.value, message.tick))
-                    else:
-                        answer.set_exception(message.error)
-        self._gone()
+                listener(seq, tick)
+            except Exception:  # a listener's fault must not stop the states
+                log.exception("an ack listener failed")
 
     def _join(self, process: multiprocessing.process.BaseProcess, timeout_s: float) -> None:
         """Wait for the child to end, one thread at a time.
@@ -494,7 +372,9 @@ class ProcessControl:
         with self._reap_lock:
             process.join(timeout_s)
 
-    def _gone(self) -> None:
+    def _gone(self) -> str:
+        """The child's end of the pipe closed: it is gone. The reason, for the questions
+        still waiting and for the state."""
         process = self._process
         if process is not None:
             self._join(process, 1.0)
@@ -503,37 +383,4 @@ class ProcessControl:
             f" (exit code {exitcode})" if exitcode not in (None, 0) else ""
         )
         self._alive = False
-        if self._sender is not None:
-            self._sender.close()
-        with self._pending_lock:
-            pending, self._pending = self._pending, {}
-        for answer in pending.values():
-            answer.set_exception(CoreError("unavailable", self.exit_reason))
-
-    # -- CPUs -----------------------------------------------------------------------------
-    def _keep_off_control_cpu(self) -> None:
-        """Move this process's threads to the other CPUs, so that the web server never
-        takes the control loop's core (a machine with one CPU shares it, with a warning)."""
-        cpu = self.settings.control_cpu
-        if cpu is None:
-            return
-        try:
-            own = usable_cpus()
-            others = own - {cpu}
-            if not others:
-                log.warning("CPU %d is this machine's only CPU: the web server shares it", cpu)
-                return
-            self._own_cpus = own  # restored on stop, also after a partial failure
-            pin_process(others)
-        except AffinityError as error:
-            log.warning("could not keep the web server off CPU %d: %s", cpu, error)
-            return
-        log.info("control process on CPU %d; the web server on CPUs %s", cpu, sorted(others))
-
-    def _release_cpus(self) -> None:
-        if self._own_cpus is not None:
-            try:
-                pin_process(self._own_cpus)
-            except AffinityError as error:
-                log.warning("could not restore this process's CPUs: %s", error)
-            self._own_cpus = None
+        return self.exit_reason

@@ -172,7 +172,8 @@ def test_an_estop_reset_at_once_does_not_kill_the_child(service: Service) -> Non
 
 def test_a_dead_control_process_reads_as_an_estop(service: Service) -> None:
     os.kill(service.control.pid, signal.SIGKILL)
-    wait_until(lambda: not service.control.running, timeout=5.0)
+    # Its end seen (the pipe closed), not only its silence: a silent child reads as halted.
+    wait_until(lambda: not service.control.alive, timeout=5.0)
     decision = _state(service).snapshot.decision
     assert decision.mode == "estop" and "control process stopped" in decision.halt_reason
     with pytest.raises(CoreError) as gone:
@@ -293,14 +294,16 @@ def test_a_reader_behind_on_a_speaking_child_is_not_a_hung_core(service: Service
     so it is not "not responding", until the reader is over a second behind."""
     control = service.control
     gate, reading = threading.Event(), threading.Event()
-    accept = control._accept
+    link = control._link
+    assert link is not None
+    accept = link._on_state  # the link hands each state read to the supervisor here
 
     def held_accept(state: CoreState) -> None:  # the reader thread stops here while held
         reading.set()
         gate.wait()
         accept(state)
 
-    control._accept = held_accept
+    link._on_state = held_accept
     try:
         assert reading.wait(1.0)
         last_read = control._received_at  # [s] monotonic: the reader holds from here on
@@ -311,7 +314,7 @@ def test_a_reader_behind_on_a_speaking_child_is_not_a_hung_core(service: Service
         assert time.monotonic() - last_read >= READER_LAG_LIMIT_S, "not before the lag limit"
         assert _state(service).snapshot.decision.halt_reason == NOT_RESPONDING
     finally:
-        control._accept = accept
+        link._on_state = accept
         gate.set()
     wait_until(lambda: control.running, timeout=2.0)
     assert _state(service).snapshot.decision.halt_reason != NOT_RESPONDING
@@ -324,7 +327,9 @@ def test_a_core_shown_as_not_responding_halts_although_it_ran_on(service: Servic
     control = service.control
     held, stop = _drive_along_y(service)
     gate, reading = threading.Event(), threading.Event()
-    accept = control._accept
+    link = control._link
+    assert link is not None
+    accept = link._on_state  # the link hands each state read to the supervisor here
 
     def held_accept(state: CoreState) -> None:  # the reader thread stops here while held
         if gate.is_set():
@@ -335,11 +340,11 @@ def test_a_core_shown_as_not_responding_halts_although_it_ran_on(service: Servic
 
     try:
         _re_arm(service, held)
-        control._accept = held_accept
+        link._on_state = held_accept
         assert reading.wait(1.0)
         wait_until(lambda: _state(service).snapshot.decision.halt_reason == NOT_RESPONDING, timeout=3.0)
         gate.set()
-        control._accept = accept
+        link._on_state = accept
         wait_until(lambda: "release and press" in (_state(service).snapshot.decision.halt_reason or ""))
         halted = _state(service).snapshot
         assert halted.decision.halt_reason == (f"{NOT_RESPONDING}; release and press the deadman to resume")
@@ -352,7 +357,7 @@ def test_a_core_shown_as_not_responding_halts_although_it_ran_on(service: Servic
         _re_arm(service, held)
     finally:
         gate.set()
-        control._accept = accept
+        link._on_state = accept
         stop.set()
 
 
