@@ -180,7 +180,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         settings = Settings()
         if args.command == "db":
-            return ops.upgrade_database(settings)
+            return _upgrade_database(settings)
         if args.action == "add":
             return ops.add_operator(settings, args.name, args.admin)
         if args.action == "list":
@@ -356,3 +356,13 @@ def _run_rsi_robot(args: argparse.Namespace) -> int:
         flush=True,
     )
     return 1 if simulator.stop_reason else 0
+
+
+def _upgrade_database(settings: Settings) -> int:
+    """``learning-camera db upgrade``: migrate the database to the newest schema."""
+    from app.store.database import upgrade
+
+    settings.data_dir.mkdir(parents=True, exist_ok=True)
+    upgrade(settings.resolved_database_url)
+    print(f"database at head: {settings.resolved_database_url}")
+    return 0

@@ -105,7 +105,7 @@ class Service:
             )
 
     def stop(self) -> None:
-        """Halt, stop the loop, commit what is pending, stop the writer; then stop the
+        """Halt, stop the loop, commit what is pending, stop the memory sync; then stop the
         population builder."""
         self.control.stop()
         self.population.stop()

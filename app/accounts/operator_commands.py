@@ -1,4 +1,4 @@
-"""``learning-camera operators add|list|remove`` and ``learning-camera db upgrade``."""
+"""``learning-camera operators add|list|remove``: the accounts, from the cell PC's shell."""
 
 from __future__ import annotations
 
@@ -17,13 +17,6 @@ def _repository(settings: Settings) -> Repository:
     url = settings.resolved_database_url
     upgrade(url)
     return Repository(make_engine(url))
-
-
-def upgrade_database(settings: Settings) -> int:
-    """Migrate the database to the newest schema."""
-    _repository(settings)
-    print(f"database at head: {settings.resolved_database_url}")
-    return 0
 
 
 def _new_password() -> str:

@@ -6,7 +6,7 @@ It is finished when the zoom
 axis is back in its dead band (a policy tick that did not train), when the robots halt,
 or when the key (operator, tool) changes; a long episode is also handed on every
 ``flush_interval`` so that nothing waits longer than that to be committed. Handing on is
-a non-blocking put into the writer's bounded queue; if the queue is full the records
+a non-blocking put into the memory sync's bounded queue; if the queue is full the records
 stay here for the next try, so the control loop never waits on the database.
 """
 
@@ -17,7 +17,7 @@ from datetime import UTC, datetime
 
 from app.loop.learning_camera import TickReport
 from app.store.commit_request import CommitRequest
-from app.store.memory_writer import ReloadRequest
+from app.store.memory_sync import ReloadRequest
 from app.store.repository import CorrectionRecord
 
 

@@ -4,7 +4,7 @@ A recording holds the memory of its session's operator and tool as stored when t
 session began (``memory-start.json``), every correction committed during the session with
 the revision it produced (``/learning/correction``), and the memory as last committed in
 the session (``memory-end.json``). Replay runs the corrections, in revision order, through
-Algorithm 1's training (``PreferenceNetworks.learn_error``, as the memory writer commits
+Algorithm 1's training (``PreferenceNetworks.learn_error``, as the memory sync commits
 them) from the start memory, and compares the result with the end memory: every number of
 the networks' states within ``TOLERANCE``. Per correction it reports the error trained and
 how far the training moved the memory's zoom at the correction's position.

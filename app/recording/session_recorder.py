@@ -160,7 +160,7 @@ class SessionRecorder:
     def committed(
         self, operator: str, tool: str, corrections: list[CorrectionRecord], revision: int, state: dict
     ) -> None:
-        """Record corrections the memory writer committed (its commit listener)."""
+        """Record corrections the memory sync committed (its commit listener)."""
         self._put(_Commit(operator, tool, corrections, revision, state))
 
     def facts(self) -> RecordingFacts:

@@ -1,1 +1,1 @@
-"""How the control core (loop, memories, their writer) runs: in a thread or its own process."""
+"""How the control core (loop, memories, their database sync) runs: in a thread or its own process."""

@@ -51,7 +51,7 @@ class ChildLink:
         ]
 
     def start(self) -> None:
-        """Start the writer and the reader threads."""
+        """Start the sender and the reader threads."""
         for thread in self._threads:
             thread.start()
 

@@ -3,8 +3,8 @@
 
 The control loop must keep a 4 ms period at 250 Hz. In the web server's process it shares
 one GIL with the event loop, the JSON and pydantic work of every message, the 3D scene
-and the database writer, and a tick waits whenever one of them holds it. Here the child
-runs only the loop, the memories it trains and their writer, and talks to the service
+and the database sync, and a tick waits whenever one of them holds it. Here the child
+runs only the loop, the memories it trains and their sync, and talks to the service
 over two one-way pipes of :mod:`multiprocessing`:
 
 - ``commands`` (service to child): the boundary's notices as they are, and questions
@@ -13,7 +13,7 @@ over two one-way pipes of :mod:`multiprocessing`:
   publisher thread, :class:`InputApplied` as soon as a tick has applied an input and
   :class:`CoreState` (every tick that acknowledges input, and at least every
   :data:`PUBLISH_INTERVAL`), and :class:`Answered` / :class:`Refused` for
-  each question (a reload, which waits for the database, is answered from the writer's
+  each question (a reload, which waits for the database, is answered from the sync's
   thread when done, so that input keeps flowing meanwhile).
 
 When the service's process ends, even killed, the command pipe reaches its end of file:
@@ -145,7 +145,7 @@ def run(
     # this process to stop; a signal of its own would cut that sequence short.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    # The publisher, the command reader and the writer share this process's GIL with the
+    # The publisher, the command reader and the memory sync share this process's GIL with the
     # loop: a short switch interval hands it back to the loop soon after its sleep ends.
     sys.setswitchinterval(SWITCH_INTERVAL)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s control: %(message)s")

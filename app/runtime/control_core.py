@@ -1,4 +1,4 @@
-"""The control core: the control loop, the preference memories and their writer.
+"""The control core: the control loop, the preference memories and their database sync.
 
 It is what must keep time, and what owns the memories that the loop trains. The service
 runs it in a process of its own (:mod:`app.runtime.process_control`) or, with
@@ -52,7 +52,7 @@ from app.runtime.control_port import (
 )
 from app.runtime.robot_drivers import close_drivers, make_drivers
 from app.settings import Settings
-from app.store.memory_writer import MemoryWriter
+from app.store.memory_sync import MemorySync
 from app.store.repository import Repository, StoreError
 
 log = logging.getLogger(__name__)
@@ -61,17 +61,17 @@ SHUTDOWN_RAMP_S = 0.15  # [s] the halt ramp (0.1 s) and a tick or two, before th
 
 @dataclass
 class ControlCore:
-    """The loop, the memories it trains and the writer that commits them."""
+    """The loop, the memories it trains and the sync that commits and reloads them."""
 
     memory: JournaledMemory
-    writer: MemoryWriter
+    memory_sync: MemorySync
     loop: ControlLoop
     links: LinkMonitor
     recording: SessionRecorder | None = None  # None: LCP_RECORDING=off
 
     def start(self) -> None:
-        """Start the writer, the recorder, the robots' link monitor, then the loop."""
-        self.writer.start()
+        """Start the memory sync, the recorder, the robots' link monitor, then the loop."""
+        self.memory_sync.start()
         if self.recording is not None:
             self.recording.start()
             self.loop.add_tick_listener(self.recording.tick)
@@ -84,7 +84,7 @@ class ControlCore:
 
     def stop(self) -> None:
         """Halt (the robots ramp down), stop the loop, hold the robots, commit what is
-        pending, stop the writer, release the robots' links."""
+        pending, stop the memory sync, release the robots' links."""
         self.loop.estop("service stopping")
         if self.loop.running:  # a few ticks for the halt ramp (0.1 s) before the loop stops
             time.sleep(SHUTDOWN_RAMP_S)
@@ -94,7 +94,7 @@ class ControlCore:
         controller.gr_driver.hold()
         if self.loop.recorder is not None:
             self.loop.recorder.flush()
-        self.writer.stop()
+        self.memory_sync.stop()
         self.links.stop()
         close_drivers(controller.fr_driver, controller.gr_driver)
         if self.recording is not None:  # last: the robots' clean stop never waits on a disk
@@ -123,7 +123,7 @@ class ControlCore:
                 case SelectTool(tool):
                     loop.select_tool(tool)
                 case ReloadMemory(operator, tool):
-                    return self.writer.request_reload(operator, tool)
+                    return self.memory_sync.request_reload(operator, tool)
                 case ReadTiming():
                     return loop.timing()
                 case ResetTiming():
@@ -160,7 +160,7 @@ class ControlCore:
 
     def memory_facts(self, operator: str, tool: str) -> MemoryFacts:
         """The unit count and revisions of one key's memory (read together)."""
-        return MemoryFacts(*self.writer.facts(operator, tool))
+        return MemoryFacts(*self.memory_sync.facts(operator, tool))
 
 
 def as_control_error(error: BaseException) -> CoreError:
@@ -211,13 +211,13 @@ def build_control_core(
 
     The database must be migrated already; the loop starts on the first operator's
     memories (``admin`` if there is none yet) with the default tool mounted. Whenever an
-    operator takes the loop or a tool is mounted, the writer loads that memory from the
+    operator takes the loop or a tool is mounted, the memory sync loads that memory from the
     database again (another cell may have taught it since) and swaps it in between two
     ticks.
     """
     params = {**preset_parameters(settings.mran_preset), **settings.mran_params}
     memory = JournaledMemory(3, params, max_units=settings.max_memory_units)
-    writer = MemoryWriter(
+    memory_sync = MemorySync(
         repository, memory, settings.mran_preset, warm_start=settings.warm_start == "population"
     )
     for record in repository.memories():
@@ -232,7 +232,7 @@ def build_control_core(
                     record.revision,
                     error,
                 )
-        writer.loaded(record.operator, record.tool, record.revision, record.origin)
+        memory_sync.loaded(record.operator, record.tool, record.revision, record.origin)
 
     period = 1.0 / settings.control_rate_hz  # [s]
     fr, gr = make_drivers(settings, cell, period, resume)
@@ -262,17 +262,17 @@ def build_control_core(
         settings.control_rate_hz,
         operators[0].name if operators else "admin",
         settings.default_tool,
-        recorder=CorrectionRecorder(writer.requests),
+        recorder=CorrectionRecorder(memory_sync.requests),
         realtime_priority=settings.control_realtime_priority,
         spin=settings.control_wait == "spin",
     )
-    writer.run_between_ticks = loop.call
-    loop.add_session_listener(writer.request_reload)
+    memory_sync.run_between_ticks = loop.call
+    loop.add_session_listener(memory_sync.request_reload)
     links = LinkMonitor({"fr": fr, "gr": gr}, publish=loop.set_links)
     recording = _recorder(settings, cell, period, repository, memory)
     if recording is not None:
-        writer.commit_listeners.append(recording.committed)
-    return ControlCore(memory, writer, loop, links, recording)
+        memory_sync.commit_listeners.append(recording.committed)
+    return ControlCore(memory, memory_sync, loop, links, recording)
 
 
 def _recorder(

@@ -63,7 +63,7 @@ class LocalControl:
         return os.getpid()
 
     def start(self) -> None:
-        """Start the writer, the link monitor and the loop."""
+        """Start the memory sync, the link monitor and the loop."""
         self.core.start()
 
     def stop(self) -> None:

@@ -1,1 +1,1 @@
-"""Persistence: SQLAlchemy models, the database engine, repositories and the writer thread."""
+"""Persistence: SQLAlchemy models, the database engine, repositories and the memory sync thread."""

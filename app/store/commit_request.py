@@ -1,4 +1,4 @@
-"""What the memory writer is asked to commit: one memory's new corrections."""
+"""What the memory sync is asked to commit: one memory's new corrections."""
 
 from __future__ import annotations
 

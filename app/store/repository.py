@@ -3,7 +3,7 @@
 Memories are written by compare-and-swap on their revision: a write names the revision it
 was made from (``expected_revision``) and succeeds only if that is still the stored one,
 so two cells that share the database never overwrite each other's corrections unseen (the
-loser gets :class:`MemoryConflictError` and merges, see ``app/store/memory_writer.py``). A
+loser gets :class:`MemoryConflictError` and merges, see ``app/store/memory_sync.py``). A
 memory's revision only grows: an import or a forget is a new revision of the same row
 (a forgotten memory is a row with no network), never a deleted row whose numbers could
 come back.

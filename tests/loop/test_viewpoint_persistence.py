@@ -17,7 +17,7 @@ from app.loop.correction_recorder import CorrectionRecorder
 from app.loop.joystick import JoystickInput
 from app.loop.learning_camera import LearningCamera
 from app.store.database import make_engine, upgrade
-from app.store.memory_writer import MemoryWriter
+from app.store.memory_sync import MemorySync
 from app.store.repository import Repository
 
 TOOL = "laser_vibrometer"
@@ -37,7 +37,7 @@ def store(tmp_path):
 
 def test_viewpoint_corrections_are_committed_and_a_fresh_cell_retrieves_them(cell, store):
     memory = JournaledMemory(3, preset_parameters("product"))
-    writer = MemoryWriter(store, memory, "product")
+    writer = MemorySync(store, memory, "product")
     writer.start()
     recorder = CorrectionRecorder(writer.requests)
     fr, gr = simulated_drivers(cell, 0.01)

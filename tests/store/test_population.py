@@ -17,7 +17,7 @@ from app.learning.preference_networks import PreferenceNetworks
 from app.learning.presets import preset_parameters
 from app.store.commit_request import CommitRequest
 from app.store.database import make_engine, upgrade
-from app.store.memory_writer import MemoryWriter
+from app.store.memory_sync import MemorySync
 from app.store.population_builder import PopulationBuilder
 from app.store.repository import CorrectionRecord, MemoryRecord, Repository
 
@@ -142,7 +142,7 @@ def test_the_writer_warm_starts_a_new_key_and_trains_on_it(repository: Repositor
     _teach(repository, "ada", [0.2, -0.1, 0.0])
     _builder(repository).rebuild_all()
     memory = JournaledMemory(3, PRODUCT)
-    writer = MemoryWriter(repository, memory, "product", warm_start=True)
+    writer = MemorySync(repository, memory, "product", warm_start=True)
     writer.start()
     try:
         assert writer.reload("carol", TOOL) == 1
@@ -176,7 +176,7 @@ def test_without_warm_start_a_new_key_stays_empty(repository: Repository) -> Non
     _teach(repository, "ada", [0.2, -0.1, 0.0])
     _builder(repository).rebuild_all()
     memory = JournaledMemory(3, PRODUCT)
-    writer = MemoryWriter(repository, memory, "product", warm_start=False)
+    writer = MemorySync(repository, memory, "product", warm_start=False)
     writer.start()
     try:
         assert writer.reload("carol", TOOL) == 0

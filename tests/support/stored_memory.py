@@ -30,5 +30,5 @@ def store_memory(service: Service, key: tuple[str, str], network: MRAN | Prefere
     if key == live_key(service):  # the core serves it: it loads it, as a reload would
         core = service.control.core
         core.memory.load(operator, tool, state, revision=record.revision)
-        core.writer.set_committed(operator, tool, record.revision)
+        core.memory_sync.set_committed(operator, tool, record.revision)
     return record.revision

@@ -17,7 +17,7 @@ from app.learning.journaled_memory import JournaledMemory
 from app.learning.presets import preset_parameters
 from app.store.commit_request import CommitRequest
 from app.store.database import make_engine, upgrade
-from app.store.memory_writer import MemoryWriter
+from app.store.memory_sync import MemorySync
 from app.store.repository import CorrectionRecord, Repository
 
 TOOL = "laser_vibrometer"
@@ -36,11 +36,11 @@ class Cell:
         self.engine = make_engine(url)
         self.repository = Repository(self.engine)
         self.memory = JournaledMemory(3, preset_parameters("product"))
-        self.writer = MemoryWriter(self.repository, self.memory, "product")
+        self.memory_sync = MemorySync(self.repository, self.memory, "product")
         for record in self.repository.memories():
             self.memory.load(record.operator, record.tool, record.state, revision=record.revision)
-            self.writer.loaded(record.operator, record.tool, record.revision)
-        self.writer.start()
+            self.memory_sync.loaded(record.operator, record.tool, record.revision)
+        self.memory_sync.start()
 
     def teach(self, place: np.ndarray, error: float, count: int) -> int:
         """``count`` policy ticks that train ``error`` [m] at ``place``, handed to the
@@ -59,19 +59,19 @@ class Cell:
                     self.memory.revision("admin", TOOL),
                 )
             )
-        before = self.writer.failures
-        self.writer.requests.put(CommitRequest("admin", TOOL, corrections))
+        before = self.memory_sync.failures
+        self.memory_sync.requests.put(CommitRequest("admin", TOOL, corrections))
         wait_until(
             lambda: (
                 self.memory.journal_after("admin", TOOL, 0) == []  # all committed
-                or self.writer.failures > before
+                or self.memory_sync.failures > before
             )
         )
-        return self.writer.committed_revision("admin", TOOL)
+        return self.memory_sync.committed_revision("admin", TOOL)
 
     def stop(self) -> None:
         """Commit what is pending and let go of the database."""
-        self.writer.stop()
+        self.memory_sync.stop()
         self.engine.dispose()
 
 
@@ -113,7 +113,7 @@ def test_the_older_cell_merges_instead_of_overwriting_or_being_dropped(cells: tu
     a_alone = a.memory.network("admin", TOOL)
     assert b.memory.calc("admin", TOOL, P1) == 0.0, "B has not seen A's corrections"
     assert b.teach(P2, 0.02, 8) == 23, "B's revisions follow A's"
-    assert b.writer.merges == 1
+    assert b.memory_sync.merges == 1
     revision, stored, logged = _stored(a)
     assert revision == 23 and logged == list(range(1, 24)), "each correction once, none lost"
     assert stored.predict_one(P1) == pytest.approx(a_alone.predict_one(P1), rel=0.01)
@@ -129,11 +129,11 @@ def test_the_older_cell_merges_instead_of_overwriting_or_being_dropped(cells: tu
     np.testing.assert_array_equal(
         b.memory.network("admin", TOOL).predict_many(GRID), stored.predict_many(GRID)
     )  # B's live memory moved onto it
-    assert a.writer.reload("admin", TOOL) == 23
+    assert a.memory_sync.reload("admin", TOOL) == 23
     np.testing.assert_array_equal(
         a.memory.network("admin", TOOL).predict_many(GRID), stored.predict_many(GRID)
     )
-    assert a.teach(P1, -0.02, 2) == 25 and a.writer.merges == 0, "A now commits from 23"
+    assert a.teach(P1, -0.02, 2) == 25 and a.memory_sync.merges == 0, "A now commits from 23"
 
 
 def test_corrections_trained_while_a_newer_memory_is_installed_are_kept(cells: tuple[Cell, Cell]) -> None:
@@ -141,7 +141,7 @@ def test_corrections_trained_while_a_newer_memory_is_installed_are_kept(cells: t
     a.teach(P1, -0.02, 10)
     b.memory.train("admin", TOOL, P2, 0.02)  # trained, not handed to the writer yet
     b.memory.train("admin", TOOL, P2, 0.02)
-    assert b.writer.reload("admin", TOOL) == 10
+    assert b.memory_sync.reload("admin", TOOL) == 10
     expected = a.memory.network("admin", TOOL)
     expected.learn_error(P2, 0.02)
     expected.learn_error(P2, 0.02)
@@ -161,32 +161,32 @@ def test_a_reload_reports_the_new_revision_only_once_the_live_memory_holds_it(
     a, b = cells
     assert a.teach(P1, -0.02, 10) == 10
     seen: list[tuple[int, int]] = []  # (committed revision, live units) when B installs
-    install = b.writer.run_between_ticks
+    install = b.memory_sync.run_between_ticks
 
     def between_ticks(change):
-        seen.append((b.writer.committed_revision("admin", TOOL), b.memory.n_units("admin", TOOL)))
+        seen.append((b.memory_sync.committed_revision("admin", TOOL), b.memory.n_units("admin", TOOL)))
         install(change)
-        seen.append((b.writer.committed_revision("admin", TOOL), b.memory.n_units("admin", TOOL)))
+        seen.append((b.memory_sync.committed_revision("admin", TOOL), b.memory.n_units("admin", TOOL)))
 
-    b.writer.run_between_ticks = between_ticks
-    assert b.writer.reload("admin", TOOL) == 10
+    b.memory_sync.run_between_ticks = between_ticks
+    assert b.memory_sync.reload("admin", TOOL) == 10
     assert seen[0] == (0, 0), "the new revision reported before the network was installed"
     assert seen[-1][1] > 0
-    assert b.writer.committed_revision("admin", TOOL) == 10
+    assert b.memory_sync.committed_revision("admin", TOOL) == 10
 
 
 def test_a_merged_commit_reports_its_revision_only_with_the_merged_network(cells: tuple[Cell, Cell]) -> None:
     a, b = cells
     assert a.teach(P1, -0.02, 10) == 10
     seen: list[int] = []  # the committed revision B reports when it installs the merge
-    install = b.writer.run_between_ticks
+    install = b.memory_sync.run_between_ticks
 
     def between_ticks(change):
-        seen.append(b.writer.committed_revision("admin", TOOL))
+        seen.append(b.memory_sync.committed_revision("admin", TOOL))
         install(change)
 
-    b.writer.run_between_ticks = between_ticks
-    assert b.teach(P2, 0.02, 4) == 14 and b.writer.merges == 1
+    b.memory_sync.run_between_ticks = between_ticks
+    assert b.teach(P2, 0.02, 4) == 14 and b.memory_sync.merges == 1
     assert seen == [0], "the merged revision reported before the merged network was installed"
 
 
@@ -199,22 +199,22 @@ def test_a_commit_the_database_refuses_is_kept_and_committed_later(
     with other.begin() as connection:
         connection.execute(sa.text("ALTER TABLE memories RENAME TO memories_away"))
     try:
-        failures = a.writer.failures
+        failures = a.memory_sync.failures
         a.teach(P2, 0.02, 4)
-        wait_until(lambda: a.writer.failures > failures)
-        assert a.writer.committed_revision("admin", TOOL) == 5, "nothing reported that is not stored"
+        wait_until(lambda: a.memory_sync.failures > failures)
+        assert a.memory_sync.committed_revision("admin", TOOL) == 5, "nothing reported that is not stored"
     finally:
         with other.begin() as connection:
             connection.execute(sa.text("ALTER TABLE memories_away RENAME TO memories"))
         other.dispose()
-    wait_until(lambda: a.writer.committed_revision("admin", TOOL) == 9)
+    wait_until(lambda: a.memory_sync.committed_revision("admin", TOOL) == 9)
     revision, stored, logged = _stored(a)
     assert revision == 9 and logged == list(range(1, 10))
     assert stored.to_state() == a.memory.network("admin", TOOL).to_state()
 
 
 def test_a_stored_state_that_cannot_be_decoded_is_built_on_afresh():
-    from app.store.memory_writer import _network
+    from app.store.memory_sync import _network
     from app.store.repository import MemoryRecord
 
     broken = MemoryRecord(

@@ -1,4 +1,4 @@
-"""The writer thread: commits memories and corrections off the control thread, and keeps
+"""The memory sync, a thread: commits memories and corrections off the control thread, and keeps
 the live memories in step with a database that other cells write too.
 
 It takes :class:`CommitRequest` s (from the loop's correction recorder) and
@@ -18,7 +18,7 @@ compare-and-swap on the base's revision, in one transaction with the corrections
   :class:`JournaledMemory`), keeping the corrections trained meanwhile.
 
 A request fails only where the database does: the corrections stay pending and are tried
-again (every :data:`RETRY_INTERVAL`), and :meth:`MemoryWriter.committed_revision`, what
+again (every :data:`RETRY_INTERVAL`), and :meth:`MemorySync.committed_revision`, what
 the state reports as ``memory.revision``, names only revisions that are in the database.
 A reload (an operator takes control, a tool is mounted, an import or a forget) reads the
 stored memory and moves the live network onto it the same way. With ``warm_start`` set, a
@@ -75,7 +75,7 @@ class ReloadRequest:
 
 @dataclass
 class _KeyState:
-    """What the writer knows of one key."""
+    """What the sync knows of one key."""
 
     revision: int = 0  # the stored revision the live network is based on (0: none)
     base: PreferenceNetworks | None = None  # that revision's networks (None: none), if known
@@ -105,7 +105,7 @@ def _network(record: MemoryRecord | None) -> PreferenceNetworks | None:
         return None
 
 
-class MemoryWriter:
+class MemorySync:
     """Commits what the control loop hands over, and reloads, in its own thread."""
 
     def __init__(
@@ -123,7 +123,7 @@ class MemoryWriter:
         self.preset = preset
         self.requests: queue.Queue[CommitRequest | ReloadRequest] = queue.Queue(maxsize=queue_size)
         self.run_between_ticks: Callable[[Callable[[], Any]], Any] = lambda change: change()
-        self._keys: dict[Key, _KeyState] = {}  # the writer thread's alone (after start)
+        self._keys: dict[Key, _KeyState] = {}  # the sync thread's alone (after start)
         self._committed: dict[Key, int] = {}
         self._origins: dict[Key, dict[str, Any] | None] = {}  # where each stored memory started
         self._lock = threading.Lock()
@@ -131,7 +131,7 @@ class MemoryWriter:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._retry_at = 0.0  # [s] monotonic
-        #: Called in the writer thread after each commit: (operator, tool, the corrections as
+        #: Called in the sync thread after each commit: (operator, tool, the corrections as
         #: logged, the revision committed, that revision's network state). Must not block.
         self.commit_listeners: list[Callable[[str, str, list[CorrectionRecord], int, dict], None]] = []
         self.failures = 0  # commits the database refused (each is tried again)
@@ -189,7 +189,7 @@ class MemoryWriter:
 
     def start(self) -> None:
         """Start the thread."""
-        self._thread = threading.Thread(target=self._run, name="memory-writer", daemon=True)
+        self._thread = threading.Thread(target=self._run, name="memory-sync", daemon=True)
         self._thread.start()
 
     def stop(self) -> None:
@@ -406,4 +406,4 @@ class MemoryWriter:
         with self._lock:
             left, self._overflow = self._overflow, []
         for request in left:
-            request.done.set_exception(RuntimeError("the memory writer stopped"))
+            request.done.set_exception(RuntimeError("the memory sync stopped"))
