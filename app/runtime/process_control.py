@@ -1,9 +1,9 @@
 """The control port with the core in a child process (the service's default): the
 supervisor of that process.
 
-The child (:mod:`app.runtime.control_child`) is started with :mod:`multiprocessing`'s
-``spawn`` context: a fresh interpreter that inherits none of the web server's threads,
-locks or connections. Three parts share the work:
+The child (:mod:`app.runtime.control_child`) is forked by :mod:`multiprocessing`'s fork
+server (:func:`child_context`), a fresh interpreter that holds none of the web server's
+threads, locks or connections. Three parts share the work:
 
 - the link (:class:`~app.runtime.child_link.ChildLink`): the pipes, a sender thread that
   writes the commands in order and a reader thread that takes the states,
@@ -70,6 +70,7 @@ STOP_TIMEOUT_S = 15.0  # [s] for the child to halt, stop the robots cleanly, com
 ESTOP_CONFIRM_S = 0.2  # [s] a child that has not shown an e-stop by then is killed
 SHOWN_WITHIN_S = 0.5  # [s] longest a change waits for a state that shows it
 READER_LAG_LIMIT_S = 1.0  # [s] a reader this far behind counts as a child not responding
+CHILD_MODULE = "app.runtime.control_child"  # imported once by the fork server
 _SHOWN_IN_STATE = (SelectTool, ReloadMemory, ResetEStop)  # answered once a state shows them
 
 
@@ -83,6 +84,21 @@ class _Latch:
     confirmed: bool = False  # a state of the child has shown an e-stop since
 
 
+def child_context() -> multiprocessing.context.ForkServerContext:
+    """Where control processes come from: forked by :mod:`multiprocessing`'s fork server,
+    which has imported the child's code once (:data:`CHILD_MODULE`).
+
+    The fork server is a fresh interpreter, spawned on the first start, that runs no
+    thread of ours and holds none of the web server's locks or connections, so each child
+    is as clean as a spawned one; but a child starts without importing pinocchio, coal
+    and the rest again (1.8 s on a quiet core, 5 s on a loaded one, of a start of 4.7 to
+    7 s). That matters most for a restart after an e-stop killed the child.
+    """
+    context = cast(multiprocessing.context.ForkServerContext, multiprocessing.get_context("forkserver"))
+    context.set_forkserver_preload([CHILD_MODULE])
+    return context
+
+
 class ProcessControl:
     """The control core in a child process, behind the boundary of
     :class:`app.runtime.control_port.ControlPort`."""
@@ -90,7 +106,7 @@ class ProcessControl:
     def __init__(self, settings: Settings) -> None:
         self.settings = settings
         self.stale_after_s = silence_limit_s(settings.control_rate_hz)  # [s]
-        self._context = multiprocessing.get_context("spawn")
+        self._context = child_context()
         self._reap_lock = threading.Lock()  # one thread at a time waits for the child (_join)
         self._process: multiprocessing.process.BaseProcess | None = None
         self._link: ChildLink | None = None
