@@ -116,7 +116,7 @@ def test_a_stop_the_operator_did_not_ask_for_stays_in_the_notices(browser, live_
         wait_for(lambda: read_state(live_server)["mode"] == "halted")
         set_pad(page)
         wait_for(lambda: read_state(live_server)["halt_reason"] == "deadman released")
-        time.sleep(2.0)  # past the page's own request (STOP_ASKED_MS in static/console.js)
+        time.sleep(2.0)  # past the page's own request (STOP_ASKED_MS in static/status-bar.js)
         set_pad(page, buttons=[4])
         wait_for(lambda: read_state(live_server)["mode"] == "running")
         token = session_token(live_server)
