@@ -12,6 +12,7 @@ waiting fails with the reason the supervisor gives.
 from __future__ import annotations
 
 import itertools
+import logging
 import threading
 from collections.abc import Callable
 from concurrent.futures import Future
@@ -21,6 +22,8 @@ from multiprocessing.connection import Connection
 from app.runtime.command_sender import CommandSender
 from app.runtime.control_envelopes import Answered, Asked, InputApplied, Refused
 from app.runtime.control_port import CoreError, CoreState, Question
+
+log = logging.getLogger(__name__)
 
 
 class ChildLink:
@@ -44,6 +47,9 @@ class ChildLink:
         self._sender = CommandSender(commands)
         self._pending: dict[int, Future] = {}
         self._pending_lock = threading.Lock()
+        self._ended = False  # the reader has ended (under _pending_lock)
+        #: the pipe carried something that could not be read: the child may still run
+        self.broken = False
         self._ids = itertools.count(1)
         self._threads = [
             threading.Thread(target=self._sender.run, name="control-commands", daemon=True),
@@ -66,6 +72,8 @@ class ChildLink:
         answer: Future = Future()
         asked = Asked(next(self._ids), question)
         with self._pending_lock:
+            if self._ended:  # the reader has failed every question already: no one would answer
+                raise CoreError("unavailable", "the control process is not running")
             self._pending[asked.id] = answer
         self._sender.deliver(asked)
         try:
@@ -97,27 +105,47 @@ class ChildLink:
         self._events.close()
 
     def _read(self) -> None:
-        """The reader thread: hand over what the child sends until its end of the pipe."""
-        while True:
-            try:
-                message = self._events.recv()
-            except (EOFError, OSError):
-                break
-            if isinstance(message, InputApplied):
-                self._on_input_applied(message.seq, message.tick)
-            elif isinstance(message, CoreState):
-                self._on_state(message)
-            elif isinstance(message, Answered | Refused):
-                with self._pending_lock:
-                    answer = self._pending.pop(message.id, None)
-                if answer is not None:
-                    if isinstance(message, Answered):
-                        answer.set_result((message.value, message.tick))
-                    else:
-                        answer.set_exception(message.error)
+        """The reader thread: hand over what the child sends until its end of the pipe.
+
+        A message that cannot be handed over is logged and the next one read; a pipe that
+        cannot be read any more (its end, or a message that does not unpickle) ends the
+        link, and the supervisor hears of it whatever the cause."""
+        try:
+            while True:
+                try:
+                    message = self._events.recv()
+                except (EOFError, OSError):
+                    break
+                except Exception:  # an undecodable message: the link is broken
+                    self.broken = True
+                    log.exception("the control process sent what cannot be read; the link ends")
+                    break
+                try:
+                    self._hand_over(message)
+                except Exception:  # one message's fault must not end the states
+                    log.exception("a message of the control process failed")
+        finally:
+            self._end()
+
+    def _hand_over(self, message: object) -> None:
+        if isinstance(message, InputApplied):
+            self._on_input_applied(message.seq, message.tick)
+        elif isinstance(message, CoreState):
+            self._on_state(message)
+        elif isinstance(message, Answered | Refused):
+            with self._pending_lock:
+                answer = self._pending.pop(message.id, None)
+            if answer is not None:
+                if isinstance(message, Answered):
+                    answer.set_result((message.value, message.tick))
+                else:
+                    answer.set_exception(message.error)
+
+    def _end(self) -> None:
         reason = self._on_gone()
         self._sender.close()
         with self._pending_lock:
+            self._ended = True
             pending, self._pending = self._pending, {}
         for answer in pending.values():
             answer.set_exception(CoreError("unavailable", reason))

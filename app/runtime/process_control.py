@@ -70,7 +70,7 @@ STOP_TIMEOUT_S = 15.0  # [s] for the child to halt, stop the robots cleanly, com
 ESTOP_CONFIRM_S = 0.2  # [s] a child that has not shown an e-stop by then is killed
 SHOWN_WITHIN_S = 0.5  # [s] longest a change waits for a state that shows it
 READER_LAG_LIMIT_S = 1.0  # [s] a reader this far behind counts as a child not responding
-CHILD_MODULE = "app.runtime.control_child"  # imported once by the fork server
+FORK_SERVER_MODULE = "app.runtime.fork_server"  # imported by the fork server before it forks
 _SHOWN_IN_STATE = (SelectTool, ReloadMemory, ResetEStop)  # answered once a state shows them
 
 
@@ -86,7 +86,7 @@ class _Latch:
 
 def child_context() -> multiprocessing.context.ForkServerContext:
     """Where control processes come from: forked by :mod:`multiprocessing`'s fork server,
-    which has imported the child's code once (:data:`CHILD_MODULE`).
+    which has imported the child's code once (:mod:`app.runtime.fork_server`).
 
     The fork server is a fresh interpreter, spawned on the first start, that runs no
     thread of ours and holds none of the web server's locks or connections, so each child
@@ -95,7 +95,7 @@ def child_context() -> multiprocessing.context.ForkServerContext:
     7 s). That matters most for a restart after an e-stop killed the child.
     """
     context = cast(multiprocessing.context.ForkServerContext, multiprocessing.get_context("forkserver"))
-    context.set_forkserver_preload([CHILD_MODULE])
+    context.set_forkserver_preload([FORK_SERVER_MODULE])
     return context
 
 
@@ -108,6 +108,9 @@ class ProcessControl:
         self.stale_after_s = silence_limit_s(settings.control_rate_hz)  # [s]
         self._context = child_context()
         self._reap_lock = threading.Lock()  # one thread at a time waits for the child (_join)
+        # One start, stop or restart at a time (two resets at once must not start two
+        # children); never taken by an e-stop, which must not wait.
+        self._life_lock = threading.RLock()
         self._process: multiprocessing.process.BaseProcess | None = None
         self._link: ChildLink | None = None
         self._state: CoreState | None = None
@@ -214,7 +217,12 @@ class ProcessControl:
             args=(self.settings, resume, commands_out, events_out),
             name="learning-camera-control",
         )
-        process.start()
+        try:
+            process.start()
+        except (EOFError, OSError) as error:  # the fork server could not start or died
+            for end in (commands_in, commands_out, events_in, events_out):
+                end.close()
+            raise CoreError("unavailable", f"the control process could not start: {error!r}") from None
         commands_out.close()
         events_out.close()
         self._process = process
@@ -245,6 +253,10 @@ class ProcessControl:
     def stop(self) -> None:
         """Halt and stop the child: it commits what is pending first (a child that does
         not answer is killed)."""
+        with self._life_lock:
+            self._stop()
+
+    def _stop(self) -> None:
         process = self._process
         if process is None:
             return
@@ -269,6 +281,10 @@ class ProcessControl:
         """Start a new child after the last one died or was killed; it resumes from the
         robots' last positions. The operator, the tool and the controller's presence
         carry over; motion still needs the deadman released and pressed again."""
+        with self._life_lock:
+            self._restart()
+
+    def _restart(self) -> None:
         if self._alive:
             raise CoreError("refused", "the control process is running; nothing to restart")
         operator, tool, connected = self._operator, self._tool, self._connected
@@ -276,14 +292,19 @@ class ProcessControl:
         if self._state is not None:
             cell = self._state.snapshot.report.cell
             resume = (np.array(cell.fr_q), np.array(cell.gr_q))
-        self.stop()
-        self._latch = None
+        released = self._latch  # what the reset releases; an e-stop pressed from now on holds
+        self._stop()
+        if self._latch is released:
+            self._latch = None
         self.start(resume)
         log.warning("control process restarted (pid %s)", self.pid)
         self.send(SetOperator(operator))
         if tool != self._tool:
             self.ask(SelectTool(tool))
         self.send(SetControllerConnected(connected))
+        pressed = self._latch
+        if pressed is not None:  # pressed during the restart: the new child latches it too
+            self._send_latch(pressed)
 
     # -- commands -------------------------------------------------------------------------
     def send(self, notice: Notice) -> None:
@@ -322,7 +343,11 @@ class ProcessControl:
         that has not shown it within :data:`ESTOP_CONFIRM_S` is killed."""
         latch = _Latch(reason, by, time.monotonic())
         self._latch = latch
-        self.send(LatchEStop(reason, by))
+        self._send_latch(latch)
+
+    def _send_latch(self, latch: _Latch) -> None:
+        """Send ``latch`` to the child and watch that a state shows it."""
+        self.send(LatchEStop(latch.reason, latch.by))
         if self._alive:
             watch = threading.Timer(ESTOP_CONFIRM_S, self._confirm_or_kill, args=(latch,))
             watch.daemon = True
@@ -331,9 +356,10 @@ class ProcessControl:
     def reset_estop(self, by: str | None = None) -> bool:
         """Release the e-stop (here and in the child); a dead or killed child is started
         afresh instead, which returns True."""
-        if not self._alive:
-            self.restart()
-            return True
+        with self._life_lock:
+            if not self._alive:  # re-read under the lock: another reset may have restarted it
+                self._restart()
+                return True
         latch = self._latch
         self.ask(ResetEStop(by))  # answered after the latch, in order: the child had it
         if latch is not None:
@@ -381,9 +407,10 @@ class ProcessControl:
     def _join(self, process: multiprocessing.process.BaseProcess, timeout_s: float) -> None:
         """Wait for the child to end, one thread at a time.
 
-        Two threads that join the same child race in ``waitpid``: the one that loses gets
-        ECHILD, which multiprocessing takes as "still running" (its ``exitcode`` None), and
-        a child that had stopped cleanly was then reported as hung and killed.
+        Two threads that join the same child race for its exit status: with a spawned
+        child the loser of ``waitpid`` got ECHILD and read "still running"; with the fork
+        server's children the status comes once over a pipe, and the loser reads its end
+        (exit code 255). Either way a child that had stopped cleanly was reported wrongly.
         """
         with self._reap_lock:
             process.join(timeout_s)
@@ -392,6 +419,10 @@ class ProcessControl:
         """The child's end of the pipe closed: it is gone. The reason, for the questions
         still waiting and for the state."""
         process = self._process
+        link = self._link
+        if process is not None and link is not None and link.broken:  # a child we cannot hear
+            log.error("killing the control process (pid %s): its link is broken", process.pid)
+            process.kill()
         if process is not None:
             self._join(process, 1.0)
         exitcode = process.exitcode if process is not None else None

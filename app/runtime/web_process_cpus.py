@@ -19,7 +19,7 @@ class WebProcessCpus:
         """Move this process's threads to the CPUs other than ``cpu`` (None: leave them),
         so that the web server never takes the control loop's core; a machine with one
         CPU shares it, with a warning."""
-        if cpu is None:
+        if cpu is None or self._own is not None:  # none asked, or kept off already
             return
         try:
             own = usable_cpus()

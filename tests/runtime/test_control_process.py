@@ -383,12 +383,14 @@ def _alive(pid: int) -> bool:
 
 
 def _control_children(pid: int) -> list[int]:
-    """The server's control process (its RSI driver processes would be its children)."""
-    return [
+    """The server's control process: forked by the server's multiprocessing fork server, so
+    a child of that child (its RSI driver processes would be its own children)."""
+    fork_servers = [
         child
         for child in _children(pid)
-        if "spawn_main" in (Path("/proc") / str(child) / "cmdline").read_text()
+        if "multiprocessing.forkserver" in (Path("/proc") / str(child) / "cmdline").read_text()
     ]
+    return [grandchild for server in fork_servers for grandchild in _children(server)]
 
 
 @pytest.mark.slow
@@ -614,3 +616,51 @@ def test_a_cpu_the_machine_does_not_have_stops_the_start_with_the_reason(tmp_pat
     with pytest.raises(CoreError, match=f"cannot pin to CPUs \\[{missing}\\]"):
         failing.start()
     assert os.sched_getaffinity(0) == ours and not failing.control.running
+
+
+def _parent(pid: int) -> int:
+    return int((Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[1])
+
+
+def test_a_sigterm_to_the_process_group_leaves_the_childs_stop_sequence_to_be_waited_for(
+    service: Service,
+) -> None:
+    """systemd's stop or ``timeout`` signals the whole group, the fork server of the control
+    processes with it: it must outlive the signal, or the service can neither wait for the
+    child's stop (halt, commit) nor kill a hung child."""
+    child = service.control.pid
+    assert child is not None
+    fork_server = _parent(child)
+    assert fork_server != os.getpid()
+    os.kill(fork_server, signal.SIGTERM)
+    time.sleep(0.3)
+    assert _alive(fork_server), "the fork server ended on SIGTERM"
+    service.control.stop()
+    assert not _alive(child), "stop returned while the child still ran"
+    process = service.control._process
+    assert process is not None and process.exitcode == 0
+
+
+def test_two_resets_at_once_after_a_crash_start_one_child(service: Service) -> None:
+    """The console's reset button clicked twice, or two operators' resets: one new child,
+    running, and no other left behind."""
+    old = service.control.pid
+    assert old is not None
+    fork_server = _parent(old)
+    os.kill(old, signal.SIGKILL)
+    wait_until(lambda: not service.control.alive, timeout=5.0)
+    barrier = threading.Barrier(2)
+    answers: list[bool] = []
+
+    def reset() -> None:
+        barrier.wait()
+        answers.append(service.control.reset_estop("admin"))
+
+    threads = [threading.Thread(target=reset) for _ in range(2)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join(30.0)
+    assert sorted(answers) == [False, True]  # one restarted, the other reset the new child
+    assert service.control.running
+    wait_until(lambda: [p for p in _children(fork_server) if _alive(p)] == [service.control.pid], timeout=5.0)
