@@ -5,14 +5,14 @@ Cells that share one database each train their own copy of an operator's memory.
 newer revision arrives from the database (another cell committed, the operator took
 control, an import), the live network is replaced by that revision *plus* this cell's
 corrections that the newer one does not hold yet: each :meth:`train` is journaled with the
-revision it produced, until the writer reports it committed (:meth:`drop_journal`), and
+revision it produced, until the memory sync reports it committed (:meth:`drop_journal`), and
 :meth:`install` replays the journal after a given revision onto the new network.
 
 The replay uses ``learn_error(p, err)``, Algorithm 1's ``Train``: a correction is "this
 much closer (or farther) than the memory gave here", so it applies to the newer network
 as it did to the older one; a viewpoint correction ("this much farther round") likewise.
 The expensive part of a move (decoding the stored state,
-replaying what the writer knows) happens in the caller's thread; :meth:`install` only
+replaying what the memory sync knows) happens in the caller's thread; :meth:`install` only
 replays the few corrections trained since and swaps the network in under the lock, so the
 control thread never waits for a decode.
 """

@@ -22,7 +22,7 @@ from app.store.repository import CorrectionRecord
 
 
 class CorrectionRecorder:
-    """Turns tick reports into :class:`CommitRequest` s for the writer thread."""
+    """Turns tick reports into :class:`CommitRequest` s for the memory sync."""
 
     def __init__(
         self, requests: queue.Queue[CommitRequest | ReloadRequest], flush_interval: float = 0.25
@@ -74,7 +74,7 @@ class CorrectionRecorder:
             self.flush()
 
     def flush(self) -> None:
-        """Hand the pending episode to the writer now, if the queue has room."""
+        """Hand the pending episode to the memory sync now, if the queue has room."""
         if self._pending is None:
             return
         try:

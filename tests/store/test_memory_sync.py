@@ -1,4 +1,4 @@
-"""The memory writer with two cells on one database (SQLite and PostgreSQL): corrections
+"""The memory sync with two cells on one database (SQLite and PostgreSQL): corrections
 of both are kept, what is reported committed is in the database, a refused commit is
 tried again."""
 
@@ -29,7 +29,7 @@ GRID = np.stack(
 
 
 class Cell:
-    """What a cell's control process holds of the memories: the live memory and its writer,
+    """What a cell's control process holds of the memories: the live memory and its memory sync,
     on an engine of its own."""
 
     def __init__(self, url: str) -> None:
@@ -44,7 +44,7 @@ class Cell:
 
     def teach(self, place: np.ndarray, error: float, count: int) -> int:
         """``count`` policy ticks that train ``error`` [m] at ``place``, handed to the
-        writer as the loop's recorder does; returns the revision committed after them."""
+        memory sync as the loop's recorder does; returns the revision committed after them."""
         corrections = []
         for _ in range(count):
             self.memory.train("admin", TOOL, place, error)
@@ -139,7 +139,7 @@ def test_the_older_cell_merges_instead_of_overwriting_or_being_dropped(cells: tu
 def test_corrections_trained_while_a_newer_memory_is_installed_are_kept(cells: tuple[Cell, Cell]) -> None:
     a, b = cells
     a.teach(P1, -0.02, 10)
-    b.memory.train("admin", TOOL, P2, 0.02)  # trained, not handed to the writer yet
+    b.memory.train("admin", TOOL, P2, 0.02)  # trained, not handed to the memory sync yet
     b.memory.train("admin", TOOL, P2, 0.02)
     assert b.memory_sync.reload("admin", TOOL) == 10
     expected = a.memory.network("admin", TOOL)

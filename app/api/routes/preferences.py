@@ -45,7 +45,7 @@ def _use_now(service, operator: str, tool: str) -> None:
     """Load the stored memory into the running loop (with any correction of its own not yet
     committed on top). The change is committed already: if the loop cannot load it now
     (its process is restarting, the database just went away), it loads it later, when the
-    writer tries again or the operator next takes control."""
+    memory sync tries again or the operator next takes control."""
     try:
         service.control.ask(ReloadMemory(operator, tool), timeout=RELOAD_TIMEOUT_S)
     except Exception as error:
