@@ -77,6 +77,7 @@ _LIMIT_TOLERANCE = 1e-9  # [rad] or [m]: rounding slack on the joint-limit check
 _PLAUSIBLE_MARGIN = 1.0  # [deg] or [mm]: a measurement this far past the joint range is no robot's
 FOLLOWING_WINDOW_S = 0.5  # [s] at full speed: the farthest a robot's actual pose may lag its setpoint
 _CYCLE_CHECK_PACKETS = 250  # check the measured cycle against cycle_s every this many packets
+STOP_POLL_S = 0.01  # [s] how often a clean stop being waited for checks that the link still stands
 
 
 class RsiConnectionError(RuntimeError):
@@ -264,13 +265,21 @@ class RsiDriver:
         return stopped
 
     def stop_cleanly(self, timeout_s: float = 2.0) -> bool:
-        """Ramp to standstill and answer Stop; True once a Stop answer went out in ``timeout_s``."""
+        """Ramp to standstill and answer Stop; True once a Stop answer went out in ``timeout_s``.
+
+        A link lost meanwhile (no packet for ``link_timeout_s``) ends the wait at once: with
+        no packet to answer, no Stop can go out, and the controller stops RSI by its Timeout.
+        """
         if self._session_address is None:
             return False
         with self._lock:
             self._stop_requested = True
             self._holding = True
-        return self._stopped_cleanly.wait(timeout_s)
+        deadline = time.monotonic() + timeout_s
+        while not self._stopped_cleanly.wait(STOP_POLL_S):
+            if self._session_address is None or time.monotonic() >= deadline:
+                return self._stopped_cleanly.is_set()
+        return True
 
     def __enter__(self) -> RsiDriver:
         return self.start()

@@ -6,8 +6,11 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import pytest
 from support.console_socket import ConsoleSocket
 from support.operator_moves import arm
+
+pytestmark = pytest.mark.slow  # a real server
 
 
 def test_pitch_and_yaw_turn_the_tool_about_its_point_and_the_state_shows_sight_and_links(server):

@@ -17,6 +17,8 @@ from support.served_app import ServerProcess, start_server
 
 from app.main import MAX_BODY_BYTES
 
+pytestmark = pytest.mark.slow  # a real server
+
 CHUNK_BYTES = 64 * 1024  # [bytes] per chunk of a streamed body
 DETAIL = f"request body exceeds {MAX_BODY_BYTES} bytes"
 

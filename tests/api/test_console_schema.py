@@ -40,6 +40,7 @@ def test_what_the_console_sends_validates_and_bad_input_does_not() -> None:
             jsonschema.validate(bad, schema)
 
 
+@pytest.mark.slow  # a real server
 def test_what_a_real_server_sends_validates(server) -> None:
     schema = _schema()["server_to_client"]
     client = ConsoleSocket(server.ws, token=server.login())

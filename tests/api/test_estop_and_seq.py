@@ -12,6 +12,8 @@ import pytest
 from support.console_socket import ConsoleSocket
 from support.served_app import ServerProcess, start_server
 
+pytestmark = pytest.mark.slow  # a real server
+
 
 @pytest.fixture(scope="module")
 def cell(tmp_path_factory) -> Iterator[ServerProcess]:

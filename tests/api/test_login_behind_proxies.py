@@ -12,6 +12,8 @@ import httpx
 import pytest
 from support.served_app import ADMIN_PASSWORD, start_server
 
+pytestmark = pytest.mark.slow  # real servers behind proxies
+
 WRONG = "not-the-password"
 
 

@@ -10,6 +10,8 @@ from support.console_socket import ConsoleSocket
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
+pytestmark = pytest.mark.slow  # real servers
+
 
 def test_websocket_without_a_session_is_refused(server):
     with pytest.raises(InvalidStatus) as refused:

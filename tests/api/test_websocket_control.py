@@ -10,6 +10,8 @@ import pytest
 from support.console_socket import ConsoleSocket
 from support.operator_moves import arm, drive_to, teach
 
+pytestmark = pytest.mark.slow  # real servers
+
 GOAL_B = np.array([2.02, -0.30, 0.80])  # location B of robots/cell.toml
 
 

@@ -16,6 +16,8 @@ from support.served_app import ServerProcess, start_server
 from app.api import websocket
 from app.api.connections import OUTBOX_MESSAGES, Connection
 
+pytestmark = pytest.mark.slow  # real servers
+
 CAP = 3
 
 

@@ -16,6 +16,8 @@ from support.served_app import ServerProcess, start_server
 from app.store.database import make_engine
 from app.store.repository import Repository
 
+pytestmark = pytest.mark.slow  # real servers
+
 CLOSE_WITHIN = 1.0  # [s] the promise: an ended session's console is gone within a second
 
 

@@ -9,6 +9,8 @@ import pytest
 from support.console_socket import ConsoleSocket
 from support.operator_moves import arm
 
+pytestmark = pytest.mark.slow  # real servers
+
 
 def _hold(client: ConsoleSocket, done, timeout: float = 30.0, **axes: float) -> dict:
     """Hold ``axes`` until ``done(state)``; re-arms after a halt (a loaded machine may

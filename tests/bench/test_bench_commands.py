@@ -9,6 +9,8 @@ import sys
 
 import pytest
 
+pytestmark = pytest.mark.slow  # the benches themselves, for seconds
+
 SERVICE_FIGURES = {
     "rate_hz",
     "tick_p50_ms",

@@ -8,10 +8,13 @@ from __future__ import annotations
 import asyncio
 import ipaddress
 
+import pytest
 from aiortc import RTCDataChannel, RTCPeerConnection, RTCSessionDescription
 from aiortc.sdp import SessionDescription
 
 from app.bench.udp_link_relay import UdpLinkRelay, remove_candidates, rewrite_candidates
+
+pytestmark = pytest.mark.slow  # a WebRTC call through the relay
 
 MESSAGES, RATE_HZ = 200, 100.0
 OPEN_TIMEOUT_S = 10.0  # a handshake's datagram lost costs a retransmission (0.5 s to 1 s)

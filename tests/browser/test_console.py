@@ -16,7 +16,7 @@ from support.console_page import (
     wait_for_views,
 )
 
-pytestmark = pytest.mark.browser
+pytestmark = [pytest.mark.browser, pytest.mark.slow]  # a real server and Chromium
 
 
 def test_the_3d_views_connect_through_the_relay_in_their_own_process(browser, live_server):

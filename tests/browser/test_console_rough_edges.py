@@ -11,7 +11,7 @@ import pytest
 from support.console_page import open_console
 from support.served_app import ADMIN_PASSWORD
 
-pytestmark = pytest.mark.browser
+pytestmark = [pytest.mark.browser, pytest.mark.slow]  # a real server and Chromium
 
 
 def test_a_1008_close_goes_back_to_the_login_form_with_the_reason(browser, live_server):

@@ -495,3 +495,19 @@ def test_answers_of_another_sentype_count_as_late_and_stop_rsi(cell: CellModel) 
     assert robot.stop_reason is not None and "late answers (Ethernet Timeout 20)" in robot.stop_reason
     assert robot.late_answers >= 20 and not any(r.on_time for r in robot.history)
     assert robot.refused_answers > 0 and driver.link_status()["answers"] >= robot.refused_answers
+
+
+def test_a_clean_stop_asked_of_a_controller_gone_silent_ends_once_the_link_is_lost(cell: CellModel) -> None:
+    """No packet to answer, no Stop can go out: the wait ends with the link (100 ms), not
+    at the end of the clean stop's 2 s, so a service with a robot gone stops at once."""
+    driver = build_rsi_driver(cell, "fr", "127.0.0.1", 0).start()
+    try:
+        with _simulator("fr", driver) as robot:
+            driver.wait_connected(5.0)
+            wait_until(lambda: robot.cycles > 20)
+        start = time.monotonic()
+        assert driver.stop_cleanly(2.0) is False
+        waited = time.monotonic() - start  # [s]
+        assert waited < 1.0, f"waited {waited:.2f} s for a Stop that could not go out"
+    finally:
+        driver.close()

@@ -21,6 +21,8 @@ from support.served_app import ServerProcess, start_server
 
 from app.learning import MRAN
 
+pytestmark = pytest.mark.slow  # two real servers
+
 TOOL = "laser_vibrometer"
 # Places of the work volume at least 0.4 m apart (the product preset's units do not mix
 # there); P1 is where the GR starts.

@@ -15,6 +15,8 @@ from support.served_app import ServerProcess, start_server
 
 from app.api.scene_relay import MAX_BROWSER_MESSAGE_BYTES
 
+pytestmark = pytest.mark.slow  # a real server
+
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServerProcess]:

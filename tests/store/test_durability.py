@@ -10,6 +10,8 @@ import pytest
 from support.console_socket import ConsoleSocket
 from support.served_app import start_server
 
+pytestmark = pytest.mark.slow  # real servers, killed
+
 TOOL = "laser_vibrometer"
 
 
