@@ -12,6 +12,9 @@ CONFIG = StudyConfig(operators=3, sessions=5, visits=8, points=9, seed=3, preset
 MRAN = [f"M-RAN {mode} [{preset}]" for preset in CONFIG.presets for mode in ("local", "global")]
 
 
+pytestmark = pytest.mark.slow  # the simulated operator study, tens of seconds
+
+
 @pytest.fixture(scope="module")
 def curves():
     """Learning curves of every learner but the (slow) k-NN on a small seeded study."""

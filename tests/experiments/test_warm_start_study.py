@@ -14,6 +14,9 @@ from app.experiments.warm_start_study import CONDITIONS, run_warm_start, warm_st
 SMALL = StudyConfig(operators=4, sessions=4, visits=8, points=9)
 
 
+pytestmark = pytest.mark.slow  # the leave-one-out study
+
+
 @pytest.fixture(scope="module")
 def runs():
     return run_warm_start(SMALL, [0])
