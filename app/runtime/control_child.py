@@ -196,6 +196,8 @@ def _carry_out(core: ControlCore, commands: Connection, sender: EventSender) -> 
         if not isinstance(message, Asked):
             try:
                 core.apply(message)
+            except CoreError as error:  # a fault is logged with its trace where it is converted
+                log.warning("notice %s not carried out: %s", type(message).__name__, error.message)
             except Exception:  # a bad notice must not stop the loop's process
                 log.exception("notice %r failed", message)
             continue

@@ -91,8 +91,8 @@ def child_context() -> multiprocessing.context.ForkServerContext:
     The fork server is a fresh interpreter, spawned on the first start, that runs no
     thread of ours and holds none of the web server's locks or connections, so each child
     is as clean as a spawned one; but a child starts without importing pinocchio, coal
-    and the rest again (1.8 s on a quiet core, 5 s on a loaded one, of a start of 4.7 to
-    7 s). That matters most for a restart after an e-stop killed the child.
+    and the rest again, which was most of a spawned child's start. That matters most for
+    a restart after an e-stop killed the child.
     """
     context = cast(multiprocessing.context.ForkServerContext, multiprocessing.get_context("forkserver"))
     context.set_forkserver_preload([FORK_SERVER_MODULE])
