@@ -1,9 +1,10 @@
 // The operator console's entry: login and logout, and the parts of a session wired
 // together: the websocket and its 50 Hz input (session-socket.js), the input's two paths
 // (link.js), the controls (controls.js), the status bar (status-bar.js), the memory
-// (memory-panel.js), the recordings (recordings.js), the 3D views (scene-views.js) and the
-// camera video (video.js). Every notice, alert and announcement goes through notices.js
-// (the login form keeps its own error line).
+// (memory-panel.js), who teaches the population (population-panel.js, an admin's), the
+// recordings (recordings.js), the 3D views (scene-views.js) and the camera video
+// (video.js). Every notice, alert and announcement goes through notices.js (the login
+// form keeps its own error line).
 import { $, show } from "/static/dom.js";
 import { api, failure } from "/static/rest.js";
 import { ignored, notice } from "/static/notices.js";
@@ -13,6 +14,7 @@ import { SessionSocket } from "/static/session-socket.js";
 import { Controls } from "/static/controls.js";
 import { StatusBar } from "/static/status-bar.js";
 import { MemoryPanel } from "/static/memory-panel.js";
+import { PopulationPanel } from "/static/population-panel.js";
 import { Recordings } from "/static/recordings.js";
 import { SceneViews } from "/static/scene-views.js";
 
@@ -29,6 +31,7 @@ const cameraVideo = new CameraVideo({
 });
 const statusBar = new StatusBar(link);
 const memoryPanel = new MemoryPanel();
+const populationPanel = new PopulationPanel();
 const recordings = new Recordings();
 const views = new SceneViews();
 const controls = new Controls({ link, onStopAsked: () => statusBar.stopAsked() });
@@ -115,6 +118,7 @@ async function startConsole(me) {
   if (!ended) socket.start(); // not after a logout while the tools were read
   if (!display) display = setInterval(refreshDisplay, DISPLAY_PERIOD_MS);
   recordings.refresh();
+  if (!ended) populationPanel.start(me); // an admin's, and not after a logout either
   cameraVideo.start();
 }
 
@@ -123,6 +127,7 @@ function endConsole(message) {
   ended = true;
   socket.stop();
   cameraVideo.stop();
+  populationPanel.stop();
   views.show(false);
   showLogin(message);
 }
