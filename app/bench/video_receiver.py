@@ -11,7 +11,7 @@ import threading
 
 import httpx
 
-from app.scheduling.thread_niceness import make_this_thread_idle
+from app.scheduling.thread_niceness import make_this_thread_nice
 
 
 class VideoReceiver:
@@ -41,9 +41,9 @@ class VideoReceiver:
 
     def _run(self) -> None:
         # A console's browser runs on another machine: here it yields the shared cores.
-        make_this_thread_idle()
+        make_this_thread_nice()
         self._loop.set_default_executor(
-            concurrent.futures.ThreadPoolExecutor(max_workers=2, initializer=make_this_thread_idle)
+            concurrent.futures.ThreadPoolExecutor(max_workers=2, initializer=make_this_thread_nice)
         )
         self._loop.run_until_complete(self._receive())
         self._loop.close()

@@ -1,17 +1,10 @@
-"""Background threads that yield the CPU to the control loop: per-thread nice and SCHED_IDLE.
+"""Background threads that yield the CPU to the control loop: a higher nice value per thread.
 
-On Linux every thread has its own nice value and scheduling policy (``setpriority`` and
-``sched_setscheduler`` on its thread id), and threads it starts inherit both.
-
-- At nice 10 a thread gets about a tenth of the CPU share of one at nice 0 when they compete
-  (the kernel's weight table: 110 against 1024). The video peers' event loop runs so: it also
-  carries the operator's input data channel, which must not starve.
-- Under ``SCHED_IDLE`` a thread runs only on CPU time no normal thread wants (weight 3), and a
-  normal thread that wakes up preempts it at once instead of waiting for the scheduler's
-  wake-up granularity. The bulk of the video's CPU runs so: the camera's capture and decoding,
-  the viewers' encoders and the video recorder. When the cores are idle they take what they
-  need; when the control process's tick wakes, it has a core at once. Linux lets any thread
-  lower itself to ``SCHED_IDLE`` without privileges (sched(7)).
+On Linux every thread has its own nice value (``setpriority`` on its thread id), and the
+scheduler gives a thread at nice 10 about a tenth of the CPU share of one at nice 0 when
+they compete. The camera's capture, the viewers' encoders and the video recorder run so:
+when the cores are busy, the control process (nice 0) and the web server's event loop go
+first; when they are idle, the video takes what it needs.
 """
 
 from __future__ import annotations
@@ -41,31 +34,6 @@ def make_this_thread_nice(nice: int = BACKGROUND_NICE) -> bool:
         return False
 
 
-def make_this_thread_idle() -> bool:
-    """Put the calling thread under ``SCHED_IDLE`` (and at nice 10 should that be refused).
-
-    True when the thread runs under ``SCHED_IDLE``; False when only the nice value (or
-    nothing) could be set.
-    """
-    make_this_thread_nice()
-    if not hasattr(os, "SCHED_IDLE"):
-        return False
-    thread = threading.get_native_id()
-    try:
-        os.sched_setscheduler(thread, os.SCHED_IDLE, os.sched_param(0))
-        return True
-    except OSError as error:
-        with contextlib.suppress(Exception):
-            log.debug("could not put thread %d under SCHED_IDLE: %s", thread, error)
-        return False
-
-
 def thread_nice_value() -> int:
     """The calling thread's nice value."""
     return os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
-
-
-def thread_runs_idle(thread_id: int | None = None) -> bool:
-    """Whether a thread (the calling one by default) runs under ``SCHED_IDLE``."""
-    native = threading.get_native_id() if thread_id is None else thread_id
-    return hasattr(os, "SCHED_IDLE") and os.sched_getscheduler(native) == os.SCHED_IDLE

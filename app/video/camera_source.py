@@ -28,7 +28,7 @@ from typing import Any, Literal
 import av
 import av.error
 
-from app.scheduling.thread_niceness import make_this_thread_idle
+from app.scheduling.thread_niceness import make_this_thread_nice
 from app.video.source_spec import SourceSpec
 
 log = logging.getLogger(__name__)
@@ -179,7 +179,7 @@ class CameraSource:
 
     # -- the capture thread ----------------------------------------------------------------
     def _run(self) -> None:
-        make_this_thread_idle()  # the control loop and the web server come first
+        make_this_thread_nice()  # the control loop and the web server come first
         backoff = BACKOFF_FIRST_S
         while not self._stop.is_set():
             began = time.monotonic()

@@ -36,7 +36,7 @@ from aiortc import (
 )
 from aiortc.codecs import h264, vpx
 
-from app.scheduling.thread_niceness import make_this_thread_idle, make_this_thread_nice
+from app.scheduling.thread_niceness import make_this_thread_nice
 from app.video.camera_source import CameraSource
 from app.video.camera_track import CameraTrack
 
@@ -111,10 +111,10 @@ class VideoPeers:
         self.max_peers = max_peers
         self._peers: dict[str, _Peer] = {}
         self._loop = asyncio.new_event_loop()
-        # The encoders run in the loop's executor, under SCHED_IDLE: the bulk of the video's CPU.
+        # The encoders run in the loop's executor: its threads are nice like the loop's own.
         self._loop.set_default_executor(
             concurrent.futures.ThreadPoolExecutor(
-                max_workers=4, thread_name_prefix="video-encoder", initializer=make_this_thread_idle
+                max_workers=4, thread_name_prefix="video-encoder", initializer=make_this_thread_nice
             )
         )
         self._thread = threading.Thread(target=self._run_loop, name="video-peers", daemon=True)
@@ -142,9 +142,7 @@ class VideoPeers:
         self._thread.join(timeout_s)
 
     def _run_loop(self) -> None:
-        # The control loop and the web server come first; the loop stays at nice 10, not
-        # SCHED_IDLE, since it also carries the operator's input data channel.
-        make_this_thread_nice()
+        make_this_thread_nice()  # the control loop and the web server come first
         self._loop.run_forever()
 
     def _run(self, coroutine: Coroutine[Any, Any, T], timeout_s: float) -> T:

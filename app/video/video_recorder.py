@@ -24,7 +24,7 @@ from pathlib import Path
 import av
 
 from app.recording.video_file import RIGHT_VIDEO_TOPIC, VIDEO_TOPIC, VideoFile, video_path
-from app.scheduling.thread_niceness import make_this_thread_idle
+from app.scheduling.thread_niceness import make_this_thread_nice
 from app.video.camera_source import RTP_VIDEO_CLOCK_HZ, CameraSource, CapturedFrame
 
 log = logging.getLogger(__name__)
@@ -95,7 +95,7 @@ class VideoRecorder:
 
     # -- the writer thread ------------------------------------------------------------------
     def _run(self) -> None:
-        make_this_thread_idle()  # the control loop and the web server come first
+        make_this_thread_nice()  # the control loop and the web server come first
         previous: CapturedFrame | None = None
         previous_right: CapturedFrame | None = None
         while not self._stop.is_set():

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import os
-import threading
 from pathlib import Path
 
 import av
 import pytest
 from support.polling import wait_until
 
-from app.scheduling.thread_niceness import BACKGROUND_NICE, thread_runs_idle
+from app.scheduling.thread_niceness import BACKGROUND_NICE
 from app.video.camera_source import CameraSource
 from app.video.source_spec import parse_source
 
@@ -98,6 +97,4 @@ def test_the_capture_thread_yields_the_cpu_to_the_control_loop(started) -> None:
     source = started(SMALL)
     source.wait_newer(None, timeout_s=5.0)
     assert os.getpriority(os.PRIO_PROCESS, source._thread.native_id) == BACKGROUND_NICE
-    assert thread_runs_idle(source._thread.native_id)  # decoding runs on CPU nobody else wants
     assert os.getpriority(os.PRIO_PROCESS, 0) < BACKGROUND_NICE  # the rest of the process is not
-    assert not thread_runs_idle(threading.get_native_id())

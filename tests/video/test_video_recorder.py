@@ -16,7 +16,6 @@ from support.polling import wait_until
 
 from app.recording.recordings_folder import finish_unfinished, is_finished
 from app.recording.video_file import RIGHT_VIDEO_TOPIC, VIDEO_TOPIC, VideoFile, video_path
-from app.scheduling.thread_niceness import thread_runs_idle
 from app.video.camera_source import CameraSource
 from app.video.source_spec import parse_source
 from app.video.video_recorder import VideoRecorder
@@ -45,7 +44,6 @@ def test_a_sessions_video_is_h264_frames_decodable_from_the_first(source, tmp_pa
     recorder.start()
     try:
         wait_until(lambda: source.facts().frames > 0)
-        assert recorder._thread.native_id is not None and thread_runs_idle(recorder._thread.native_id)
         recorder.follow(RECORDING)
         wait_until(lambda: recorder.facts().frames >= 45)
         assert recorder.facts().recording == RECORDING and recorder.facts().error is None
