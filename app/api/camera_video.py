@@ -9,6 +9,7 @@ Without a camera the peers still run, to carry the consoles' input channels
 from __future__ import annotations
 
 import asyncio
+import logging
 from typing import TYPE_CHECKING
 
 from app.api.input_channels import InputChannels
@@ -19,6 +20,7 @@ from app.settings import Settings
 if TYPE_CHECKING:
     from app.video.video_recorder import VideoRecorder
 
+log = logging.getLogger(__name__)
 RECORDING_FOLLOW_S = 0.1  # [s] how soon a session's video follows its recording's start and end
 
 
@@ -57,6 +59,14 @@ class CameraVideo:
         ]
         source = cameras[0] if cameras else None
         right = cameras[1:]
+        if cameras and settings.control_process and settings.control_cpu is None:
+            # Measured (docs/performance.md, "Video"): unpinned, capture and encoding raise the
+            # control tick's p99 by about 1.4×; with the control process on a CPU of its own,
+            # not at all.
+            log.warning(
+                "the camera's capture and encoding share the control process's CPUs: on a cell "
+                "PC give the control process a CPU of its own (LCP_CONTROL_CPU, docs/deployment.md)"
+            )
         peers = VideoPeers(
             source,
             right=right[0] if right else None,

@@ -328,7 +328,8 @@ def _run_observers(args: argparse.Namespace) -> int:
 
 def _run_on_off(args: argparse.Namespace, feature: str) -> int:
     """Each rate with ``feature`` (``record``: the session recording; ``video``: a camera and
-    one console receiving it) off, then on, ``--rounds`` times (alternately).
+    one console receiving it) off, then on, ``--rounds`` times (alternately), in the
+    arrangement of the one ``--control-cpu`` (unpinned by default).
 
     The summary's ratio is the median of the on runs' tick p99 over the median of the off
     runs'; each pair's own ratio (an off run and the on run just after it) is listed too, to
@@ -336,6 +337,11 @@ def _run_on_off(args: argparse.Namespace, feature: str) -> int:
     """
     if args.rounds < 1:
         raise SystemExit("--rounds must be at least 1")
+    if len(args.control_cpu) != 1:
+        raise SystemExit(f"--{feature} takes one --control-cpu (a CPU number, or any)")
+    cpu = args.control_cpu[0]
+    if cpu is not None and (others := usable_cpus() - {cpu}):
+        pin_process(others)  # the bench's clients keep off it, as consoles elsewhere would
     flag = "recording" if feature == "record" else "video"
     with tempfile.TemporaryDirectory() as folder:
         runs = [
@@ -347,7 +353,7 @@ def _run_on_off(args: argparse.Namespace, feature: str) -> int:
                     "process",
                     "sleep",
                     0,
-                    None,
+                    cpu,
                     **{feature: on},
                 ),
                 "round": round_,
@@ -395,5 +401,6 @@ def _run_on_off(args: argparse.Namespace, feature: str) -> int:
             f"{100 * row['late_off']:.2f}% off, {100 * row['late_on']:.2f}% on; {extra}"
         )
     what = "LCP_RECORDING, the operator's session" if feature == "record" else f"{VIDEO_SOURCE}, one viewer"
-    print(f"medians of {args.rounds} alternating pairs of runs; on: {what}")
+    where = "unpinned" if cpu is None else f"the control process on CPU {cpu}, the rest off it"
+    print(f"medians of {args.rounds} alternating pairs of runs, {where}; on: {what}")
     return 0

@@ -5,6 +5,7 @@ logout; a malformed offer is a 400; without a camera an offer is a 404."""
 from __future__ import annotations
 
 import asyncio
+import os
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -236,3 +237,18 @@ def _h264_frames(data: bytes) -> list:
         assert channel.topic == "/camera/video" and video.format == "h264"
         frames.extend(decoder.decode(av.Packet(video.data)))
     return frames
+
+
+CPU_WARNING = "share the control process's CPUs"
+
+
+def test_a_camera_without_a_cpu_for_the_control_process_is_warned_of(camera_server, tmp_path: Path) -> None:
+    assert CPU_WARNING in camera_server.log_path.read_text()  # unpinned, the default
+    cpu = max(os.sched_getaffinity(0))
+    pinned = start_server(tmp_path / "data", LCP_CAMERA_SOURCE=SOURCE, LCP_CONTROL_CPU=str(cpu))
+    try:
+        token = pinned.login()
+        assert httpx.get(pinned.http + "/api/video", headers=_auth(token)).json()["configured"]
+    finally:
+        pinned.stop()
+    assert CPU_WARNING not in pinned.log_path.read_text()

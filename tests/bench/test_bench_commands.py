@@ -4,6 +4,7 @@ nothing here asserts a speed)."""
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -105,9 +106,13 @@ def test_bench_service_record_pairs_runs_off_and_on_and_reports_the_recording() 
 
 @pytest.mark.slow
 def test_bench_service_video_pairs_runs_without_and_with_a_watched_camera() -> None:
-    figures = _bench("service", "--video", "--seconds", "2", "--rates", "100", "--rounds", "1")
+    cpu = max(os.sched_getaffinity(0))  # the cell PC's arrangement: the control process pinned
+    figures = _bench(
+        "service", "--video", "--seconds", "2", "--rates", "100", "--rounds", "1", "--control-cpu", str(cpu)
+    )
     off, on = figures["video_runs"]
     assert (off["video"], on["video"]) == (False, True)
+    assert off["control_cpu"] == on["control_cpu"] == cpu
     assert off["video_frames_received"] is None and on["video_frames_received"] > 30  # a viewer decoded
     assert on["mode_at_end"] == "running"
     (row,) = figures["video_summary"]
@@ -127,6 +132,16 @@ def test_bench_service_times_the_estop_against_observers() -> None:
             assert 0 < run[figure]["p50"] <= run[figure]["p99"] <= run[figure]["max"]
     # Observers watch at the lower observer rate; the operator gets the full stream.
     assert 0 < loaded["observer_states_per_s_mean"] < loaded["operator_states_per_s"]
+
+
+def test_bench_service_pairs_runs_in_one_arrangement_only() -> None:
+    done = subprocess.run(
+        [sys.executable, "-m", "app", "bench", "service", "--video", "--control-cpu", "0", "any"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert done.returncode != 0 and "--video takes one --control-cpu" in done.stderr
 
 
 def test_bench_service_refuses_a_cpu_that_is_not_a_number() -> None:

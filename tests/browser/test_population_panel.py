@@ -11,8 +11,6 @@ from support.console_page import session_token
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]  # a real server and Chromium
 
-NO_3D_VIEWS = "localStorage.setItem('show-3d', 'off');"  # the section needs no rendering
-
 
 def _admin_headers(server) -> dict[str, str]:
     return {"Authorization": f"Bearer {session_token(server)}"}
@@ -35,9 +33,9 @@ def _in_population(server) -> dict[str, bool]:
 
 
 def _logged_in_page(browser, server, name: str, password: str):
-    """A fresh page logged in as ``name``, its 3D views off, with the page's errors."""
+    """A fresh page of the default console (its 3D views on) logged in as ``name``, with the
+    page's errors."""
     context = browser.new_context(viewport={"width": 1400, "height": 900})
-    context.add_init_script(NO_3D_VIEWS)
     page = context.new_page()
     errors: list[str] = []
     page.on("pageerror", lambda error: errors.append(str(error)))
