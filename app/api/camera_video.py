@@ -59,7 +59,7 @@ class CameraVideo:
         ]
         source = cameras[0] if cameras else None
         right = cameras[1:]
-        if cameras and settings.control_process and settings.control_cpu is None:
+        if cameras and settings.control_cpu is None:
             # Measured (docs/performance.md, "Video"): unpinned, capture and encoding raise the
             # control tick's p99 by about 1.4×; with the control process on a CPU of its own,
             # not at all.
