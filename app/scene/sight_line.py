@@ -119,29 +119,8 @@ class SightLine:
         if not shown or self.segment is None:
             self._hide(nodes)
             return
-        colour = BLOCKED_RGB if self.blocked else CLEAR_RGB
-        if nodes.line is None:
-            nodes.line = nodes.scene.add_cylinder(
-                f"{ROOT}/line",
-                radius=self.radius,
-                height=1.0,
-                color=colour,
-                radial_segments=12,
-                opacity=LINE_OPACITY,
-                cast_shadow=False,
-                receive_shadow=False,
-            )
-            nodes.segment = None
-            self.sends += 1
-        if nodes.segment is not self.segment:
-            self._place(nodes.line, self.segment)
-        if nodes.blocked is not None and nodes.blocked != self.blocked:
-            nodes.line.color = colour
-            self.sends += 1
-        if not nodes.visible:
-            nodes.line.visible = True
-            self.sends += 1
-        nodes.segment, nodes.blocked, nodes.visible = self.segment, self.blocked, True
+        # The highlights first, the line's colour last: whoever sees the colour change
+        # (a browser, a test reading the handles) sees the highlights that go with it.
         for name in [n for n in nodes.blockers if n not in self.blockers]:
             nodes.blockers.pop(name)[0].remove()
             self.sends += 1
@@ -167,6 +146,29 @@ class SightLine:
                 drawn[0].position = pose[:3, 3]
                 nodes.blockers[name] = (drawn[0], pose)
                 self.sends += 1
+        colour = BLOCKED_RGB if self.blocked else CLEAR_RGB
+        if nodes.line is None:
+            nodes.line = nodes.scene.add_cylinder(
+                f"{ROOT}/line",
+                radius=self.radius,
+                height=1.0,
+                color=colour,
+                radial_segments=12,
+                opacity=LINE_OPACITY,
+                cast_shadow=False,
+                receive_shadow=False,
+            )
+            nodes.segment = None
+            self.sends += 1
+        if nodes.segment is not self.segment:
+            self._place(nodes.line, self.segment)
+        if nodes.blocked is not None and nodes.blocked != self.blocked:
+            nodes.line.color = colour
+            self.sends += 1
+        if not nodes.visible:
+            nodes.line.visible = True
+            self.sends += 1
+        nodes.segment, nodes.blocked, nodes.visible = self.segment, self.blocked, True
 
     def _place(self, line: viser.CylinderHandle, segment: np.ndarray) -> None:
         """Stretch the cylinder (its axis is its local z) from ``segment[0]`` to ``[1]``."""

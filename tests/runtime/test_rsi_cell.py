@@ -214,8 +214,9 @@ def test_a_killed_service_stops_rsi_and_a_restart_resumes_without_a_jump(tmp_pat
         client.set_input(deadman=True, x=-1.0)
         time.sleep(0.8)
         client.set_input(deadman=True)
-        time.sleep(0.5)
-        before = client.state
+        # The camera goes on turning to the tool for a while after the jog: the pose to
+        # come back to is the one both robots stand still at before the crash.
+        before = _standing_still(client)
     finally:
         client.close()
     assert robots.fr.stop_reason is None and robots.gr.stop_reason is None  # no step while jogging
@@ -249,6 +250,24 @@ def test_a_killed_service_stops_rsi_and_a_restart_resumes_without_a_jump(tmp_pat
     finally:
         client.close()
         server.stop()
+
+
+def _standing_still(client: ConsoleSocket, window_s: float = 0.3, timeout_s: float = 15.0) -> dict:
+    """The console's state once neither robot's joints moved more than 1e-4 for ``window_s``."""
+    began = time.monotonic()
+    last = client.state
+    still_since = time.monotonic()
+    while time.monotonic() - began < timeout_s:
+        time.sleep(0.05)
+        state = client.state
+        moved = max(
+            float(np.abs(np.subtract(state[robot]["q"], last[robot]["q"])).max()) for robot in ("fr", "gr")
+        )
+        if moved > 1e-4:
+            last, still_since = state, time.monotonic()
+        elif time.monotonic() - still_since >= window_s:
+            return state
+    raise AssertionError(f"the robots did not stand still within {timeout_s:g} s")
 
 
 def _accepted_throughout(simulator: RsiRobotSimulator) -> None:
