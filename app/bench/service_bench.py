@@ -42,6 +42,13 @@ def _arrangement(run: dict) -> str:
     return f"{run['control']}/{pinned}/{run['wait']}"
 
 
+def _keep_clients_off(control_cpus: set[int]) -> None:
+    """Keep this bench's clients off the control process's CPUs, as consoles on other
+    machines would be (none named: leave them)."""
+    if control_cpus and (others := usable_cpus() - control_cpus):
+        pin_process(others)
+
+
 def _cpu_choice(text: str) -> int | None:
     """``--control-cpu`` values: a CPU number, or ``any`` for no pinning."""
     if text == "any":
@@ -224,9 +231,7 @@ def run(args: argparse.Namespace) -> int:
         return _run_on_off(args, "record")
     if args.video:
         return _run_on_off(args, "video")
-    named = {cpu for cpu in args.control_cpu if cpu is not None}
-    if named and (others := usable_cpus() - named):
-        pin_process(others)
+    _keep_clients_off({cpu for cpu in args.control_cpu if cpu is not None})
     floor = percentiles_ms(time_steps(FLOOR_STEPS, max(args.rates))[0])
     with tempfile.TemporaryDirectory() as folder:
         runs = [
@@ -340,8 +345,7 @@ def _run_on_off(args: argparse.Namespace, feature: str) -> int:
     if len(args.control_cpu) != 1:
         raise SystemExit(f"--{feature} takes one --control-cpu (a CPU number, or any)")
     cpu = args.control_cpu[0]
-    if cpu is not None and (others := usable_cpus() - {cpu}):
-        pin_process(others)  # the bench's clients keep off it, as consoles elsewhere would
+    _keep_clients_off(set() if cpu is None else {cpu})
     flag = "recording" if feature == "record" else "video"
     with tempfile.TemporaryDirectory() as folder:
         runs = [
